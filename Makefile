@@ -1,0 +1,25 @@
+# Set-up and entry points. `make demo` and `make test` each do all set-up on a fresh machine.
+PY ?= python
+SYSTEM_PACKAGES := libegl1 libgl1 libgles2 libegl-mesa0
+export MUJOCO_GL ?= egl
+
+.PHONY: system-deps install demo test benchmarks
+
+system-deps:
+	@if ! dpkg -s $(SYSTEM_PACKAGES) >/dev/null 2>&1; then \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(SYSTEM_PACKAGES); \
+	fi
+
+# The CPU build of torch is pinned first: a bare `torch` requirement would pull a multi-GB CUDA build.
+install: system-deps
+	$(PY) -m pip install -q torch==2.13.0
+	$(PY) -m pip install -q -e ".[test]"
+
+demo: install
+	at-suite run ball_valve --action push_turn --episodes 5 --seed 0
+
+test: install
+	$(PY) -m pytest -q
+
+benchmarks: install
+	$(PY) benchmarks/env_throughput.py

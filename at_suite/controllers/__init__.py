@@ -1,0 +1,17 @@
+"""Fast control paths replicating robosuite controllers with less per-substep overhead."""
+
+from at_suite.controllers.fast_osc import (
+    FastArmControl,
+    FastControlUnsupported,
+    install_fast_control,
+    supports_fast_control,
+    unsupported_reason,
+)
+
+__all__ = [
+    "FastArmControl",
+    "FastControlUnsupported",
+    "install_fast_control",
+    "supports_fast_control",
+    "unsupported_reason",
+]

@@ -1,0 +1,104 @@
+"""WaypointReach: the training environment of the general waypoint-following agent."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from robosuite.models.arenas import TableArena
+
+from .. import geometry as geo
+from ..templates import GRIPPER_OPEN, Tolerance, WaypointTarget
+from .base import EnvConfigError, WaypointEnv
+
+__all__ = ["WaypointReach", "PAPER_WORKSPACE"]
+
+PAPER_WORKSPACE = ((-0.14, 0.03), (-0.25, 0.10), (0.88, 1.16))
+"""The seed paper's goal box (world frame, m): X, Y, Z ranges."""
+
+DEFAULT_WORKSPACE = ((-0.25, 0.10), (-0.30, 0.20), (0.85, 1.20))
+"""Default goal box (world frame, m): contains the paper's box and the valve and door waypoints."""
+
+
+class WaypointReach(WaypointEnv):
+    """Reach a sequence of random waypoints: position, orientation and gripper goals.
+
+    **Description.** Each episode samples ``n_waypoints`` targets: a position uniform in the
+    ``workspace`` box (world frame), an orientation within ``orientation_cone`` (rad) of the start
+    orientation (uniform angle, uniform axis), and the gripper open or closed with equal chance. The
+    sequencer advances through them exactly as in the task environments, so an agent trained here
+    runs every template unchanged. The table stays, as an obstacle, below the box.
+
+    **Action.** OSC_POSE deltas (6, in [-1, 1]) and the gripper (1: -1 opens, +1 closes).
+
+    **Observation.** Same layout as every :class:`~at_suite.envs.base.WaypointEnv`.
+
+    **Reward.** :func:`at_suite.rewards.waypoint_reward` against the current waypoint.
+
+    **Success.** Every waypoint reached: within ``position_tolerance`` (default 2 cm),
+    ``orientation_tolerance`` (default 5 deg) and ``gripper_tolerance``, with the arm settled.
+
+    **Termination / truncation.** Terminates on success only with ``terminate_on_success=True``;
+    truncates at ``horizon`` (default 100 steps per waypoint).
+
+    **Arguments.** ``n_waypoints``, ``workspace`` ((x_lo, x_hi), (y_lo, y_hi), (z_lo, z_hi)),
+    ``orientation_cone``, ``position_tolerance``, ``orientation_tolerance``, ``gripper_tolerance``;
+    the rest as :class:`~at_suite.envs.base.WaypointEnv` and robosuite.
+    """
+
+    DEFAULT_TEMPLATE = None
+    TABLE_FULL_SIZE = (0.8, 0.8, 0.05)
+    TABLE_OFFSET = (0.0, 0.0, 0.8)
+
+    def __init__(
+        self,
+        robots: str | list[str] = "Panda",
+        *,
+        n_waypoints: int = 3,
+        workspace: tuple[tuple[float, float], ...] = DEFAULT_WORKSPACE,
+        orientation_cone: float = np.deg2rad(45),
+        position_tolerance: float = 0.02,
+        orientation_tolerance: float | None = np.deg2rad(5),
+        gripper_tolerance: float | None = 0.01,
+        horizon: int | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if int(n_waypoints) != n_waypoints or n_waypoints < 1:
+            raise EnvConfigError(f"n_waypoints: expected a positive integer, got {n_waypoints!r}")
+        ws = np.asarray(workspace, dtype=float)
+        if ws.shape != (3, 2) or np.any(ws[:, 0] > ws[:, 1]):
+            raise EnvConfigError(f"workspace: expected ((x_lo, x_hi), (y_lo, y_hi), (z_lo, z_hi)), got {workspace!r}")
+        if not 0 <= orientation_cone <= np.pi:
+            raise EnvConfigError(f"orientation_cone: must be in [0, pi], got {orientation_cone}")
+        if "template" in kwargs or "action" in kwargs:
+            raise EnvConfigError("template: WaypointReach samples its own waypoints; it takes no template")
+        self.n_waypoints = int(n_waypoints)
+        self.workspace = ws
+        self.orientation_cone = float(orientation_cone)
+        self.tolerance = Tolerance(position=float(position_tolerance), orientation=orientation_tolerance,
+                                   gripper=gripper_tolerance)
+        super().__init__(robots, horizon=horizon if horizon is not None else 100 * self.n_waypoints, **kwargs)
+
+    def _load_scene(self) -> tuple[Any, list]:
+        self.robots[0].robot_model.set_base_xpos(
+            self.robots[0].robot_model.base_xpos_offset["table"](self.TABLE_FULL_SIZE[0]))
+        return TableArena(table_full_size=self.TABLE_FULL_SIZE, table_offset=self.TABLE_OFFSET), []
+
+    def _task_targets(self) -> tuple[WaypointTarget, ...]:
+        _, R_start = self.eef_pose()
+        targets = []
+        for i in range(self.n_waypoints):
+            world_pos = self.rng.uniform(self.workspace[:, 0], self.workspace[:, 1])
+            pos = self.base_T_world[:3, :3] @ world_pos + self.base_T_world[:3, 3]
+            axis = self.rng.normal(size=3)
+            axis /= np.linalg.norm(axis)
+            angle = self.rng.uniform(0.0, self.orientation_cone)
+            R = geo.axis_angle_to_mat(axis * angle) @ R_start
+            closed = bool(self.rng.integers(2))
+            targets.append(WaypointTarget(index=i, label=f"random {i}", position=pos, quat=geo.mat_to_quat(R),
+                                          gripper=0.0 if closed else GRIPPER_OPEN, gripper_closed=closed,
+                                          tolerance=self.tolerance))
+        return tuple(targets)
+
+    def _check_success(self) -> bool:
+        return self.sequencer.done

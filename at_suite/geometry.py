@@ -1,0 +1,194 @@
+"""Pose math on homogeneous transforms and quaternions.
+
+Conventions, stated once for the whole package:
+
+* A pose is a 4x4 homogeneous transform ``a_T_b`` (frame ``b`` expressed in frame ``a``).
+* Quaternions are **(w, x, y, z)** everywhere in at_suite (templates, targets, observations).
+  robosuite reports **(x, y, z, w)**; convert at the boundary with :func:`xyzw_to_wxyz`.
+* Rotation error from the current end-effector orientation to the goal is ``R_ee^-1 R_goal``
+  (in the end-effector frame); its angle is ``2 acos(|w|)``, which is sign-invariant.
+* OSC takes rotation commands in the base frame: :func:`rotation_error_base` gives the
+  axis-angle vector of ``R_goal R_ee^-1``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+ArrayLike = Sequence[float] | np.ndarray
+
+__all__ = [
+    "xyzw_to_wxyz",
+    "wxyz_to_xyzw",
+    "quat_normalize",
+    "quat_to_mat",
+    "mat_to_quat",
+    "rpy_to_quat",
+    "quat_to_rpy",
+    "make_pose",
+    "pose_position",
+    "pose_rotation",
+    "pose_quat",
+    "compose",
+    "invert",
+    "relative_rotation",
+    "rotation_angle",
+    "quat_angle",
+    "angle_between",
+    "axis_angle",
+    "axis_angle_to_mat",
+    "rotation_error_base",
+    "rot6d",
+    "rot6d_to_mat",
+]
+
+
+def xyzw_to_wxyz(q: ArrayLike) -> np.ndarray:
+    """Convert a (x, y, z, w) quaternion (robosuite, scipy) to (w, x, y, z) (MuJoCo, at_suite)."""
+    q = np.asarray(q, dtype=float)
+    return np.concatenate([q[..., 3:4], q[..., 0:3]], axis=-1)
+
+
+def wxyz_to_xyzw(q: ArrayLike) -> np.ndarray:
+    """Convert a (w, x, y, z) quaternion to (x, y, z, w)."""
+    q = np.asarray(q, dtype=float)
+    return np.concatenate([q[..., 1:4], q[..., 0:1]], axis=-1)
+
+
+def quat_normalize(q: ArrayLike) -> np.ndarray:
+    """Quaternion scaled to unit norm (component order and sign unchanged)."""
+    q = np.asarray(q, dtype=float)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def _canonical_wxyz(q: np.ndarray) -> np.ndarray:
+    sign = np.where(q[..., :1] < 0.0, -1.0, 1.0)
+    return q * sign
+
+
+def quat_to_mat(q_wxyz: ArrayLike) -> np.ndarray:
+    """Rotation matrix (3x3, or ...x3x3) of a (w, x, y, z) quaternion."""
+    return Rotation.from_quat(wxyz_to_xyzw(quat_normalize(q_wxyz))).as_matrix()
+
+
+def mat_to_quat(R: ArrayLike) -> np.ndarray:
+    """(w, x, y, z) quaternion of a rotation matrix, with w >= 0."""
+    return _canonical_wxyz(xyzw_to_wxyz(Rotation.from_matrix(np.asarray(R, dtype=float)).as_quat()))
+
+
+def rpy_to_quat(rpy: ArrayLike) -> np.ndarray:
+    """(w, x, y, z) quaternion of fixed-axis roll, pitch, yaw (radians): R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    return _canonical_wxyz(xyzw_to_wxyz(Rotation.from_euler("xyz", np.asarray(rpy, dtype=float)).as_quat()))
+
+
+def quat_to_rpy(q_wxyz: ArrayLike) -> np.ndarray:
+    """Fixed-axis roll, pitch, yaw (radians) of a (w, x, y, z) quaternion."""
+    return Rotation.from_quat(wxyz_to_xyzw(quat_normalize(q_wxyz))).as_euler("xyz")
+
+
+def make_pose(position: ArrayLike = (0.0, 0.0, 0.0), quat_wxyz: ArrayLike | None = None,
+              rotation: ArrayLike | None = None) -> np.ndarray:
+    """4x4 transform from a position and either a (w, x, y, z) quaternion or a 3x3 rotation."""
+    T = np.eye(4)
+    T[:3, 3] = np.asarray(position, dtype=float)
+    if quat_wxyz is not None and rotation is not None:
+        raise ValueError("give either quat_wxyz or rotation, not both")
+    if quat_wxyz is not None:
+        T[:3, :3] = quat_to_mat(quat_wxyz)
+    elif rotation is not None:
+        T[:3, :3] = np.asarray(rotation, dtype=float)
+    return T
+
+
+def pose_position(T: np.ndarray) -> np.ndarray:
+    """Translation part of a 4x4 transform."""
+    return np.array(T[:3, 3], dtype=float)
+
+
+def pose_rotation(T: np.ndarray) -> np.ndarray:
+    """Rotation part of a 4x4 transform."""
+    return np.array(T[:3, :3], dtype=float)
+
+
+def pose_quat(T: np.ndarray) -> np.ndarray:
+    """(w, x, y, z) quaternion of a 4x4 transform's rotation."""
+    return mat_to_quat(T[:3, :3])
+
+
+def compose(*poses: np.ndarray) -> np.ndarray:
+    """Product of transforms, left to right: ``compose(a_T_b, b_T_c) == a_T_c``."""
+    out = np.eye(4)
+    for T in poses:
+        out = out @ T
+    return out
+
+
+def invert(T: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid transform."""
+    R = T[:3, :3]
+    out = np.eye(4)
+    out[:3, :3] = R.T
+    out[:3, 3] = -R.T @ T[:3, 3]
+    return out
+
+
+def relative_rotation(R_current: ArrayLike, R_goal: ArrayLike) -> np.ndarray:
+    """Rotation from current to goal, in the current frame: ``R_current^-1 R_goal``."""
+    R_current = np.asarray(R_current, dtype=float)
+    return np.swapaxes(R_current, -1, -2) @ np.asarray(R_goal, dtype=float)
+
+
+def quat_angle(q_wxyz: ArrayLike) -> np.ndarray | float:
+    """Rotation angle of a (w, x, y, z) quaternion, ``2 acos(|w|)`` in [0, pi]; q and -q agree."""
+    q = quat_normalize(q_wxyz)
+    return 2.0 * np.arccos(np.clip(np.abs(q[..., 0]), 0.0, 1.0))
+
+
+def rotation_angle(R: ArrayLike) -> np.ndarray | float:
+    """Rotation angle of a rotation matrix, in [0, pi]."""
+    return quat_angle(mat_to_quat(R))
+
+
+def angle_between(R_a: ArrayLike, R_b: ArrayLike) -> np.ndarray | float:
+    """Angle of the rotation taking orientation ``R_a`` to ``R_b`` (radians, in [0, pi])."""
+    return rotation_angle(relative_rotation(R_a, R_b))
+
+
+def axis_angle(R: ArrayLike) -> np.ndarray:
+    """Axis-angle (rotation vector, angle in [0, pi] times unit axis) of a rotation matrix."""
+    return Rotation.from_matrix(np.asarray(R, dtype=float)).as_rotvec()
+
+
+def axis_angle_to_mat(rotvec: ArrayLike) -> np.ndarray:
+    """Rotation matrix of an axis-angle vector."""
+    return Rotation.from_rotvec(np.asarray(rotvec, dtype=float)).as_matrix()
+
+
+def rotation_error_base(R_current: ArrayLike, R_goal: ArrayLike) -> np.ndarray:
+    """Axis-angle vector, in the base frame, of the rotation ``R_goal R_current^-1``.
+
+    Applying this rotation (about base-frame axes) to the current orientation yields the goal,
+    which is the frame OSC_POSE takes its rotation deltas in.
+    """
+    R_current = np.asarray(R_current, dtype=float)
+    return axis_angle(np.asarray(R_goal, dtype=float) @ np.swapaxes(R_current, -1, -2))
+
+
+def rot6d(R: ArrayLike) -> np.ndarray:
+    """Continuous 6-D representation: the first two columns of R, concatenated (Zhou et al. 2019)."""
+    R = np.asarray(R, dtype=float)
+    return np.concatenate([R[..., :, 0], R[..., :, 1]], axis=-1)
+
+
+def rot6d_to_mat(v: ArrayLike) -> np.ndarray:
+    """Rotation matrix from a 6-D representation (Gram-Schmidt on the two columns)."""
+    v = np.asarray(v, dtype=float)
+    a, b = v[..., :3], v[..., 3:6]
+    x = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b - np.sum(x * b, axis=-1, keepdims=True) * x
+    y = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    z = np.cross(x, y)
+    return np.stack([x, y, z], axis=-1)

@@ -1,0 +1,105 @@
+"""Tanh-shaped waypoint rewards: pure, vectorised, no simulator.
+
+Each term is ``weight * (1 - tanh(scale * error))``. The defaults are the seed paper's working
+reward (its Eq. 11), ``0.25 (1 - tanh(75 e_grip)) + (1 - tanh(10 e_pos))``, plus an orientation term
+``w_ori (1 - tanh(gamma theta))``. The paper's first attempt (Eq. 10, equal weights halved, beta = 20)
+is :meth:`RewardConfig.paper_eq10`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import numpy as np
+
+__all__ = ["tanh_reward", "gripper_error", "RewardConfig", "RewardTerms", "waypoint_reward"]
+
+
+def tanh_reward(error: float | np.ndarray, scale: float) -> float | np.ndarray:
+    """``1 - tanh(scale * error)``: 1 at zero error, falling towards 0; ``error`` must be >= 0."""
+    return 1.0 - np.tanh(scale * np.asarray(error, dtype=float))
+
+
+def gripper_error(finger_qpos: np.ndarray, goal_opening: float | np.ndarray) -> float | np.ndarray:
+    """Error between the finger opening and the goal, using both fingers.
+
+    ``finger_qpos`` holds the two finger joint positions (``...x2``, Panda convention: left finger
+    positive, right finger negative when opening). Each finger should sit at half the goal opening
+    from the centre; the error is the sum of both fingers' deviations (metres).
+    """
+    q = np.asarray(finger_qpos, dtype=float)
+    half = 0.5 * np.asarray(goal_opening, dtype=float)
+    return np.abs(np.abs(q[..., 0]) - half) + np.abs(np.abs(q[..., 1]) - half)
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Scales and weights of the three terms; a weight of 0 removes a term."""
+
+    position_scale: float = 10.0
+    position_weight: float = 1.0
+    gripper_scale: float = 75.0
+    gripper_weight: float = 0.25
+    orientation_scale: float = 5.0
+    orientation_weight: float = 0.5
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) \
+                    or not np.isfinite(value):
+                raise ValueError(f"reward.{f.name}: expected a finite number, got {value!r}")
+            if value < 0:
+                raise ValueError(f"reward.{f.name}: must be >= 0, got {value}")
+
+    @property
+    def max_reward(self) -> float:
+        """Per-step reward at zero error."""
+        return self.position_weight + self.gripper_weight + self.orientation_weight
+
+    @classmethod
+    def paper_eq10(cls) -> "RewardConfig":
+        """The seed paper's first combined reward: ``((1 - tanh(75 e_g)) + (1 - tanh(20 e_p))) / 2``."""
+        return cls(position_scale=20.0, position_weight=0.5, gripper_scale=75.0, gripper_weight=0.5,
+                   orientation_weight=0.0)
+
+    @classmethod
+    def paper_eq11(cls) -> "RewardConfig":
+        """The seed paper's working reward, without orientation."""
+        return cls(orientation_weight=0.0)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any] | None) -> "RewardConfig":
+        """Build from a mapping; unknown keys are rejected with the key named."""
+        data = dict(data or {})
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"reward.{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
+        return cls(**data)
+
+    def to_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class RewardTerms:
+    """The total reward and each weighted component."""
+
+    total: float | np.ndarray
+    position: float | np.ndarray
+    gripper: float | np.ndarray
+    orientation: float | np.ndarray
+
+
+def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.ndarray,
+                    orientation_error: float | np.ndarray, config: RewardConfig = RewardConfig()) -> RewardTerms:
+    """Weighted sum of tanh rewards for position (m), gripper (m) and orientation (rad) errors."""
+    pos = config.position_weight * tanh_reward(position_error, config.position_scale)
+    grip = config.gripper_weight * tanh_reward(gripper_err, config.gripper_scale)
+    ori = config.orientation_weight * tanh_reward(orientation_error, config.orientation_scale)
+    total = pos + grip + ori
+    if np.ndim(total) == 0:
+        return RewardTerms(float(total), float(pos), float(grip), float(ori))
+    return RewardTerms(total, pos, grip, ori)

@@ -1,0 +1,560 @@
+"""Load, validate and dump affordance templates (format_version 1, JSON).
+
+Validation runs in two passes: the JSON Schema (``schema/affordance_template.schema.json``) for
+structure and types, then Python checks for what a schema cannot say (unit quaternions, unique
+object names, the object tree, waypoint frames). Every problem becomes a
+:class:`~at_suite.templates.errors.TemplateError` with a path such as
+``actions.grasp_turn.waypoints[2].origin.quat``; all problems found are raised together as one
+:class:`~at_suite.templates.errors.TemplateValidationError`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from at_suite.templates.errors import TemplateError, TemplateValidationError, format_path
+from at_suite.templates.model import (FORMAT_VERSION, GRIPPER_MAX, Action, AffordanceTemplate, Pose,
+                                      TemplateObject, ToleranceSpec, Waypoint)
+
+__all__ = [
+    "load",
+    "loads",
+    "load_file",
+    "from_dict",
+    "dump",
+    "dumps",
+    "format_json",
+    "validate",
+    "template_path",
+    "list_templates",
+    "builtin_dir",
+    "schema",
+    "schema_path",
+    "UNIT_QUAT_TOLERANCE",
+]
+
+#: |norm(quat) - 1| above this is an error.
+UNIT_QUAT_TOLERANCE = 1e-3
+
+_HERE = Path(__file__).resolve().parent
+
+
+def builtin_dir() -> Path:
+    """Folder of the templates shipped with at_suite."""
+    return _HERE / "builtin"
+
+
+def schema_path() -> Path:
+    return _HERE / "schema" / "affordance_template.schema.json"
+
+
+@lru_cache(maxsize=1)
+def _schema_text() -> str:
+    return schema_path().read_text(encoding="utf-8")
+
+
+def schema() -> dict:
+    """The JSON Schema (draft 2020-12) of format_version 1, as a fresh dict."""
+    return json.loads(_schema_text())
+
+
+@lru_cache(maxsize=1)
+def _validator():
+    import jsonschema
+
+    s = schema()
+    cls = jsonschema.validators.validator_for(s)
+    cls.check_schema(s)
+    return cls(s)
+
+
+def list_templates() -> list[str]:
+    """Names of the builtin templates (sorted)."""
+    d = builtin_dir()
+    if not d.is_dir():
+        return []
+    return sorted(p.stem for p in d.glob("*.json") if p.is_file())
+
+
+def template_path(name: str) -> Path:
+    """Path of the builtin template ``name`` (``"ball_valve"`` or ``"ball_valve.json"``)."""
+    stem = str(name)
+    if stem.endswith(".json"):
+        stem = stem[: -len(".json")]
+    names = list_templates()
+    if stem not in names or "/" in stem or "\\" in stem:
+        raise TemplateError("", f"unknown template {str(name)!r}; builtin templates: {', '.join(names) or '(none)'}")
+    return builtin_dir() / f"{stem}.json"
+
+
+# --------------------------------------------------------------------------------------------
+# Entry points
+# --------------------------------------------------------------------------------------------
+
+def load(template: Any) -> AffordanceTemplate:
+    """Load a template from a builtin name, a path (str or Path) to a ``.json``, a dict, or an
+    :class:`AffordanceTemplate` (returned as-is). Raises :class:`TemplateError`."""
+    if isinstance(template, AffordanceTemplate):
+        return template
+    if isinstance(template, Mapping):
+        return from_dict(template)
+    if isinstance(template, Path):
+        return load_file(template)
+    if isinstance(template, str):
+        p = Path(template)
+        if p.is_file():
+            return load_file(p)
+        looks_like_path = ("/" in template or "\\" in template or template.startswith("."))
+        if not looks_like_path:
+            stem = template[:-5] if template.endswith(".json") else template
+            if stem in list_templates():
+                return load_file(template_path(stem))
+        if looks_like_path or template.endswith(".json"):
+            raise TemplateError("", "no such file", source=template)
+        raise TemplateError(
+            "", f"unknown template {template!r} (not a file, not a builtin template; builtin templates: "
+                f"{', '.join(list_templates()) or '(none)'})")
+    raise TemplateError("", f"cannot load a template from {type(template).__name__}; "
+                            "give a builtin name, a path, a dict or an AffordanceTemplate")
+
+
+def load_file(path: str | Path) -> AffordanceTemplate:
+    """Load a template from a JSON file."""
+    p = Path(path)
+    source = str(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise TemplateError("", "no such file", source=source) from None
+    except IsADirectoryError:
+        raise TemplateError("", "is a directory, not a template file", source=source) from None
+    except OSError as e:
+        raise TemplateError("", f"cannot read file: {e.strerror or e}", source=source) from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise TemplateError("", f"not UTF-8 text (byte {e.start})", source=source) from None
+    return loads(text, source=source)
+
+
+class _DuplicateKey(Exception):
+    def __init__(self, key: str):
+        self.key = key
+
+
+def _no_duplicates(pairs):
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise _DuplicateKey(k)
+        out[k] = v
+    return out
+
+
+def _reject_constant(name: str):
+    raise ValueError(f"{name} is not allowed in a template")
+
+
+def loads(text: str, source: str | None = None) -> AffordanceTemplate:
+    """Load a template from JSON text. Invalid JSON gives a TemplateError naming line and column."""
+    if isinstance(text, (bytes, bytearray)):
+        try:
+            text = bytes(text).decode("utf-8-sig")
+        except UnicodeDecodeError as e:
+            raise TemplateError("", f"not UTF-8 text (byte {e.start})", source=source) from None
+    if not isinstance(text, str):
+        raise TemplateError("", f"expected JSON text, got {type(text).__name__}", source=source)
+    try:
+        data = json.loads(text, object_pairs_hook=_no_duplicates, parse_constant=_reject_constant)
+    except json.JSONDecodeError as e:
+        raise TemplateError("", f"invalid JSON: {e.msg} at line {e.lineno} column {e.colno}",
+                            source=source) from None
+    except _DuplicateKey as e:
+        raise TemplateError("", f"invalid JSON: duplicate key {e.key!r}", source=source) from None
+    except ValueError as e:  # NaN / Infinity
+        raise TemplateError("", f"invalid JSON: {e}", source=source) from None
+    except RecursionError:
+        raise TemplateError("", "invalid JSON: nested too deeply", source=source) from None
+    return from_dict(data, source=source)
+
+
+def from_dict(data: Any, source: str | None = None) -> AffordanceTemplate:
+    """Validate a JSON-like dict and build the template. Raises :class:`TemplateValidationError`."""
+    problems, clean = _check(data)
+    if problems:
+        raise TemplateValidationError(problems, source=source)
+    return _build(clean, source)
+
+
+def validate(template: Any) -> list[TemplateError]:
+    """All problems of a template (name, path, dict or JSON file), ``[]`` when it is valid."""
+    try:
+        load(template)
+    except TemplateValidationError as e:
+        return list(e.errors)
+    except TemplateError as e:
+        return [e]
+    return []
+
+
+# --------------------------------------------------------------------------------------------
+# Validation
+# --------------------------------------------------------------------------------------------
+
+def _json_type(v: Any) -> str:
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "boolean"
+    if isinstance(v, int):
+        return "integer"
+    if isinstance(v, float):
+        return "number"
+    if isinstance(v, str):
+        return "string"
+    if isinstance(v, list):
+        return "array"
+    if isinstance(v, dict):
+        return "object"
+    return type(v).__name__
+
+
+def _short(v: Any, limit: int = 40) -> str:
+    try:
+        text = json.dumps(v)
+    except (TypeError, ValueError):
+        text = repr(v)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _plain(value: Any, path: list, problems: list[TemplateError], depth: int = 0) -> Any:
+    """Deep copy into plain JSON types (tuples -> lists, numpy scalars -> Python numbers)."""
+    if depth > 64:
+        problems.append(TemplateError(format_path(path), "nested too deeply"))
+        return None
+    if isinstance(value, Mapping):
+        out = {}
+        for k, v in value.items():
+            if not isinstance(k, str):
+                problems.append(TemplateError(format_path(path), f"key {k!r} is not a string"))
+                continue
+            out[k] = _plain(v, path + [k], problems, depth + 1)
+        return out
+    if isinstance(value, (list, tuple)):
+        return [_plain(v, path + [i], problems, depth + 1) for i, v in enumerate(value)]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist(), path, problems, depth)
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        f = float(value)
+        if not math.isfinite(f):
+            problems.append(TemplateError(format_path(path), f"not a finite number ({f})"))
+        return f
+    problems.append(TemplateError(format_path(path), f"not a JSON value ({type(value).__name__})"))
+    return None
+
+
+def _check(data: Any) -> tuple[list[TemplateError], Any]:
+    problems: list[TemplateError] = []
+    clean = _plain(data, [], problems)
+    if problems:
+        return problems, None
+    problems = _schema_problems(clean)
+    if problems:
+        return problems, None
+    return _semantic_problems(clean), clean
+
+
+def _error_sort_key(e) -> tuple:
+    return tuple((0, p, "") if isinstance(p, int) else (1, 0, str(p)) for p in e.absolute_path)
+
+
+def _schema_problems(data: Any) -> list[TemplateError]:
+    errors = list(_validator().iter_errors(data))
+    # When a value has the wrong type, the other complaints about it are noise.
+    typed = {tuple(e.absolute_path) for e in errors if e.validator == "type"}
+    out: list[TemplateError] = []
+    seen: set[tuple[str, str]] = set()
+    for e in sorted(errors, key=_error_sort_key):
+        path = list(e.absolute_path)
+        if tuple(path) in typed and e.validator != "type":
+            continue
+        for p, problem in _describe(e, path):
+            key = (p, problem)
+            if key not in seen:
+                seen.add(key)
+                out.append(TemplateError(p, problem))
+    return out
+
+
+def _describe(e, path: list) -> list[tuple[str, str]]:
+    """Turn one jsonschema ValidationError into (path, problem) pairs."""
+    inst = e.instance
+    v = e.validator
+    schema_ = e.schema if isinstance(e.schema, dict) else {}
+    where = format_path(path)
+    last = path[-1] if path else None
+    if v == "additionalProperties" and isinstance(inst, dict):
+        props = schema_.get("properties", {})
+        extra = sorted(k for k in inst if k not in props)
+        return [(format_path(path + [k]), "unknown key") for k in extra] or [(where, e.message)]
+    if v == "required" and isinstance(inst, dict):
+        missing = [k for k in e.validator_value if k not in inst]
+        return [(format_path(path + [k]), "missing required key") for k in missing]
+    if v == "type":
+        want = e.validator_value
+        want = " or ".join(want) if isinstance(want, list) else want
+        article = "an" if str(want)[:1] in "aeiou" else "a"
+        return [(where, f"expected {article} {want}, got {_json_type(inst)} {_short(inst)}")]
+    if v == "const" and last == "format_version" and len(path) == 1:
+        return [(where, f"unsupported format_version {_short(inst)} (this at_suite reads format_version "
+                        f"{FORMAT_VERSION})")]
+    if v == "const":
+        return [(where, f"expected {_short(e.validator_value)}, got {_short(inst)}")]
+    if v == "enum":
+        options = ", ".join(_short(x) for x in e.validator_value)
+        return [(where, f"expected one of {options}, got {_short(inst)}")]
+    if v == "oneOf" and schema_.get("title") == "pose" and isinstance(inst, dict):
+        if "quat" in inst and "rpy" in inst:
+            return [(where, "both 'quat' and 'rpy' given; give exactly one")]
+        return [(where, "no rotation: give 'quat' [w, x, y, z] or 'rpy' [roll, pitch, yaw]")]
+    if v == "anyOf" and schema_.get("title") == "gripper":
+        if isinstance(inst, (int, float)) and not isinstance(inst, bool):
+            return [(where, f"finger opening {_short(inst)} m out of range [0, {GRIPPER_MAX:g}]")]
+        if isinstance(inst, str):
+            return [(where, f"expected 'open', 'closed' or an opening in metres, got {_short(inst)}")]
+        return [(where, f"expected 'open', 'closed' or a number, got {_json_type(inst)} {_short(inst)}")]
+    if v in ("minItems", "maxItems") and isinstance(inst, list):
+        lo, hi = schema_.get("minItems"), schema_.get("maxItems")
+        if last == "waypoints":
+            return [(where, "no waypoints (an action needs at least one)")]
+        if last == "objects":
+            return [(where, "no objects (a template needs at least one)")]
+        if lo is not None and lo == hi:
+            return [(where, f"expected {lo} numbers, got {len(inst)}")]
+        if lo is not None and hi is not None:
+            return [(where, f"expected {lo} to {hi} values, got {len(inst)}")]
+        return [(where, f"{'too few' if v == 'minItems' else 'too many'} items ({len(inst)})")]
+    if v == "minProperties" and isinstance(inst, dict):
+        if last == "actions":
+            return [(where, "no actions (a template needs at least one)")]
+        return [(where, "must not be empty")]
+    if v == "minLength":
+        if e.relative_schema_path and "propertyNames" in e.relative_schema_path:
+            return [(where, "names must not be empty")]
+        return [(where, "must not be empty")]
+    if v == "minimum":
+        m = e.validator_value
+        if m == 0:
+            return [(where, f"must be non-negative (got {_short(inst)})")]
+        return [(where, f"must be >= {m} (got {_short(inst)})")]
+    if v == "maximum":
+        return [(where, f"must be <= {e.validator_value} (got {_short(inst)})")]
+    if v in ("anyOf", "oneOf"):
+        return [(where, f"invalid value {_short(inst)}")]
+    return [(where, str(e.message).splitlines()[0] if e.message else f"invalid ({v})")]
+
+
+def _pose_problems(pose: dict, path: list, out: list[TemplateError]) -> None:
+    q = pose.get("quat")
+    if q is not None:
+        norm = math.sqrt(sum(float(x) * float(x) for x in q))
+        if abs(norm - 1.0) > UNIT_QUAT_TOLERANCE:
+            out.append(TemplateError(format_path(path + ["quat"]), f"not a unit quaternion (norm {norm:.2g})"))
+
+
+def _semantic_problems(d: dict) -> list[TemplateError]:
+    out: list[TemplateError] = []
+    objects = d["objects"]
+    first_index: dict[str, int] = {}
+    for i, obj in enumerate(objects):
+        name = obj["name"]
+        if name in first_index:
+            out.append(TemplateError(format_path(["objects", i, "name"]),
+                                     f"duplicate object name {name!r} (also objects[{first_index[name]}])"))
+        else:
+            first_index[name] = i
+        _pose_problems(obj["origin"], ["objects", i, "origin"], out)
+        shape = obj.get("shape")
+        if shape is not None and shape.get("type") == "mesh" and "mesh" not in shape:
+            out.append(TemplateError(format_path(["objects", i, "shape", "mesh"]),
+                                     "missing required key (shape type 'mesh' needs a mesh name)"))
+    # Tree: known parents, no cycles.
+    parent_of = {}
+    for i, obj in enumerate(objects):
+        parent = obj.get("parent")
+        if parent is None:
+            continue
+        if parent == obj["name"]:
+            out.append(TemplateError(format_path(["objects", i, "parent"]), f"object {parent!r} is its own parent"))
+            continue
+        if parent not in first_index:
+            out.append(TemplateError(format_path(["objects", i, "parent"]),
+                                     f"unknown parent {parent!r} (objects: {', '.join(first_index)})"))
+            continue
+        parent_of.setdefault(obj["name"], (parent, i))
+    reported: set[str] = set()
+    for start in parent_of:
+        chain = [start]
+        current = start
+        while current in parent_of and current not in reported:
+            current = parent_of[current][0]
+            if current in chain:
+                cycle = chain[chain.index(current):] + [current]
+                members = set(cycle)
+                reported |= members
+                # Report at the first object of the cycle in file order.
+                i = min(parent_of[m][1] for m in members)
+                out.append(TemplateError(format_path(["objects", i, "parent"]),
+                                         f"cycle in object tree: {' -> '.join(cycle)}"))
+                break
+            chain.append(current)
+        reported.update(chain)
+    names = list(first_index)
+    for aname, action in d["actions"].items():
+        for j, wp in enumerate(action["waypoints"]):
+            base = ["actions", aname, "waypoints", j]
+            if wp["frame"] not in first_index:
+                out.append(TemplateError(format_path(base + ["frame"]),
+                                         f"unknown frame {wp['frame']!r} (objects: {', '.join(names)})"))
+            _pose_problems(wp["origin"], base + ["origin"], out)
+            if "tool_offset" in wp:
+                _pose_problems(wp["tool_offset"], base + ["tool_offset"], out)
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Building and dumping
+# --------------------------------------------------------------------------------------------
+
+def _pose(d: dict) -> Pose:
+    return Pose(tuple(d["xyz"]), quat=tuple(d["quat"]) if "quat" in d else None,
+                rpy=tuple(d["rpy"]) if "rpy" in d else None)
+
+
+def _tol(d: dict | None) -> ToleranceSpec | None:
+    if d is None:
+        return None
+    return ToleranceSpec(d.get("position"), d.get("orientation"), d.get("gripper"))
+
+
+def _defaults_tol(d: dict | None) -> ToleranceSpec | None:
+    return None if d is None else _tol(d.get("tolerance"))
+
+
+def _build(d: dict, source: str | None) -> AffordanceTemplate:
+    objects = tuple(
+        TemplateObject(name=o["name"], parent=o.get("parent"), origin=_pose(o["origin"]), shape=o.get("shape"))
+        for o in d["objects"])
+    actions = []
+    for aname, a in d["actions"].items():
+        wps = tuple(
+            Waypoint(frame=w["frame"], origin=_pose(w["origin"]), gripper=w["gripper"],
+                     tolerance=_tol(w.get("tolerance")),
+                     tool_offset=_pose(w["tool_offset"]) if "tool_offset" in w else None,
+                     label=w.get("label"))
+            for w in a["waypoints"])
+        actions.append(Action(name=aname, waypoints_spec=wps, description=a.get("description", ""),
+                              default_tolerance=_defaults_tol(a.get("defaults"))))
+    return AffordanceTemplate(
+        name=d["name"], env=d["env"], anchor=d["anchor"], objects=objects, actions=tuple(actions),
+        description=d.get("description", ""), default_tolerance=_defaults_tol(d.get("defaults")),
+        format_version=int(d["format_version"]), source=source)
+
+
+def _dump_pose(p: Pose) -> dict:
+    out: dict[str, Any] = {"xyz": list(p.xyz)}
+    if p.rpy is not None:
+        out["rpy"] = list(p.rpy)
+    else:
+        out["quat"] = list(p.quat)
+    return out
+
+
+def _dump_tol(t: ToleranceSpec) -> dict:
+    return {k: getattr(t, k) for k in ("position", "orientation", "gripper") if getattr(t, k) is not None}
+
+
+def dump(template: AffordanceTemplate) -> dict:
+    """The template as a JSON-serialisable dict; ``load(dump(t)) == t``.
+
+    Optional keys that hold their default (empty description, no parent, ...) are left out.
+    """
+    t = load(template)
+    out: dict[str, Any] = {"format_version": t.format_version, "name": t.name}
+    if t.description:
+        out["description"] = t.description
+    out["env"] = t.env
+    out["anchor"] = t.anchor
+    if t.default_tolerance is not None:
+        out["defaults"] = {"tolerance": _dump_tol(t.default_tolerance)}
+    objs = []
+    for o in t.objects:
+        od: dict[str, Any] = {"name": o.name}
+        if o.parent is not None:
+            od["parent"] = o.parent
+        od["origin"] = _dump_pose(o.origin)
+        if o.shape is not None:
+            od["shape"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in o.shape.items()}
+        objs.append(od)
+    out["objects"] = objs
+    actions: dict[str, Any] = {}
+    for a in t.actions:
+        ad: dict[str, Any] = {}
+        if a.description:
+            ad["description"] = a.description
+        if a.default_tolerance is not None:
+            ad["defaults"] = {"tolerance": _dump_tol(a.default_tolerance)}
+        wps = []
+        for w in a.waypoints_spec:
+            wd: dict[str, Any] = {}
+            if w.label is not None:
+                wd["label"] = w.label
+            wd["frame"] = w.frame
+            wd["origin"] = _dump_pose(w.origin)
+            if w.tool_offset is not None:
+                wd["tool_offset"] = _dump_pose(w.tool_offset)
+            wd["gripper"] = w.gripper
+            if w.tolerance is not None:
+                wd["tolerance"] = _dump_tol(w.tolerance)
+            wps.append(wd)
+        ad["waypoints"] = wps
+        actions[a.name] = ad
+    out["actions"] = actions
+    return out
+
+
+def dumps(template: AffordanceTemplate, indent: int | None = 2) -> str:
+    """:func:`dump` as JSON text (arrays of numbers kept on one line)."""
+    if indent is None:
+        return json.dumps(dump(template)) + "\n"
+    return format_json(dump(template), indent) + "\n"
+
+
+def format_json(value: Any, indent: int = 2, _level: int = 0) -> str:
+    """Indented JSON with flat arrays of scalars on one line (``"xyz": [0.1, 0.0, 0.2]``)."""
+    pad = " " * (indent * (_level + 1))
+    end = " " * (indent * _level)
+    if isinstance(value, dict):
+        if not value:
+            return "{}"
+        items = [f"{pad}{json.dumps(k)}: {format_json(v, indent, _level + 1)}" for k, v in value.items()]
+        return "{\n" + ",\n".join(items) + "\n" + end + "}"
+    if isinstance(value, (list, tuple)):
+        if all(not isinstance(v, (dict, list, tuple)) for v in value):
+            return "[" + ", ".join(json.dumps(v) for v in value) + "]"
+        items = [pad + format_json(v, indent, _level + 1) for v in value]
+        return "[\n" + ",\n".join(items) + "\n" + end + "]"
+    return json.dumps(value)
