@@ -10,8 +10,13 @@ import logging as _logging
 
 __version__ = "0.1.0"
 
-# robosuite logs set-up advice (private macro file, optional robot models) at import: not ours to show.
-_logging.getLogger("robosuite_logs").setLevel(_logging.ERROR)
+# robosuite logs set-up advice at import (private macro file, optional robot models, mink IK) that
+# does not apply to at_suite: keep it out of our users' consoles.
+_logging.disable(_logging.WARNING)
+try:
+    import robosuite as _robosuite  # noqa: F401
+finally:
+    _logging.disable(_logging.NOTSET)
 
 from .errors import ATSuiteError  # noqa: E402
 from .envs import ENVS, gym_id, register_gymnasium  # noqa: E402

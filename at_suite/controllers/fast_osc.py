@@ -557,12 +557,12 @@ class FastArmControl:
 
     # ------------------------------------------------------------------------------------------------------------
     def _grip_scale(self, a):
-        a = np.clip(a, self._g_in_min, self._g_in_max)
+        a = np.minimum(np.maximum(a, self._g_in_min), self._g_in_max)
         return (a - self._g_in_t) * self._g_scale + self._g_out_t
 
     def _grip_output(self, desired):
         vels = self._g_bias + self._g_weight * desired if self._g_scaling else np.array(desired)
-        return np.clip(vels, self._g_lo, self._g_hi).astype(np.float64)
+        return np.minimum(np.maximum(vels, self._g_lo), self._g_hi).astype(np.float64)
 
     def _origin(self):
         return (
@@ -597,7 +597,8 @@ class FastArmControl:
             ref_pos = np.array(self._site_xpos[self._sid])
             ref_ori = np.array(self._site_xmat[self._sid].reshape(3, 3))
 
-        delta = np.clip(action[self._arm_slice], self._in_min, self._in_max)
+        # np.minimum(np.maximum(.)) == np.clip(.) elementwise (incl. NaN propagation), ~4x cheaper
+        delta = np.minimum(np.maximum(action[self._arm_slice], self._in_min), self._in_max)
         scaled = (delta - self._in_t) * self._scale + self._out_t
         dpos = scaled[0:3]
         dori = scaled[3:6]

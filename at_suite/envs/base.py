@@ -344,7 +344,8 @@ class WaypointEnv(ManipulationEnv):
         pos, rot = self.eef_pose()
         index_before = self.sequencer.index
         self.sequencer.update(pos, geo.mat_to_quat(rot), self.gripper_opening(), self._joint_state())
-        self._success = bool(self._check_success())
+        # success latches: once the task is done in an episode it stays done
+        self._success = self._success or bool(self._check_success())
         self.terminated = self._success and self.terminate_on_success
         self.done = bool(horizon_done or self.terminated)
         new_events = self.sequencer.events[self._events_seen:]

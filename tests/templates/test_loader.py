@@ -6,7 +6,6 @@ import copy
 import json
 import math
 import random
-from pathlib import Path
 
 import jsonschema
 import numpy as np
