@@ -12,7 +12,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-__all__ = ["main", "build_parser", "COMMANDS", "cmd_validate", "cmd_show"]
+__all__ = ["main", "build_parser", "COMMANDS", "cmd_validate", "cmd_show", "cmd_run", "cmd_evaluate"]
 
 EXIT_OK = 0
 EXIT_INVALID = 2
@@ -149,10 +149,164 @@ def cmd_show(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# ------------------------------------------------------------------------------------------ run / evaluate
+
+class _UsageError(Exception):
+    """A bad command-line argument: printed as one line, exit status 2."""
+
+
+def _add_execution_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--episodes", type=int, default=20, help="number of episodes (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed + i")
+    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    p.add_argument("--video", metavar="FILE", help="write an MP4 of the first episode(s), rendered offscreen")
+    p.add_argument("--video-episodes", type=int, default=1, metavar="N", help="episodes recorded with --video")
+    p.add_argument("--horizon", type=int, help="episode length in steps (default: the env's)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no per-episode lines")
+
+
+def _register_run(sub) -> None:
+    p = sub.add_parser("run", help="execute a template action with a policy",
+                       description="Execute one action of an affordance template for N randomised episodes and "
+                                   "print per-waypoint progress and a summary.")
+    p.add_argument("template", metavar="TEMPLATE", help="template .json file or builtin name")
+    p.add_argument("--action", help="action name (default: the template's first action)")
+    p.add_argument("--policy", default="agent",
+                   help="'agent' (the shipped agent, default), 'servo' (scripted baseline) or a model path")
+    _add_execution_args(p)
+    p.set_defaults(func=cmd_run)
+
+
+def _register_evaluate(sub) -> None:
+    p = sub.add_parser("evaluate", help="evaluate a trained model on an environment",
+                       description="Evaluate a saved model (the seed paper's protocol plus success rate, final "
+                                   "errors, waypoints reached, steps, wall time).")
+    p.add_argument("--model", required=True, help="model .zip (or a run directory), 'agent' or 'servo'")
+    p.add_argument("--env", required=True, help="registered environment name")
+    p.add_argument("--template", help="template .json file or builtin name (default: the env's)")
+    p.add_argument("--action", help="action name (default: the template's first action)")
+    _add_execution_args(p)
+    p.set_defaults(func=cmd_evaluate)
+
+
+def _execute(env_name: str, template, action: str | None, policy_spec: str, args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from at_suite.agents.evaluation import evaluate, write_json_atomic
+    from at_suite.agents.policies import PolicyLoadError, load_policy, read_meta, SHIPPED_AGENT
+    from at_suite.envs import ENVS
+    from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+    if args.episodes < 1:
+        raise _UsageError(f"--episodes: must be >= 1, got {args.episodes}")
+    if env_name not in ENVS:
+        raise _UsageError(f"env: unknown environment {env_name!r}; registered: {', '.join(ENVS)}")
+    kwargs = {}
+    if template is not None:
+        kwargs.update(template=template, action=action)
+    if args.horizon is not None:
+        kwargs["horizon"] = args.horizon
+    if policy_spec not in ("servo",):
+        model_path = SHIPPED_AGENT if policy_spec in (None, "agent") else Path(policy_spec)
+        meta = read_meta(model_path) if model_path.is_file() else {}
+        kwargs.update(meta.get("observation_kwargs", {}))
+    env = make_gymnasium_env(env_name, render_mode="rgb_array" if args.video else None, **kwargs)
+    try:
+        policy, policy_name = load_policy(policy_spec, env.observation_spec)
+        inner = env.unwrapped_robosuite
+        labels = [w.label or f"#{w.index}" for w in inner.targets] if inner.template is not None else None
+        tname = inner.template.name if inner.template is not None else None
+        aname = inner.action_name if inner.template is not None else None
+        from tqdm.auto import tqdm
+
+        def report(i: int, ep) -> None:
+            if args.quiet:
+                return
+            status = "success" if ep.success else "FAIL"
+            tqdm.write(f"episode {i + 1}/{args.episodes} (seed {ep.seed}): {status}, return {ep.episode_return:.1f}, "
+                       f"{ep.waypoints_reached}/{ep.n_waypoints} waypoints, {ep.steps} steps")
+            for k, step in enumerate(ep.reached_at):
+                label = labels[k] if labels and k < len(labels) else f"#{k}"
+                tqdm.write(f"    waypoint {k} {label!r} reached at step {step}")
+
+        result = evaluate(env, policy, episodes=args.episodes, seed=args.seed, env_name=env_name,
+                          policy_name=policy_name, template=tname, action=aname, progress=not args.quiet,
+                          video=args.video, video_episodes=args.video_episodes, on_episode=report)
+    finally:
+        env.close()
+    d = result.to_dict()
+    print(f"{env_name} {tname or ''}:{aname or ''} policy={policy_name}: success {d['success_rate']:.0%} "
+          f"({sum(e.success for e in result.episodes)}/{d['episodes']}), return {d['return_mean']:.1f} "
+          f"+- {d['return_std']:.1f}, waypoints {d['waypoints_reached_mean']:.1f}, "
+          f"final position error {1000 * d['final_position_error_median']:.1f} mm, "
+          f"orientation {np.degrees(d['final_orientation_error_median']):.1f} deg")
+    if args.json:
+        write_json_atomic(args.json, d)
+        print(f"wrote {args.json}")
+    if args.video:
+        print(f"wrote {args.video}")
+    return EXIT_OK
+
+
+def _guarded(fn):
+    """Turn expected errors (bad arguments, templates, policies, env arguments) into one line and exit 2."""
+    def wrapper(args: argparse.Namespace) -> int:
+        from at_suite.errors import ATSuiteError
+
+        try:
+            return fn(args)
+        except (_UsageError, ATSuiteError) as e:
+            lines = _problem_lines(e)
+            print(f"at-suite {args.command}: {lines[0]}", file=sys.stderr)
+            for line in lines[1:]:
+                print(f"    {line}", file=sys.stderr)
+            return EXIT_INVALID
+    wrapper.__name__ = fn.__name__
+    wrapper.__doc__ = fn.__doc__
+    return wrapper
+
+
+@_guarded
+def cmd_run(args: argparse.Namespace) -> int:
+    """``at-suite run TEMPLATE``: the env comes from the template."""
+    from at_suite.templates import load
+
+    template = load(args.template)
+    if args.action is not None:
+        template.action(args.action)
+    return _execute(template.env, template, args.action, args.policy, args)
+
+
+@_guarded
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """``at-suite evaluate --model M --env E``."""
+    from at_suite.envs import ENVS
+    from at_suite.templates import load
+
+    if args.env not in ENVS:
+        raise _UsageError(f"--env: unknown environment {args.env!r}; registered: {', '.join(ENVS)}")
+    template = None
+    if args.template is not None:
+        template = load(args.template)
+        if template.env != args.env:
+            raise _UsageError(f"--template: '{template.name}' is written for env '{template.env}', not '{args.env}'")
+        if args.action is not None:
+            template.action(args.action)
+    elif args.action is not None:
+        default = ENVS[args.env].DEFAULT_TEMPLATE
+        if default is None:
+            raise _UsageError(f"--action: {args.env} takes no template")
+        template = load(default)
+        template.action(args.action)
+    return _execute(args.env, template, args.action, args.model, args)
+
+
 # ------------------------------------------------------------------------------------------ main
 
 #: Subcommand registration functions, in help order.
-COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_register_validate, _register_show]
+COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
+    _register_validate, _register_show, _register_run, _register_evaluate,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -79,8 +79,6 @@ def breakdown(env, actions):
     for a in actions:
         env.step(a)
     total = time.perf_counter() - t
-    for k in ("mj_step1", "mj_step2", "_pre_action (control)", "_update_observables (x substeps)"):
-        pass
     # restore
     for o, a in ((sim, "step1"), (sim, "step2")):
         o.__dict__.pop(a, None)

@@ -210,7 +210,6 @@ def _inv_like_pinv(A):
 @njit(cache=True)
 def _osc_kernel(
     live,
-    forward_each,  # unused inside (mj_forward is done in Python); kept for signature stability
     Mfull,
     dof,
     qpos_idx,
@@ -660,7 +659,6 @@ class FastArmControl:
             mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self._sid)
         _osc_kernel(
             live,
-            self._forward_each,
             self._Mfull,
             self._dof,
             self._qpos_idx,

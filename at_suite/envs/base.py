@@ -64,6 +64,25 @@ class ObservationSpec:
     def to_list(self) -> list[list[Any]]:
         return [[name, n] for name, n in self.components]
 
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Low and high bounds of the flat observation (see :data:`OBS_BOUNDS`)."""
+        low = np.concatenate([np.full(n, OBS_BOUNDS[_bound_key(name)][0]) for name, n in self.components])
+        high = np.concatenate([np.full(n, OBS_BOUNDS[_bound_key(name)][1]) for name, n in self.components])
+        return low, high
+
+
+def _bound_key(name: str) -> str:
+    return "target_rot" if name.startswith("target_") and name not in ("target_pos", "target_gripper") else name
+
+
+OBS_BOUNDS: dict[str, tuple[float, float]] = {
+    "joint_pos": (-2 * np.pi, 2 * np.pi), "joint_vel": (-50.0, 50.0), "eef_pos": (-5.0, 5.0),
+    "eef_rot6d": (-1.0, 1.0), "gripper_qpos": (-2.0, 2.0), "target_pos": (-5.0, 5.0), "target_rot": (-1.0, 1.0),
+    "target_gripper": (-1.0, 1.0), "pos_error": (-50.0, 50.0), "rot_error": (-np.pi, np.pi),
+    "gripper_error": (-2.0, 2.0), "progress": (0.0, 1.0),
+}
+"""Bounds of each observation component; the gymnasium adapter clips into them."""
+
 
 # Observation scaling: errors are small in SI units, so they are given in decimetres / per-unit
 # so that a policy network sees values of order one near the goal.
@@ -140,7 +159,7 @@ class WaypointEnv(ManipulationEnv):
         self._events_seen = 0
         if controller_configs is None:
             robot_name = robots if isinstance(robots, str) else robots[0]
-            controller_configs = load_composite_controller_config(controller="BASIC", robot=robot_name)
+            controller_configs = load_composite_controller_config(controller=None, robot=robot_name)
         super().__init__(
             robots=robots,
             controller_configs=controller_configs,

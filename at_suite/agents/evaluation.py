@@ -1,0 +1,160 @@
+"""Run a policy for N seeded episodes and summarise: the JSON shared by ``at-suite run`` and ``evaluate``."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from ..envs.gymnasium_env import GymnasiumEnv
+
+__all__ = ["Policy", "EpisodeResult", "EvaluationResult", "run_episode", "evaluate", "write_json_atomic"]
+
+
+class Policy(Protocol):
+    """Anything with stable-baselines3's ``predict``."""
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
+
+
+@dataclass
+class EpisodeResult:
+    """One episode's outcome; errors are to the final waypoint target at the last step."""
+
+    seed: int
+    success: bool
+    steps: int
+    waypoints_reached: int
+    n_waypoints: int
+    final_position_error: float
+    final_orientation_error: float
+    final_gripper_error: float
+    wall_time: float
+    reached_at: list[int] = field(default_factory=list)
+    task_state: dict[str, float] = field(default_factory=dict)
+    # "return" is a keyword: stored as episode_return, written as "return"
+    episode_return: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["return"] = d.pop("episode_return")
+        return d
+
+
+@dataclass
+class EvaluationResult:
+    """Summary over episodes, in the documented JSON shape."""
+
+    env: str
+    template: str | None
+    action: str | None
+    policy: str
+    episodes: list[EpisodeResult]
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean([e.success for e in self.episodes])) if self.episodes else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        returns = np.array([e.episode_return for e in self.episodes], dtype=float)
+        per = [e.to_dict() for e in self.episodes]
+        return {
+            "env": self.env, "template": self.template, "action": self.action, "policy": self.policy,
+            "episodes": len(self.episodes), "success_rate": self.success_rate,
+            "return_mean": float(returns.mean()) if len(returns) else 0.0,
+            "return_std": float(returns.std()) if len(returns) else 0.0,
+            "steps_mean": float(np.mean([e.steps for e in self.episodes])) if per else 0.0,
+            "waypoints_reached_mean": float(np.mean([e.waypoints_reached for e in self.episodes])) if per else 0.0,
+            "final_position_error_median": _median(e.final_position_error for e in self.episodes),
+            "final_orientation_error_median": _median(e.final_orientation_error for e in self.episodes),
+            "wall_time": float(sum(e.wall_time for e in self.episodes)),
+            "per_episode": per,
+        }
+
+
+def _median(values) -> float:
+    v = list(values)
+    return float(np.median(v)) if v else 0.0
+
+
+def run_episode(env: GymnasiumEnv, policy: Policy, seed: int, deterministic: bool = True,
+                on_frame: Callable[[np.ndarray], None] | None = None, frame_every: int = 2) -> EpisodeResult:
+    """One episode from ``reset(seed=seed)`` until terminated or truncated."""
+    t0 = time.perf_counter()
+    obs, info = env.reset(seed=seed)
+    total, steps, reached_at = 0.0, 0, []
+    if on_frame is not None:
+        on_frame(env.render())
+    while True:
+        action, _ = policy.predict(obs, deterministic=deterministic)
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += reward
+        steps += 1
+        reached_at += [steps] * sum(1 for kind, *_ in info["events"] if kind in ("reached", "loop"))
+        if on_frame is not None and steps % frame_every == 0:
+            on_frame(env.render())
+        if terminated or truncated:
+            break
+    return EpisodeResult(
+        seed=seed, success=bool(info["is_success"]), steps=steps, episode_return=float(total),
+        waypoints_reached=int(info["waypoints_reached"]), n_waypoints=int(info["n_waypoints"]),
+        final_position_error=float(info["position_error"]), final_orientation_error=float(info["orientation_error"]),
+        final_gripper_error=float(info["gripper_error"]), wall_time=time.perf_counter() - t0, reached_at=reached_at,
+        task_state={k: float(v) for k, v in env.env.task_state().items()},
+    )
+
+
+def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, env_name: str, policy_name: str,
+             template: str | None = None, action: str | None = None, progress: bool = True,
+             video: str | Path | None = None, video_episodes: int = 1,
+             on_episode: Callable[[int, EpisodeResult], None] | None = None) -> EvaluationResult:
+    """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; optionally record the first ones to MP4."""
+    from tqdm.auto import tqdm
+
+    if episodes < 1:
+        raise ValueError(f"episodes: must be >= 1, got {episodes}")
+    writer = None
+    if video is not None:
+        if env.render_mode != "rgb_array":
+            raise ValueError("video: the environment must be made with render_mode='rgb_array'")
+        import imageio.v2 as imageio
+
+        Path(video).parent.mkdir(parents=True, exist_ok=True)
+        writer = imageio.get_writer(str(video), fps=max(1, env.metadata["render_fps"] // 2), macro_block_size=1)
+    results = []
+    try:
+        bar = tqdm(range(episodes), desc=f"{env_name}:{action or ''}", unit="ep", disable=not progress, leave=False)
+        for i in bar:
+            record = writer is not None and i < video_episodes
+            ep = run_episode(env, policy, seed + i, on_frame=writer.append_data if record else None)
+            results.append(ep)
+            bar.set_postfix(success=f"{np.mean([r.success for r in results]):.0%}")
+            if on_episode is not None:
+                on_episode(i, ep)
+    finally:
+        if writer is not None:
+            writer.close()
+    return EvaluationResult(env=env_name, template=template, action=action, policy=policy_name, episodes=results)
+
+
+def write_json_atomic(path: str | Path, data: Any) -> None:
+    """Write JSON to ``path`` through a temporary file and a rename: never a half-written file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=2)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
