@@ -76,7 +76,29 @@ def quat_to_mat(q_wxyz: ArrayLike) -> np.ndarray:
 
 def mat_to_quat(R: ArrayLike) -> np.ndarray:
     """(w, x, y, z) quaternion of a rotation matrix, with w >= 0."""
-    return _canonical_wxyz(xyzw_to_wxyz(Rotation.from_matrix(np.asarray(R, dtype=float)).as_quat()))
+    R = np.asarray(R, dtype=float)
+    if R.shape == (3, 3):
+        return _mat_to_quat_single(R)
+    return _canonical_wxyz(xyzw_to_wxyz(Rotation.from_matrix(R).as_quat()))
+
+
+def _mat_to_quat_single(R: np.ndarray) -> np.ndarray:
+    # Shepperd's method on one matrix: a tenth of scipy's per-call overhead, used every env step
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    if t > 0:
+        s = 2.0 * np.sqrt(1.0 + t)
+        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = np.array([(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s])
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q = np.array([(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s])
+    else:
+        s = 2.0 * np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q = np.array([(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s])
+    q /= np.linalg.norm(q)
+    return -q if q[0] < 0 else q
 
 
 def rpy_to_quat(rpy: ArrayLike) -> np.ndarray:
@@ -159,7 +181,14 @@ def angle_between(R_a: ArrayLike, R_b: ArrayLike) -> np.ndarray | float:
 
 def axis_angle(R: ArrayLike) -> np.ndarray:
     """Axis-angle (rotation vector, angle in [0, pi] times unit axis) of a rotation matrix."""
-    return Rotation.from_matrix(np.asarray(R, dtype=float)).as_rotvec()
+    R = np.asarray(R, dtype=float)
+    if R.shape == (3, 3):
+        q = _mat_to_quat_single(R)
+        sin_half = np.linalg.norm(q[1:])
+        if sin_half < 1e-12:
+            return np.zeros(3)
+        return q[1:] * (2.0 * np.arctan2(sin_half, q[0]) / sin_half)
+    return Rotation.from_matrix(R).as_rotvec()
 
 
 def axis_angle_to_mat(rotvec: ArrayLike) -> np.ndarray:
