@@ -447,11 +447,11 @@ def test_single_matrix_fast_paths_agree_with_scipy_including_half_turns():
 
     mats = list(Rotation.random(500, random_state=3).as_matrix())
     mats += [np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0]), np.diag([-1.0, -1.0, 1.0]), np.eye(3),
-             geo.axis_angle_to_mat([np.pi - 1e-9, 0.0, 0.0]), geo.axis_angle_to_mat([0.0, 1e-13, 0.0])]
+             g.axis_angle_to_mat([np.pi - 1e-9, 0.0, 0.0]), g.axis_angle_to_mat([0.0, 1e-13, 0.0])]
     for R in mats:
-        q = geo.mat_to_quat(R)
+        q = g.mat_to_quat(R)
         assert q[0] >= 0 and np.isclose(np.linalg.norm(q), 1.0)
-        np.testing.assert_allclose(geo.quat_to_mat(q), R, atol=1e-9)
-        np.testing.assert_allclose(geo.axis_angle_to_mat(geo.axis_angle(R)), R, atol=1e-8)
+        np.testing.assert_allclose(g.quat_to_mat(q), R, atol=1e-9)
+        np.testing.assert_allclose(g.axis_angle_to_mat(g.axis_angle(R)), R, atol=1e-8)
     batch = np.stack(mats[:10])
-    np.testing.assert_allclose(geo.mat_to_quat(batch), np.stack([geo.mat_to_quat(R) for R in mats[:10]]), atol=1e-12)
+    np.testing.assert_allclose(g.mat_to_quat(batch), np.stack([g.mat_to_quat(R) for R in mats[:10]]), atol=1e-12)
