@@ -301,11 +301,90 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return _execute(args.env, template, args.action, args.model, args)
 
 
+# ------------------------------------------------------------------------------------------ train / plot
+
+def _register_train(sub) -> None:
+    p = sub.add_parser("train", help="train a waypoint agent (stable-baselines3) from a config file",
+                       description="Train an agent from a YAML/JSON config (see configs/). Writes models, "
+                                   "checkpoints, evaluations, Monitor CSVs, TensorBoard logs and run.json to the "
+                                   "run directory. Ctrl-C saves a usable final_model.zip and exits 130.")
+    p.add_argument("--config", metavar="FILE", help="training config (YAML/JSON); optional with --resume")
+    p.add_argument("--steps", type=int, metavar="N", help="total training steps (overrides total_steps)")
+    p.add_argument("--seed", type=int, metavar="S", help="seed (overrides the config's)")
+    p.add_argument("--out", metavar="DIR", help="run directory (default runs/<config-stem>-<timestamp>; "
+                                                  "with --resume, the resumed run's directory)")
+    p.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its latest model and replay buffer")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
+
+
+@_guarded
+def cmd_train(args: argparse.Namespace) -> int:
+    """``at-suite train --config FILE``."""
+    import json
+    import time
+
+    from at_suite.agents.config import load_config
+    from at_suite.agents.training import train
+
+    if args.steps is not None and args.steps < 1:
+        raise _UsageError(f"--steps: must be >= 1, got {args.steps}")
+    if args.config is None:
+        if args.resume is None:
+            raise _UsageError("--config: required (unless --resume DIR is given)")
+        cfg_file = Path(args.resume) / "config.json"
+        if not cfg_file.is_file():
+            raise _UsageError(f"--resume: {args.resume} has no config.json; pass --config")
+        config = load_config(cfg_file)
+    else:
+        config = load_config(args.config)
+    if args.out is not None:
+        out = Path(args.out)
+    elif args.resume is not None:
+        out = Path(args.resume)
+    else:
+        stem = Path(args.config).stem
+        out = Path("runs") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+    print(f"training {config.algorithm} on {config.env} -> {out}", flush=True)
+    train(config, out, steps=args.steps, seed=args.seed, resume=args.resume, progress=not args.quiet)
+    run = json.loads((out / "run.json").read_text())
+    ev = run.get("final_evaluation") or run.get("last_evaluation")
+    line = f"{run['steps_done']} steps in {run['wall_time']:.0f} s"
+    if ev:
+        line += (f"; evaluation: success {ev['success_rate']:.0%}, return {ev['return_mean']:.1f}, "
+                 f"final position error {1000 * ev['final_position_error_median']:.1f} mm")
+    print(line)
+    if run.get("interrupted"):
+        print(f"interrupted: saved {out / 'final_model.zip'}; continue with at-suite train --resume {out}")
+        return 130
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+def _register_plot(sub) -> None:
+    p = sub.add_parser("plot", help="plot a training run's learning curves",
+                       description="Write learning-curve PNGs of a run directory (training episode return from "
+                                   "the Monitor CSVs; evaluation success rate and return) to RUN_DIR/plots/.")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="run directory written by at-suite train")
+    p.set_defaults(func=cmd_plot)
+
+
+@_guarded
+def cmd_plot(args: argparse.Namespace) -> int:
+    """``at-suite plot RUN_DIR``."""
+    from at_suite.agents.plotting import plot_run
+
+    for path in plot_run(args.run_dir):
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
 # ------------------------------------------------------------------------------------------ main
 
 #: Subcommand registration functions, in help order.
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _register_validate, _register_show, _register_run, _register_evaluate,
+    _register_train, _register_plot,
 ]
 
 

@@ -1,0 +1,268 @@
+"""Training configuration: a frozen :class:`TrainConfig` parsed from YAML/JSON with strict key checking.
+
+Every unknown key, unknown algorithm or badly typed value raises :class:`ConfigError` naming the key
+path (``eval.episodes``, ``hyperparameters.policy_kwargs``, ...). Hyperparameters are merged over the
+per-algorithm defaults (:data:`DEFAULT_HYPERPARAMETERS`, the robosuite benchmark's SAC settings for
+SAC) and checked against the stable-baselines3 constructor.
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+import json
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from ..errors import ATSuiteError
+from ..rewards import RewardConfig
+
+__all__ = ["ConfigError", "EvalConfig", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS", "OFF_POLICY"]
+
+ALGORITHMS = ("SAC", "TD3", "PPO", "TRPO")
+OFF_POLICY = ("SAC", "TD3")
+
+_OFF_POLICY_COMMON: dict[str, Any] = {
+    "gamma": 0.99, "learning_rate": 1e-3, "buffer_size": 300_000, "learning_starts": 3300, "train_freq": 2,
+    "gradient_steps": 1, "batch_size": 128, "tau": 0.005, "policy_kwargs": {"net_arch": [256, 256]},
+}
+
+DEFAULT_HYPERPARAMETERS: dict[str, dict[str, Any]] = {
+    # robosuite benchmark SAC (buffer 300k instead of 1M to save RAM); train_freq counts vector-env
+    # steps, so with n_envs > 1 the default becomes 1 (one gradient step per 2 transitions either way)
+    "SAC": {**_OFF_POLICY_COMMON, "target_update_interval": 5, "ent_coef": "auto"},
+    "TD3": {**_OFF_POLICY_COMMON},
+    "PPO": {"gamma": 0.99, "learning_rate": 3e-4, "n_steps": 1024, "batch_size": 128, "n_epochs": 10,
+            "policy_kwargs": {"net_arch": [256, 256]}},
+    "TRPO": {"gamma": 0.99, "learning_rate": 1e-3, "n_steps": 2048, "batch_size": 128,
+             "policy_kwargs": {"net_arch": [256, 256]}},
+}
+"""Per-algorithm defaults; a config's ``hyperparameters`` are merged over these."""
+
+# set by the trainer itself, not by a config
+_RESERVED_HYPERPARAMETERS = ("policy", "env", "seed", "tensorboard_log", "verbose", "device", "_init_setup_model")
+
+
+class ConfigError(ATSuiteError, ValueError):
+    """A training configuration is invalid (the message names the key path)."""
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Periodic evaluation on held-out seeds ``seed, seed + 1, ...`` (training episodes use other seeds)."""
+
+    every_steps: int = 20_000
+    episodes: int = 20
+    seed: int = 10_000
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything that defines a training run (see ``configs/*.yaml``)."""
+
+    env: str = "WaypointReach"
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    algorithm: str = "SAC"
+    hyperparameters: dict[str, Any] = field(default_factory=dict)
+    total_steps: int = 300_000
+    seed: int = 0
+    n_envs: int = 2
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    checkpoint_every_steps: int = 50_000
+    her: bool = False
+
+    @property
+    def off_policy(self) -> bool:
+        return self.algorithm in OFF_POLICY
+
+    def env_construction_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`~at_suite.envs.gymnasium_env.make_gymnasium_env` (reward included)."""
+        return {**copy.deepcopy(self.env_kwargs), "reward_config": self.reward.to_dict()}
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["reward"] = self.reward.to_dict()
+        return d
+
+    def replace(self, **changes: Any) -> "TrainConfig":
+        """A copy with some fields changed, re-validated."""
+        d = self.to_dict()
+        d.update(changes)
+        d["hyperparameters"] = self.hyperparameters if "hyperparameters" not in changes else changes["hyperparameters"]
+        return load_config(d)
+
+
+def _read(path: Path) -> Any:
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such config file")
+    text = path.read_text()
+    if path.suffix.lower() == ".json":
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError as e:
+            raise ConfigError(f"{path}: invalid JSON ({e.msg}, line {e.lineno} column {e.colno})") from None
+    import yaml
+
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{path}: invalid YAML ({str(e).splitlines()[0]})") from None
+
+
+def _int(value: Any, key: str, minimum: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        else:
+            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise ConfigError(f"{key}: must be >= {minimum}, got {value}")
+    return value
+
+
+def _mapping(value: Any, key: str) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{key}: expected a mapping, got {type(value).__name__}")
+    for k in value:
+        if not isinstance(k, str):
+            raise ConfigError(f"{key}.{k}: keys must be strings")
+    return dict(value)
+
+
+def _check_keys(data: Mapping, known, prefix: str) -> None:
+    for k in data:
+        if k not in known:
+            raise ConfigError(f"{prefix}{k}: unknown key (known: {', '.join(sorted(known))})")
+
+
+def _init_params(cls: type) -> tuple[set[str], bool]:
+    """Names accepted by ``cls(...)`` following ``**kwargs`` up the MRO; and whether anything goes."""
+    names: set[str] = set()
+    for klass in cls.__mro__:
+        if "__init__" not in vars(klass) or klass is object:
+            continue
+        params = inspect.signature(vars(klass)["__init__"]).parameters
+        names.update(n for n, p in params.items() if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL) and n != "self")
+        if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+            return names, False
+    return names, True
+
+
+def _algorithm_class(name: str):
+    from .policies import PolicyLoadError, algorithm_class
+
+    try:
+        return algorithm_class(name)
+    except PolicyLoadError as e:
+        raise ConfigError(str(e)) from None
+
+
+def _check_env_kwargs(env: str, kwargs: dict[str, Any]) -> None:
+    from ..envs import ENVS
+
+    for k in ("reward_config",):
+        if k in kwargs:
+            raise ConfigError(f"env_kwargs.{k}: set the reward with the top-level 'reward' mapping")
+    for k in ("template", "action", "has_renderer", "has_offscreen_renderer", "use_camera_obs"):
+        if k in kwargs:
+            raise ConfigError(f"env_kwargs.{k}: not allowed in a training config")
+    names, anything = _init_params(ENVS[env])
+    if not anything:
+        for k in kwargs:
+            if k not in names:
+                raise ConfigError(f"env_kwargs.{k}: unknown argument of {env}")
+    if kwargs.get("orientation_repr", "rot6d") not in ("rot6d", "quat"):
+        raise ConfigError(f"env_kwargs.orientation_repr: expected 'rot6d' or 'quat', got {kwargs['orientation_repr']!r}")
+
+
+def _resolve_hyperparameters(algorithm: str, given: dict[str, Any], n_envs: int) -> dict[str, Any]:
+    hp = copy.deepcopy(DEFAULT_HYPERPARAMETERS[algorithm])
+    if algorithm in OFF_POLICY and "train_freq" not in given and n_envs > 1:
+        hp["train_freq"] = max(1, hp["train_freq"] // n_envs)
+    for k, v in given.items():
+        if k in _RESERVED_HYPERPARAMETERS:
+            raise ConfigError(f"hyperparameters.{k}: set by at-suite, not by the config")
+        if k == "policy_kwargs":
+            v = _mapping(v, "hyperparameters.policy_kwargs")
+            hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), **copy.deepcopy(v)}
+        else:
+            hp[k] = copy.deepcopy(v)
+    cls = _algorithm_class(algorithm)
+    names, _ = _init_params(cls)
+    for k in hp:
+        if k not in names:
+            raise ConfigError(f"hyperparameters.{k}: unknown hyperparameter of {cls.__name__}")
+    net = hp.get("policy_kwargs", {}).get("net_arch")
+    if net is not None and not (isinstance(net, (list, dict))):
+        raise ConfigError(f"hyperparameters.policy_kwargs.net_arch: expected a list of layer sizes, got {net!r}")
+    return hp
+
+
+def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainConfig:
+    """Parse and validate a config from a YAML/JSON file or a mapping."""
+    if isinstance(source, TrainConfig):
+        return source
+    if isinstance(source, (str, Path)):
+        data = _read(Path(source))
+    else:
+        data = source
+    data = _mapping(data, "config") if data is not None else {}
+    known = {f.name for f in fields(TrainConfig)}
+    _check_keys(data, known, "")
+
+    from ..envs import ENVS
+
+    env = data.get("env", "WaypointReach")
+    if env not in ENVS:
+        raise ConfigError(f"env: unknown environment {env!r}; registered: {', '.join(ENVS)}")
+    env_kwargs = _mapping(data.get("env_kwargs"), "env_kwargs")
+    _check_env_kwargs(env, env_kwargs)
+
+    reward_src = data.get("reward")
+    if isinstance(reward_src, RewardConfig):
+        reward = reward_src
+    else:
+        try:
+            reward = RewardConfig.from_dict(_mapping(reward_src, "reward"))
+        except (TypeError, ValueError) as e:
+            if isinstance(e, ConfigError):
+                raise
+            raise ConfigError(str(e)) from None
+
+    algorithm = data.get("algorithm", "SAC")
+    if not isinstance(algorithm, str) or algorithm.upper() not in ALGORITHMS:
+        raise ConfigError(f"algorithm: unknown {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
+    algorithm = algorithm.upper()
+
+    n_envs = _int(data.get("n_envs", 2), "n_envs", 1)
+    hyper = _resolve_hyperparameters(algorithm, _mapping(data.get("hyperparameters"), "hyperparameters"), n_envs)
+
+    ev_src = data.get("eval")
+    if isinstance(ev_src, EvalConfig):
+        ev = ev_src
+    else:
+        ev_data = _mapping(ev_src, "eval")
+        _check_keys(ev_data, {f.name for f in fields(EvalConfig)}, "eval.")
+        ev = EvalConfig(every_steps=_int(ev_data.get("every_steps", EvalConfig.every_steps), "eval.every_steps", 0),
+                        episodes=_int(ev_data.get("episodes", EvalConfig.episodes), "eval.episodes", 1),
+                        seed=_int(ev_data.get("seed", EvalConfig.seed), "eval.seed", 0))
+
+    her = data.get("her", False)
+    if not isinstance(her, bool):
+        raise ConfigError(f"her: expected true or false, got {her!r}")
+    if her:
+        raise ConfigError("her: hindsight experience replay is not supported (the observation is flat, "
+                          "not a goal dict); set her: false")
+
+    return TrainConfig(
+        env=env, env_kwargs=env_kwargs, reward=reward, algorithm=algorithm, hyperparameters=hyper,
+        total_steps=_int(data.get("total_steps", 300_000), "total_steps", 1),
+        seed=_int(data.get("seed", 0), "seed", 0), n_envs=n_envs, eval=ev,
+        checkpoint_every_steps=_int(data.get("checkpoint_every_steps", 50_000), "checkpoint_every_steps", 0),
+        her=her,
+    )
