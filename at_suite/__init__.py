@@ -17,6 +17,8 @@ try:
     import robosuite as _robosuite  # noqa: F401
 finally:
     _logging.disable(_logging.NOTSET)
+# robosuite also logs every controller-config load at INFO; keep its warnings and errors
+_logging.getLogger("robosuite_logs").setLevel(_logging.WARNING)
 
 from .errors import ATSuiteError  # noqa: E402
 from .envs import ENVS, gym_id, register_gymnasium  # noqa: E402

@@ -257,6 +257,9 @@ def _guarded(fn):
             return fn(args)
         except (_UsageError, ATSuiteError) as e:
             lines = _problem_lines(e)
+            source = getattr(e, "source", None)
+            if source:
+                lines = [f"{source}: {line}" for line in lines]
             print(f"at-suite {args.command}: {lines[0]}", file=sys.stderr)
             for line in lines[1:]:
                 print(f"    {line}", file=sys.stderr)

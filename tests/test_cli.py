@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+import pytest
 
 from at_suite.cli import main
 from at_suite.templates import list_templates, load, template_path
@@ -125,3 +126,38 @@ def test_python_dash_m(tmp_path):
                            env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"})
         assert r.returncode == 0, r.stderr
         assert r.stdout.strip().endswith(": OK")
+
+
+# ------------------------------------------------------------------------------------------ run / evaluate
+
+RUN_KEYS = {"env", "template", "action", "policy", "episodes", "success_rate", "return_mean", "return_std",
+            "per_episode"}
+EPISODE_KEYS = {"success", "return", "steps", "waypoints_reached"}
+
+
+def test_run_servo_writes_documented_json(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    rc = main(["run", "ball_valve", "--action", "push_turn", "--policy", "servo", "--episodes", "1", "--seed", "3",
+               "--json", str(out), "--quiet"])
+    assert rc == 0
+    data = json.loads(out.read_text())
+    assert RUN_KEYS <= set(data)
+    assert (data["env"], data["template"], data["action"], data["policy"], data["episodes"]) == \
+        ("BallValve", "ball_valve", "push_turn", "servo", 1)
+    assert EPISODE_KEYS <= set(data["per_episode"][0])
+    assert data["per_episode"][0]["success"] is True and data["success_rate"] == 1.0
+    assert "success 100%" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["run", "ball_valve", "--action", "nope", "--policy", "servo"], "nope"),
+    (["run", "no_such_template.json", "--policy", "servo"], "no_such_template.json"),
+    (["run", "ball_valve", "--policy", "servo", "--episodes", "0"], "--episodes"),
+    (["run", "ball_valve", "--policy", "/nonexistent/model.zip", "--episodes", "1"], "model"),
+    (["evaluate", "--model", "servo", "--env", "WaypointDoor", "--template", "ball_valve"], "BallValve"),
+    (["evaluate", "--model", "servo", "--env", "NoSuchEnv"], "NoSuchEnv"),
+])
+def test_run_and_evaluate_bad_arguments_one_line_exit_2(argv, needle, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err

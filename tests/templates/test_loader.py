@@ -100,7 +100,8 @@ def test_builtin_expected_contents():
     assert all(w.gripper == "closed" for w in bv.action("push_turn").waypoints_spec)
     door = load("door")
     assert (door.env, door.anchor, door.action_names) == ("WaypointDoor", "Door_main", ("unlock_and_open",))
-    assert door.object_names == ("door", "handle")
+    assert door.object_names == ("door", "hinge", "latch")
+    assert door.object("hinge").parent == door.object("latch").parent == "door"
 
 
 def test_schema_is_valid_draft_2020_12():

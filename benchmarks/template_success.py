@@ -1,0 +1,63 @@
+"""Success of each shipped template action: scripted servo and the shipped agent, side by side.
+
+Runs N randomised episodes (valve and door placement randomised by the seed) per action and policy
+and prints a markdown table beside the seed paper's returns (obtained without orientation control).
+
+    python benchmarks/template_success.py --episodes 20 --seed 100 [--policies servo agent] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import at_suite  # noqa: F401  (registers the envs)
+from at_suite.agents.evaluation import evaluate, write_json_atomic
+from at_suite.agents.policies import PolicyLoadError, load_policy
+from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+TASKS = [("ball_valve", "BallValve", "push_turn"), ("ball_valve", "BallValve", "grasp_turn"),
+         ("door", "WaypointDoor", "unlock_and_open")]
+PAPER_RETURNS = {"push_turn": "168.4 ± 11.8", "grasp_turn": "32.7 ± 9.7", "unlock_and_open": "116.5 ± 20.4"}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=100)
+    parser.add_argument("--policies", nargs="+", default=["servo", "agent"])
+    parser.add_argument("--json", help="write all results here")
+    args = parser.parse_args(argv)
+
+    rows, results = [], {}
+    for template, env_name, action in TASKS:
+        for spec in args.policies:
+            env = make_gymnasium_env(env_name, template=template, action=action)
+            try:
+                policy, name = load_policy(spec, env.observation_spec)
+            except PolicyLoadError as e:
+                print(f"skipping {spec}: {e}", file=sys.stderr)
+                env.close()
+                continue
+            res = evaluate(env, policy, episodes=args.episodes, seed=args.seed, env_name=env_name,
+                           policy_name=name, template=template, action=action).to_dict()
+            env.close()
+            results[f"{action}/{name}"] = res
+            rows.append(f"| {template}:{action} | {name} | {res['success_rate']:.0%} | "
+                        f"{res['return_mean']:.1f} ± {res['return_std']:.1f} | {res['waypoints_reached_mean']:.1f} | "
+                        f"{res['steps_mean']:.0f} | {PAPER_RETURNS[action]} |")
+            print(rows[-1], flush=True)
+    print()
+    print(f"{args.episodes} episodes per row, seeds {args.seed}..{args.seed + args.episodes - 1}")
+    print("| action | policy | success | return (mean ± std) | waypoints reached | steps | paper return |")
+    print("|---|---|---|---|---|---|---|")
+    print("\n".join(rows))
+    if args.json:
+        write_json_atomic(args.json, {k: {kk: vv for kk, vv in v.items() if kk != "per_episode"}
+                                      for k, v in results.items()})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

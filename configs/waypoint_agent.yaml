@@ -1,0 +1,34 @@
+# The shipped waypoint agent (at_suite/agents/shipped/waypoint_agent.zip):
+#   at-suite train --config configs/waypoint_agent.yaml --out runs/waypoint_agent
+# Multi-waypoint episodes on WaypointReach, orientation in the observation and the reward
+# (RewardConfig defaults: the paper's Eq. 11 plus an orientation term), robosuite-benchmark SAC.
+env: WaypointReach
+env_kwargs:
+  n_waypoints: 3
+  horizon: 300
+  orientation_repr: rot6d
+  # workspace, orientation_cone (rad), position_tolerance (m), orientation_tolerance (rad): env defaults
+reward: {}          # RewardConfig defaults
+algorithm: SAC
+hyperparameters:
+  gamma: 0.99
+  learning_rate: 0.001
+  buffer_size: 300000
+  learning_starts: 3300
+  train_freq: 1       # per vector step: with n_envs 2, one gradient step per 2 transitions
+  gradient_steps: 1
+  batch_size: 128
+  tau: 0.005
+  target_update_interval: 5
+  ent_coef: auto
+  policy_kwargs:
+    net_arch: [256, 256]
+total_steps: 300000
+seed: 0
+n_envs: 2
+eval:
+  every_steps: 20000
+  episodes: 20
+  seed: 10000
+checkpoint_every_steps: 20000
+her: false
