@@ -9,7 +9,7 @@ from robosuite.models.arenas import TableArena
 from robosuite.models.objects import MujocoXMLObject
 
 from .. import geometry as geo
-from .base import ASSETS, EnvConfigError, WaypointEnv
+from .base import ASSETS, EnvConfigError, WaypointEnv, check_range
 
 __all__ = ["BallValve", "BallValveObject"]
 
@@ -66,15 +66,11 @@ class BallValve(WaypointEnv):
         success_angle: float = np.pi / 2,
         **kwargs: Any,
     ) -> None:
-        for arg, rng in (("valve_x_range", valve_x_range), ("valve_y_range", valve_y_range),
-                         ("valve_yaw_range", valve_yaw_range)):
-            if len(rng) != 2 or rng[0] > rng[1]:
-                raise EnvConfigError(f"{arg}: expected (low, high) with low <= high, got {rng!r}")
         if not 0 < success_angle <= np.deg2rad(100):
             raise EnvConfigError(f"success_angle: must be in (0, 100 deg], got {success_angle}")
-        self.valve_x_range = tuple(valve_x_range)
-        self.valve_y_range = tuple(valve_y_range)
-        self.valve_yaw_range = tuple(valve_yaw_range)
+        self.valve_x_range = check_range("valve_x_range", valve_x_range)
+        self.valve_y_range = check_range("valve_y_range", valve_y_range)
+        self.valve_yaw_range = check_range("valve_yaw_range", valve_yaw_range)
         self.success_angle = float(success_angle)
         super().__init__(robots, **kwargs)
 

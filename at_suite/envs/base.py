@@ -25,7 +25,7 @@ from ..rewards import RewardConfig, gripper_error, waypoint_reward
 from ..sequencer import WaypointSequencer
 from ..templates import AffordanceTemplate, load
 
-__all__ = ["WaypointEnv", "EnvConfigError", "ObservationSpec", "unregister", "ASSETS"]
+__all__ = ["WaypointEnv", "EnvConfigError", "ObservationSpec", "check_range", "unregister", "ASSETS"]
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 """Folder of the environments' MJCF files (package data)."""
@@ -36,6 +36,17 @@ GRIPPER_OPEN = 0.08
 
 class EnvConfigError(ATSuiteError, ValueError):
     """An environment argument is invalid (names the argument)."""
+
+
+def check_range(name: str, value: Any) -> tuple[float, float]:
+    """A finite ``(low, high)`` pair with ``low <= high``, else :class:`EnvConfigError` naming ``name``."""
+    try:
+        low, high = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise EnvConfigError(f"{name}: expected (low, high), got {value!r}") from None
+    if not (np.isfinite(low) and np.isfinite(high)) or low > high:
+        raise EnvConfigError(f"{name}: expected finite (low, high) with low <= high, got {value!r}")
+    return low, high
 
 
 def unregister(cls: type) -> type:
@@ -120,12 +131,14 @@ class WaypointEnv(ManipulationEnv):
         has_renderer: bool = False,
         has_offscreen_renderer: bool = False,
         use_camera_obs: bool = False,
+        initialization_noise: str | dict | None = "default",
         **robosuite_kwargs: Any,
     ) -> None:
         if orientation_repr not in ("rot6d", "quat"):
             raise EnvConfigError(f"orientation_repr: expected 'rot6d' or 'quat', got {orientation_repr!r}")
-        if len(placement_noise) != 2 or min(placement_noise) < 0:
-            raise EnvConfigError(f"placement_noise: expected (position m >= 0, yaw rad >= 0), got {placement_noise!r}")
+        if len(placement_noise) != 2 or not all(np.isfinite(v) and v >= 0 for v in placement_noise):
+            raise EnvConfigError(f"placement_noise: expected finite (position m >= 0, yaw rad >= 0), "
+                                 f"got {placement_noise!r}")
         if use_camera_obs:
             raise EnvConfigError("use_camera_obs: camera observations are not supported; render with env.render_frame()")
         template_src = template if template is not None else self.DEFAULT_TEMPLATE
@@ -168,6 +181,7 @@ class WaypointEnv(ManipulationEnv):
             has_renderer=has_renderer,
             has_offscreen_renderer=has_offscreen_renderer,
             use_camera_obs=False,
+            initialization_noise=initialization_noise,
             **robosuite_kwargs,
         )
 

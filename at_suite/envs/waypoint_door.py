@@ -9,7 +9,7 @@ from robosuite.models.arenas import TableArena
 from robosuite.models.objects import DoorObject
 
 from .. import geometry as geo
-from .base import EnvConfigError, WaypointEnv
+from .base import EnvConfigError, WaypointEnv, check_range
 
 __all__ = ["WaypointDoor"]
 
@@ -54,15 +54,11 @@ class WaypointDoor(WaypointEnv):
         success_angle: float = 0.3,
         **kwargs: Any,
     ) -> None:
-        for arg, rng in (("door_x_range", door_x_range), ("door_y_range", door_y_range),
-                         ("door_yaw_range", door_yaw_range)):
-            if len(rng) != 2 or rng[0] > rng[1]:
-                raise EnvConfigError(f"{arg}: expected (low, high) with low <= high, got {rng!r}")
         if not 0 < success_angle <= 0.4:
             raise EnvConfigError(f"success_angle: must be in (0, 0.4] rad (the hinge's range), got {success_angle}")
-        self.door_x_range = tuple(door_x_range)
-        self.door_y_range = tuple(door_y_range)
-        self.door_yaw_range = tuple(door_yaw_range)
+        self.door_x_range = check_range("door_x_range", door_x_range)
+        self.door_y_range = check_range("door_y_range", door_y_range)
+        self.door_yaw_range = check_range("door_yaw_range", door_yaw_range)
         self.success_angle = float(success_angle)
         super().__init__(robots, **kwargs)
 

@@ -1,0 +1,115 @@
+"""Learning-curve PNGs of a training run directory (``at-suite plot RUN_DIR``)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ATSuiteError
+
+__all__ = ["plot_run", "load_monitor", "load_evaluations", "smooth"]
+
+
+def smooth(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing moving average (shorter windows at the start)."""
+    values = np.asarray(values, dtype=float)
+    if len(values) == 0 or window <= 1:
+        return values
+    c = np.cumsum(np.insert(values, 0, 0.0))
+    idx = np.arange(1, len(values) + 1)
+    lo = np.maximum(0, idx - window)
+    return (c[idx] - c[lo]) / (idx - lo)
+
+
+def load_monitor(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(steps, returns, successes)`` of the training episodes, in step order.
+
+    The envs of a vector env step in lockstep, so an episode of env ``i`` that ends after env ``i``
+    has done ``k`` steps ends near total step ``k * n_envs``.
+    """
+    files = sorted(Path(run_dir, "monitor").glob("*.monitor.csv"))
+    steps, returns, success = [], [], []
+    for f in files:
+        rows = [line.split(",") for line in f.read_text().splitlines() if line and not line.startswith("#")]
+        if len(rows) < 2:
+            continue
+        header, data = rows[0], [r for r in rows[1:] if r != rows[0]]
+        if not data:
+            continue
+        col = {name: i for i, name in enumerate(header)}
+        r = np.array([float(x[col["r"]]) for x in data])
+        ln = np.array([float(x[col["l"]]) for x in data])
+        s = np.array([x[col["is_success"]] in ("True", "1", "1.0") for x in data]) if "is_success" in col \
+            else np.zeros(len(data), bool)
+        steps.append(np.cumsum(ln) * len(files))
+        returns.append(r)
+        success.append(s)
+    if not steps:
+        return np.zeros(0), np.zeros(0), np.zeros(0, bool)
+    st, re, su = np.concatenate(steps), np.concatenate(returns), np.concatenate(success)
+    order = np.argsort(st, kind="stable")
+    return st[order], re[order], su[order]
+
+
+def load_evaluations(run_dir: str | Path) -> list[dict]:
+    path = Path(run_dir, "evaluations.json")
+    if not path.is_file():
+        return []
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise ATSuiteError(f"{path}: invalid JSON ({e.msg})") from None
+
+
+def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
+    """Write ``training_return.png`` and ``evaluation.png`` (when there is data) to ``RUN_DIR/plots``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise ATSuiteError(f"{run_dir}: no such run directory")
+    out = Path(out_dir) if out_dir is not None else run_dir / "plots"
+    written: list[Path] = []
+    steps, returns, _ = load_monitor(run_dir)
+    evals = load_evaluations(run_dir)
+    if len(steps) == 0 and not evals:
+        raise ATSuiteError(f"{run_dir}: nothing to plot (no monitor/*.monitor.csv episodes, no evaluations.json)")
+    out.mkdir(parents=True, exist_ok=True)
+    name = run_dir.resolve().name
+    if len(steps):
+        fig, ax = plt.subplots(figsize=(7, 4))
+        window = max(1, len(returns) // 20)
+        ax.plot(steps, returns, ".", alpha=0.25, ms=3, color="tab:blue", label="episode")
+        ax.plot(steps, smooth(returns, window), color="tab:blue", label=f"moving average ({window})")
+        ax.set(xlabel="training steps", ylabel="episode return", title=f"{name}: training episodes")
+        ax.grid(alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        p = out / "training_return.png"
+        fig.savefig(p, dpi=100)
+        plt.close(fig)
+        written.append(p)
+    if evals:
+        x = [e["step"] for e in evals]
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+        a1.plot(x, [e["success_rate"] for e in evals], "o-")
+        a1.set(xlabel="training steps", ylabel="success rate", ylim=(-0.05, 1.05), title="evaluation: success")
+        ret = np.array([e["return_mean"] for e in evals])
+        std = np.array([e.get("return_std", 0.0) for e in evals])
+        a2.plot(x, ret, "o-")
+        a2.fill_between(x, ret - std, ret + std, alpha=0.2)
+        a2.set(xlabel="training steps", ylabel="return (mean +- std)", title="evaluation: return")
+        for a in (a1, a2):
+            a.grid(alpha=0.3)
+        fig.suptitle(f"{name}: held-out evaluation")
+        fig.tight_layout()
+        p = out / "evaluation.png"
+        fig.savefig(p, dpi=100)
+        plt.close(fig)
+        written.append(p)
+    return written

@@ -1,0 +1,182 @@
+"""Training pipeline: tiny runs (configs/tiny.yaml), resume, interrupt, config validation, plots."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from at_suite.agents.config import ConfigError, load_config  # noqa: E402
+from at_suite.agents.evaluation import evaluate  # noqa: E402
+from at_suite.agents.policies import PolicyLoadError, load_policy, read_meta  # noqa: E402
+from at_suite.agents.training import train  # noqa: E402
+from at_suite.envs.gymnasium_env import make_gymnasium_env  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+TINY = ROOT / "configs" / "tiny.yaml"
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("runs") / "tiny"
+    train(TINY, out, progress=False)
+    return out
+
+
+def _env_for(run_dir: Path, **overrides):
+    cfg = load_config(run_dir / "config.json")
+    return make_gymnasium_env(cfg.env, **{**cfg.env_construction_kwargs(), **overrides})
+
+
+def test_tiny_run_writes_models_meta_and_run_json(tiny_run):
+    for name in ("final_model", "best_model"):
+        assert (tiny_run / f"{name}.zip").is_file()
+        meta = read_meta(tiny_run / f"{name}.zip")
+        assert meta["algorithm"] == "SAC"
+        assert meta["observation_kwargs"] == {"orientation_repr": "rot6d"}
+        assert meta["observation_layout"][0] == ["joint_pos", 7] or meta["observation_layout"]
+    assert (tiny_run / "final_model.replay_buffer.pkl").is_file()
+    assert (tiny_run / "checkpoints" / "step_200.zip").is_file()
+    assert (tiny_run / "checkpoints" / "step_200.replay_buffer.pkl").is_file()
+    assert list((tiny_run / "monitor").glob("*.monitor.csv"))
+    assert list((tiny_run / "tb").rglob("events.out.tfevents.*"))
+    assert not list(tiny_run.rglob("*.tmp.*"))  # atomic saves leave no temporaries
+    run = json.loads((tiny_run / "run.json").read_text())
+    assert run["steps_done"] == 300 and run["finished"] and not run["interrupted"]
+    assert run["config"]["hyperparameters"]["batch_size"] == 32
+    assert run["config"]["reward"]["position_weight"] == 1.0
+    for pkg in ("at_suite", "robosuite", "mujoco", "stable_baselines3", "torch", "numpy", "gymnasium", "python"):
+        assert run["versions"][pkg]
+    assert run["observation_layout"] == read_meta(tiny_run / "final_model.zip")["observation_layout"]
+    assert run["final_evaluation"]["episodes"] == 2 and "success_rate" in run["final_evaluation"]
+    assert isinstance(run["command"], list) and run["wall_time"] > 0
+    evals = json.loads((tiny_run / "evaluations.json").read_text())
+    assert [e["step"] for e in evals] == [200, 300]
+
+
+def test_saved_model_loads_and_evaluates(tiny_run):
+    env = _env_for(tiny_run)
+    try:
+        policy, _ = load_policy(tiny_run, env.observation_spec)
+        result = evaluate(env, policy, episodes=2, seed=10_000, env_name="WaypointReach", policy_name="tiny",
+                          progress=False)
+    finally:
+        env.close()
+    assert len(result.episodes) == 2 and all(e.steps == 50 for e in result.episodes)
+
+
+def test_layout_mismatch_is_caught(tiny_run):
+    env = _env_for(tiny_run, orientation_repr="quat")
+    try:
+        with pytest.raises(PolicyLoadError, match="observation layout"):
+            load_policy(tiny_run / "best_model.zip", env.observation_spec)
+    finally:
+        env.close()
+
+
+def test_resume_continues_counting_and_loads_replay_buffer(tiny_run, tmp_path):
+    run_dir = tmp_path / "resumed"
+    shutil.copytree(tiny_run, run_dir)
+    train(run_dir / "config.json", run_dir, steps=450, resume=run_dir, progress=False)
+    run = json.loads((run_dir / "run.json").read_text())
+    assert run["steps_before"] == 300 and run["steps_done"] == 450
+    assert run["resumed_from"].endswith("final_model.zip")
+    assert run["replay_buffer_loaded"] is True
+    assert read_meta(run_dir / "final_model.zip")["num_timesteps"] == 450
+    evals = json.loads((run_dir / "evaluations.json").read_text())
+    assert [e["step"] for e in evals] == [200, 300, 400, 450]
+    with pytest.raises(ConfigError, match="already has 450 steps"):
+        train(run_dir / "config.json", run_dir, steps=400, resume=run_dir, progress=False)
+
+
+def test_keyboard_interrupt_leaves_loadable_final_model(tmp_path):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Interrupt(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= 120:
+                raise KeyboardInterrupt
+            return True
+
+    out = tmp_path / "interrupted"
+    train(TINY, out, progress=False, callbacks=[Interrupt()])
+    run = json.loads((out / "run.json").read_text())
+    assert run["interrupted"] is True and not run["finished"]
+    assert run["steps_done"] == 120
+    assert (out / "final_model.replay_buffer.pkl").is_file()
+    env = _env_for(out)
+    try:
+        policy, _ = load_policy(out / "final_model.zip", env.observation_spec)
+        obs, _ = env.reset(seed=0)
+        action, _ = policy.predict(obs, deterministic=True)
+        assert action.shape == env.action_space.shape
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("data, key", [
+    ({"algorithmm": "SAC"}, "algorithmm"),
+    ({"eval": {"every_step": 10}}, "eval.every_step"),
+    ({"hyperparameters": {"learning_rat": 1e-3}}, "hyperparameters.learning_rat"),
+    ({"reward": {"position_wieght": 1.0}}, "reward.position_wieght"),
+    ({"env_kwargs": {"n_waypoint": 2}}, "env_kwargs.n_waypoint"),
+    ({"algorithm": "DQN"}, "algorithm"),
+    ({"env": "Nope"}, "env"),
+    ({"n_envs": 0}, "n_envs"),
+    ({"hyperparameters": {"seed": 3}}, "hyperparameters.seed"),
+    ({"her": True}, "her"),
+])
+def test_invalid_config_rejected_naming_the_key(data, key):
+    with pytest.raises(ConfigError) as e:
+        load_config(data)
+    assert str(e.value).startswith(f"{key}:"), str(e.value)
+
+
+def test_unknown_algorithm_message_lists_choices():
+    with pytest.raises(ConfigError, match=r"algorithm: unknown 'DQN'; choose one of SAC, TD3, PPO, TRPO"):
+        load_config({"algorithm": "DQN"})
+
+
+def test_shipped_configs_parse():
+    for path in sorted((ROOT / "configs").glob("*.yaml")):
+        cfg = load_config(path)
+        assert cfg.total_steps > 0, path
+    agent = load_config(ROOT / "configs" / "waypoint_agent.yaml")
+    assert (agent.algorithm, agent.n_envs, agent.total_steps) == ("SAC", 2, 300_000)
+    assert agent.hyperparameters["policy_kwargs"]["net_arch"] == [256, 256]
+
+
+def test_defaults_are_benchmark_sac():
+    cfg = load_config({"n_envs": 1})
+    hp = cfg.hyperparameters
+    assert (hp["gamma"], hp["learning_rate"], hp["batch_size"], hp["tau"], hp["train_freq"]) == (0.99, 1e-3, 128, 0.005, 2)
+    assert load_config({"n_envs": 2}).hyperparameters["train_freq"] == 1  # train_freq counts vector steps
+
+
+def test_cli_train_with_subprocess_envs_and_plot(tmp_path, capsys):
+    from at_suite.cli import main
+
+    cfg = tmp_path / "two.json"
+    cfg.write_text(json.dumps({**_tiny_dict(), "n_envs": 2, "total_steps": 200,
+                               "eval": {"every_steps": 0, "episodes": 1}, "checkpoint_every_steps": 0}))
+    out = tmp_path / "run"
+    assert main(["train", "--config", str(cfg), "--out", str(out), "--quiet"]) == 0
+    run = json.loads((out / "run.json").read_text())
+    assert run["steps_done"] == 200 and run["config"]["n_envs"] == 2
+    assert len(list((out / "monitor").glob("*.monitor.csv"))) == 2
+    assert main(["plot", str(out)]) == 0
+    assert (out / "plots" / "training_return.png").is_file()
+    assert (out / "plots" / "evaluation.png").is_file()
+    capsys.readouterr()
+    assert main(["train", "--config", str(tmp_path / "missing.yaml")]) == 2
+    assert "no such config file" in capsys.readouterr().err
+
+
+def _tiny_dict() -> dict:
+    import yaml
+
+    return yaml.safe_load(TINY.read_text())
