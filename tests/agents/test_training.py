@@ -38,7 +38,8 @@ def test_tiny_run_writes_models_meta_and_run_json(tiny_run):
         meta = read_meta(tiny_run / f"{name}.zip")
         assert meta["algorithm"] == "SAC"
         assert meta["observation_kwargs"] == {"orientation_repr": "rot6d"}
-        assert meta["observation_layout"][0] == ["joint_pos", 7] or meta["observation_layout"]
+        assert meta["observation_layout"] and all(len(c) == 2 for c in meta["observation_layout"])
+        assert meta["num_timesteps"] > 0
     assert (tiny_run / "final_model.replay_buffer.pkl").is_file()
     assert (tiny_run / "checkpoints" / "step_200.zip").is_file()
     assert (tiny_run / "checkpoints" / "step_200.replay_buffer.pkl").is_file()
