@@ -35,7 +35,12 @@ def gripper_error(finger_qpos: np.ndarray, goal_opening: float | np.ndarray) -> 
 
 @dataclass(frozen=True)
 class RewardConfig:
-    """Scales and weights of the three terms; a weight of 0 removes a term."""
+    """Scales and weights of the terms; a weight of 0 removes a term.
+
+    Position and orientation may each add a *coarse* tanh term (a small scale): ``1 - tanh(10 e)`` is
+    flat beyond ~30 cm and ``1 - tanh(5 theta)`` beyond ~35 deg, so far from the goal a policy sees
+    no slope; a coarse term keeps one there. Off by default (weight 0).
+    """
 
     position_scale: float = 10.0
     position_weight: float = 1.0
@@ -43,6 +48,10 @@ class RewardConfig:
     gripper_weight: float = 0.25
     orientation_scale: float = 5.0
     orientation_weight: float = 0.5
+    position_coarse_scale: float = 2.0
+    position_coarse_weight: float = 0.0
+    orientation_coarse_scale: float = 1.0
+    orientation_coarse_weight: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -56,7 +65,8 @@ class RewardConfig:
     @property
     def max_reward(self) -> float:
         """Per-step reward at zero error."""
-        return self.position_weight + self.gripper_weight + self.orientation_weight
+        return (self.position_weight + self.position_coarse_weight + self.gripper_weight
+                + self.orientation_weight + self.orientation_coarse_weight)
 
     @classmethod
     def paper_eq10(cls) -> "RewardConfig":
@@ -95,10 +105,15 @@ class RewardTerms:
 
 def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.ndarray,
                     orientation_error: float | np.ndarray, config: RewardConfig = RewardConfig()) -> RewardTerms:
-    """Weighted sum of tanh rewards for position (m), gripper (m) and orientation (rad) errors."""
-    pos = config.position_weight * tanh_reward(position_error, config.position_scale)
+    """Weighted sum of tanh rewards for position (m), gripper (m) and orientation (rad) errors.
+
+    ``position`` and ``orientation`` in the result include their coarse terms.
+    """
+    pos = (config.position_weight * tanh_reward(position_error, config.position_scale)
+           + config.position_coarse_weight * tanh_reward(position_error, config.position_coarse_scale))
     grip = config.gripper_weight * tanh_reward(gripper_err, config.gripper_scale)
-    ori = config.orientation_weight * tanh_reward(orientation_error, config.orientation_scale)
+    ori = (config.orientation_weight * tanh_reward(orientation_error, config.orientation_scale)
+           + config.orientation_coarse_weight * tanh_reward(orientation_error, config.orientation_coarse_scale))
     total = pos + grip + ori
     if np.ndim(total) == 0:
         return RewardTerms(float(total), float(pos), float(grip), float(ori))

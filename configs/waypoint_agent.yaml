@@ -1,14 +1,20 @@
 # The shipped waypoint agent (at_suite/agents/shipped/waypoint_agent.zip):
 #   at-suite train --config configs/waypoint_agent.yaml --out runs/waypoint_agent
 # Multi-waypoint episodes on WaypointReach, orientation in the observation and the reward
-# (RewardConfig defaults: the paper's Eq. 11 plus an orientation term), robosuite-benchmark SAC.
+# (Eq. 11 + orientation + coarse terms, below), robosuite-benchmark SAC.
 env: WaypointReach
 env_kwargs:
   n_waypoints: 3
   horizon: 300
   orientation_repr: rot6d
   # workspace, orientation_cone (rad), position_tolerance (m), orientation_tolerance (rad): env defaults
-reward: {}          # RewardConfig defaults
+# RewardConfig defaults (the paper's Eq. 11 plus orientation 0.5 (1 - tanh(5 theta))) and coarse terms:
+# 1 - tanh(10 e) is flat beyond ~30 cm and 1 - tanh(5 theta) beyond ~35 deg, where most random goals start.
+reward:
+  position_coarse_weight: 0.5
+  position_coarse_scale: 2.0
+  orientation_coarse_weight: 0.25
+  orientation_coarse_scale: 1.0
 algorithm: SAC
 hyperparameters:
   gamma: 0.99

@@ -135,7 +135,8 @@ class TestRewardConfig:
         d = c.to_dict()
         assert d["position_scale"] == 12.0 and d["gripper_weight"] == 0.1
         assert set(d) == {"position_scale", "position_weight", "gripper_scale", "gripper_weight",
-                          "orientation_scale", "orientation_weight"}
+                          "orientation_scale", "orientation_weight", "position_coarse_scale",
+                          "position_coarse_weight", "orientation_coarse_scale", "orientation_coarse_weight"}
         assert RewardConfig.from_dict(d) == c
 
     @pytest.mark.parametrize("field", ["position_scale", "position_weight", "gripper_scale",
@@ -272,3 +273,20 @@ class TestWaypointReward:
         # Panda fully open, goal open: full gripper reward
         r = waypoint_reward(0.0, gripper_error(np.array([0.04, -0.04]), 0.08), 0.0)
         assert r.gripper == pytest.approx(0.25)
+
+
+def test_coarse_terms_add_slope_far_from_the_goal():
+    from at_suite.rewards import RewardConfig, waypoint_reward
+
+    plain = RewardConfig()
+    coarse = RewardConfig(position_coarse_weight=0.5, orientation_coarse_weight=0.25)
+    far, farther = 0.40, 0.45
+    # the fine term alone is nearly flat 40 cm away; the coarse term keeps a usable slope
+    assert waypoint_reward(far, 0, 0, plain).position - waypoint_reward(farther, 0, 0, plain).position < 0.005
+    assert waypoint_reward(far, 0, 0, coarse).position - waypoint_reward(farther, 0, 0, coarse).position > 0.02
+    t = waypoint_reward(0.1, 0.01, 0.3, coarse)
+    expected_pos = (1 - np.tanh(10 * 0.1)) + 0.5 * (1 - np.tanh(2 * 0.1))
+    expected_ori = 0.5 * (1 - np.tanh(5 * 0.3)) + 0.25 * (1 - np.tanh(1 * 0.3))
+    assert np.isclose(t.position, expected_pos) and np.isclose(t.orientation, expected_ori)
+    assert coarse.max_reward == pytest.approx(1 + 0.5 + 0.25 + 0.5 + 0.25)
+    assert RewardConfig().max_reward == pytest.approx(1.75)
