@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from .errors import ConfigError
+
 __all__ = ["tanh_reward", "gripper_error", "RewardConfig", "RewardTerms", "waypoint_reward"]
 
 
@@ -58,9 +60,9 @@ class RewardConfig:
             value = getattr(self, f.name)
             if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) \
                     or not np.isfinite(value):
-                raise ValueError(f"reward.{f.name}: expected a finite number, got {value!r}")
+                raise ConfigError(f"reward.{f.name}: expected a finite number, got {value!r}")
             if value < 0:
-                raise ValueError(f"reward.{f.name}: must be >= 0, got {value}")
+                raise ConfigError(f"reward.{f.name}: must be >= 0, got {value}")
 
     @property
     def max_reward(self) -> float:
@@ -86,7 +88,7 @@ class RewardConfig:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
-            raise ValueError(f"reward.{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
+            raise ConfigError(f"reward.{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
         return cls(**data)
 
     def to_dict(self) -> dict[str, float]:

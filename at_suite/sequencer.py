@@ -13,9 +13,14 @@ from typing import Protocol
 
 import numpy as np
 
+from .errors import ATSuiteError, ConfigError
 from .geometry import quat_normalize
 
-__all__ = ["WaypointLike", "WaypointErrors", "SequencerEvent", "WaypointSequencer"]
+__all__ = ["WaypointLike", "WaypointErrors", "SequencerEvent", "WaypointSequencer", "WaypointIndexError"]
+
+
+class WaypointIndexError(ATSuiteError, IndexError):
+    """A waypoint index outside the action."""
 
 
 class WaypointLike(Protocol):
@@ -68,9 +73,9 @@ class WaypointSequencer:
     def __init__(self, waypoints: Sequence[WaypointLike], *, position_tolerance: float | None = None,
                  settle_tolerance: float = 0.005, loop: bool = False) -> None:
         if len(waypoints) == 0:
-            raise ValueError("a sequencer needs at least one waypoint")
+            raise ConfigError("waypoints: a sequencer needs at least one waypoint")
         if settle_tolerance < 0 or (position_tolerance is not None and position_tolerance < 0):
-            raise ValueError("tolerances must be >= 0")
+            raise ConfigError("tolerances: must be >= 0")
         self._waypoints = tuple(waypoints)
         self.position_tolerance = position_tolerance
         self.settle_tolerance = float(settle_tolerance)
@@ -181,7 +186,7 @@ class WaypointSequencer:
         """Make waypoint ``index`` current (negative indices count from the end)."""
         n = len(self._waypoints)
         if not -n <= index < n:
-            raise IndexError(f"waypoint index {index} out of range for {n} waypoints")
+            raise WaypointIndexError(f"waypoint index {index} out of range for {n} waypoints")
         self._move(index % n, "jump")
 
     def restart(self) -> None:

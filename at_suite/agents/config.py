@@ -12,14 +12,15 @@ import copy
 import inspect
 import json
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import InitVar, asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from ..errors import ATSuiteError
 from ..rewards import RewardConfig
 
-__all__ = ["ConfigError", "EvalConfig", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS", "OFF_POLICY"]
+__all__ = ["ConfigError", "EvalConfig", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS", "OFF_POLICY",
+           "FrozenDict", "FrozenList", "freeze", "thaw", "EVAL_SEED_LIMIT"]
 
 ALGORITHMS = ("SAC", "TD3", "PPO", "TRPO")
 OFF_POLICY = ("SAC", "TD3")
@@ -41,12 +42,73 @@ DEFAULT_HYPERPARAMETERS: dict[str, dict[str, Any]] = {
 }
 """Per-algorithm defaults; a config's ``hyperparameters`` are merged over these."""
 
+EVAL_SEED_LIMIT = 1_000_000
+"""Evaluation seeds stay below this; training envs use seeds from ``1_000_000 * (seed + 1)`` up."""
+
 # set by the trainer itself, not by a config
 _RESERVED_HYPERPARAMETERS = ("policy", "env", "seed", "tensorboard_log", "verbose", "device", "_init_setup_model")
 
 
 class ConfigError(ATSuiteError, ValueError):
     """A training configuration is invalid (the message names the key path)."""
+
+
+# ------------------------------------------------------------------------------------------ frozen values
+
+def _read_only(self, *args: Any, **kwargs: Any) -> NoReturn:
+    raise TypeError(f"{type(self).__name__} is read-only (TrainConfig is immutable; use .replace() or .to_dict())")
+
+
+class FrozenDict(dict):
+    """A read-only ``dict``: still a ``dict`` for json, ``**kwargs`` and isinstance checks, but every mutator
+    raises ``TypeError``. Pickling and ``copy.deepcopy`` give a plain (mutable) ``dict``."""
+
+    __slots__ = ()
+    __setitem__ = __delitem__ = __ior__ = _read_only  # type: ignore[assignment]
+    clear = pop = popitem = setdefault = update = _read_only  # type: ignore[assignment]
+
+    def __reduce__(self):
+        return dict, (dict(self),)
+
+    def __repr__(self) -> str:
+        return f"FrozenDict({dict.__repr__(self)})"
+
+
+class FrozenList(list):
+    """A read-only ``list`` (so sb3's ``isinstance(net_arch, list)`` still holds); mutators raise ``TypeError``.
+    Pickling and ``copy.deepcopy`` give a plain ``list``."""
+
+    __slots__ = ()
+    __setitem__ = __delitem__ = __iadd__ = __imul__ = _read_only  # type: ignore[assignment]
+    append = extend = insert = pop = remove = clear = sort = reverse = _read_only  # type: ignore[assignment]
+
+    def __reduce__(self):
+        return list, (list(self),)
+
+    def __repr__(self) -> str:
+        return f"FrozenList({list.__repr__(self)})"
+
+
+def freeze(value: Any) -> Any:
+    """A deep, read-only copy: mappings -> :class:`FrozenDict`, lists -> :class:`FrozenList` (tuples stay tuples)."""
+    if isinstance(value, Mapping):
+        return FrozenDict((k, freeze(v)) for k, v in value.items())
+    if isinstance(value, list):
+        return FrozenList(freeze(v) for v in value)
+    if isinstance(value, tuple):
+        return tuple(freeze(v) for v in value)
+    return copy.deepcopy(value)
+
+
+def thaw(value: Any) -> Any:
+    """A deep, plain (mutable, JSON-ready) copy of a frozen value: mappings -> dict, lists -> list."""
+    if isinstance(value, Mapping):
+        return {k: thaw(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [thaw(v) for v in value]
+    if isinstance(value, tuple):
+        return tuple(thaw(v) for v in value)
+    return copy.deepcopy(value)
 
 
 @dataclass(frozen=True)
@@ -60,19 +122,33 @@ class EvalConfig:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Everything that defines a training run (see ``configs/*.yaml``)."""
+    """Everything that defines a training run (see ``configs/*.yaml``).
+
+    Deeply immutable: ``env_kwargs`` and ``hyperparameters`` are stored as read-only deep copies
+    (:class:`FrozenDict` / :class:`FrozenList`); :meth:`to_dict` gives plain dicts and lists.
+    ``hyperparameters`` are the resolved ones (defaults merged in); the user's own hyperparameters are
+    kept aside so that :meth:`replace` re-derives the defaults (e.g. ``train_freq`` from ``n_envs``).
+    """
 
     env: str = "WaypointReach"
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     reward: RewardConfig = field(default_factory=RewardConfig)
     algorithm: str = "SAC"
-    hyperparameters: dict[str, Any] = field(default_factory=dict)
+    hyperparameters: Mapping[str, Any] = field(default_factory=dict)
     total_steps: int = 300_000
     seed: int = 0
     n_envs: int = 2
     eval: EvalConfig = field(default_factory=EvalConfig)
     checkpoint_every_steps: int = 50_000
     her: bool = False
+    given_hyperparameters: InitVar[Mapping[str, Any] | None] = None
+    """The user's hyperparameters before defaults were merged in (``None``: the resolved ones)."""
+
+    def __post_init__(self, given_hyperparameters: Mapping[str, Any] | None) -> None:
+        object.__setattr__(self, "env_kwargs", freeze(self.env_kwargs))
+        object.__setattr__(self, "hyperparameters", freeze(self.hyperparameters))
+        given = self.hyperparameters if given_hyperparameters is None else freeze(given_hyperparameters)
+        object.__setattr__(self, "_given_hyperparameters", given)
 
     @property
     def off_policy(self) -> bool:
@@ -80,18 +156,30 @@ class TrainConfig:
 
     def env_construction_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of :func:`~at_suite.envs.gymnasium_env.make_gymnasium_env` (reward included)."""
-        return {**copy.deepcopy(self.env_kwargs), "reward_config": self.reward.to_dict()}
+        return {**thaw(self.env_kwargs), "reward_config": self.reward.to_dict()}
 
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
+        """Plain, JSON-ready dicts and lists (a fresh copy: mutating it does not touch the config)."""
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["env_kwargs"] = thaw(self.env_kwargs)
+        d["hyperparameters"] = thaw(self.hyperparameters)
         d["reward"] = self.reward.to_dict()
+        d["eval"] = asdict(self.eval)
         return d
 
     def replace(self, **changes: Any) -> "TrainConfig":
-        """A copy with some fields changed, re-validated."""
+        """A copy with some fields changed, re-validated.
+
+        Hyperparameters are re-derived from the user's own ones (``changes["hyperparameters"]`` when
+        given), so derived defaults follow the change: ``replace(n_envs=1)`` of an ``n_envs: 2`` config
+        gets ``train_freq`` 2 back, unless the user set ``train_freq``.
+        """
+        unknown = set(changes) - {f.name for f in fields(self)}
+        if unknown:
+            raise ConfigError(f"{sorted(unknown)[0]}: unknown key (known: {', '.join(f.name for f in fields(self))})")
         d = self.to_dict()
+        d["hyperparameters"] = thaw(self._given_hyperparameters)
         d.update(changes)
-        d["hyperparameters"] = self.hyperparameters if "hyperparameters" not in changes else changes["hyperparameters"]
         return load_config(d)
 
 
@@ -240,7 +328,8 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     algorithm = algorithm.upper()
 
     n_envs = _int(data.get("n_envs", 2), "n_envs", 1)
-    hyper = _resolve_hyperparameters(algorithm, _mapping(data.get("hyperparameters"), "hyperparameters"), n_envs)
+    given = _mapping(data.get("hyperparameters"), "hyperparameters")
+    hyper = _resolve_hyperparameters(algorithm, given, n_envs)
 
     ev_src = data.get("eval")
     if isinstance(ev_src, EvalConfig):
@@ -251,6 +340,9 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         ev = EvalConfig(every_steps=_int(ev_data.get("every_steps", EvalConfig.every_steps), "eval.every_steps", 0),
                         episodes=_int(ev_data.get("episodes", EvalConfig.episodes), "eval.episodes", 1),
                         seed=_int(ev_data.get("seed", EvalConfig.seed), "eval.seed", 0))
+    if ev.seed + ev.episodes >= EVAL_SEED_LIMIT:
+        raise ConfigError(f"eval.seed: eval.seed + eval.episodes must be below {EVAL_SEED_LIMIT}, got "
+                          f"{ev.seed} + {ev.episodes} (training envs use seeds from {EVAL_SEED_LIMIT} up)")
 
     her = data.get("her", False)
     if not isinstance(her, bool):
@@ -264,5 +356,5 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         total_steps=_int(data.get("total_steps", 300_000), "total_steps", 1),
         seed=_int(data.get("seed", 0), "seed", 0), n_envs=n_envs, eval=ev,
         checkpoint_every_steps=_int(data.get("checkpoint_every_steps", 50_000), "checkpoint_every_steps", 0),
-        her=her,
+        her=her, given_hyperparameters=given,
     )

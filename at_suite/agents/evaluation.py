@@ -14,8 +14,14 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..envs.gymnasium_env import GymnasiumEnv
+from ..errors import ATSuiteError
 
-__all__ = ["Policy", "EpisodeResult", "EvaluationResult", "run_episode", "evaluate", "write_json_atomic"]
+__all__ = ["Policy", "EpisodeResult", "EvaluationResult", "EvaluationError", "run_episode", "evaluate",
+           "write_json_atomic"]
+
+
+class EvaluationError(ATSuiteError, ValueError):
+    """An evaluation was asked for with invalid arguments (episode count, video without rgb_array rendering)."""
 
 
 class Policy(Protocol):
@@ -27,7 +33,12 @@ class Policy(Protocol):
 
 @dataclass
 class EpisodeResult:
-    """One episode's outcome; errors are to the final waypoint target at the last step."""
+    """One episode's outcome.
+
+    The ``final_*_error`` fields are the errors at the last step to the waypoint that was current then:
+    the last waypoint after a success, but the not-yet-reached one when the episode ended early
+    (truncated), not necessarily the sequence's final waypoint.
+    """
 
     seed: int
     success: bool
@@ -75,6 +86,7 @@ class EvaluationResult:
             "waypoints_reached_mean": float(np.mean([e.waypoints_reached for e in self.episodes])) if per else 0.0,
             "final_position_error_median": _median(e.final_position_error for e in self.episodes),
             "final_orientation_error_median": _median(e.final_orientation_error for e in self.episodes),
+            "final_gripper_error_median": _median(e.final_gripper_error for e in self.episodes),
             "wall_time": float(sum(e.wall_time for e in self.episodes)),
             "per_episode": per,
         }
@@ -120,11 +132,11 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, env
     from tqdm.auto import tqdm
 
     if episodes < 1:
-        raise ValueError(f"episodes: must be >= 1, got {episodes}")
+        raise EvaluationError(f"episodes: must be >= 1, got {episodes}")
     writer = None
     if video is not None:
         if env.render_mode != "rgb_array":
-            raise ValueError("video: the environment must be made with render_mode='rgb_array'")
+            raise EvaluationError("video: the environment must be made with render_mode='rgb_array'")
         import imageio.v2 as imageio
 
         Path(video).parent.mkdir(parents=True, exist_ok=True)
@@ -146,11 +158,16 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, env
 
 
 def write_json_atomic(path: str | Path, data: Any) -> None:
-    """Write JSON to ``path`` through a temporary file and a rename: never a half-written file."""
+    """Write JSON to ``path`` through a temporary file and a rename: never a half-written file.
+
+    The file gets the mode an ordinary ``open(path, "w")`` would (``0o666`` less the umask, usually
+    0644), not the 0600 of :func:`tempfile.mkstemp`.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.chmod(tmp, 0o666 & ~_umask())
         with os.fdopen(fd, "w") as f:
             json.dump(data, f, indent=2)
             f.write("\n")
@@ -158,3 +175,10 @@ def write_json_atomic(path: str | Path, data: Any) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    """The process umask (read by setting and restoring it: there is no getter)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask

@@ -8,6 +8,7 @@ different layout fails with :class:`PolicyLoadError` naming both layouts.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +16,8 @@ from ..envs.base import ObservationSpec
 from ..errors import ATSuiteError
 from .servo import ServoPolicy
 
-__all__ = ["PolicyLoadError", "SHIPPED_AGENT", "ALGORITHMS", "load_policy", "meta_path", "read_meta", "algorithm_class"]
+__all__ = ["PolicyLoadError", "SHIPPED_AGENT", "ALGORITHMS", "load_policy", "meta_path", "read_meta", "algorithm_class",
+           "resolve_model_path"]
 
 SHIPPED_AGENT = Path(__file__).resolve().parent / "shipped" / "waypoint_agent.zip"
 """The waypoint agent shipped with the package (trained on WaypointReach)."""
@@ -60,21 +62,49 @@ def algorithm_class(name: str):
     return getattr(stable_baselines3, key)
 
 
-def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, device: str = "cpu") -> tuple[Any, str]:
-    """``(policy, name)`` for ``spec``: ``"servo"``, ``"agent"``/``None`` (the shipped agent) or a model path."""
+def _latest_checkpoint(run_dir: Path) -> Path | None:
+    steps = []
+    for p in (run_dir / "checkpoints").glob("step_*.zip"):
+        m = re.fullmatch(r"step_(\d+)\.zip", p.name)
+        if m and p.is_file():
+            steps.append((int(m.group(1)), p))
+    return max(steps)[1] if steps else None
+
+
+def resolve_model_path(spec: str | Path | None) -> Path:
+    """The model zip a policy spec names (its sidecar meta is :func:`read_meta` of the result).
+
+    A run directory gives its ``best_model.zip``, else ``final_model.zip``, else its latest
+    ``checkpoints/step_<N>.zip``; a file gives itself; ``"agent"``/``None`` the shipped agent.
+    Raises :class:`PolicyLoadError` when there is no such model.
+    """
     if spec == "servo":
-        return ServoPolicy(observation_spec), "servo"
+        raise PolicyLoadError("policy: 'servo' is the scripted policy, not a model file")
     if spec in (None, "agent"):
         if not SHIPPED_AGENT.is_file():
             raise PolicyLoadError(f"policy: no shipped agent at {SHIPPED_AGENT}; pass --policy servo or a model path")
-        path, name = SHIPPED_AGENT, "agent"
-    else:
-        path = Path(spec)
-        if path.is_dir():
-            path = path / "best_model.zip" if (path / "best_model.zip").is_file() else path / "final_model.zip"
-        if not path.is_file():
-            raise PolicyLoadError(f"policy: no such model file: {spec}")
-        name = str(spec)
+        return SHIPPED_AGENT
+    path = Path(spec)
+    if path.is_dir():
+        for name in ("best_model.zip", "final_model.zip"):
+            if (path / name).is_file():
+                return path / name
+        ckpt = _latest_checkpoint(path)
+        if ckpt is None:
+            raise PolicyLoadError(f"policy: no best_model.zip, final_model.zip or checkpoints/step_*.zip in {spec}")
+        return ckpt
+    if not path.is_file():
+        raise PolicyLoadError(f"policy: no such model file: {spec}")
+    return path
+
+
+def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, device: str = "cpu") -> tuple[Any, str]:
+    """``(policy, name)`` for ``spec``: ``"servo"``, ``"agent"``/``None`` (the shipped agent) or a model path
+    (a file, or a run directory resolved by :func:`resolve_model_path`)."""
+    if spec == "servo":
+        return ServoPolicy(observation_spec), "servo"
+    path = resolve_model_path(spec)
+    name = "agent" if spec in (None, "agent") else str(spec)
     meta = read_meta(path)
     layout = meta.get("observation_layout")
     if layout is not None and [list(c) for c in layout] != observation_spec.to_list():

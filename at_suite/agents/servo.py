@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..envs.base import POS_ERROR_SCALE, ObservationSpec
+from ..errors import ConfigError
 
 __all__ = ["ServoPolicy"]
 
@@ -35,7 +36,7 @@ class ServoPolicy:
         names = dict(self.spec.components)
         for needed in ("pos_error", "rot_error", "target_gripper"):
             if needed not in names:
-                raise ValueError(f"ServoPolicy needs '{needed}' in the observation, layout has {list(names)}")
+                raise ConfigError(f"observation: ServoPolicy needs '{needed}' in the observation, layout has {list(names)}")
         self._slices = self.spec.slices()
 
     def action(self, obs: np.ndarray) -> np.ndarray:

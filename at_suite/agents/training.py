@@ -11,9 +11,18 @@ A run directory holds::
     monitor/<i>.monitor.csv       per-env training episodes (sb3 Monitor)
     tb/                           TensorBoard logs
 
-Every model file is written to a temporary name in its folder and renamed into place. A
+Every model file is written to a temporary name in its folder and renamed into place (the zip, then
+the replay buffer, then the sidecar meta: each is atomic, the three together are not, so resume reads
+the step count from the zip itself). A
 KeyboardInterrupt (Ctrl-C) stops training, saves a usable ``final_model.zip`` (and the replay
 buffer), records ``"interrupted": true`` in ``run.json`` and returns normally.
+
+Training into a directory that already holds a run (``run.json`` or a model zip) is refused unless
+it is the directory being resumed.
+
+Seeds: evaluation uses ``eval.seed, eval.seed + 1, ...`` (kept below :data:`EVAL_SEED_LIMIT`); training
+env ``i`` of a run seeded ``s`` starts from ``TRAIN_SEED_STRIDE * (s + 1) + steps_before + i``, so the
+two never overlap.
 """
 
 from __future__ import annotations
@@ -24,18 +33,26 @@ import re
 import signal
 import sys
 import time
+import zipfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from .config import ConfigError, TrainConfig, load_config
+from .config import EVAL_SEED_LIMIT, ConfigError, TrainConfig, load_config
 from .evaluation import evaluate, write_json_atomic
 from .policies import algorithm_class, meta_path
 
-__all__ = ["train", "latest_model", "versions", "save_model_atomic", "TRAIN_SEED_STRIDE"]
+__all__ = ["train", "latest_model", "versions", "save_model_atomic", "train_seed", "model_num_timesteps",
+           "TRAIN_SEED_STRIDE"]
 
-TRAIN_SEED_STRIDE = 1000
-"""Env ``i`` of a run seeded ``s`` starts from seed ``s * TRAIN_SEED_STRIDE + i`` (away from eval seeds)."""
+TRAIN_SEED_STRIDE = EVAL_SEED_LIMIT
+"""Env ``i`` of a run seeded ``s`` resumed at step ``n`` starts from seed ``TRAIN_SEED_STRIDE * (s + 1) + n + i``:
+at or above ``TRAIN_SEED_STRIDE``, where evaluation seeds (``< EVAL_SEED_LIMIT``) never are."""
+
+
+def train_seed(seed: int, steps_before: int = 0) -> int:
+    """Base seed of a run's training envs (env ``i`` gets ``+ i``); disjoint from every evaluation seed."""
+    return TRAIN_SEED_STRIDE * (int(seed) + 1) + int(steps_before)
 
 _VERSION_PACKAGES = ("at_suite", "robosuite", "mujoco", "stable_baselines3", "torch", "numpy", "gymnasium")
 
@@ -66,13 +83,18 @@ def _meta(config: TrainConfig, layout: list, num_timesteps: int) -> dict[str, An
         "observation_layout": layout,
         "observation_kwargs": {"orientation_repr": config.env_kwargs.get("orientation_repr", "rot6d")},
         "num_timesteps": int(num_timesteps),
-        "env_kwargs": config.env_kwargs,
+        "env_kwargs": config.to_dict()["env_kwargs"],
         "reward": config.reward.to_dict(),
     }
 
 
 def save_model_atomic(model, path: Path, meta: dict[str, Any] | None = None, replay_buffer: bool = False) -> None:
-    """Save ``model`` to ``path`` (a ``.zip``) through a temporary file; optionally its sidecar and replay buffer."""
+    """Save ``model`` to ``path`` (a ``.zip``) through a temporary file; optionally its sidecar and replay buffer.
+
+    The zip, the replay buffer and the meta are each replaced atomically, in that order, but not
+    together: after an interruption between them the meta (or buffer) may be one save behind the zip.
+    Readers that need the step count use :func:`model_num_timesteps` (the zip's own), not the meta.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     stem = path.name[:-4] if path.name.endswith(".zip") else path.name
@@ -98,15 +120,27 @@ def _replay_buffer_path(model_path: Path) -> Path:
     return model_path.with_name(model_path.name[:-4] + ".replay_buffer.pkl")
 
 
-def latest_model(run_dir: str | Path) -> Path | None:
-    """The model of ``run_dir`` with the most timesteps: ``final_model.zip`` or a checkpoint."""
-    from .policies import read_meta
+def model_num_timesteps(model_path: str | Path) -> int:
+    """The ``num_timesteps`` stored in an sb3 model zip itself (what ``cls.load(...).num_timesteps`` gives),
+    read without loading the networks. Raises :class:`ConfigError` for a file that is not an sb3 zip."""
+    import json
 
+    try:
+        with zipfile.ZipFile(model_path) as z:
+            data = json.loads(z.read("data"))
+        return int(data["num_timesteps"])
+    except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile) as e:
+        raise ConfigError(f"resume: {model_path} is not a readable stable-baselines3 model ({e})") from None
+
+
+def latest_model(run_dir: str | Path) -> Path | None:
+    """The model of ``run_dir`` with the most timesteps: ``final_model.zip`` or a checkpoint (the final
+    model's step count is read from its zip, not its possibly stale sidecar meta)."""
     run_dir = Path(run_dir)
     candidates = []
     final = run_dir / "final_model.zip"
     if final.is_file():
-        candidates.append((int(read_meta(final).get("num_timesteps", -1)), 1, final))
+        candidates.append((model_num_timesteps(final), 1, final))
     for p in (run_dir / "checkpoints").glob("step_*.zip"):
         m = re.fullmatch(r"step_(\d+)\.zip", p.name)
         if m:
@@ -213,6 +247,25 @@ def _checkpoint(model, config: TrainConfig, out_dir: Path, layout: list) -> None
 
 # ------------------------------------------------------------------------------------------ train
 
+def _holds_run(d: Path) -> bool:
+    if not d.is_dir():
+        return False
+    return (d / "run.json").exists() or any(d.glob("*.zip")) or any((d / "checkpoints").glob("*.zip"))
+
+
+def _check_out_dir(out_dir: Path, resume: str | Path | None) -> None:
+    """Refuse to mix a new run's best/checkpoint files with an old run's."""
+    if not _holds_run(out_dir):
+        return
+    if resume is not None and Path(resume).resolve() == out_dir.resolve():
+        return
+    if resume is None:
+        hint = f"pass --resume {out_dir} to continue it, or a new --out directory"
+    else:
+        hint = f"pass a new --out directory (or --out {resume} to continue the resumed run in place)"
+    raise ConfigError(f"out: {out_dir} already holds a training run (run.json or model zips); {hint}")
+
+
 def _set_threads(n_envs: int) -> None:
     import torch
 
@@ -228,8 +281,13 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
 
     ``steps`` overrides ``total_steps`` (the total, counting resumed steps); ``seed`` overrides the
     config's seed. ``resume`` is a run directory: its latest model (final or checkpoint) and replay
-    buffer are loaded and training continues to the total. ``callbacks`` are extra sb3 callbacks
-    (tests use one to simulate Ctrl-C).
+    buffer are loaded and training continues to the total. The resumed step count is the model
+    zip's own ``num_timesteps`` (sb3's ``model.num_timesteps`` after loading), never the sidecar meta,
+    which an interruption during :func:`save_model_atomic` can leave one save behind. ``callbacks``
+    are extra sb3 callbacks (tests use one to simulate Ctrl-C).
+
+    Raises :class:`ConfigError` when ``out_dir`` already holds a run (``run.json`` or a model zip)
+    and is not the directory being resumed: pass ``resume`` or a new ``out_dir``.
     """
     config = load_config(config)
     if steps is not None:
@@ -237,6 +295,7 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
     if seed is not None:
         config = config.replace(seed=int(seed))
     out_dir = Path(out_dir)
+    _check_out_dir(out_dir, resume)
     out_dir.mkdir(parents=True, exist_ok=True)
 
     cls = algorithm_class(config.algorithm)
@@ -249,9 +308,7 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
         resume_from = latest_model(resume)
         if resume_from is None:
             raise ConfigError(f"resume: no final_model.zip or checkpoints/step_*.zip in {resume}")
-        from .policies import read_meta
-
-        done_before = int(read_meta(resume_from).get("num_timesteps", 0))
+        done_before = model_num_timesteps(resume_from)  # the zip's own count: the meta may be stale
         if done_before >= config.total_steps:
             raise ConfigError(f"resume: {resume_from} already has {done_before} steps; pass a total --steps above it")
         import json
@@ -269,7 +326,7 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
     state: dict[str, Any] = {"t0": time.time(), "steps": done_before, "wall_before": wall_before}
     if evaluations:
         state["best"] = max(_score(e) for e in evaluations)
-    base_seed = config.seed * TRAIN_SEED_STRIDE + done_before  # a resumed run does not replay its episodes
+    base_seed = train_seed(config.seed, done_before)  # a resumed run does not replay its episodes
     run = {
         "command": list(command) if command is not None else list(sys.argv),
         "config": config.to_dict(),
@@ -295,6 +352,9 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
     try:
         if resume_from is not None:
             model = cls.load(str(resume_from), env=venv, device="cpu", tensorboard_log=str(out_dir / "tb"))
+            if int(model.num_timesteps) != done_before:  # cannot happen for an sb3 zip; be safe anyway
+                done_before = run["steps_before"] = int(model.num_timesteps)
+                base_seed = train_seed(config.seed, done_before)
             rb = _replay_buffer_path(resume_from)
             if config.off_policy:
                 if rb.is_file():
@@ -304,7 +364,10 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
                     run["replay_buffer_loaded"] = False
         else:
             model = cls("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0,
-                        tensorboard_log=str(out_dir / "tb"), **config.hyperparameters)
+                        tensorboard_log=str(out_dir / "tb"), **config.to_dict()["hyperparameters"])
+        # sb3 seeds the VecEnv with the model's seed (seed + i) when it builds or loads a model: seed it
+        # again so that training episodes use the seeds disjoint from evaluation's
+        venv.seed(base_seed)
         cb = [_callbacks(config, out_dir, eval_env, layout, evaluations, state), *callbacks]
         try:
             model.learn(total_timesteps=config.total_steps - model.num_timesteps, callback=cb,

@@ -59,6 +59,8 @@ import mujoco
 import numpy as np
 from numba import njit
 
+from ..errors import ConfigError
+
 __all__ = [
     "FastArmControl",
     "FastControlUnsupported",
@@ -73,7 +75,7 @@ _NULL_KP = 10.0
 _COND_FALLBACK = 1e10
 
 
-class FastControlUnsupported(ValueError):
+class FastControlUnsupported(ConfigError):
     """Raised when :class:`FastArmControl` is constructed for a robot/controller setup it cannot replicate."""
 
 

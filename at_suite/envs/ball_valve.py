@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from robosuite.models.arenas import TableArena
 from robosuite.models.objects import MujocoXMLObject
 
 from .. import geometry as geo
@@ -52,8 +51,6 @@ class BallValve(WaypointEnv):
 
     DEFAULT_TEMPLATE = "ball_valve"
     DEFAULT_HORIZON = 400
-    TABLE_FULL_SIZE = (0.8, 0.8, 0.05)
-    TABLE_OFFSET = (0.0, 0.0, 0.8)
     _start_angle = 0.0
 
     def __init__(
@@ -74,12 +71,9 @@ class BallValve(WaypointEnv):
         self.success_angle = float(success_angle)
         super().__init__(robots, **kwargs)
 
-    def _load_scene(self) -> tuple[Any, list]:
-        self.robots[0].robot_model.set_base_xpos(
-            self.robots[0].robot_model.base_xpos_offset["table"](self.TABLE_FULL_SIZE[0]))
-        arena = TableArena(table_full_size=self.TABLE_FULL_SIZE, table_offset=self.TABLE_OFFSET)
+    def _load_objects(self) -> list:
         self.valve = BallValveObject("valve")
-        return arena, [self.valve]
+        return [self.valve]
 
     def _setup_references(self) -> None:
         super()._setup_references()

@@ -20,21 +20,19 @@ from robosuite.environments.base import REGISTERED_ENVS
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
 
 from .. import geometry as geo
-from ..errors import ATSuiteError
+from ..errors import ConfigError
 from ..rewards import RewardConfig, gripper_error, waypoint_reward
 from ..sequencer import WaypointSequencer
-from ..templates import AffordanceTemplate, load
+from ..templates import GRIPPER_OPEN, AffordanceTemplate, load
 
 __all__ = ["WaypointEnv", "EnvConfigError", "ObservationSpec", "check_range", "unregister", "ASSETS"]
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 """Folder of the environments' MJCF files (package data)."""
 
-GRIPPER_OPEN = 0.08
-"""Finger opening (m) of a fully open parallel gripper, the scale of gripper observations."""
 
 
-class EnvConfigError(ATSuiteError, ValueError):
+class EnvConfigError(ConfigError):
     """An environment argument is invalid (names the argument)."""
 
 
@@ -47,6 +45,13 @@ def check_range(name: str, value: Any) -> tuple[float, float]:
     if not (np.isfinite(low) and np.isfinite(high)) or low > high:
         raise EnvConfigError(f"{name}: expected finite (low, high) with low <= high, got {value!r}")
     return low, high
+
+
+def _robosuite_arguments() -> set[str]:
+    """Keyword arguments robosuite's ManipulationEnv accepts (the ones we forward)."""
+    import inspect
+
+    return set(inspect.signature(ManipulationEnv.__init__).parameters) - {"self"}
 
 
 def unregister(cls: type) -> type:
@@ -104,13 +109,17 @@ GRIPPER_SCALE = 1.0 / GRIPPER_OPEN  # m -> fraction of full opening
 class WaypointEnv(ManipulationEnv):
     """Base: a robot arm following the waypoints of an affordance-template action.
 
-    Subclasses build the scene (:meth:`_load_scene`), place the task objects at reset
+    Subclasses add their objects to the table scene (:meth:`_load_objects`), place them at reset
     (:meth:`_place_objects`), and report task success (:meth:`_check_success`).
     """
 
     DEFAULT_TEMPLATE: str | None = None
     """Builtin template used when ``template`` is not given."""
     DEFAULT_HORIZON: int = 500
+    TABLE_FULL_SIZE: tuple[float, float, float] = (0.8, 0.8, 0.05)
+    """Table size (m); the robot stands at its edge."""
+    TABLE_OFFSET: tuple[float, float, float] = (0.0, 0.0, 0.8)
+    """Table top centre in the world frame (m)."""
 
     def __init__(
         self,
@@ -139,6 +148,9 @@ class WaypointEnv(ManipulationEnv):
         if len(placement_noise) != 2 or not all(np.isfinite(v) and v >= 0 for v in placement_noise):
             raise EnvConfigError(f"placement_noise: expected finite (position m >= 0, yaw rad >= 0), "
                                  f"got {placement_noise!r}")
+        unknown = sorted(set(robosuite_kwargs) - _robosuite_arguments())
+        if unknown:
+            raise EnvConfigError(f"{unknown[0]}: unknown argument of {type(self).__name__}")
         if use_camera_obs:
             raise EnvConfigError("use_camera_obs: camera observations are not supported; render with env.render_frame()")
         template_src = template if template is not None else self.DEFAULT_TEMPLATE
@@ -190,9 +202,9 @@ class WaypointEnv(ManipulationEnv):
         """Whether a template written for another env can run here (default: no)."""
         return False
 
-    def _load_scene(self) -> tuple[Any, list]:
-        """Return ``(arena, objects)`` for the task; the robot is already loaded."""
-        raise NotImplementedError
+    def _load_objects(self) -> list:
+        """The task's MuJoCo objects, placed on the table (none by default)."""
+        return []
 
     def _place_objects(self) -> None:
         """Sample the task objects' poses from ``self.rng`` (called at every reset)."""
@@ -212,10 +224,14 @@ class WaypointEnv(ManipulationEnv):
     # -- robosuite model ------------------------------------------------------------------------
     def _load_model(self) -> None:
         super()._load_model()
+        from robosuite.models.arenas import TableArena
         from robosuite.models.tasks import ManipulationTask
 
-        arena, objects = self._load_scene()
+        robot_model = self.robots[0].robot_model
+        robot_model.set_base_xpos(robot_model.base_xpos_offset["table"](self.TABLE_FULL_SIZE[0]))
+        arena = TableArena(table_full_size=self.TABLE_FULL_SIZE, table_offset=self.TABLE_OFFSET)
         arena.set_origin([0, 0, 0])
+        objects = self._load_objects()
         self.model = ManipulationTask(mujoco_arena=arena, mujoco_robots=[r.robot_model for r in self.robots],
                                       mujoco_objects=objects)
 
@@ -227,6 +243,14 @@ class WaypointEnv(ManipulationEnv):
         self._arm_qpos_idx = np.array(robot._ref_joint_pos_indexes)
         self._arm_qvel_idx = np.array(robot._ref_joint_vel_indexes)
         self._grip_qpos_idx = np.array(robot._ref_gripper_joint_pos_indexes.get(arm, []), dtype=int)
+        self._pad_geoms = None
+        gripper = robot.gripper.get(arm) if isinstance(robot.gripper, dict) else robot.gripper
+        joint_types = [self.sim.model.jnt_type[self.sim.model.joint_name2id(j)] for j in getattr(gripper, "joints", [])]
+        if gripper is not None and joint_types != [2, 2]:  # not two slide fingers: measure the pad gap instead
+            pads = gripper.important_geoms
+            ids = [self.sim.model.geom_name2id(pads[side][0]) for side in ("left_fingerpad", "right_fingerpad")]
+            half_thickness = sum(float(np.min(self.sim.model.geom_size[i])) for i in ids)
+            self._pad_geoms = (ids[0], ids[1], half_thickness)
         base_id = self.sim.model.body_name2id(robot.robot_model.root_body)
         self.world_T_base = geo.make_pose(self.sim.data.xpos[base_id],
                                           rotation=self.sim.data.xmat[base_id].reshape(3, 3))
@@ -263,7 +287,6 @@ class WaypointEnv(ManipulationEnv):
         self.terminated = False
         self._success = False
         self._events_seen = 0
-        self._episode_return = 0.0
         if self.fast_control:
             self._init_fast_control()
 
@@ -307,15 +330,24 @@ class WaypointEnv(ManipulationEnv):
         return pos, rot
 
     def finger_qpos(self) -> np.ndarray:
+        """Positions (m) of the two fingers from the gripper's centre line, left positive, right negative.
+
+        The two finger joints for two-slide-joint grippers (Panda, Rethink); for linkage grippers
+        (Robotiq) half the gap between the finger pads' surfaces, on either side.
+        """
+        if self._pad_geoms is not None:
+            left, right, half_thickness = self._pad_geoms
+            gap = float(np.linalg.norm(self.sim.data.geom_xpos[left] - self.sim.data.geom_xpos[right])) - half_thickness
+            return np.array([0.5 * gap, -0.5 * gap])
         return self.sim.data.qpos[self._grip_qpos_idx] if len(self._grip_qpos_idx) else np.zeros(2)
 
     def gripper_opening(self) -> float:
-        """Distance between the fingers (m), from both finger joints."""
+        """Distance between the fingers (m), from both fingers."""
         return float(np.sum(np.abs(self.finger_qpos())))
 
     def _joint_state(self) -> np.ndarray:
         """Arm and finger joint positions, the sequencer's settle signal."""
-        return np.concatenate([self.sim.data.qpos[self._arm_qpos_idx], self.finger_qpos()])
+        return np.concatenate([self.sim.data.qpos[self._arm_qpos_idx], self.sim.data.qpos[self._grip_qpos_idx]])
 
     def waypoint_errors(self) -> dict[str, float]:
         """Position (m), orientation (rad) and gripper (m, both fingers) errors to the current target."""
@@ -352,7 +384,7 @@ class WaypointEnv(ManipulationEnv):
         obs["joint_vel"] = self.sim.data.qvel[self._arm_qvel_idx].copy()
         obs["eef_pos"] = pos
         obs["eef_rot6d"] = geo.rot6d(rot)
-        obs["gripper_qpos"] = np.resize(fingers, 2) * GRIPPER_SCALE
+        obs["gripper_qpos"] = fingers * GRIPPER_SCALE
         obs["target_pos"] = wp.position.copy()
         obs[f"target_{self.orientation_repr}"] = self._rot_obs(R_goal)
         obs["target_gripper"] = np.array([1.0 if wp.gripper_closed else -1.0])
@@ -383,7 +415,6 @@ class WaypointEnv(ManipulationEnv):
         self.done = bool(horizon_done or self.terminated)
         new_events = self.sequencer.events[self._events_seen:]
         self._events_seen = len(self.sequencer.events)
-        self._episode_return += reward
         info = {
             "waypoint_index": index_before,
             "waypoints_reached": self.sequencer.reached,

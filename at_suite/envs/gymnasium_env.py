@@ -13,7 +13,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from .base import WaypointEnv
+from .base import EnvConfigError, WaypointEnv
 
 __all__ = ["GymnasiumEnv", "make_gymnasium_env", "OBS_KEY"]
 
@@ -29,7 +29,7 @@ class GymnasiumEnv(gymnasium.Env):
     def __init__(self, env: WaypointEnv, render_mode: str | None = None, width: int = 256, height: int = 256,
                  camera: str = "frontview") -> None:
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+            raise EnvConfigError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
         self.env = env
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
@@ -78,7 +78,7 @@ def make_gymnasium_env(env_name: str, render_mode: str | None = None, width: int
     from . import ENVS
 
     if env_name not in ENVS:
-        raise ValueError(f"env: unknown environment {env_name!r}; registered: {', '.join(ENVS)}")
+        raise EnvConfigError(f"env: unknown environment {env_name!r}; registered: {', '.join(ENVS)}")
     env_kwargs.setdefault("robots", "Panda")
     if render_mode == "rgb_array":
         env_kwargs["has_offscreen_renderer"] = True

@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from robosuite.models.arenas import TableArena
 from robosuite.models.objects import DoorObject
 
 from .. import geometry as geo
@@ -62,12 +61,9 @@ class WaypointDoor(WaypointEnv):
         self.success_angle = float(success_angle)
         super().__init__(robots, **kwargs)
 
-    def _load_scene(self) -> tuple[Any, list]:
-        self.robots[0].robot_model.set_base_xpos(
-            self.robots[0].robot_model.base_xpos_offset["table"](self.TABLE_FULL_SIZE[0]))
-        arena = TableArena(table_full_size=self.TABLE_FULL_SIZE, table_offset=self.TABLE_OFFSET)
+    def _load_objects(self) -> list:
         self.door = DoorObject(name="Door", friction=0.0, damping=0.1, lock=True)
-        return arena, [self.door]
+        return [self.door]
 
     def _setup_references(self) -> None:
         super()._setup_references()

@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from robosuite.models.arenas import TableArena
 
 from .. import geometry as geo
 from ..templates import GRIPPER_OPEN, Tolerance, WaypointTarget
@@ -47,8 +46,6 @@ class WaypointReach(WaypointEnv):
     """
 
     DEFAULT_TEMPLATE = None
-    TABLE_FULL_SIZE = (0.8, 0.8, 0.05)
-    TABLE_OFFSET = (0.0, 0.0, 0.8)
 
     def __init__(
         self,
@@ -79,10 +76,6 @@ class WaypointReach(WaypointEnv):
                                    gripper=gripper_tolerance)
         super().__init__(robots, horizon=horizon if horizon is not None else 100 * self.n_waypoints, **kwargs)
 
-    def _load_scene(self) -> tuple[Any, list]:
-        self.robots[0].robot_model.set_base_xpos(
-            self.robots[0].robot_model.base_xpos_offset["table"](self.TABLE_FULL_SIZE[0]))
-        return TableArena(table_full_size=self.TABLE_FULL_SIZE, table_offset=self.TABLE_OFFSET), []
 
     def _task_targets(self) -> tuple[WaypointTarget, ...]:
         _, R_start = self.eef_pose()

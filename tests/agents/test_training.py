@@ -12,9 +12,9 @@ pytest.importorskip("stable_baselines3")
 
 from at_suite.agents.config import ConfigError, load_config  # noqa: E402
 from at_suite.agents.evaluation import evaluate  # noqa: E402
-from at_suite.agents.policies import PolicyLoadError, load_policy, read_meta  # noqa: E402
-from at_suite.agents.training import train  # noqa: E402
-from at_suite.envs.gymnasium_env import make_gymnasium_env  # noqa: E402
+from at_suite.agents.policies import PolicyLoadError, load_policy, read_meta, resolve_model_path  # noqa: E402
+from at_suite.agents.training import TRAIN_SEED_STRIDE, train, train_seed  # noqa: E402
+from at_suite.envs.gymnasium_env import GymnasiumEnv, make_gymnasium_env  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ROOT / "configs" / "tiny.yaml"
@@ -181,3 +181,175 @@ def _tiny_dict() -> dict:
     import yaml
 
     return yaml.safe_load(TINY.read_text())
+
+
+def _fast(**changes) -> dict:
+    """tiny.yaml with no periodic evaluation or checkpoint, one eval episode, no gradient steps."""
+    return {**_tiny_dict(), "total_steps": 60, "eval": {"every_steps": 0, "episodes": 1, "seed": 10_000},
+            "checkpoint_every_steps": 0, **changes}
+
+
+# ------------------------------------------------------------------------------------------ existing out dir
+
+def test_train_refuses_an_out_dir_holding_a_run(tiny_run, tmp_path):
+    before = sorted(p.name for p in tiny_run.iterdir())
+    with pytest.raises(ConfigError, match=r"already holds a training run.*--resume") as e:
+        train(_fast(), tiny_run, progress=False)
+    assert str(tiny_run) in str(e.value)
+    assert sorted(p.name for p in tiny_run.iterdir()) == before
+    only_ckpt = tmp_path / "only_checkpoint"
+    (only_ckpt / "checkpoints").mkdir(parents=True)
+    shutil.copy(tiny_run / "checkpoints" / "step_200.zip", only_ckpt / "checkpoints")
+    with pytest.raises(ConfigError, match="new --out"):
+        train(_fast(), only_ckpt, progress=False)
+    with pytest.raises(ConfigError, match="already holds"):  # resuming another run into it mixes them too
+        train(_fast(total_steps=400), only_ckpt, resume=tiny_run, progress=False)
+
+
+# ------------------------------------------------------------------------------------------ seeds + quat
+
+@pytest.fixture(scope="module")
+def quat_run(tmp_path_factory):
+    """A tiny run with orientation_repr 'quat' and seed 10 (the old seeding gave training env seed 10_000 =
+    the first eval seed); records every seed passed to a GymnasiumEnv reset."""
+    seeds: list[int] = []
+    original = GymnasiumEnv.reset
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            seeds.append(int(seed))
+        return original(self, seed=seed, options=options)
+
+    out = tmp_path_factory.mktemp("runs") / "quat"
+    data = _fast(seed=10, env_kwargs={**_tiny_dict()["env_kwargs"], "orientation_repr": "quat"})
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(GymnasiumEnv, "reset", reset)
+        train(data, out, progress=False)
+    return out, seeds
+
+
+def test_training_seeds_are_disjoint_from_eval_seeds(quat_run):
+    _, seeds = quat_run
+    assert train_seed(10) == 11 * TRAIN_SEED_STRIDE >= 1_000_000
+    assert sorted(set(seeds)) == [10_000, 11_000_000]  # one eval episode, one training env
+    with pytest.raises(ConfigError, match=r"^eval.seed: .*1000000"):
+        load_config({"eval": {"seed": 999_990, "episodes": 10}})
+
+
+def test_load_policy_of_a_quat_run_dir_with_meta_observation_kwargs(quat_run):
+    run_dir, _ = quat_run
+    path = resolve_model_path(run_dir)
+    assert path == run_dir / "best_model.zip"
+    meta = read_meta(path)
+    assert meta["observation_kwargs"] == {"orientation_repr": "quat"}
+    env = make_gymnasium_env(meta["env"], n_waypoints=1, horizon=50, **meta["observation_kwargs"])
+    try:
+        policy, _ = load_policy(run_dir, env.observation_spec)
+        obs, _ = env.reset(seed=0)
+        assert policy.predict(obs, deterministic=True)[0].shape == env.action_space.shape
+    finally:
+        env.close()
+    env = make_gymnasium_env(meta["env"], n_waypoints=1, horizon=50)  # rot6d: the wrong layout
+    try:
+        with pytest.raises(PolicyLoadError, match="observation layout"):
+            load_policy(run_dir, env.observation_spec)
+    finally:
+        env.close()
+
+
+def test_resolve_model_path_fallbacks(tiny_run, tmp_path):
+    assert resolve_model_path(tiny_run) == tiny_run / "best_model.zip"
+    assert resolve_model_path(tiny_run / "final_model.zip") == tiny_run / "final_model.zip"
+    final_only = tmp_path / "final_only"
+    final_only.mkdir()
+    shutil.copy(tiny_run / "final_model.zip", final_only)
+    assert resolve_model_path(final_only) == final_only / "final_model.zip"
+    ckpts = tmp_path / "ckpts" / "checkpoints"
+    ckpts.mkdir(parents=True)
+    for n in (100, 20, 200):
+        shutil.copy(tiny_run / "checkpoints" / "step_200.zip", ckpts / f"step_{n}.zip")
+    assert resolve_model_path(ckpts.parent) == ckpts / "step_200.zip"
+    with pytest.raises(PolicyLoadError, match="no best_model.zip"):
+        resolve_model_path(tmp_path / "final_only" / "..")  # tmp_path: no models at its top level
+    with pytest.raises(PolicyLoadError, match="no such model file"):
+        resolve_model_path(tmp_path / "missing.zip")
+
+
+# ------------------------------------------------------------------------------------------ resume
+
+def test_resume_takes_the_step_count_from_the_zip_not_a_stale_meta(tiny_run, tmp_path):
+    run_dir = tmp_path / "stale"
+    shutil.copytree(tiny_run, run_dir)
+    meta_file = run_dir / "final_model.meta.json"
+    meta = json.loads(meta_file.read_text())
+    meta["num_timesteps"] = 100  # as if interrupted between the zip's and the meta's replace
+    meta_file.write_text(json.dumps(meta))
+    train(run_dir / "config.json", run_dir, steps=310, resume=run_dir, progress=False)
+    run = json.loads((run_dir / "run.json").read_text())
+    assert run["resumed_from"].endswith("final_model.zip")
+    assert (run["steps_before"], run["steps_done"]) == (300, 310)
+
+
+# ------------------------------------------------------------------------------------------ config
+
+def test_replace_rederives_hyperparameters_from_the_user_config():
+    two = load_config({"n_envs": 2})
+    assert two.hyperparameters["train_freq"] == 1
+    assert two.replace(n_envs=1).hyperparameters["train_freq"] == 2
+    assert load_config({"n_envs": 1}).replace(n_envs=4).hyperparameters["train_freq"] == 1
+    own = load_config({"n_envs": 2, "hyperparameters": {"train_freq": 3}})
+    assert own.replace(n_envs=1).hyperparameters["train_freq"] == 3
+    assert two.replace(hyperparameters={"batch_size": 64}).hyperparameters["batch_size"] == 64
+    assert two.replace(total_steps=5).hyperparameters == two.hyperparameters
+    with pytest.raises(ConfigError, match="^nope: unknown key"):
+        two.replace(nope=1)
+
+
+def test_train_config_is_deeply_immutable_and_to_dict_is_plain():
+    cfg = load_config({**_tiny_dict(), "env_kwargs": {"n_waypoints": 1, "horizon": 50}})
+    with pytest.raises(TypeError):
+        cfg.hyperparameters["batch_size"] = 1
+    with pytest.raises(TypeError):
+        cfg.hyperparameters["policy_kwargs"]["net_arch"].append(8)
+    with pytest.raises(TypeError):
+        cfg.env_kwargs.update(horizon=1)
+    with pytest.raises(AttributeError):
+        cfg.seed = 3
+    d = cfg.to_dict()
+    assert type(d["hyperparameters"]) is dict and type(d["hyperparameters"]["policy_kwargs"]["net_arch"]) is list
+    assert type(d["env_kwargs"]) is dict and type(d["eval"]) is dict
+    d["hyperparameters"]["policy_kwargs"]["net_arch"].append(8)
+    d["env_kwargs"]["horizon"] = 1
+    assert cfg.hyperparameters["policy_kwargs"]["net_arch"] == [32, 32] and cfg.env_kwargs["horizon"] == 50
+    assert load_config(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    kwargs = cfg.env_construction_kwargs()
+    kwargs["horizon"] = 2  # a plain copy
+    assert cfg.env_kwargs["horizon"] == 50
+
+
+# ------------------------------------------------------------------------------------------ TD3 / PPO
+
+@pytest.mark.parametrize("algorithm, hyper", [
+    ("TD3", None),  # tiny.yaml's off-policy hyperparameters over TD3's defaults
+    ("PPO", {"n_steps": 128, "batch_size": 32, "policy_kwargs": {"net_arch": [32, 32]}}),
+])
+def test_tiny_td3_and_ppo_runs_train_save_and_load(tmp_path, algorithm, hyper):
+    data = {**_tiny_dict(), "algorithm": algorithm, "total_steps": 200, "checkpoint_every_steps": 0,
+            "eval": {"every_steps": 0, "episodes": 1, "seed": 10_000}}
+    if hyper is not None:
+        data["hyperparameters"] = hyper
+    out = tmp_path / algorithm
+    train(data, out, progress=False)
+    run = json.loads((out / "run.json").read_text())
+    assert run["finished"] and run["steps_done"] >= 200 and run["algorithm"] == algorithm
+    assert read_meta(out / "final_model.zip")["algorithm"] == algorithm
+    assert (out / "final_model.replay_buffer.pkl").is_file() == (algorithm == "TD3")
+    env = _env_for(out)
+    try:
+        policy, _ = load_policy(out, env.observation_spec)
+        assert type(policy).__name__ == algorithm
+        result = evaluate(env, policy, episodes=1, seed=10_000, env_name="WaypointReach", policy_name=algorithm,
+                          progress=False)
+    finally:
+        env.close()
+    assert result.episodes[0].steps == 50

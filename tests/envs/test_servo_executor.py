@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
+
+from at_suite import geometry as geo
 import pytest
 
 pytest.importorskip("robosuite")
@@ -51,25 +53,31 @@ def test_servo_completes_template_action(env_name, action):
 
 
 def test_fast_control_matches_robosuite_controller():
-    """Same seed, same 30 servo actions: the fast path and robosuite's OSC_POSE give the same motion."""
-    fast = make_gymnasium_env("BallValve", fast_control=True, horizon=50)
-    stock = make_gymnasium_env("BallValve", fast_control=False, horizon=50)
-    assert fast.env._fast is not None
+    """Same seed, same servo actions through a whole push_turn: the fast path tracks robosuite's OSC_POSE.
+
+    In free space the two agree to round-off. Sliding contact with the lever amplifies the ~1e-11
+    relative torque difference (measured: up to ~1 mm mid-push, back to ~3e-5 m once contact ends),
+    so the contact phase is held to a documented bound and the outcome to equality.
+    """
+    fast = make_gymnasium_env("BallValve", action="push_turn", fast_control=True, horizon=200)
+    stock = make_gymnasium_env("BallValve", action="push_turn", fast_control=False, horizon=200)
+    assert fast.env._fast is not None and stock.env._fast is None
     policy = ServoPolicy(fast.observation_spec)
     obs_f, _ = fast.reset(seed=3)
     obs_s, _ = stock.reset(seed=3)
-    assert stock.env._fast is None
     np.testing.assert_array_equal(obs_f, obs_s)
-    moved = 0.0
     start = fast.env.eef_pose()[0]
-    for _ in range(30):
+    for step in range(200):
         action = policy.action(obs_f)
         obs_f, *_ = fast.step(action)
         obs_s, *_ = stock.step(action)
-        pf, ps = fast.env.eef_pose()[0], stock.env.eef_pose()[0]
-        np.testing.assert_allclose(pf, ps, atol=1e-5, rtol=0)
-        moved = max(moved, float(np.linalg.norm(pf - start)))
-    assert moved > 0.05  # the arm really moved
-    np.testing.assert_allclose(fast.env.sim.data.qpos, stock.env.sim.data.qpos, atol=1e-4, rtol=0)
+        (pf, Rf), (ps, Rs) = fast.env.eef_pose(), stock.env.eef_pose()
+        free_space = fast.env.sequencer.index < 2  # approach, before the fingers touch the lever
+        bound = 1e-9 if free_space else 2e-3
+        assert np.linalg.norm(pf - ps) < bound, (step, np.linalg.norm(pf - ps))
+        assert geo.angle_between(Rf, Rs) < (1e-9 if free_space else 2e-2)
+    assert np.linalg.norm(fast.env.eef_pose()[0] - start) > 0.05  # the arm really moved
+    assert fast.env.handle_angle > 1.6 and stock.env.handle_angle > 1.6  # same outcome: both pushed through
+    np.testing.assert_allclose(fast.env.eef_pose()[0], stock.env.eef_pose()[0], atol=1e-4, rtol=0)
     fast.close()
     stock.close()

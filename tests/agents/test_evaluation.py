@@ -1,0 +1,57 @@
+"""evaluation.py: JSON writing, the summary's keys, and its errors (no simulation needed)."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+from types import SimpleNamespace
+
+import pytest
+
+from at_suite.agents.evaluation import (EpisodeResult, EvaluationError, EvaluationResult, evaluate,
+                                        write_json_atomic)
+from at_suite.errors import ATSuiteError
+
+
+def test_write_json_atomic_makes_a_world_readable_file(tmp_path):
+    old = os.umask(0o022)
+    try:
+        write_json_atomic(tmp_path / "a.json", {"x": 1})
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "a.json").stat().st_mode) == 0o644
+    assert json.loads((tmp_path / "a.json").read_text()) == {"x": 1}
+    assert [p.name for p in tmp_path.iterdir()] == ["a.json"]
+
+
+def test_write_json_atomic_respects_the_umask(tmp_path):
+    old = os.umask(0o077)
+    try:
+        write_json_atomic(tmp_path / "b.json", [1])
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "b.json").stat().st_mode) == 0o600
+
+
+def _episode(gripper: float) -> EpisodeResult:
+    return EpisodeResult(seed=0, success=True, steps=10, waypoints_reached=1, n_waypoints=1,
+                         final_position_error=0.01, final_orientation_error=0.1, final_gripper_error=gripper,
+                         wall_time=0.5)
+
+
+def test_summary_has_the_gripper_error_median():
+    d = EvaluationResult(env="E", template=None, action=None, policy="p",
+                         episodes=[_episode(0.1), _episode(0.3), _episode(0.2)]).to_dict()
+    assert d["final_gripper_error_median"] == pytest.approx(0.2)
+    empty = EvaluationResult(env="E", template=None, action=None, policy="p", episodes=[]).to_dict()
+    assert empty["final_gripper_error_median"] == 0.0
+
+
+def test_bad_evaluate_arguments_raise_at_suite_errors():
+    with pytest.raises(EvaluationError, match="episodes: must be >= 1"):
+        evaluate(None, None, episodes=0, seed=0, env_name="E", policy_name="p", progress=False)
+    with pytest.raises(EvaluationError, match="render_mode='rgb_array'") as e:
+        evaluate(SimpleNamespace(render_mode=None), None, episodes=1, seed=0, env_name="E", policy_name="p",
+                 progress=False, video="x.mp4")
+    assert isinstance(e.value, ATSuiteError) and isinstance(e.value, ValueError)

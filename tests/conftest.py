@@ -1,0 +1,5 @@
+"""Test-wide set-up: headless rendering (EGL) unless the caller chose a GL backend."""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
