@@ -269,8 +269,10 @@ def test_resolve_model_path_fallbacks(tiny_run, tmp_path):
     for n in (100, 20, 200):
         shutil.copy(tiny_run / "checkpoints" / "step_200.zip", ckpts / f"step_{n}.zip")
     assert resolve_model_path(ckpts.parent) == ckpts / "step_200.zip"
+    empty = tmp_path / "empty"
+    empty.mkdir()
     with pytest.raises(PolicyLoadError, match="no best_model.zip"):
-        resolve_model_path(tmp_path / "final_only" / "..")  # tmp_path: no models at its top level
+        resolve_model_path(empty)
     with pytest.raises(PolicyLoadError, match="no such model file"):
         resolve_model_path(tmp_path / "missing.zip")
 
