@@ -13,6 +13,7 @@ Conventions, stated once for the whole package:
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -107,8 +108,10 @@ def rpy_to_quat(rpy: ArrayLike) -> np.ndarray:
 
 
 def quat_to_rpy(q_wxyz: ArrayLike) -> np.ndarray:
-    """Fixed-axis roll, pitch, yaw (radians) of a (w, x, y, z) quaternion."""
-    return Rotation.from_quat(wxyz_to_xyzw(quat_normalize(q_wxyz))).as_euler("xyz")
+    """Fixed-axis roll, pitch, yaw (radians) of a (w, x, y, z) quaternion (at pitch +-90 deg, yaw = 0)."""
+    with warnings.catch_warnings():  # gimbal lock is expected for e.g. a horizontal approach; handled above
+        warnings.simplefilter("ignore", UserWarning)
+        return Rotation.from_quat(wxyz_to_xyzw(quat_normalize(q_wxyz))).as_euler("xyz")
 
 
 def make_pose(position: ArrayLike = (0.0, 0.0, 0.0), quat_wxyz: ArrayLike | None = None,
