@@ -14,13 +14,13 @@ import json
 from collections.abc import Mapping
 from dataclasses import InitVar, asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 from ..errors import ATSuiteError
 from ..rewards import RewardConfig
 
 __all__ = ["ConfigError", "EvalConfig", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS", "OFF_POLICY",
-           "FrozenDict", "FrozenList", "freeze", "thaw", "EVAL_SEED_LIMIT"]
+           "FrozenDict", "freeze", "thaw", "EVAL_SEED_LIMIT"]
 
 ALGORITHMS = ("SAC", "TD3", "PPO", "TRPO")
 OFF_POLICY = ("SAC", "TD3")
@@ -55,53 +55,52 @@ class ConfigError(ATSuiteError, ValueError):
 
 # ------------------------------------------------------------------------------------------ frozen values
 
-def _read_only(self, *args: Any, **kwargs: Any) -> NoReturn:
-    raise TypeError(f"{type(self).__name__} is read-only (TrainConfig is immutable; use .replace() or .to_dict())")
+class FrozenDict(Mapping):
+    """A read-only mapping holding a private deep copy; every read hands out a deep copy of the value.
 
+    So nothing reached through it can change it: ``d[k] = v`` raises ``TypeError``, and mutating a value
+    read from it (``d["policy_kwargs"]["net_arch"].append(8)``) changes only that copy. The copies are
+    plain dicts and lists, so ``dict(d)``/``**d`` give what stable-baselines3 expects (it updates
+    ``policy_kwargs`` in place). Pickling and ``copy.deepcopy`` give a plain ``dict``.
+    """
 
-class FrozenDict(dict):
-    """A read-only ``dict``: still a ``dict`` for json, ``**kwargs`` and isinstance checks, but every mutator
-    raises ``TypeError``. Pickling and ``copy.deepcopy`` give a plain (mutable) ``dict``."""
+    __slots__ = ("_data",)
 
-    __slots__ = ()
-    __setitem__ = __delitem__ = __ior__ = _read_only  # type: ignore[assignment]
-    clear = pop = popitem = setdefault = update = _read_only  # type: ignore[assignment]
+    def __init__(self, data: Mapping[str, Any] | None = None) -> None:
+        object.__setattr__(self, "_data", thaw(data) if data is not None else {})
+
+    def __getitem__(self, key: str) -> Any:
+        return copy.deepcopy(self._data[key])
+
+    def __iter__(self):
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise TypeError("FrozenDict is read-only")
 
     def __reduce__(self):
-        return dict, (dict(self),)
+        return dict, (self.to_dict(),)
 
     def __repr__(self) -> str:
-        return f"FrozenDict({dict.__repr__(self)})"
+        return f"FrozenDict({self._data!r})"
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain, mutable deep copy."""
+        return copy.deepcopy(self._data)
 
 
-class FrozenList(list):
-    """A read-only ``list`` (so sb3's ``isinstance(net_arch, list)`` still holds); mutators raise ``TypeError``.
-    Pickling and ``copy.deepcopy`` give a plain ``list``."""
-
-    __slots__ = ()
-    __setitem__ = __delitem__ = __iadd__ = __imul__ = _read_only  # type: ignore[assignment]
-    append = extend = insert = pop = remove = clear = sort = reverse = _read_only  # type: ignore[assignment]
-
-    def __reduce__(self):
-        return list, (list(self),)
-
-    def __repr__(self) -> str:
-        return f"FrozenList({list.__repr__(self)})"
-
-
-def freeze(value: Any) -> Any:
-    """A deep, read-only copy: mappings -> :class:`FrozenDict`, lists -> :class:`FrozenList` (tuples stay tuples)."""
-    if isinstance(value, Mapping):
-        return FrozenDict((k, freeze(v)) for k, v in value.items())
-    if isinstance(value, list):
-        return FrozenList(freeze(v) for v in value)
-    if isinstance(value, tuple):
-        return tuple(freeze(v) for v in value)
-    return copy.deepcopy(value)
+def freeze(value: Mapping[str, Any]) -> FrozenDict:
+    """A read-only deep copy of a mapping."""
+    return value if isinstance(value, FrozenDict) else FrozenDict(value)
 
 
 def thaw(value: Any) -> Any:
-    """A deep, plain (mutable, JSON-ready) copy of a frozen value: mappings -> dict, lists -> list."""
+    """A plain deep copy (mappings -> dict, lists -> list; tuples stay tuples), e.g. for JSON."""
+    if isinstance(value, FrozenDict):
+        return value.to_dict()
     if isinstance(value, Mapping):
         return {k: thaw(v) for k, v in value.items()}
     if isinstance(value, list):
@@ -124,8 +123,8 @@ class EvalConfig:
 class TrainConfig:
     """Everything that defines a training run (see ``configs/*.yaml``).
 
-    Deeply immutable: ``env_kwargs`` and ``hyperparameters`` are stored as read-only deep copies
-    (:class:`FrozenDict` / :class:`FrozenList`); :meth:`to_dict` gives plain dicts and lists.
+    Deeply immutable: ``env_kwargs`` and ``hyperparameters`` are read-only :class:`FrozenDict` deep
+    copies (reads hand out copies); :meth:`to_dict` gives plain dicts and lists for JSON.
     ``hyperparameters`` are the resolved ones (defaults merged in); the user's own hyperparameters are
     kept aside so that :meth:`replace` re-derives the defaults (e.g. ``train_freq`` from ``n_envs``).
     """

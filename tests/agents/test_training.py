@@ -230,8 +230,8 @@ def quat_run(tmp_path_factory):
 
 def test_training_seeds_are_disjoint_from_eval_seeds(quat_run):
     _, seeds = quat_run
-    assert train_seed(10) == 11 * TRAIN_SEED_STRIDE >= 1_000_000
     assert sorted(set(seeds)) == [10_000, 11_000_000]  # one eval episode, one training env
+    assert train_seed(10) == 11 * TRAIN_SEED_STRIDE >= 1_000_000
     with pytest.raises(ConfigError, match=r"^eval.seed: .*1000000"):
         load_config({"eval": {"seed": 999_990, "episodes": 10}})
 
@@ -311,12 +311,16 @@ def test_train_config_is_deeply_immutable_and_to_dict_is_plain():
     cfg = load_config({**_tiny_dict(), "env_kwargs": {"n_waypoints": 1, "horizon": 50}})
     with pytest.raises(TypeError):
         cfg.hyperparameters["batch_size"] = 1
-    with pytest.raises(TypeError):
-        cfg.hyperparameters["policy_kwargs"]["net_arch"].append(8)
-    with pytest.raises(TypeError):
+    with pytest.raises((TypeError, AttributeError)):
         cfg.env_kwargs.update(horizon=1)
     with pytest.raises(AttributeError):
         cfg.seed = 3
+    cfg.hyperparameters["policy_kwargs"]["net_arch"].append(8)  # a copy: the config is unchanged
+    cfg.hyperparameters["policy_kwargs"]["use_sde"] = False  # what sb3 does to dict(hyperparameters)
+    assert cfg.hyperparameters["policy_kwargs"] == {"net_arch": [32, 32]}
+    hyper = dict(cfg.hyperparameters)  # benchmarks/train_throughput.py's pattern
+    hyper["policy_kwargs"]["use_sde"] = False
+    assert "use_sde" not in cfg.hyperparameters["policy_kwargs"]
     d = cfg.to_dict()
     assert type(d["hyperparameters"]) is dict and type(d["hyperparameters"]["policy_kwargs"]["net_arch"]) is list
     assert type(d["env_kwargs"]) is dict and type(d["eval"]) is dict
