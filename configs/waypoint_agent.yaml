@@ -8,9 +8,13 @@ env_kwargs:
   horizon: 300
   orientation_repr: rot6d
   # workspace, orientation_cone (rad), position_tolerance (m), orientation_tolerance (rad): env defaults
-# RewardConfig defaults (the paper's Eq. 11 plus orientation 0.5 (1 - tanh(5 theta))) and coarse terms:
-# 1 - tanh(10 e) is flat beyond ~30 cm and 1 - tanh(5 theta) beyond ~35 deg, where most random goals start.
+# The paper's Eq. 11 terms sharpened for precision (templates ask for 1-2 cm and ~6 deg at grasp
+# points: with scale 10 the reward barely changes between 0.5 and 1.5 cm), plus coarse terms that keep a
+# slope far from the goal (1 - tanh(30 e) is flat beyond ~10 cm, 1 - tanh(10 theta) beyond ~17 deg).
+# Evidence: docs/results.md (a first run with the default scales 10 / 5 plateaued at ~1.4 cm / 13 deg).
 reward:
+  position_scale: 30.0
+  orientation_scale: 10.0
   position_coarse_weight: 0.5
   position_coarse_scale: 2.0
   orientation_coarse_weight: 0.25
