@@ -96,7 +96,7 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
         written.append(p)
     if evals:
         x = [e["step"] for e in evals]
-        fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+        fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(15, 4))
         a1.plot(x, [e["success_rate"] for e in evals], "o-")
         a1.set(xlabel="training steps", ylabel="success rate", ylim=(-0.05, 1.05), title="evaluation: success")
         ret = np.array([e["return_mean"] for e in evals])
@@ -104,7 +104,13 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
         a2.plot(x, ret, "o-")
         a2.fill_between(x, ret - std, ret + std, alpha=0.2)
         a2.set(xlabel="training steps", ylabel="return (mean +- std)", title="evaluation: return")
-        for a in (a1, a2):
+        a3.plot(x, [100 * e.get("final_position_error_median", np.nan) for e in evals], "o-", label="position (cm)")
+        a3.plot(x, [np.degrees(e.get("final_orientation_error_median", np.nan)) / 10 for e in evals], "s-",
+                label="orientation (10 deg)")
+        a3.set(xlabel="training steps", ylabel="median final error", title="evaluation: final errors")
+        a3.set_ylim(bottom=0)
+        a3.legend()
+        for a in (a1, a2, a3):
             a.grid(alpha=0.3)
         fig.suptitle(f"{name}: held-out evaluation")
         fig.tight_layout()
