@@ -8,17 +8,19 @@ env_kwargs:
   horizon: 300
   orientation_repr: rot6d
   # workspace, orientation_cone (rad), position_tolerance (m), orientation_tolerance (rad): env defaults
-# The paper's Eq. 11 terms sharpened for precision (templates ask for 1-2 cm and ~6 deg at grasp
-# points: with scale 10 the reward barely changes between 0.5 and 1.5 cm), plus coarse terms that keep a
-# slope far from the goal (1 - tanh(30 e) is flat beyond ~10 cm, 1 - tanh(10 theta) beyond ~17 deg).
-# Evidence: docs/results.md (a first run with the default scales 10 / 5 plateaued at ~1.4 cm / 13 deg).
+# The paper's Eq. 11 position term sharpened for precision (templates ask for 1-2 cm at grasp points:
+# with scale 10 the reward barely changes between 0.5 and 1.5 cm), orientation at the paper's gamma = 5,
+# and coarse terms that keep a slope far from the goal (1 - tanh(30 e) is flat beyond ~10 cm,
+# 1 - tanh(5 theta) beyond ~35 deg). Evidence in docs/results.md: scales 10 / 5 without a sharp
+# position term plateaued at ~1.4 cm; a sharp orientation scale (10) lost orientation (36 deg).
 reward:
   position_scale: 30.0
-  orientation_scale: 10.0
   position_coarse_weight: 0.5
   position_coarse_scale: 2.0
-  orientation_coarse_weight: 0.25
-  orientation_coarse_scale: 1.0
+  orientation_scale: 5.0
+  orientation_weight: 0.5
+  orientation_coarse_weight: 0.5
+  orientation_coarse_scale: 2.0
 algorithm: SAC
 hyperparameters:
   gamma: 0.99
