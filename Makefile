@@ -16,7 +16,7 @@ install: system-deps
 	$(PY) -m pip install -q -e ".[test]"
 
 demo: install
-	at-suite run ball_valve --action push_turn --episodes 5 --seed 0
+	at-suite run ball_valve --episodes 5 --seed 0
 
 test: install
 	$(PY) -m pytest -q
