@@ -71,6 +71,7 @@ def main() -> None:
     ap.add_argument("--learning-starts", type=int, default=500)
     ap.add_argument("--n-envs", type=int, default=2)
     ap.add_argument("--config", default=str(ROOT / "configs" / "waypoint_agent.yaml"))
+    ap.add_argument("--threads", type=int, default=1, help="torch threads of the learner, the same for both")
     args = ap.parse_args()
 
     import torch
@@ -80,7 +81,7 @@ def main() -> None:
     cfg = load_config(args.config)
     hyper = dict(cfg.hyperparameters)
     env_kwargs = cfg.env_construction_kwargs()
-    torch.set_num_threads(1)  # same for both; our trainer also uses 1 thread next to 2 workers on 2 cores
+    torch.set_num_threads(args.threads)  # the same for both pipelines
 
     ours_hyper = {**hyper, "train_freq": max(1, 2 // args.n_envs), "gradient_steps": 1}
     naive_hyper = {**hyper, "train_freq": 2, "gradient_steps": 1}
