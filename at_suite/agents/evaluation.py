@@ -143,7 +143,9 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, env
         writer = imageio.get_writer(str(video), fps=max(1, env.metadata["render_fps"] // 2), macro_block_size=1)
     results = []
     try:
-        bar = tqdm(range(episodes), desc=f"{env_name}:{action or ''}", unit="ep", disable=not progress, leave=False)
+        # disable=None: tqdm shows the bar only on a terminal (logs and pipes get the episode lines alone)
+        bar = tqdm(range(episodes), desc=f"{env_name}:{action or ''}", unit="ep",
+                   disable=None if progress else True, leave=False)
         for i in bar:
             record = writer is not None and i < video_episodes
             ep = run_episode(env, policy, seed + i, on_frame=writer.append_data if record else None)
