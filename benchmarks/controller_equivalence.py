@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-import robosuite
+from _stock import make_stock_env
 
 import at_suite  # noqa: F401  (quiet robosuite logging)
 from at_suite import geometry as geo
@@ -21,9 +21,8 @@ from at_suite.controllers import FastArmControl
 
 
 def compare(env_name: str, robot: str, steps: int, seed: int) -> tuple[float, float, float]:
-    kwargs = dict(robots=robot, has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False,
-                  hard_reset=False, horizon=steps + 1, seed=seed)
-    stock, fast = robosuite.make(env_name, **kwargs), robosuite.make(env_name, **kwargs)
+    stock = make_stock_env(env_name, robot, seed, horizon=steps + 1)
+    fast = make_stock_env(env_name, robot, seed, horizon=steps + 1)
     stock.reset()
     fast.reset()
     FastArmControl.install(fast)

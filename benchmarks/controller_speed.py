@@ -15,21 +15,7 @@ import time
 from collections import defaultdict
 
 import numpy as np
-
-
-def make_env(name: str, robot: str, seed: int = 0):
-    import robosuite as suite
-
-    return suite.make(
-        name,
-        robots=robot,
-        has_renderer=False,
-        has_offscreen_renderer=False,
-        use_camera_obs=False,
-        control_freq=20,
-        hard_reset=False,
-        seed=seed,
-    )
+from _stock import make_stock_env as make_env
 
 
 def _timed(obj, attr, acc, key):

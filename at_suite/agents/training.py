@@ -88,6 +88,15 @@ def _meta(config: TrainConfig, layout: list, num_timesteps: int) -> dict[str, An
     }
 
 
+def _write_then_rename(write: Callable[[str], None], path: Path, tmp: Path) -> None:
+    """``write(tmp)`` then rename onto ``path``: readers see the old file or the new one, never half."""
+    try:
+        write(str(tmp))
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def save_model_atomic(model, path: Path, meta: dict[str, Any] | None = None, replay_buffer: bool = False) -> None:
     """Save ``model`` to ``path`` (a ``.zip``) through a temporary file; optionally its sidecar and replay buffer.
 
@@ -98,20 +107,10 @@ def save_model_atomic(model, path: Path, meta: dict[str, Any] | None = None, rep
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     stem = path.name[:-4] if path.name.endswith(".zip") else path.name
-    tmp = path.with_name(f".{stem}.tmp.zip")
-    try:
-        model.save(str(tmp))
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    _write_then_rename(model.save, path, path.with_name(f".{stem}.tmp.zip"))
     if replay_buffer and getattr(model, "replay_buffer", None) is not None:
-        rb = path.with_name(f"{stem}.replay_buffer.pkl")
-        tmp_rb = path.with_name(f".{stem}.tmp.pkl")
-        try:
-            model.save_replay_buffer(str(tmp_rb))
-            os.replace(tmp_rb, rb)
-        finally:
-            tmp_rb.unlink(missing_ok=True)
+        _write_then_rename(model.save_replay_buffer, path.with_name(f"{stem}.replay_buffer.pkl"),
+                           path.with_name(f".{stem}.tmp.pkl"))
     if meta is not None:
         write_json_atomic(meta_path(path), meta)
 

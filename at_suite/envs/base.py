@@ -355,7 +355,7 @@ class WaypointEnv(ManipulationEnv):
         wp = self.sequencer.current
         return {
             "position_error": float(np.linalg.norm(wp.position - pos)),
-            "orientation_error": float(geo.angle_between(rot, geo.quat_to_mat(wp.quat))),
+            "orientation_error": float(geo.angle_between(rot, wp.rotation)),
             "gripper_error": float(gripper_error(self.finger_qpos(), wp.gripper)),
         }
 
@@ -377,7 +377,7 @@ class WaypointEnv(ManipulationEnv):
     def _get_observations(self, force_update: bool = False) -> OrderedDict:
         pos, rot = self.eef_pose()
         wp = self.sequencer.current
-        R_goal = geo.quat_to_mat(wp.quat)
+        R_goal = wp.rotation
         fingers = self.finger_qpos()
         obs = OrderedDict()
         obs["joint_pos"] = self.sim.data.qpos[self._arm_qpos_idx].copy()

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from at_suite.geometry import (compose, invert, make_pose, pose_position, pose_quat, quat_to_rpy,
+from at_suite.geometry import (compose, invert, make_pose, pose_position, pose_quat, quat_to_mat, quat_to_rpy,
                                rpy_to_quat)
 from at_suite.templates.errors import TemplateError, UnknownActionError, UnknownObjectError
 
@@ -250,6 +250,9 @@ class WaypointTarget:
             object.__setattr__(self, name, a)
         object.__setattr__(self, "gripper", float(self.gripper))
         object.__setattr__(self, "gripper_closed", bool(self.gripper_closed))
+        rotation = quat_to_mat(self.quat)  # once per target: env.step reads it every step
+        rotation.setflags(write=False)
+        object.__setattr__(self, "_rotation", rotation)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, WaypointTarget):
@@ -260,6 +263,11 @@ class WaypointTarget:
                 and self.tolerance == other.tolerance)
 
     __hash__ = None  # type: ignore[assignment]
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """Target orientation as a read-only 3x3 rotation matrix (base frame)."""
+        return self._rotation
 
     @property
     def pose(self) -> np.ndarray:

@@ -490,3 +490,11 @@ def test_programmatic_construction():
     assert np.allclose(Pose((1, 2, 3), quat=(0, 0, 0, 1)).matrix[:3, :3], quat_to_mat([0, 0, 0, 1]))
     with pytest.raises(ValueError):
         Pose((0, 0, 0), quat=(1, 0, 0, 0), rpy=(0, 0, 0))
+
+
+def test_waypoint_target_rotation_matches_its_quaternion_and_is_read_only():
+    from at_suite.geometry import quat_to_mat
+
+    for wp in load("door").action("unlock_and_open").waypoints():
+        np.testing.assert_allclose(wp.rotation, quat_to_mat(wp.quat), atol=1e-12)
+        assert not wp.rotation.flags.writeable
