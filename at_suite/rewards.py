@@ -42,6 +42,11 @@ class RewardConfig:
     Position and orientation may each add a *coarse* tanh term (a small scale): ``1 - tanh(10 e)`` is
     flat beyond ~30 cm and ``1 - tanh(5 theta)`` beyond ~35 deg, so far from the goal a policy sees
     no slope; a coarse term keeps one there. Off by default (weight 0).
+
+    ``reached_credit``: in a multi-waypoint episode each waypoint already reached adds
+    ``reached_credit * max_reward`` per step. Without it, reaching a waypoint *lowers* the reward (the
+    next target is farther away), so a learner is taught to hover just outside the tolerance; with it
+    (1, the default) advancing never costs reward and finishing pays the most.
     """
 
     position_scale: float = 10.0
@@ -54,6 +59,7 @@ class RewardConfig:
     position_coarse_weight: float = 0.0
     orientation_coarse_scale: float = 1.0
     orientation_coarse_weight: float = 0.0
+    reached_credit: float = 1.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -66,7 +72,7 @@ class RewardConfig:
 
     @property
     def max_reward(self) -> float:
-        """Per-step reward at zero error."""
+        """Per-step reward at zero error to the current waypoint (the reached-waypoint credit excluded)."""
         return (self.position_weight + self.position_coarse_weight + self.gripper_weight
                 + self.orientation_weight + self.orientation_coarse_weight)
 
@@ -103,20 +109,24 @@ class RewardTerms:
     position: float | np.ndarray
     gripper: float | np.ndarray
     orientation: float | np.ndarray
+    reached: float | np.ndarray = 0.0
 
 
 def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.ndarray,
-                    orientation_error: float | np.ndarray, config: RewardConfig = RewardConfig()) -> RewardTerms:
+                    orientation_error: float | np.ndarray, config: RewardConfig = RewardConfig(),
+                    reached: int | np.ndarray = 0) -> RewardTerms:
     """Weighted sum of tanh rewards for position (m), gripper (m) and orientation (rad) errors.
 
-    ``position`` and ``orientation`` in the result include their coarse terms.
+    ``position`` and ``orientation`` in the result include their coarse terms; ``reached`` (the
+    number of waypoints already reached) adds the credit term (see :class:`RewardConfig`).
     """
     pos = (config.position_weight * tanh_reward(position_error, config.position_scale)
            + config.position_coarse_weight * tanh_reward(position_error, config.position_coarse_scale))
     grip = config.gripper_weight * tanh_reward(gripper_err, config.gripper_scale)
     ori = (config.orientation_weight * tanh_reward(orientation_error, config.orientation_scale)
            + config.orientation_coarse_weight * tanh_reward(orientation_error, config.orientation_coarse_scale))
-    total = pos + grip + ori
+    credit = config.reached_credit * config.max_reward * np.asarray(reached, dtype=float)
+    total = pos + grip + ori + credit
     if np.ndim(total) == 0:
-        return RewardTerms(float(total), float(pos), float(grip), float(ori))
-    return RewardTerms(total, pos, grip, ori)
+        return RewardTerms(float(total), float(pos), float(grip), float(ori), float(credit))
+    return RewardTerms(total, pos, grip, ori, credit)

@@ -7,7 +7,10 @@ env_kwargs:
   n_waypoints: 3
   horizon: 300
   orientation_repr: rot6d
-  # workspace, orientation_cone (rad), position_tolerance (m), orientation_tolerance (rad): env defaults
+  # Orientation goals up to 120 deg from the start (the templates ask for up to 118 deg: the door's
+  # horizontal approach, the valve's quarter turn); held-out scoring on the 45 deg cone is separate.
+  orientation_cone: 2.0944
+  # workspace, position_tolerance (m), orientation_tolerance (rad): env defaults
 # The paper's Eq. 11 position term sharpened for precision (templates ask for 1-2 cm at grasp points:
 # with scale 10 the reward barely changes between 0.5 and 1.5 cm), orientation at the paper's gamma = 5,
 # and coarse terms that keep a slope far from the goal (1 - tanh(30 e) is flat beyond ~10 cm,
@@ -21,6 +24,9 @@ reward:
   orientation_weight: 0.5
   orientation_coarse_weight: 0.5
   orientation_coarse_scale: 2.0
+  # each reached waypoint keeps paying max_reward per step: without it, reaching a waypoint lowers
+  # the reward (the next target is farther) and the agent learns to hover outside the tolerance
+  reached_credit: 1.0
 algorithm: SAC
 hyperparameters:
   gamma: 0.99

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from at_suite.errors import ConfigError
 from at_suite.rewards import RewardConfig, RewardTerms, gripper_error, tanh_reward, waypoint_reward
 
 
@@ -136,7 +137,8 @@ class TestRewardConfig:
         assert d["position_scale"] == 12.0 and d["gripper_weight"] == 0.1
         assert set(d) == {"position_scale", "position_weight", "gripper_scale", "gripper_weight",
                           "orientation_scale", "orientation_weight", "position_coarse_scale",
-                          "position_coarse_weight", "orientation_coarse_scale", "orientation_coarse_weight"}
+                          "position_coarse_weight", "orientation_coarse_scale", "orientation_coarse_weight",
+                          "reached_credit"}
         assert RewardConfig.from_dict(d) == c
 
     @pytest.mark.parametrize("field", ["position_scale", "position_weight", "gripper_scale",
@@ -290,3 +292,31 @@ def test_coarse_terms_add_slope_far_from_the_goal():
     assert np.isclose(t.position, expected_pos) and np.isclose(t.orientation, expected_ori)
     assert coarse.max_reward == pytest.approx(1 + 0.5 + 0.25 + 0.5 + 0.25)
     assert RewardConfig().max_reward == pytest.approx(1.75)
+
+
+class TestReachedCredit:
+    def test_credit_is_max_reward_per_reached_waypoint(self):
+        c = RewardConfig()
+        base = waypoint_reward(0.3, 0.01, 0.5, c)
+        two = waypoint_reward(0.3, 0.01, 0.5, c, reached=2)
+        assert two.reached == pytest.approx(2 * c.max_reward)
+        assert two.total == pytest.approx(base.total + 2 * c.max_reward)
+        assert base.reached == 0.0
+
+    def test_reaching_a_waypoint_never_lowers_the_reward(self):
+        c = RewardConfig(position_scale=30.0, orientation_coarse_weight=0.5)
+        at_goal = waypoint_reward(0.0, 0.0, 0.0, c, reached=0).total
+        far_next = waypoint_reward(2.0, 0.08, np.pi, c, reached=1).total
+        assert far_next >= at_goal
+
+    def test_credit_off(self):
+        c = RewardConfig(reached_credit=0.0)
+        assert waypoint_reward(0.1, 0.0, 0.1, c, reached=3).total == pytest.approx(waypoint_reward(0.1, 0.0, 0.1, c).total)
+
+    def test_vectorised(self):
+        terms = waypoint_reward(np.zeros(3), np.zeros(3), np.zeros(3), RewardConfig(), reached=np.array([0, 1, 2]))
+        np.testing.assert_allclose(terms.total, RewardConfig().max_reward * np.array([1, 2, 3]))
+
+    def test_negative_credit_rejected(self):
+        with pytest.raises(ConfigError, match="reached_credit"):
+            RewardConfig(reached_credit=-1.0)

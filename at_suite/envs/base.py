@@ -401,7 +401,7 @@ class WaypointEnv(ManipulationEnv):
         err = self.waypoint_errors()
         self._last_errors = err
         self._last_terms = waypoint_reward(err["position_error"], err["gripper_error"], err["orientation_error"],
-                                           self.reward_config)
+                                           self.reward_config, reached=self.sequencer.reached)
         return self._last_terms.total
 
     def _post_action(self, action: np.ndarray) -> tuple[float, bool, dict]:
@@ -423,6 +423,7 @@ class WaypointEnv(ManipulationEnv):
             "reward_position": self._last_terms.position,
             "reward_gripper": self._last_terms.gripper,
             "reward_orientation": self._last_terms.orientation,
+            "reward_reached": self._last_terms.reached,
             "sequencer_done": self.sequencer.done,
             "events": [(e.kind, e.from_index, e.to_index) for e in new_events],
             "is_success": self._success,
