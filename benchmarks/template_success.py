@@ -2,6 +2,8 @@
 
 Runs N randomised episodes (valve and door placement randomised by the seed) per action and policy
 and prints a markdown table beside the seed paper's returns (obtained without orientation control).
+The first row is the agent's training task itself: WaypointReach on its defaults (3 held-out random
+waypoints, orientation goals within 45 deg, 2 cm / 5 deg / gripper tolerances).
 
     python benchmarks/template_success.py --episodes 20 --seed 100 [--policies servo agent] [--json FILE]
 """
@@ -17,9 +19,9 @@ from at_suite.agents.evaluation import evaluate, write_json_atomic
 from at_suite.agents.policies import PolicyLoadError, load_policy
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 
-TASKS = [("ball_valve", "BallValve", "push_turn"), ("ball_valve", "BallValve", "grasp_turn"),
+TASKS = [(None, "WaypointReach", None), ("ball_valve", "BallValve", "push_turn"), ("ball_valve", "BallValve", "grasp_turn"),
          ("door", "WaypointDoor", "unlock_and_open")]
-PAPER_RETURNS = {"push_turn": "168.4 ± 11.8", "grasp_turn": "32.7 ± 9.7", "unlock_and_open": "116.5 ± 20.4"}
+PAPER_RETURNS = {None: "-", "push_turn": "168.4 ± 11.8", "grasp_turn": "32.7 ± 9.7", "unlock_and_open": "116.5 ± 20.4"}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     rows, results = [], {}
     for template, env_name, action in TASKS:
         for spec in args.policies:
-            env = make_gymnasium_env(env_name, template=template, action=action)
+            env = make_gymnasium_env(env_name, **({"template": template, "action": action} if template else {}))
             try:
                 policy, name = load_policy(spec, env.observation_spec)
             except PolicyLoadError as e:
@@ -43,9 +45,11 @@ def main(argv: list[str] | None = None) -> int:
             res = evaluate(env, policy, episodes=args.episodes, seed=args.seed, env_name=env_name,
                            policy_name=name, template=template, action=action).to_dict()
             env.close()
-            results[f"{action}/{name}"] = res
-            rows.append(f"| {template}:{action} | {name} | {res['success_rate']:.0%} | "
-                        f"{res['return_mean']:.1f} ± {res['return_std']:.1f} | {res['waypoints_reached_mean']:.1f} | "
+            results[f"{action or env_name}/{name}"] = res
+            n_wp = res["per_episode"][0]["n_waypoints"]
+            rows.append(f"| {f'{template}:{action}' if template else env_name} | {name} | {res['success_rate']:.0%} | "
+                        f"{res['return_mean']:.1f} ± {res['return_std']:.1f} | "
+                        f"{res['waypoints_reached_mean']:.2f} / {n_wp} | "
                         f"{res['steps_mean']:.0f} | {PAPER_RETURNS[action]} |")
             print(rows[-1], flush=True)
     print()

@@ -1,7 +1,8 @@
 """SAC training throughput: at_suite's pipeline vs the naive robosuite pipeline, side by side.
 
 * ours: WaypointReach through at_suite's GymnasiumEnv (fast control path), ``n_envs`` (default 2)
-  SubprocVecEnv workers, ``train_freq 1`` per vector step;
+  SubprocVecEnv workers, ``train_freq 1`` per vector step, gradient steps overlapped with the
+  workers' env steps (``at_suite.agents.overlap``, as ``at-suite train`` does), and without;
 * naive: the same WaypointReach with ``fast_control=False`` wrapped in robosuite's ``GymWrapper``
   (``keys=["at-state"]``), one DummyVecEnv env, ``train_freq 2``.
 
@@ -21,13 +22,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _ours(n_envs: int, env_kwargs: dict):
+def _ours(n_envs: int, env_kwargs: dict, overlap: bool):
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
+    from at_suite.agents.overlap import wrap_for_overlap
     from at_suite.envs.gymnasium_env import make_gymnasium_env
 
     fns = [lambda: make_gymnasium_env("WaypointReach", **env_kwargs) for _ in range(n_envs)]
-    return SubprocVecEnv(fns) if n_envs > 1 else DummyVecEnv(fns)
+    venv = SubprocVecEnv(fns) if n_envs > 1 else DummyVecEnv(fns)
+    return wrap_for_overlap(venv) if overlap else venv
 
 
 def _naive(env_kwargs: dict):
@@ -49,6 +52,8 @@ def measure(venv, hyper: dict, learning_starts: int, steps: int, seed: int = 0) 
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
 
+    from at_suite.agents.overlap import OverlapVecEnv, overlapped
+
     marks: dict[str, float] = {}
 
     class Clock(BaseCallback):
@@ -57,7 +62,10 @@ def measure(venv, hyper: dict, learning_starts: int, steps: int, seed: int = 0) 
                 marks["start"], marks["n0"] = time.perf_counter(), self.num_timesteps
             return True
 
-    model = SAC("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, **{**hyper, "learning_starts": learning_starts})
+    cls = overlapped(SAC) if isinstance(venv, OverlapVecEnv) else SAC
+    model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, **{**hyper, "learning_starts": learning_starts})
+    if isinstance(venv, OverlapVecEnv):
+        venv.model = model
     model.learn(total_timesteps=learning_starts + steps, callback=Clock())
     elapsed = time.perf_counter() - marks["start"]
     n = model.num_timesteps - marks["n0"]
@@ -85,11 +93,13 @@ def main() -> None:
 
     ours_hyper = {**hyper, "train_freq": max(1, 2 // args.n_envs), "gradient_steps": 1}
     naive_hyper = {**hyper, "train_freq": 2, "gradient_steps": 1}
-    ours = measure(_ours(args.n_envs, env_kwargs), ours_hyper, args.learning_starts, args.steps)
-    print(f"ours  (GymnasiumEnv, fast control, {args.n_envs} SubprocVecEnv): {ours:7.1f} steps/s", flush=True)
+    ours = measure(_ours(args.n_envs, env_kwargs, True), ours_hyper, args.learning_starts, args.steps)
+    print(f"ours  (GymnasiumEnv, fast control, {args.n_envs} SubprocVecEnv, overlapped): {ours:7.1f} steps/s", flush=True)
+    plain = measure(_ours(args.n_envs, env_kwargs, False), ours_hyper, args.learning_starts, args.steps)
+    print(f"ours without overlap:                                       {plain:7.1f} steps/s", flush=True)
     naive = measure(_naive(env_kwargs), naive_hyper, args.learning_starts, args.steps)
-    print(f"naive (GymWrapper, stock control, 1 env):            {naive:7.1f} steps/s", flush=True)
-    print(f"ratio ours/naive: {ours / naive:.2f}x  ({args.steps} SAC steps after learning_starts "
+    print(f"naive (GymWrapper, stock control, 1 env):                   {naive:7.1f} steps/s", flush=True)
+    print(f"ratio ours/naive: {ours / naive:.2f}x (without overlap {plain / naive:.2f}x)  ({args.steps} SAC steps after learning_starts "
           f"{args.learning_starts}, batch {hyper['batch_size']}, net {hyper['policy_kwargs']['net_arch']}, "
           f"1 gradient step per 2 transitions)")
 

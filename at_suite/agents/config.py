@@ -140,6 +140,8 @@ class TrainConfig:
     eval: EvalConfig = field(default_factory=EvalConfig)
     checkpoint_every_steps: int = 50_000
     her: bool = False
+    overlap: bool = True
+    """Off-policy, ``n_envs > 1``: gradient steps run while the env workers step (:mod:`.overlap`)."""
     given_hyperparameters: InitVar[Mapping[str, Any] | None] = None
     """The user's hyperparameters before defaults were merged in (``None``: the resolved ones)."""
 
@@ -350,10 +352,14 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         raise ConfigError("her: hindsight experience replay is not supported (the observation is flat, "
                           "not a goal dict); set her: false")
 
+    overlap = data.get("overlap", True)
+    if not isinstance(overlap, bool):
+        raise ConfigError(f"overlap: expected true or false, got {overlap!r}")
+
     return TrainConfig(
         env=env, env_kwargs=env_kwargs, reward=reward, algorithm=algorithm, hyperparameters=hyper,
         total_steps=_int(data.get("total_steps", 300_000), "total_steps", 1),
         seed=_int(data.get("seed", 0), "seed", 0), n_envs=n_envs, eval=ev,
         checkpoint_every_steps=_int(data.get("checkpoint_every_steps", 50_000), "checkpoint_every_steps", 0),
-        her=her, given_hyperparameters=given,
+        her=her, overlap=overlap, given_hyperparameters=given,
     )

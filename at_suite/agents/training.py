@@ -297,7 +297,12 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
     _check_out_dir(out_dir, resume)
     out_dir.mkdir(parents=True, exist_ok=True)
 
+    from .overlap import OverlapVecEnv, overlapped, wrap_for_overlap
+
     cls = algorithm_class(config.algorithm)
+    overlap = config.overlap and config.off_policy and config.n_envs > 1
+    if overlap:
+        cls = overlapped(cls)
     resume_from = None
     done_before = 0
     wall_before = 0.0
@@ -346,6 +351,8 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
     write_json_atomic(out_dir / "run.json", run)
 
     venv = _make_vec_env(config, out_dir, base_seed, append=resume is not None and Path(resume) == out_dir)
+    if overlap:
+        venv = wrap_for_overlap(venv)
     interrupted = False
     model = None
     try:
@@ -364,6 +371,8 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
         else:
             model = cls("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0,
                         tensorboard_log=str(out_dir / "tb"), **config.to_dict()["hyperparameters"])
+        if isinstance(venv, OverlapVecEnv):
+            venv.model = model
         # sb3 seeds the VecEnv with the model's seed (seed + i) when it builds or loads a model: seed it
         # again so that training episodes use the seeds disjoint from evaluation's
         venv.seed(base_seed)
