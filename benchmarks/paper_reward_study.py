@@ -29,6 +29,8 @@ def _table(rows: list[dict], steps_note: str) -> str:
         "seeds. Errors are medians over episodes at the last step; return is the mean episode return "
         "(each variant's own reward, so returns are not comparable across rows).",
         "",
+        "Success counts only the rewarded terms' tolerances (2 cm, 5 deg, 1 cm gripper; see each config).",
+        "",
         "| config | reward | steps | success rate | median final position error (mm) | "
         "median final orientation error (deg) | return (mean +- std) | wall time (s) |",
         "|---|---|---:|---:|---:|---:|---:|---:|",

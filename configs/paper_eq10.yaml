@@ -4,6 +4,7 @@ env_kwargs:
   n_waypoints: 1
   horizon: 100
   orientation_repr: rot6d
+  orientation_tolerance: null   # the paper's rewards leave orientation out: success on position + gripper
 algorithm: SAC
 hyperparameters:
   learning_starts: 3300
@@ -24,3 +25,4 @@ reward:
   gripper_weight: 0.5
   gripper_scale: 75.0
   orientation_weight: 0.0
+  reached_credit: 0.0           # the paper's reward as written (one waypoint: no credit term)

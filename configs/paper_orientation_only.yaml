@@ -4,6 +4,8 @@ env_kwargs:
   n_waypoints: 1
   horizon: 100
   orientation_repr: rot6d
+  position_tolerance: 10.0      # success on the rewarded term only (10 m: position never blocks)
+  gripper_tolerance: null
 algorithm: SAC
 hyperparameters:
   learning_starts: 3300
@@ -23,3 +25,4 @@ reward:
   gripper_weight: 0.0
   orientation_weight: 1.0
   orientation_scale: 5.0
+  reached_credit: 0.0           # the paper's reward as written (one waypoint: no credit term)

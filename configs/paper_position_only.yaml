@@ -4,6 +4,8 @@ env_kwargs:
   n_waypoints: 1
   horizon: 100
   orientation_repr: rot6d
+  orientation_tolerance: null   # success on the rewarded term only
+  gripper_tolerance: null
 algorithm: SAC
 hyperparameters:
   learning_starts: 3300
@@ -23,3 +25,4 @@ reward:
   position_scale: 20.0
   gripper_weight: 0.0
   orientation_weight: 0.0
+  reached_credit: 0.0           # the paper's reward as written (one waypoint: no credit term)
