@@ -7,9 +7,10 @@ env_kwargs:
   n_waypoints: 3
   horizon: 300
   orientation_repr: rot6d
-  # Orientation goals up to 120 deg from the start (the templates ask for up to 118 deg: the door's
-  # horizontal approach, the valve's quarter turn); held-out scoring on the 45 deg cone is separate.
-  orientation_cone: 2.0944
+  # Orientation goals up to 100 deg from the start (the door's horizontal approach asks for 90-110 deg,
+  # the valve's quarter turn 118 deg, mostly about the vertical); held-out scoring on the env's default
+  # 45 deg cone is separate (benchmarks/template_success.py).
+  orientation_cone: 1.7453
   # workspace, position_tolerance (m), orientation_tolerance (rad): env defaults
 # The paper's Eq. 11 position term sharpened for precision (templates ask for 1-2 cm at grasp points:
 # with scale 10 the reward barely changes between 0.5 and 1.5 cm), orientation at the paper's gamma = 5,
@@ -23,7 +24,8 @@ reward:
   orientation_scale: 5.0
   orientation_weight: 0.5
   orientation_coarse_weight: 0.5
-  orientation_coarse_scale: 2.0
+  # 1 - tanh(2 theta) is flat beyond ~60 deg: for a 100 deg cone the coarse term needs a smaller scale
+  orientation_coarse_scale: 0.8
   # each reached waypoint keeps paying max_reward per step: without it, reaching a waypoint lowers
   # the reward (the next target is farther) and the agent learns to hover outside the tolerance
   reached_credit: 1.0
