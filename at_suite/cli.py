@@ -193,7 +193,7 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
     import numpy as np
 
     from at_suite.agents.evaluation import evaluate, write_json_atomic
-    from at_suite.agents.policies import PolicyLoadError, load_policy, read_meta, resolve_model_path
+    from at_suite.agents.policies import load_policy, observation_kwargs
     from at_suite.envs import ENVS
     from at_suite.envs.gymnasium_env import make_gymnasium_env
 
@@ -206,12 +206,7 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
         kwargs.update(template=template, action=action)
     if args.horizon is not None:
         kwargs["horizon"] = args.horizon
-    if policy_spec != "servo":
-        # a model decides the observation layout it needs (a missing model is reported by load_policy)
-        try:
-            kwargs.update(read_meta(resolve_model_path(policy_spec)).get("observation_kwargs", {}))
-        except PolicyLoadError:
-            pass
+    kwargs.update(observation_kwargs(policy_spec))  # a model decides the observation layout it needs
     env = make_gymnasium_env(env_name, render_mode="rgb_array" if args.video else None, **kwargs)
     try:
         policy, policy_name = load_policy(policy_spec, env.observation_spec)

@@ -16,7 +16,7 @@ import sys
 
 import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.evaluation import evaluate, write_json_atomic
-from at_suite.agents.policies import PolicyLoadError, load_policy
+from at_suite.agents.policies import PolicyLoadError, load_policy, observation_kwargs
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 
 TASKS = [(None, "WaypointReach", None), ("ball_valve", "BallValve", "push_turn"), ("ball_valve", "BallValve", "grasp_turn"),
@@ -35,7 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     rows, results = [], {}
     for template, env_name, action in TASKS:
         for spec in args.policies:
-            env = make_gymnasium_env(env_name, **({"template": template, "action": action} if template else {}))
+            task = {"template": template, "action": action} if template else {}
+            env = make_gymnasium_env(env_name, **task, **observation_kwargs(spec))
             try:
                 policy, name = load_policy(spec, env.observation_spec)
             except PolicyLoadError as e:

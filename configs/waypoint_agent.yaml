@@ -7,6 +7,9 @@ env_kwargs:
   n_waypoints: 3
   horizon: 300
   orientation_repr: rot6d
+  # joints, gripper and the errors to the target only: the absolute poses of the end effector and the
+  # target are left out, so the policy cannot fit where the waypoints happen to be (see docs/results.md)
+  observation: relative
   # Orientation goals up to 100 deg from the start (the door's horizontal approach asks for 90-110 deg,
   # the valve's quarter turn 118 deg, mostly about the vertical); held-out scoring on the env's default
   # 45 deg cone is separate (benchmarks/template_success.py).
@@ -25,7 +28,7 @@ reward:
   orientation_weight: 0.5
   orientation_coarse_weight: 0.5
   # 1 - tanh(2 theta) is flat beyond ~60 deg: for a 100 deg cone the coarse term needs a smaller scale
-  orientation_coarse_scale: 0.8
+  orientation_coarse_scale: 1.0
   # each reached waypoint keeps paying max_reward per step: without it, reaching a waypoint lowers
   # the reward (the next target is farther) and the agent learns to hover outside the tolerance
   reached_credit: 1.0

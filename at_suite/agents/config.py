@@ -267,6 +267,11 @@ def _check_env_kwargs(env: str, kwargs: dict[str, Any]) -> None:
                 raise ConfigError(f"env_kwargs.{k}: unknown argument of {env}")
     if kwargs.get("orientation_repr", "rot6d") not in ("rot6d", "quat"):
         raise ConfigError(f"env_kwargs.orientation_repr: expected 'rot6d' or 'quat', got {kwargs['orientation_repr']!r}")
+    from ..envs.base import OBSERVATIONS
+
+    if kwargs.get("observation", "full") not in OBSERVATIONS:
+        raise ConfigError(f"env_kwargs.observation: expected one of {', '.join(OBSERVATIONS)}, "
+                          f"got {kwargs['observation']!r}")
 
 
 def _resolve_hyperparameters(algorithm: str, given: dict[str, Any], n_envs: int) -> dict[str, Any]:

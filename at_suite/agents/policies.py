@@ -17,7 +17,7 @@ from ..errors import ATSuiteError
 from .servo import ServoPolicy
 
 __all__ = ["PolicyLoadError", "SHIPPED_AGENT", "ALGORITHMS", "load_policy", "meta_path", "read_meta", "algorithm_class",
-           "resolve_model_path"]
+           "resolve_model_path", "observation_kwargs"]
 
 SHIPPED_AGENT = Path(__file__).resolve().parent / "shipped" / "waypoint_agent.zip"
 """The waypoint agent shipped with the package (trained on WaypointReach)."""
@@ -98,6 +98,19 @@ def resolve_model_path(spec: str | Path | None) -> Path:
     return path
 
 
+def observation_kwargs(spec: str | Path | None) -> dict[str, Any]:
+    """Env arguments that give the observation layout a policy needs ({} for the servo or without meta).
+
+    ``make_gymnasium_env(name, **observation_kwargs(spec))`` builds an env that ``load_policy(spec, ...)`` fits.
+    """
+    if spec == "servo":
+        return {}
+    try:
+        return dict(read_meta(resolve_model_path(spec)).get("observation_kwargs", {}))
+    except PolicyLoadError:
+        return {}  # a missing model is reported by load_policy
+
+
 def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, device: str = "cpu") -> tuple[Any, str]:
     """``(policy, name)`` for ``spec``: ``"servo"``, ``"agent"``/``None`` (the shipped agent) or a model path
     (a file, or a run directory resolved by :func:`resolve_model_path`)."""
@@ -111,7 +124,8 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
         raise PolicyLoadError(
             f"policy: {path.name} was trained on observation layout {_fmt_layout(layout)}, "
             f"but this environment gives {_fmt_layout(observation_spec.to_list())}; "
-            "train for this layout or build the env with the model's orientation_repr")
+            "train for this layout or build the env with the model's observation_kwargs "
+            "(orientation_repr, observation; at-suite run/evaluate read them from the model's .meta.json)")
     cls = algorithm_class(meta.get("algorithm", "SAC"))
     try:
         model = cls.load(str(path), device=device)

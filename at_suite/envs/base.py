@@ -105,6 +105,11 @@ OBS_BOUNDS: dict[str, tuple[float, float]] = {
 POS_ERROR_SCALE = 10.0  # m -> dm
 GRIPPER_SCALE = 1.0 / GRIPPER_OPEN  # m -> fraction of full opening
 
+OBSERVATIONS = ("full", "relative")
+"""Flat observation layouts: ``full`` (absolute end-effector and target poses, and the errors) or
+``relative`` (joints, gripper and the errors to the target only: nothing that moves with where the
+waypoint is, so one waypoint looks like any other at the same relative pose)."""
+
 
 class WaypointEnv(ManipulationEnv):
     """Base: a robot arm following the waypoints of an affordance-template action.
@@ -129,6 +134,7 @@ class WaypointEnv(ManipulationEnv):
         action: str | None = None,
         reward_config: RewardConfig | Mapping[str, float] | None = None,
         orientation_repr: str = "rot6d",
+        observation: str = "full",
         placement_noise: tuple[float, float] = (0.0, 0.0),
         position_tolerance: float | None = None,
         settle_tolerance: float = 0.005,
@@ -145,6 +151,8 @@ class WaypointEnv(ManipulationEnv):
     ) -> None:
         if orientation_repr not in ("rot6d", "quat"):
             raise EnvConfigError(f"orientation_repr: expected 'rot6d' or 'quat', got {orientation_repr!r}")
+        if observation not in OBSERVATIONS:
+            raise EnvConfigError(f"observation: expected one of {', '.join(map(repr, OBSERVATIONS))}, got {observation!r}")
         if len(placement_noise) != 2 or not all(np.isfinite(v) and v >= 0 for v in placement_noise):
             raise EnvConfigError(f"placement_noise: expected finite (position m >= 0, yaw rad >= 0), "
                                  f"got {placement_noise!r}")
@@ -171,6 +179,7 @@ class WaypointEnv(ManipulationEnv):
             except ValueError as e:
                 raise EnvConfigError(f"reward_config: {e}") from None
         self.orientation_repr = orientation_repr
+        self.observation = observation
         self.placement_noise = (float(placement_noise[0]), float(placement_noise[1]))
         self.position_tolerance = position_tolerance
         self.settle_tolerance = settle_tolerance
@@ -364,6 +373,11 @@ class WaypointEnv(ManipulationEnv):
     def observation_spec_flat(self) -> ObservationSpec:
         """Layout of ``obs["at-state"]``; a policy trained on one layout needs the same layout."""
         n_arm = len(self._arm_qpos_idx)
+        if self.observation == "relative":
+            return ObservationSpec((
+                ("joint_pos", n_arm), ("joint_vel", n_arm), ("gripper_qpos", 2), ("target_gripper", 1),
+                ("pos_error", 3), ("rot_error", 3), ("gripper_error", 1), ("progress", 1),
+            ))
         rot = 6 if self.orientation_repr == "rot6d" else 4
         return ObservationSpec((
             ("joint_pos", n_arm), ("joint_vel", n_arm), ("eef_pos", 3), ("eef_rot6d", 6), ("gripper_qpos", 2),
@@ -392,7 +406,7 @@ class WaypointEnv(ManipulationEnv):
         obs["rot_error"] = geo.rotation_error_base(rot, R_goal)
         obs["gripper_error"] = np.array([(wp.gripper - np.sum(np.abs(fingers))) * GRIPPER_SCALE])
         obs["progress"] = np.array([self.sequencer.progress])
-        obs["at-state"] = np.concatenate(list(obs.values()))
+        obs["at-state"] = np.concatenate([obs[name] for name, _ in self.observation_spec_flat.components])
         return obs
 
     # -- reward, success, info ------------------------------------------------------------------
