@@ -238,6 +238,7 @@ BAD_ARGS = [
     (WaypointReach, {"orientation_cone": 4.0}, "orientation_cone"),
     (WaypointReach, {"template": "ball_valve"}, "template"),
     (WaypointReach, {"orientation_repr": "euler"}, "orientation_repr"),
+    (WaypointReach, {"observation": "pixels"}, "observation"),
 ]
 
 
