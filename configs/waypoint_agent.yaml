@@ -38,8 +38,9 @@ hyperparameters:
   learning_rate: 0.001
   buffer_size: 300000
   learning_starts: 3300
-  train_freq: 1       # per vector step: with n_envs 2, one gradient step per 2 transitions
-  gradient_steps: 1
+  train_freq: 1       # per vector step (2 transitions with n_envs 2)
+  gradient_steps: 2   # one gradient step per transition (the benchmark's train_freq 2 gives one per 2):
+                      # within 300k steps sample efficiency, not wall time, is what limits the agent
   batch_size: 128
   tau: 0.005
   target_update_interval: 5
