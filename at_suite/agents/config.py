@@ -269,7 +269,7 @@ def _check_env_kwargs(env: str, kwargs: dict[str, Any]) -> None:
         raise ConfigError(f"env_kwargs.orientation_repr: expected 'rot6d' or 'quat', got {kwargs['orientation_repr']!r}")
     from ..envs.base import OBSERVATIONS
 
-    if kwargs.get("observation", "full") not in OBSERVATIONS:
+    if kwargs.get("observation", OBSERVATIONS[0]) not in OBSERVATIONS:
         raise ConfigError(f"env_kwargs.observation: expected one of {', '.join(OBSERVATIONS)}, "
                           f"got {kwargs['observation']!r}")
 

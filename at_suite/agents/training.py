@@ -38,6 +38,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..envs.base import OBSERVATIONS
 from .config import EVAL_SEED_LIMIT, ConfigError, TrainConfig, load_config
 from .evaluation import evaluate, write_json_atomic
 from .policies import algorithm_class, meta_path
@@ -82,7 +83,7 @@ def _meta(config: TrainConfig, layout: list, num_timesteps: int) -> dict[str, An
         "env": config.env,
         "observation_layout": layout,
         "observation_kwargs": {"orientation_repr": config.env_kwargs.get("orientation_repr", "rot6d"),
-                               "observation": config.env_kwargs.get("observation", "full")},
+                               "observation": config.env_kwargs.get("observation", OBSERVATIONS[0])},
         "num_timesteps": int(num_timesteps),
         "env_kwargs": config.to_dict()["env_kwargs"],
         "reward": config.reward.to_dict(),
