@@ -7,9 +7,9 @@ env_kwargs:
   n_waypoints: 3
   horizon: 300
   orientation_repr: rot6d
-  # joints, gripper and the errors to the target only: the absolute poses of the end effector and the
-  # target are left out, so the policy cannot fit where the waypoints happen to be (see docs/results.md)
-  observation: relative
+  # the full layout (absolute end-effector and target poses besides the errors): with the errors alone
+  # ('relative') the rotation part of the policy learned far slower (docs/results.md)
+  observation: full
   # Orientation goals up to 100 deg from the start (the door's horizontal approach asks for 90-110 deg,
   # the valve's quarter turn 118 deg, mostly about the vertical); held-out scoring on the env's default
   # 45 deg cone is separate (benchmarks/template_success.py).
@@ -25,7 +25,7 @@ reward:
   position_coarse_weight: 0.5
   position_coarse_scale: 2.0
   orientation_scale: 5.0
-  orientation_weight: 0.5
+  orientation_weight: 1.0   # as heavy as position: at 0.5 the rotation mapping was learned last, if at all
   orientation_coarse_weight: 0.5
   # 1 - tanh(2 theta) is flat beyond ~60 deg: for a 100 deg cone the coarse term needs a smaller scale
   orientation_coarse_scale: 1.0

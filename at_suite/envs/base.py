@@ -105,10 +105,10 @@ OBS_BOUNDS: dict[str, tuple[float, float]] = {
 POS_ERROR_SCALE = 10.0  # m -> dm
 GRIPPER_SCALE = 1.0 / GRIPPER_OPEN  # m -> fraction of full opening
 
-OBSERVATIONS = ("relative", "full")
-"""Flat observation layouts: ``relative`` (the default and the shipped agent's: joints, gripper and the
-errors to the target only, nothing that moves with where the waypoint is, so one waypoint looks like
-any other at the same relative pose) or ``full`` (adds the absolute end-effector and target poses)."""
+OBSERVATIONS = ("full", "relative")
+"""Flat observation layouts: ``full`` (the default and the shipped agent's: joints, absolute end-effector
+and target poses, gripper, and the errors to the target) or ``relative`` (joints, gripper and the errors
+only: nothing that moves with where the waypoint is)."""
 
 
 class WaypointEnv(ManipulationEnv):
@@ -134,7 +134,7 @@ class WaypointEnv(ManipulationEnv):
         action: str | None = None,
         reward_config: RewardConfig | Mapping[str, float] | None = None,
         orientation_repr: str = "rot6d",
-        observation: str = "relative",
+        observation: str = "full",
         placement_noise: tuple[float, float] = (0.0, 0.0),
         position_tolerance: float | None = None,
         settle_tolerance: float = 0.005,

@@ -37,7 +37,7 @@ def test_tiny_run_writes_models_meta_and_run_json(tiny_run):
         assert (tiny_run / f"{name}.zip").is_file()
         meta = read_meta(tiny_run / f"{name}.zip")
         assert meta["algorithm"] == "SAC"
-        assert meta["observation_kwargs"] == {"orientation_repr": "rot6d", "observation": "relative"}
+        assert meta["observation_kwargs"] == {"orientation_repr": "rot6d", "observation": "full"}
         assert meta["observation_layout"] and all(len(c) == 2 for c in meta["observation_layout"])
         assert meta["num_timesteps"] > 0
     assert (tiny_run / "final_model.replay_buffer.pkl").is_file()
@@ -71,7 +71,7 @@ def test_saved_model_loads_and_evaluates(tiny_run):
 
 
 def test_layout_mismatch_is_caught(tiny_run):
-    env = _env_for(tiny_run, observation="full")  # the tiny run used the default, relative layout
+    env = _env_for(tiny_run, observation="relative")  # the tiny run used the default, full layout
     try:
         with pytest.raises(PolicyLoadError, match="observation layout"):
             load_policy(tiny_run / "best_model.zip", env.observation_spec)
@@ -249,7 +249,7 @@ def test_load_policy_of_a_quat_run_dir_with_meta_observation_kwargs(quat_run):
         assert policy.predict(obs, deterministic=True)[0].shape == env.action_space.shape
     finally:
         env.close()
-    env = make_gymnasium_env(meta["env"], n_waypoints=1, horizon=50, observation="full")  # rot6d: the wrong layout
+    env = make_gymnasium_env(meta["env"], n_waypoints=1, horizon=50)  # rot6d: the wrong layout
     try:
         with pytest.raises(PolicyLoadError, match="observation layout"):
             load_policy(run_dir, env.observation_spec)
