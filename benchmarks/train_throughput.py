@@ -93,15 +93,21 @@ def main() -> None:
 
     ours_hyper = {**hyper, "train_freq": max(1, 2 // args.n_envs), "gradient_steps": 1}
     naive_hyper = {**hyper, "train_freq": 2, "gradient_steps": 1}
-    ours = measure(_ours(args.n_envs, env_kwargs, True), ours_hyper, args.learning_starts, args.steps)
-    print(f"ours  (GymnasiumEnv, fast control, {args.n_envs} SubprocVecEnv, overlapped): {ours:7.1f} steps/s", flush=True)
-    plain = measure(_ours(args.n_envs, env_kwargs, False), ours_hyper, args.learning_starts, args.steps)
-    print(f"ours without overlap:                                       {plain:7.1f} steps/s", flush=True)
-    naive = measure(_naive(env_kwargs), naive_hyper, args.learning_starts, args.steps)
-    print(f"naive (GymWrapper, stock control, 1 env):                   {naive:7.1f} steps/s", flush=True)
-    print(f"ratio ours/naive: {ours / naive:.2f}x (without overlap {plain / naive:.2f}x)  ({args.steps} SAC steps after learning_starts "
-          f"{args.learning_starts}, batch {hyper['batch_size']}, net {hyper['policy_kwargs']['net_arch']}, "
-          f"1 gradient step per 2 transitions)")
+    fused = {**ours_hyper, "policy_kwargs": {**ours_hyper["policy_kwargs"], "optimizer_kwargs": {"fused": True}}}
+    rates = {}
+    for name, make, hp in [
+        ("ours (GymnasiumEnv, fast control, SubprocVecEnv, overlapped)", lambda: _ours(args.n_envs, env_kwargs, True), ours_hyper),
+        ("ours, same, fused Adam", lambda: _ours(args.n_envs, env_kwargs, True), fused),
+        ("ours without overlap", lambda: _ours(args.n_envs, env_kwargs, False), ours_hyper),
+        ("naive (GymWrapper, stock control, 1 env)", lambda: _naive(env_kwargs), naive_hyper),
+    ]:
+        rates[name] = measure(make(), hp, args.learning_starts, args.steps)
+        print(f"{name:64s} {rates[name]:7.1f} steps/s", flush=True)
+    naive = rates["naive (GymWrapper, stock control, 1 env)"]
+    for name, rate in rates.items():
+        print(f"{name:64s} {rate / naive:5.2f}x naive")
+    print(f"({args.steps} SAC steps after learning_starts {args.learning_starts}, n_envs {args.n_envs}, "
+          f"batch {hyper['batch_size']}, net {hyper['policy_kwargs']['net_arch']}, 1 gradient step per 2 transitions)")
 
 
 if __name__ == "__main__":
