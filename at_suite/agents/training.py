@@ -205,6 +205,7 @@ def _callbacks(config: TrainConfig, out_dir: Path, eval_env, layout: list, evalu
             if self.next_ckpt is not None and n >= self.next_ckpt:
                 self.next_ckpt = (n // config.checkpoint_every_steps + 1) * config.checkpoint_every_steps
                 _checkpoint(self.model, config, out_dir, layout)
+                _record_progress(out_dir, state)
             return True
 
     return Periodic()
@@ -221,7 +222,9 @@ def _evaluate_and_record(model, config: TrainConfig, out_dir: Path, eval_env, la
                       policy_name=f"step_{n}", progress=False)
     d = result.to_dict()
     d.pop("per_episode")
-    entry = {"step": n, "wall_time": time.time() - state["t0"] + state.get("wall_before", 0.0), **d}
+    # "wall_time": training time so far; the evaluation's own duration is "eval_wall_time"
+    entry = {"step": n, **d, "eval_wall_time": d["wall_time"],
+             "wall_time": time.time() - state["t0"] + state.get("wall_before", 0.0)}
     evaluations.append(entry)
     write_json_atomic(out_dir / "evaluations.json", evaluations)
     if logger is not None:
@@ -234,6 +237,15 @@ def _evaluate_and_record(model, config: TrainConfig, out_dir: Path, eval_env, la
         state["best"] = _score(d)
         save_model_atomic(model, out_dir / "best_model.zip", {**_meta(config, layout, n), "evaluation": d})
     return d
+
+
+def _record_progress(out_dir: Path, state: dict) -> None:
+    """Steps and wall time so far into run.json, so that a killed run (no Ctrl-C) resumes with its totals."""
+    run = state.get("run")
+    if run is not None:
+        run["steps_done"] = int(state["steps"])
+        run["wall_time"] = state["wall_before"] + time.time() - state["t0"]
+        write_json_atomic(out_dir / "run.json", run)
 
 
 def _checkpoint(model, config: TrainConfig, out_dir: Path, layout: list) -> None:
@@ -351,6 +363,7 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
     }
     write_json_atomic(out_dir / "config.json", config.to_dict())
     write_json_atomic(out_dir / "run.json", run)
+    state["run"] = run
 
     venv = _make_vec_env(config, out_dir, base_seed, append=resume is not None and Path(resume) == out_dir)
     if overlap:

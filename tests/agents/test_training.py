@@ -359,3 +359,26 @@ def test_tiny_td3_and_ppo_runs_train_save_and_load(tmp_path, algorithm, hyper):
     finally:
         env.close()
     assert result.episodes[0].steps == 50
+
+
+def test_run_json_is_current_after_each_checkpoint(tmp_path):
+    """A run killed without Ctrl-C (no final write) still records its steps and wall time."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    seen = {}
+    out = tmp_path / "run"
+
+    class Peek(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps == 110 and "run" not in seen:
+                seen["run"] = json.loads((out / "run.json").read_text())
+            return True
+
+    train(_fast(total_steps=120, checkpoint_every_steps=100), out, progress=False, callbacks=[Peek()])
+    assert seen["run"]["steps_done"] == 100 and seen["run"]["wall_time"] > 0 and not seen["run"]["finished"]
+
+
+def test_evaluation_records_training_and_evaluation_wall_time(tiny_run):
+    evals = json.loads((tiny_run / "evaluations.json").read_text())
+    assert all(e["eval_wall_time"] > 0 for e in evals)
+    assert evals[1]["wall_time"] > evals[0]["wall_time"] >= evals[0]["eval_wall_time"]
