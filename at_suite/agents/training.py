@@ -27,6 +27,7 @@ two never overlap.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import platform
 import re
@@ -279,6 +280,30 @@ def _check_out_dir(out_dir: Path, resume: str | Path | None) -> None:
     raise ConfigError(f"out: {out_dir} already holds a training run (run.json or model zips); {hint}")
 
 
+@contextlib.contextmanager
+def _stop_signals_interrupt():
+    """SIGINT and SIGTERM stop training like Ctrl-C (final model saved), also for background jobs.
+
+    A shell starts background jobs with SIGINT ignored, and Python then never raises
+    KeyboardInterrupt; schedulers stop jobs with SIGTERM. Only in the main thread (signals need it).
+    """
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 def _set_threads(n_envs: int) -> None:
     import torch
 
@@ -393,8 +418,9 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
         venv.seed(base_seed)
         cb = [_callbacks(config, out_dir, eval_env, layout, evaluations, state), *callbacks]
         try:
-            model.learn(total_timesteps=config.total_steps - model.num_timesteps, callback=cb,
-                        reset_num_timesteps=resume_from is None, progress_bar=progress, tb_log_name="run")
+            with _stop_signals_interrupt():
+                model.learn(total_timesteps=config.total_steps - model.num_timesteps, callback=cb,
+                            reset_num_timesteps=resume_from is None, progress_bar=progress, tb_log_name="run")
         except KeyboardInterrupt:
             interrupted = True
         save_model_atomic(model, out_dir / "final_model.zip", _meta(config, layout, model.num_timesteps),

@@ -119,6 +119,32 @@ def test_keyboard_interrupt_leaves_loadable_final_model(tmp_path):
         env.close()
 
 
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGINT"])
+def test_stop_signal_saves_like_ctrl_c_even_when_sigint_was_ignored(tmp_path, signame):
+    """kill -TERM (schedulers) or kill -INT of a background job (started with SIGINT ignored)."""
+    import os
+    import signal
+
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Kill(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps == 50:
+                os.kill(os.getpid(), getattr(signal, signame))
+            return True
+
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        out = tmp_path / "killed"
+        train(_fast(total_steps=120), out, progress=False, callbacks=[Kill()])
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN  # train restored the handler it found
+    finally:
+        signal.signal(signal.SIGINT, before)
+    run = json.loads((out / "run.json").read_text())
+    assert run["interrupted"] is True and 50 <= run["steps_done"] < 120
+    assert (out / "final_model.zip").is_file()
+
+
 @pytest.mark.parametrize("data, key", [
     ({"algorithmm": "SAC"}, "algorithmm"),
     ({"eval": {"every_step": 10}}, "eval.every_step"),
