@@ -290,6 +290,7 @@ class WaypointEnv(ManipulationEnv):
             self._place_objects()
         self.sim.forward()
         self._setup_robot_references()
+        self._flat_names = tuple(name for name, _ in self.observation_spec_flat.components)  # once, not per step
         self.targets = tuple(self._task_targets())
         self.sequencer = WaypointSequencer(self.targets, position_tolerance=self.position_tolerance,
                                            settle_tolerance=self.settle_tolerance)
@@ -406,7 +407,7 @@ class WaypointEnv(ManipulationEnv):
         obs["rot_error"] = geo.rotation_error_base(rot, R_goal)
         obs["gripper_error"] = np.array([(wp.gripper - np.sum(np.abs(fingers))) * GRIPPER_SCALE])
         obs["progress"] = np.array([self.sequencer.progress])
-        obs["at-state"] = np.concatenate([obs[name] for name, _ in self.observation_spec_flat.components])
+        obs["at-state"] = np.concatenate([obs[name] for name in self._flat_names])
         return obs
 
     # -- reward, success, info ------------------------------------------------------------------
