@@ -19,7 +19,7 @@ from typing import Any
 from ..errors import ATSuiteError
 from ..rewards import RewardConfig
 
-__all__ = ["ConfigError", "EvalConfig", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS", "OFF_POLICY",
+__all__ = ["ConfigError", "EvalConfig", "GuideConfig", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS", "OFF_POLICY",
            "FrozenDict", "freeze", "thaw", "EVAL_SEED_LIMIT"]
 
 ALGORITHMS = ("SAC", "TD3", "PPO", "TRPO")
@@ -120,6 +120,15 @@ class EvalConfig:
 
 
 @dataclass(frozen=True)
+class GuideConfig:
+    """Guided exploration (:mod:`.guidance`): the first ``steps`` transitions act with the servo plus
+    Gaussian noise of standard deviation ``noise`` (action units). ``steps: 0`` turns it off."""
+
+    steps: int = 0
+    noise: float = 0.3
+
+
+@dataclass(frozen=True)
 class TrainConfig:
     """Everything that defines a training run (see ``configs/*.yaml``).
 
@@ -140,6 +149,8 @@ class TrainConfig:
     eval: EvalConfig = field(default_factory=EvalConfig)
     checkpoint_every_steps: int = 50_000
     her: bool = False
+    guide: GuideConfig = field(default_factory=GuideConfig)
+    """Off-policy only: servo-guided first steps instead of uniform random ones."""
     overlap: bool = True
     """Off-policy, ``n_envs > 1``: gradient steps run while the env workers step (:mod:`.overlap`)."""
     given_hyperparameters: InitVar[Mapping[str, Any] | None] = None
@@ -166,6 +177,7 @@ class TrainConfig:
         d["hyperparameters"] = thaw(self.hyperparameters)
         d["reward"] = self.reward.to_dict()
         d["eval"] = asdict(self.eval)
+        d["guide"] = asdict(self.guide)
         return d
 
     def replace(self, **changes: Any) -> "TrainConfig":
@@ -357,6 +369,21 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         raise ConfigError("her: hindsight experience replay is not supported (the observation is flat, "
                           "not a goal dict); set her: false")
 
+    guide_src = data.get("guide")
+    if isinstance(guide_src, GuideConfig):
+        guide = guide_src
+    else:
+        guide_data = _mapping(guide_src, "guide")
+        _check_keys(guide_data, {f.name for f in fields(GuideConfig)}, "guide.")
+        noise = guide_data.get("noise", GuideConfig.noise)
+        if isinstance(noise, bool) or not isinstance(noise, (int, float)) or not 0 <= noise <= 2:
+            raise ConfigError(f"guide.noise: expected a number from 0 to 2 (action units), got {noise!r}")
+        guide = GuideConfig(steps=_int(guide_data.get("steps", GuideConfig.steps), "guide.steps", 0),
+                            noise=float(noise))
+    if guide.steps and algorithm.upper() not in OFF_POLICY:
+        raise ConfigError(f"guide.steps: guided exploration needs an off-policy algorithm "
+                          f"({', '.join(OFF_POLICY)}), got {algorithm}")
+
     overlap = data.get("overlap", True)
     if not isinstance(overlap, bool):
         raise ConfigError(f"overlap: expected true or false, got {overlap!r}")
@@ -366,5 +393,5 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         total_steps=_int(data.get("total_steps", 300_000), "total_steps", 1),
         seed=_int(data.get("seed", 0), "seed", 0), n_envs=n_envs, eval=ev,
         checkpoint_every_steps=_int(data.get("checkpoint_every_steps", 50_000), "checkpoint_every_steps", 0),
-        her=her, overlap=overlap, given_hyperparameters=given,
+        her=her, guide=guide, overlap=overlap, given_hyperparameters=given,
     )

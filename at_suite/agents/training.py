@@ -43,6 +43,7 @@ from ..envs.base import OBSERVATIONS
 from .config import EVAL_SEED_LIMIT, ConfigError, TrainConfig, load_config
 from .evaluation import evaluate, write_json_atomic
 from .policies import algorithm_class, meta_path
+from .servo import ServoPolicy
 
 __all__ = ["train", "latest_model", "versions", "save_model_atomic", "train_seed", "model_num_timesteps",
            "TRAIN_SEED_STRIDE"]
@@ -338,10 +339,14 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
 
     from .overlap import OverlapVecEnv, overlapped, wrap_for_overlap
 
+    from .guidance import attach_guide, guided
+
     cls = algorithm_class(config.algorithm)
     overlap = config.overlap and config.off_policy and config.n_envs > 1
     if overlap:
         cls = overlapped(cls)
+    if config.guide.steps:
+        cls = guided(cls)
     resume_from = None
     done_before = 0
     wall_before = 0.0
@@ -413,6 +418,9 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
                         tensorboard_log=str(out_dir / "tb"), **config.to_dict()["hyperparameters"])
         if isinstance(venv, OverlapVecEnv):
             venv.model = model
+        if config.guide.steps:
+            servo = ServoPolicy(eval_env.observation_spec)
+            attach_guide(model, lambda obs: servo.predict(obs)[0], config.guide.steps, config.guide.noise, base_seed)
         # sb3 seeds the VecEnv with the model's seed (seed + i) when it builds or loads a model: seed it
         # again so that training episodes use the seeds disjoint from evaluation's
         venv.seed(base_seed)

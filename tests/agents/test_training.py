@@ -6,6 +6,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("stable_baselines3")
@@ -408,3 +409,23 @@ def test_evaluation_records_training_and_evaluation_wall_time(tiny_run):
     evals = json.loads((tiny_run / "evaluations.json").read_text())
     assert all(e["eval_wall_time"] > 0 for e in evals)
     assert evals[1]["wall_time"] > evals[0]["wall_time"] >= evals[0]["eval_wall_time"]
+
+
+def test_guided_run_acts_with_the_servo(tmp_path):
+    from stable_baselines3 import SAC
+
+    from at_suite.agents.config import load_config
+    from at_suite.agents.servo import ServoPolicy
+
+    config = load_config(TINY).replace(total_steps=150, guide={"steps": 120, "noise": 0.0})
+    out = train(config, tmp_path / "guided", progress=False)
+    model = SAC.load(out / "final_model.zip", device="cpu")
+    model.load_replay_buffer(str(out / "final_model.replay_buffer.pkl"))
+    rb = model.replay_buffer
+    obs, actions = rb.observations[: rb.pos, 0], rb.actions[: rb.pos, 0]
+    env = _env_for(out)
+    servo = ServoPolicy(env.observation_spec)
+    env.close()
+    np.testing.assert_allclose(actions[:120], servo.predict(obs[:120])[0], atol=1e-6)
+    assert not np.allclose(actions[120:], servo.predict(obs[120:])[0], atol=1e-3)
+    assert json.loads((out / "run.json").read_text())["config"]["guide"] == {"steps": 120, "noise": 0.0}

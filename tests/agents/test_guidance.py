@@ -1,0 +1,78 @@
+"""Guided exploration: the first steps act with the behaviour policy, then the learner's own policy."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3 import SAC, TD3
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from at_suite.agents.config import ConfigError, GuideConfig, load_config
+from at_suite.agents.guidance import attach_guide, guided
+
+
+def _model(cls, n_envs: int = 1, **hyper):
+    venv = DummyVecEnv([lambda: gym.make("Pendulum-v1") for _ in range(n_envs)])
+    return cls("MlpPolicy", venv, learning_starts=20, batch_size=16, policy_kwargs={"net_arch": [16]},
+               seed=0, device="cpu", buffer_size=1000, **hyper)
+
+
+def _stored_actions(model) -> np.ndarray:
+    rb = model.replay_buffer
+    return rb.actions[: rb.pos].reshape(-1, model.action_space.shape[0])
+
+
+@pytest.mark.parametrize("algo", [SAC, TD3])
+def test_first_steps_act_with_the_guide_then_the_policy(algo):
+    model = _model(guided(algo), n_envs=2)
+    seen = []
+
+    def guide(obs):
+        seen.append(obs.shape)
+        return np.full((len(obs), 1), 0.5)  # Pendulum torque in [-2, 2]: 0.5 is 0.25 in [-1, 1]
+
+    attach_guide(model, guide, steps=40, noise=0.0, seed=0)
+    model.learn(100)
+    actions = _stored_actions(model)
+    # the buffer holds the scaled action ([-1, 1]); 40 guided transitions = 20 steps of 2 envs
+    np.testing.assert_allclose(actions[:40], 0.25, atol=1e-6)
+    assert not np.allclose(actions[40:], 0.25)
+    assert seen and all(shape == (2, 3) for shape in seen)
+
+
+def test_guide_noise_is_seeded_and_actions_clipped():
+    runs = []
+    for _ in range(2):
+        model = _model(guided(SAC))
+        attach_guide(model, lambda obs: np.full((len(obs), 1), 1.9), steps=30, noise=0.5, seed=3)
+        model.learn(30)
+        runs.append(_stored_actions(model)[:30].copy())
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert runs[0].max() == pytest.approx(1.0) and runs[0].std() > 0.01  # clipped at the bound, noisy below it
+
+
+def test_guided_model_saves_as_a_plain_model_without_the_guide(tmp_path):
+    model = _model(guided(SAC))
+    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0)
+    model.learn(40)
+    model.save(tmp_path / "m.zip")
+    loaded = SAC.load(tmp_path / "m.zip", device="cpu")
+    assert loaded.num_timesteps == 40
+    assert type(loaded) is SAC and not hasattr(loaded, "guide_rng")
+
+
+def test_guide_config_parses_and_rejects_bad_values():
+    assert load_config({}).guide == GuideConfig(steps=0, noise=0.3)
+    cfg = load_config({"guide": {"steps": 500, "noise": 0.1}})
+    assert cfg.guide == GuideConfig(steps=500, noise=0.1)
+    assert cfg.to_dict()["guide"] == {"steps": 500, "noise": 0.1}
+    assert load_config(cfg.to_dict()).guide == cfg.guide
+    with pytest.raises(ConfigError, match=r"guide\.stpes: unknown key"):
+        load_config({"guide": {"stpes": 10}})
+    with pytest.raises(ConfigError, match=r"guide\.noise"):
+        load_config({"guide": {"steps": 10, "noise": -1}})
+    with pytest.raises(ConfigError, match=r"guide\.steps"):
+        load_config({"guide": {"steps": -5}})
+    with pytest.raises(ConfigError, match="guide.steps: guided exploration needs an off-policy algorithm"):
+        load_config({"algorithm": "PPO", "guide": {"steps": 10}})
