@@ -122,10 +122,12 @@ class EvalConfig:
 @dataclass(frozen=True)
 class GuideConfig:
     """Guided exploration (:mod:`.guidance`): the first ``steps`` transitions act with the servo plus
-    Gaussian noise of standard deviation ``noise`` (action units). ``steps: 0`` turns it off."""
+    Gaussian noise of standard deviation ``noise`` (action units); ``bc_learning_rate > 0`` adds a
+    behaviour-cloning step on them after every gradient step. ``steps: 0`` turns it off."""
 
     steps: int = 0
-    noise: float = 0.3
+    noise: float = 0.1
+    bc_learning_rate: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -222,6 +224,12 @@ def _int(value: Any, key: str, minimum: int | None = None) -> int:
     if minimum is not None and value < minimum:
         raise ConfigError(f"{key}: must be >= {minimum}, got {value}")
     return value
+
+
+def _number(value: Any, key: str, low: float, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
+        raise ConfigError(f"{key}: expected a number from {low:g} to {high:g}, got {value!r}")
+    return float(value)
 
 
 def _mapping(value: Any, key: str) -> dict[str, Any]:
@@ -375,11 +383,11 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     else:
         guide_data = _mapping(guide_src, "guide")
         _check_keys(guide_data, {f.name for f in fields(GuideConfig)}, "guide.")
-        noise = guide_data.get("noise", GuideConfig.noise)
-        if isinstance(noise, bool) or not isinstance(noise, (int, float)) or not 0 <= noise <= 2:
-            raise ConfigError(f"guide.noise: expected a number from 0 to 2 (action units), got {noise!r}")
+        noise = _number(guide_data.get("noise", GuideConfig.noise), "guide.noise", 0.0, 2.0)
+        bc_lr = _number(guide_data.get("bc_learning_rate", GuideConfig.bc_learning_rate), "guide.bc_learning_rate",
+                        0.0, 1.0)
         guide = GuideConfig(steps=_int(guide_data.get("steps", GuideConfig.steps), "guide.steps", 0),
-                            noise=float(noise))
+                            noise=noise, bc_learning_rate=bc_lr)
     if guide.steps and algorithm.upper() not in OFF_POLICY:
         raise ConfigError(f"guide.steps: guided exploration needs an off-policy algorithm "
                           f"({', '.join(OFF_POLICY)}), got {algorithm}")

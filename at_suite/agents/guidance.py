@@ -6,9 +6,17 @@ never hold the end effector within 2 cm and 5 deg of a goal, so the critic sees 
 sharp peak and the actor is slow to find it. Here the first ``steps`` transitions are chosen by a
 *behaviour policy* (the scripted :class:`~at_suite.agents.servo.ServoPolicy`, which reads the same
 observation) with Gaussian noise of standard deviation ``noise`` in action units, clipped to [-1, 1].
-They are ordinary transitions with the env's own rewards: learning is unchanged (gradient steps
-still start at ``learning_starts``), and after ``steps`` the learner's own policy acts. The saved
-model is a plain ``cls`` zip; the behaviour policy is not saved with it.
+They are ordinary transitions with the env's own rewards: gradient steps still start at
+``learning_starts``, and after ``steps`` the learner's own policy acts.
+
+Learned from such narrow data alone, the actor chases the critic's errors on actions the data never
+tried (the extrapolation problem of offline RL): after 20k guided SAC steps on WaypointReach it drove
+the arm 1.2 m from the goal. With ``bc_learning_rate > 0`` every gradient step is followed by one
+behaviour-cloning step on the actor (its own Adam, that learning rate): the deterministic action is
+regressed onto the guided transitions' actions (a batch of the same size drawn from them), the
+demonstration regulariser of DDPGfD / TD3+BC. It runs while the guided transitions are in the
+replay buffer (until the buffer wraps). The saved model is a plain ``cls`` zip; the behaviour policy
+and the cloning optimiser are not saved with it.
 """
 
 from __future__ import annotations
@@ -30,6 +38,8 @@ class _GuidedMixin:
     guide_steps: int = 0
     guide_noise: float = 0.0
     guide_rng: np.random.Generator | None = None
+    guide_bc_learning_rate: float = 0.0
+    _bc_optimizer: Any = None
 
     def _sample_action(self, learning_starts: int, action_noise: Any = None, n_envs: int = 1):
         if self.guide is None or self.num_timesteps >= self.guide_steps:
@@ -41,16 +51,54 @@ class _GuidedMixin:
         action = np.clip(action, low, high).astype(self.action_space.dtype)
         return action, self.policy.scale_action(action)
 
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        super().train(gradient_steps=gradient_steps, batch_size=batch_size)
+        if self.guide is not None and self.guide_bc_learning_rate > 0:
+            for _ in range(max(gradient_steps, 0)):
+                self._clone_step(batch_size)
+
+    def _guided_rows(self) -> int:
+        """Replay-buffer rows (one transition per env each) that hold guided transitions."""
+        rb = self.replay_buffer
+        if rb.full:  # wrapped: the oldest rows, the guided ones, are being overwritten
+            return 0
+        return min(-(-self.guide_steps // self.n_envs), rb.pos)
+
+    def _clone_step(self, batch_size: int) -> None:
+        import torch as th
+
+        rows = self._guided_rows()
+        if rows == 0:
+            return
+        if self._bc_optimizer is None:
+            self._bc_optimizer = th.optim.Adam(self.actor.parameters(), lr=self.guide_bc_learning_rate)
+        rb = self.replay_buffer
+        i = self.guide_rng.integers(0, rows, size=batch_size)
+        j = self.guide_rng.integers(0, rb.n_envs, size=batch_size)
+        obs = th.as_tensor(rb.observations[i, j], device=self.device)
+        target = th.as_tensor(rb.actions[i, j], device=self.device)
+        self.policy.set_training_mode(True)
+        loss = th.nn.functional.mse_loss(self.policy._predict(obs, deterministic=True), target)
+        self._bc_optimizer.zero_grad()
+        loss.backward()
+        self._bc_optimizer.step()
+        self.logger.record("train/bc_loss", float(loss.item()))
+
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "guide", "guide_steps", "guide_noise", "guide_rng"]
+        return [*super()._excluded_save_params(), "guide", "guide_steps", "guide_noise", "guide_rng",
+                "guide_bc_learning_rate", "_bc_optimizer"]
 
 
-def attach_guide(model: Any, guide: BehaviourPolicy, steps: int, noise: float, seed: int | None) -> None:
-    """Make ``model`` (an instance of a :func:`guided` class) act with ``guide`` until ``steps``."""
+def attach_guide(model: Any, guide: BehaviourPolicy, steps: int, noise: float, seed: int | None,
+                 bc_learning_rate: float = 0.0) -> None:
+    """Make ``model`` (an instance of a :func:`guided` class) act with ``guide`` until ``steps``, and
+    clone the guided actions at ``bc_learning_rate`` (0: no cloning)."""
     model.guide = guide
     model.guide_steps = int(steps)
     model.guide_noise = float(noise)
     model.guide_rng = np.random.default_rng(seed)
+    model.guide_bc_learning_rate = float(bc_learning_rate)
+    model._bc_optimizer = None
 
 
 _CLASSES: dict[type, type] = {}

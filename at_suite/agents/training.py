@@ -342,11 +342,11 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
     from .guidance import attach_guide, guided
 
     cls = algorithm_class(config.algorithm)
-    overlap = config.overlap and config.off_policy and config.n_envs > 1
-    if overlap:
-        cls = overlapped(cls)
     if config.guide.steps:
         cls = guided(cls)
+    overlap = config.overlap and config.off_policy and config.n_envs > 1
+    if overlap:  # outermost, so that the gradient steps it runs ahead include the cloning steps
+        cls = overlapped(cls)
     resume_from = None
     done_before = 0
     wall_before = 0.0
@@ -420,7 +420,8 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
             venv.model = model
         if config.guide.steps:
             servo = ServoPolicy(eval_env.observation_spec)
-            attach_guide(model, lambda obs: servo.predict(obs)[0], config.guide.steps, config.guide.noise, base_seed)
+            attach_guide(model, lambda obs: servo.predict(obs)[0], config.guide.steps, config.guide.noise, base_seed,
+                         bc_learning_rate=config.guide.bc_learning_rate)
         # sb3 seeds the VecEnv with the model's seed (seed + i) when it builds or loads a model: seed it
         # again so that training episodes use the seeds disjoint from evaluation's
         venv.seed(base_seed)
