@@ -15,7 +15,11 @@ the arm 1.2 m from the goal. With ``bc_learning_rate > 0`` every gradient step i
 behaviour-cloning step on the actor (its own Adam, that learning rate): the deterministic action is
 regressed onto the guided transitions' actions (a batch of the same size drawn from them), the
 demonstration regulariser of DDPGfD / TD3+BC. It runs while the guided transitions are in the
-replay buffer (until the buffer wraps). The saved model is a plain ``cls`` zip; the behaviour policy
+replay buffer (until the buffer wraps). With cloning on, the actor learns *only* by cloning while the
+guide acts (the algorithm's own actor steps run at learning rate 0): the critic's TD targets then
+query actions near the data, and the critic is calibrated before the actor starts to follow it.
+Without this, a clone step per gradient step still lost to the critic's pull: 15k steps into a
+WaypointReach run the clone loss had risen to 0.9 and the actions sat at the bounds. The saved model is a plain ``cls`` zip; the behaviour policy
 and the cloning optimiser are not saved with it.
 """
 
@@ -56,6 +60,12 @@ class _GuidedMixin:
         if self.guide is not None and self.guide_bc_learning_rate > 0:
             for _ in range(max(gradient_steps, 0)):
                 self._clone_step(batch_size)
+
+    def _update_learning_rate(self, optimizers: Any) -> None:
+        super()._update_learning_rate(optimizers)
+        if self.guide is not None and self.guide_bc_learning_rate > 0 and self.num_timesteps < self.guide_steps:
+            for group in self.actor.optimizer.param_groups:
+                group["lr"] = 0.0
 
     def _guided_rows(self) -> int:
         """Replay-buffer rows (one transition per env each) that hold guided transitions."""

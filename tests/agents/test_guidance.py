@@ -76,3 +76,26 @@ def test_guide_config_parses_and_rejects_bad_values():
         load_config({"guide": {"steps": -5}})
     with pytest.raises(ConfigError, match="guide.steps: guided exploration needs an off-policy algorithm"):
         load_config({"algorithm": "PPO", "guide": {"steps": 10}})
+
+
+def test_cloning_pulls_the_policy_onto_the_guided_actions():
+    errors = {}
+    for bc in (0.0, 1e-2):
+        model = _model(guided(SAC))
+        attach_guide(model, lambda obs: np.full((len(obs), 1), 1.0), steps=200, noise=0.1, seed=0,
+                     bc_learning_rate=bc)
+        model.learn(300)
+        obs = model.replay_buffer.observations[:200, 0]
+        action, _ = model.predict(obs, deterministic=True)
+        errors[bc] = float(np.abs(action - 1.0).mean())
+    assert errors[1e-2] < 0.1 < errors[0.0]
+
+
+def test_with_cloning_the_actor_follows_the_critic_only_after_the_guide():
+    model = _model(guided(SAC), learning_rate=1e-3)
+    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.1, seed=0, bc_learning_rate=1e-3)
+    model.learn(60)
+    assert model.actor.optimizer.param_groups[0]["lr"] == 0.0
+    assert model.critic.optimizer.param_groups[0]["lr"] == 1e-3
+    model.learn(100, reset_num_timesteps=False)
+    assert model.actor.optimizer.param_groups[0]["lr"] == 1e-3
