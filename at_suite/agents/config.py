@@ -128,6 +128,9 @@ class GuideConfig:
     steps: int = 0
     noise: float = 0.1
     bc_learning_rate: float = 0.0
+    advantage_beta: float = 0.0
+    """With cloning: > 0 clones every stored action weighted by exp(beta A / std A) (AWAC), and the
+    actor learns by this weighted cloning only."""
 
 
 @dataclass(frozen=True)
@@ -386,8 +389,12 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         noise = _number(guide_data.get("noise", GuideConfig.noise), "guide.noise", 0.0, 2.0)
         bc_lr = _number(guide_data.get("bc_learning_rate", GuideConfig.bc_learning_rate), "guide.bc_learning_rate",
                         0.0, 1.0)
+        beta = _number(guide_data.get("advantage_beta", GuideConfig.advantage_beta), "guide.advantage_beta",
+                       0.0, 100.0)
+        if beta > 0 and bc_lr == 0:
+            raise ConfigError("guide.advantage_beta: advantage-weighted cloning needs guide.bc_learning_rate > 0")
         guide = GuideConfig(steps=_int(guide_data.get("steps", GuideConfig.steps), "guide.steps", 0),
-                            noise=noise, bc_learning_rate=bc_lr)
+                            noise=noise, bc_learning_rate=bc_lr, advantage_beta=beta)
     if guide.steps and algorithm.upper() not in OFF_POLICY:
         raise ConfigError(f"guide.steps: guided exploration needs an off-policy algorithm "
                           f"({', '.join(OFF_POLICY)}), got {algorithm}")

@@ -31,6 +31,11 @@ import numpy as np
 
 __all__ = ["guided", "attach_guide"]
 
+_ACTION_CLIP = 0.999
+"""Cloned actions are clipped inside (-1, 1): the servo's gripper command is exactly +-1, where the
+tanh-squashed likelihood is unbounded."""
+_MAX_WEIGHT = 20.0
+
 BehaviourPolicy = Callable[[np.ndarray], np.ndarray]
 """A batch of observations -> a batch of actions in the action space's units."""
 
@@ -43,6 +48,7 @@ class _GuidedMixin:
     guide_noise: float = 0.0
     guide_rng: np.random.Generator | None = None
     guide_bc_learning_rate: float = 0.0
+    guide_advantage_beta: float = 0.0
     _bc_optimizer: Any = None
 
     def _sample_action(self, learning_starts: int, action_noise: Any = None, n_envs: int = 1):
@@ -63,7 +69,9 @@ class _GuidedMixin:
 
     def _update_learning_rate(self, optimizers: Any) -> None:
         super()._update_learning_rate(optimizers)
-        if self.guide is not None and self.guide_bc_learning_rate > 0 and self.num_timesteps < self.guide_steps:
+        if self.guide is None or self.guide_bc_learning_rate <= 0:
+            return
+        if self.guide_advantage_beta > 0 or self.num_timesteps < self.guide_steps:
             for group in self.actor.optimizer.param_groups:
                 group["lr"] = 0.0
 
@@ -77,37 +85,59 @@ class _GuidedMixin:
     def _clone_step(self, batch_size: int) -> None:
         import torch as th
 
-        rows = self._guided_rows()
+        rb = self.replay_buffer
+        weighted = self.guide_advantage_beta > 0
+        rows = (rb.buffer_size if rb.full else rb.pos) if weighted else self._guided_rows()
         if rows == 0:
             return
         if self._bc_optimizer is None:
             self._bc_optimizer = th.optim.Adam(self.actor.parameters(), lr=self.guide_bc_learning_rate)
-        rb = self.replay_buffer
         i = self.guide_rng.integers(0, rows, size=batch_size)
         j = self.guide_rng.integers(0, rb.n_envs, size=batch_size)
         obs = th.as_tensor(rb.observations[i, j], device=self.device)
-        target = th.as_tensor(rb.actions[i, j], device=self.device)
+        actions = th.as_tensor(rb.actions[i, j], device=self.device).clamp(-_ACTION_CLIP, _ACTION_CLIP)
         self.policy.set_training_mode(True)
-        loss = th.nn.functional.mse_loss(self.policy._predict(obs, deterministic=True), target)
+        weights = self._advantage_weights(obs, actions) if weighted else None
+        if hasattr(self.actor, "action_dist"):  # stochastic actor (SAC): log-likelihood of the actions
+            mean, log_std, kwargs = self.actor.get_action_dist_params(obs)
+            dist = self.actor.action_dist.proba_distribution(mean, log_std, **kwargs)
+            per_sample = -dist.log_prob(actions)
+        else:  # deterministic actor (TD3)
+            per_sample = ((self.actor(obs) - actions) ** 2).sum(dim=1)
+        loss = (per_sample * weights).mean() if weights is not None else per_sample.mean()
         self._bc_optimizer.zero_grad()
         loss.backward()
         self._bc_optimizer.step()
         self.logger.record("train/bc_loss", float(loss.item()))
 
+    def _advantage_weights(self, obs: Any, actions: Any) -> Any:
+        """AWAC weights exp(beta A / std A), A = Q(s, a) - Q(s, mean action), clipped at 20."""
+        import torch as th
+
+        with th.no_grad():
+            q_data = th.min(th.cat(self.critic(obs, actions), dim=1), dim=1).values
+            q_pi = th.min(th.cat(self.critic(obs, self.policy._predict(obs, deterministic=True)), dim=1), dim=1).values
+            adv = q_data - q_pi
+            w = th.exp(self.guide_advantage_beta * adv / (adv.std() + 1e-6)).clamp(max=_MAX_WEIGHT)
+            self.logger.record("train/awac_weight_mean", float(w.mean().item()))
+        return w
+
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "guide", "guide_steps", "guide_noise", "guide_rng",
-                "guide_bc_learning_rate", "_bc_optimizer"]
+                "guide_bc_learning_rate", "guide_advantage_beta", "_bc_optimizer"]
 
 
 def attach_guide(model: Any, guide: BehaviourPolicy, steps: int, noise: float, seed: int | None,
-                 bc_learning_rate: float = 0.0) -> None:
+                 bc_learning_rate: float = 0.0, advantage_beta: float = 0.0) -> None:
     """Make ``model`` (an instance of a :func:`guided` class) act with ``guide`` until ``steps``, and
-    clone the guided actions at ``bc_learning_rate`` (0: no cloning)."""
+    clone the guided actions at ``bc_learning_rate`` (0: no cloning); ``advantage_beta > 0``: clone
+    every stored action weighted by its advantage instead (AWAC)."""
     model.guide = guide
     model.guide_steps = int(steps)
     model.guide_noise = float(noise)
     model.guide_rng = np.random.default_rng(seed)
     model.guide_bc_learning_rate = float(bc_learning_rate)
+    model.guide_advantage_beta = float(advantage_beta)
     model._bc_optimizer = None
 
 

@@ -63,10 +63,10 @@ def test_guided_model_saves_as_a_plain_model_without_the_guide(tmp_path):
 
 
 def test_guide_config_parses_and_rejects_bad_values():
-    assert load_config({}).guide == GuideConfig(steps=0, noise=0.1, bc_learning_rate=0.0)
+    assert load_config({}).guide == GuideConfig()
     cfg = load_config({"guide": {"steps": 500, "noise": 0.1}})
     assert cfg.guide == GuideConfig(steps=500, noise=0.1)
-    assert cfg.to_dict()["guide"] == {"steps": 500, "noise": 0.1, "bc_learning_rate": 0.0}
+    assert cfg.to_dict()["guide"] == {"steps": 500, "noise": 0.1, "bc_learning_rate": 0.0, "advantage_beta": 0.0}
     assert load_config(cfg.to_dict()).guide == cfg.guide
     with pytest.raises(ConfigError, match=r"guide\.stpes: unknown key"):
         load_config({"guide": {"stpes": 10}})
