@@ -1,7 +1,8 @@
 # The shipped waypoint agent (at_suite/agents/shipped/waypoint_agent.zip):
 #   at-suite train --config configs/waypoint_agent.yaml --out runs/waypoint_agent
 # Multi-waypoint episodes on WaypointReach, orientation in the observation and the reward
-# (Eq. 11 + orientation + coarse terms, below), robosuite-benchmark SAC.
+# (Eq. 11 + orientation + coarse terms, below), robosuite-benchmark SAC, with the servo guiding every
+# training step and the actor learning by cloning it (guide, below; evidence in docs/results.md).
 env: WaypointReach
 env_kwargs:
   n_waypoints: 3
@@ -36,7 +37,7 @@ algorithm: SAC
 hyperparameters:
   gamma: 0.99
   learning_rate: 0.001
-  buffer_size: 300000
+  buffer_size: 200000
   learning_starts: 3300
   train_freq: 1       # per vector step (2 transitions with n_envs 2)
   gradient_steps: 2   # one gradient step per transition (the benchmark's train_freq 2 gives one per 2):
@@ -47,7 +48,7 @@ hyperparameters:
   ent_coef: auto
   policy_kwargs:
     net_arch: [256, 256]
-total_steps: 300000
+total_steps: 200000
 seed: 0
 n_envs: 2
 eval:
@@ -56,3 +57,12 @@ eval:
   seed: 10000
 checkpoint_every_steps: 20000
 her: false
+# The servo (plus noise 0.1) acts for every training step; the actor learns by cloning its actions
+# (one cloning step per gradient step) while SAC's critic learns the tanh reward alongside. Pure SAC
+# reached 0.3 of 3 waypoints in 300k steps (v8); the clone, 50% success after 10k. Handing the actor
+# to SAC's own loss after a guided start collapsed it within 10k steps (also with advantage-weighted
+# cloning), so the actor stays on cloning for the whole budget.
+guide:
+  steps: 200000
+  noise: 0.1
+  bc_learning_rate: 0.001

@@ -99,3 +99,21 @@ def test_with_cloning_the_actor_follows_the_critic_only_after_the_guide():
     assert model.critic.optimizer.param_groups[0]["lr"] == 1e-3
     model.learn(100, reset_num_timesteps=False)
     assert model.actor.optimizer.param_groups[0]["lr"] == 1e-3
+
+
+def test_advantage_weights_favour_actions_the_critic_rates_higher():
+    import torch as th
+
+    model = _model(guided(SAC))
+    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0, bc_learning_rate=1e-3,
+                 advantage_beta=1.0)
+    model.learn(40)
+    model.critic.forward = lambda obs, act: (-(act - 0.5).abs(), -(act - 0.5).abs())  # best action: 0.5
+    obs = th.zeros((3, 3))
+    weights = model._advantage_weights(obs, th.tensor([[0.5], [0.0], [-0.9]])).numpy()
+    assert weights[0] > weights[1] > weights[2] > 0 and weights.max() <= 20.0
+
+
+def test_advantage_weighting_needs_cloning():
+    with pytest.raises(ConfigError, match="advantage_beta.*bc_learning_rate"):
+        load_config({"guide": {"steps": 10, "advantage_beta": 1.0}})
