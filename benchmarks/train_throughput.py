@@ -65,7 +65,7 @@ def measure(venv, hyper: dict, learning_starts: int, steps: int, seed: int = 0) 
     cls = overlapped(SAC) if isinstance(venv, OverlapVecEnv) else SAC
     model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, **{**hyper, "learning_starts": learning_starts})
     if isinstance(venv, OverlapVecEnv):
-        venv.model = model
+        venv.attach(model)
     model.learn(total_timesteps=learning_starts + steps, callback=Clock())
     elapsed = time.perf_counter() - marks["start"]
     n = model.num_timesteps - marks["n0"]

@@ -288,13 +288,12 @@ def _check_env_kwargs(env: str, kwargs: dict[str, Any]) -> None:
         for k in kwargs:
             if k not in names:
                 raise ConfigError(f"env_kwargs.{k}: unknown argument of {env}")
-    if kwargs.get("orientation_repr", "rot6d") not in ("rot6d", "quat"):
-        raise ConfigError(f"env_kwargs.orientation_repr: expected 'rot6d' or 'quat', got {kwargs['orientation_repr']!r}")
-    from ..envs.base import OBSERVATIONS
+    from ..envs.base import EnvConfigError, check_observation_options
 
-    if kwargs.get("observation", OBSERVATIONS[0]) not in OBSERVATIONS:
-        raise ConfigError(f"env_kwargs.observation: expected one of {', '.join(OBSERVATIONS)}, "
-                          f"got {kwargs['observation']!r}")
+    try:  # the env's own check, so that both name the same choices
+        check_observation_options(**{k: kwargs[k] for k in ("orientation_repr", "observation") if k in kwargs})
+    except EnvConfigError as e:
+        raise ConfigError(f"env_kwargs.{e}") from None
 
 
 def _resolve_hyperparameters(algorithm: str, given: dict[str, Any], n_envs: int) -> dict[str, Any]:

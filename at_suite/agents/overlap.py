@@ -30,6 +30,12 @@ class OverlapVecEnv(VecEnvWrapper):
         super().__init__(venv)
         self.model: Any = None
 
+    def attach(self, model: Any) -> None:
+        """Run ``model``'s gradient steps ahead (an instance of an :func:`overlapped` class)."""
+        if not isinstance(model, _OverlapMixin):
+            raise TypeError(f"attach: {type(model).__name__} is not an overlapped algorithm (see overlapped())")
+        self.model = model
+
     def step_async(self, actions: np.ndarray) -> None:
         self.venv.step_async(actions)
         if self.model is not None:

@@ -417,7 +417,7 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
             model = cls("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0,
                         tensorboard_log=str(out_dir / "tb"), **config.to_dict()["hyperparameters"])
         if isinstance(venv, OverlapVecEnv):
-            venv.model = model
+            venv.attach(model)
         if config.guide.steps:
             servo = ServoPolicy(eval_env.observation_spec)
             attach_guide(model, lambda obs: servo.predict(obs)[0], config.guide.steps, config.guide.noise, base_seed,

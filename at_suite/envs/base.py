@@ -25,7 +25,8 @@ from ..rewards import RewardConfig, gripper_error, waypoint_reward
 from ..sequencer import WaypointSequencer
 from ..templates import GRIPPER_OPEN, AffordanceTemplate, load
 
-__all__ = ["WaypointEnv", "EnvConfigError", "ObservationSpec", "check_range", "unregister", "ASSETS"]
+__all__ = ["WaypointEnv", "EnvConfigError", "ObservationSpec", "check_range", "check_observation_options", "unregister",
+           "ASSETS", "OBSERVATIONS", "ORIENTATION_REPRS"]
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 """Folder of the environments' MJCF files (package data)."""
@@ -105,10 +106,22 @@ OBS_BOUNDS: dict[str, tuple[float, float]] = {
 POS_ERROR_SCALE = 10.0  # m -> dm
 GRIPPER_SCALE = 1.0 / GRIPPER_OPEN  # m -> fraction of full opening
 
+ORIENTATION_REPRS = ("rot6d", "quat")
+"""Target-orientation encodings in the ``full`` observation."""
+
 OBSERVATIONS = ("full", "relative")
 """Flat observation layouts: ``full`` (the default and the shipped agent's: joints, absolute end-effector
 and target poses, gripper, and the errors to the target) or ``relative`` (joints, gripper and the errors
 only: nothing that moves with where the waypoint is)."""
+
+
+def check_observation_options(orientation_repr: str = "rot6d", observation: str = "full") -> None:
+    """Raise :class:`EnvConfigError` naming the argument if either observation option is unknown."""
+    if orientation_repr not in ORIENTATION_REPRS:
+        raise EnvConfigError(f"orientation_repr: expected one of {', '.join(map(repr, ORIENTATION_REPRS))}, "
+                             f"got {orientation_repr!r}")
+    if observation not in OBSERVATIONS:
+        raise EnvConfigError(f"observation: expected one of {', '.join(map(repr, OBSERVATIONS))}, got {observation!r}")
 
 
 class WaypointEnv(ManipulationEnv):
@@ -149,10 +162,7 @@ class WaypointEnv(ManipulationEnv):
         initialization_noise: str | dict | None = "default",
         **robosuite_kwargs: Any,
     ) -> None:
-        if orientation_repr not in ("rot6d", "quat"):
-            raise EnvConfigError(f"orientation_repr: expected 'rot6d' or 'quat', got {orientation_repr!r}")
-        if observation not in OBSERVATIONS:
-            raise EnvConfigError(f"observation: expected one of {', '.join(map(repr, OBSERVATIONS))}, got {observation!r}")
+        check_observation_options(orientation_repr, observation)
         if len(placement_noise) != 2 or not all(np.isfinite(v) and v >= 0 for v in placement_noise):
             raise EnvConfigError(f"placement_noise: expected finite (position m >= 0, yaw rad >= 0), "
                                  f"got {placement_noise!r}")

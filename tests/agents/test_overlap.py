@@ -30,7 +30,7 @@ def _learn(cls, venv, steps: int = 240, **hyper):
     model = cls("MlpPolicy", venv, learning_starts=40, batch_size=16, policy_kwargs={"net_arch": [16]},
                 seed=0, device="cpu", **hyper)
     if isinstance(venv, OverlapVecEnv):
-        venv.model = model
+        venv.attach(model)
     model.learn(steps)
     venv.close()
     return model
@@ -71,3 +71,9 @@ def test_overlap_flag_parses():
     assert load_config({"overlap": False}).overlap is False
     with pytest.raises(ConfigError, match="overlap"):
         load_config({"overlap": "yes"})
+
+
+def test_attach_needs_an_overlapped_model():
+    venv = OverlapVecEnv(DummyVecEnv([lambda: gym.make("Pendulum-v1")]))
+    with pytest.raises(TypeError, match="not an overlapped algorithm"):
+        venv.attach(SAC("MlpPolicy", venv, device="cpu"))
