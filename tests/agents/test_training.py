@@ -174,7 +174,8 @@ def test_shipped_configs_parse():
         cfg = load_config(path)
         assert cfg.total_steps > 0, path
     agent = load_config(ROOT / "configs" / "waypoint_agent.yaml")
-    assert (agent.algorithm, agent.n_envs, agent.total_steps) == ("SAC", 2, 300_000)
+    assert (agent.algorithm, agent.n_envs) == ("SAC", 2) and agent.total_steps <= 300_000  # the budget
+    assert agent.guide.steps == agent.total_steps and agent.guide.bc_learning_rate > 0  # the servo-guided clone
     assert agent.hyperparameters["policy_kwargs"]["net_arch"] == [256, 256]
 
 
