@@ -131,6 +131,9 @@ class GuideConfig:
     advantage_beta: float = 0.0
     """With cloning: > 0 clones every stored action weighted by exp(beta A / std A) (AWAC), and the
     actor learns by this weighted cloning only."""
+    bc_alpha: float = 2.5
+    """With cloning, after ``steps``: the actor follows the algorithm's loss plus TD3+BC's cloning term
+    (mean |Q| / bc_alpha) * MSE to the guided actions; larger follows the critic more."""
 
 
 @dataclass(frozen=True)
@@ -392,8 +395,9 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
                        0.0, 100.0)
         if beta > 0 and bc_lr == 0:
             raise ConfigError("guide.advantage_beta: advantage-weighted cloning needs guide.bc_learning_rate > 0")
+        bc_alpha = _number(guide_data.get("bc_alpha", GuideConfig.bc_alpha), "guide.bc_alpha", 1e-6, 1e6)
         guide = GuideConfig(steps=_int(guide_data.get("steps", GuideConfig.steps), "guide.steps", 0),
-                            noise=noise, bc_learning_rate=bc_lr, advantage_beta=beta)
+                            noise=noise, bc_learning_rate=bc_lr, advantage_beta=beta, bc_alpha=bc_alpha)
     if guide.steps and algorithm.upper() not in OFF_POLICY:
         raise ConfigError(f"guide.steps: guided exploration needs an off-policy algorithm "
                           f"({', '.join(OFF_POLICY)}), got {algorithm}")

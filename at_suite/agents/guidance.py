@@ -49,6 +49,7 @@ class _GuidedMixin:
     guide_rng: np.random.Generator | None = None
     guide_bc_learning_rate: float = 0.0
     guide_advantage_beta: float = 0.0
+    guide_bc_alpha: float = 2.5
     _bc_optimizer: Any = None
 
     def _sample_action(self, learning_starts: int, action_noise: Any = None, n_envs: int = 1):
@@ -62,10 +63,33 @@ class _GuidedMixin:
         return action, self.policy.scale_action(action)
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        cloning = self.guide is not None and self.guide_bc_learning_rate > 0
+        finetuning = cloning and self.guide_advantage_beta == 0 and self.num_timesteps >= self.guide_steps
+        if finetuning and not isinstance(self.actor.optimizer, _RegularisedOptimizer):
+            self.actor.optimizer = _RegularisedOptimizer(self.actor.optimizer, lambda: self._td3bc_gradient(batch_size))
         super().train(gradient_steps=gradient_steps, batch_size=batch_size)
-        if self.guide is not None and self.guide_bc_learning_rate > 0:
+        if cloning and not finetuning:
             for _ in range(max(gradient_steps, 0)):
                 self._clone_step(batch_size)
+
+    def _td3bc_gradient(self, batch_size: int) -> None:
+        """Add the gradient of (mean |Q| / alpha) * MSE(mean action, guided action) to the actor's."""
+        import torch as th
+
+        rows = self._guided_rows()
+        if rows == 0:
+            return
+        rb = self.replay_buffer
+        i = self.guide_rng.integers(0, rows, size=batch_size)
+        j = self.guide_rng.integers(0, rb.n_envs, size=batch_size)
+        obs = th.as_tensor(rb.observations[i, j], device=self.device)
+        target = th.as_tensor(rb.actions[i, j], device=self.device)
+        mean_action = self.policy._predict(obs, deterministic=True)
+        with th.no_grad():
+            q_scale = th.min(th.cat(self.critic(obs, mean_action), dim=1), dim=1).values.abs().mean()
+        mse = th.nn.functional.mse_loss(mean_action, target)
+        (q_scale / self.guide_bc_alpha * mse).backward()
+        self.logger.record("train/bc_loss", float(mse.item()))
 
     def _update_learning_rate(self, optimizers: Any) -> None:
         super()._update_learning_rate(optimizers)
@@ -124,11 +148,31 @@ class _GuidedMixin:
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "guide", "guide_steps", "guide_noise", "guide_rng",
-                "guide_bc_learning_rate", "guide_advantage_beta", "_bc_optimizer"]
+                "guide_bc_learning_rate", "guide_advantage_beta", "guide_bc_alpha", "_bc_optimizer"]
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        if isinstance(self.actor.optimizer, _RegularisedOptimizer):  # save the plain optimiser
+            self.actor.optimizer = self.actor.optimizer.optimizer
+        return super()._get_torch_save_params()
+
+
+class _RegularisedOptimizer:
+    """An optimiser whose ``step`` first adds a regulariser's gradient (``add_gradient()``)."""
+
+    def __init__(self, optimizer: Any, add_gradient: Callable[[], None]) -> None:
+        self.optimizer = optimizer
+        self.add_gradient = add_gradient
+
+    def step(self, closure: Any = None) -> Any:
+        self.add_gradient()
+        return self.optimizer.step(closure)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.optimizer, name)
 
 
 def attach_guide(model: Any, guide: BehaviourPolicy, steps: int, noise: float, seed: int | None,
-                 bc_learning_rate: float = 0.0, advantage_beta: float = 0.0) -> None:
+                 bc_learning_rate: float = 0.0, advantage_beta: float = 0.0, bc_alpha: float = 2.5) -> None:
     """Make ``model`` (an instance of a :func:`guided` class) act with ``guide`` until ``steps``, and
     clone the guided actions at ``bc_learning_rate`` (0: no cloning); ``advantage_beta > 0``: clone
     every stored action weighted by its advantage instead (AWAC)."""
@@ -138,6 +182,7 @@ def attach_guide(model: Any, guide: BehaviourPolicy, steps: int, noise: float, s
     model.guide_rng = np.random.default_rng(seed)
     model.guide_bc_learning_rate = float(bc_learning_rate)
     model.guide_advantage_beta = float(advantage_beta)
+    model.guide_bc_alpha = float(bc_alpha)
     model._bc_optimizer = None
 
 

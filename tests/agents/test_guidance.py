@@ -66,7 +66,7 @@ def test_guide_config_parses_and_rejects_bad_values():
     assert load_config({}).guide == GuideConfig()
     cfg = load_config({"guide": {"steps": 500, "noise": 0.1}})
     assert cfg.guide == GuideConfig(steps=500, noise=0.1)
-    assert cfg.to_dict()["guide"] == {"steps": 500, "noise": 0.1, "bc_learning_rate": 0.0, "advantage_beta": 0.0}
+    assert cfg.to_dict()["guide"] == {"steps": 500, "noise": 0.1, "bc_learning_rate": 0.0, "advantage_beta": 0.0, "bc_alpha": 2.5}
     assert load_config(cfg.to_dict()).guide == cfg.guide
     with pytest.raises(ConfigError, match=r"guide\.stpes: unknown key"):
         load_config({"guide": {"stpes": 10}})
@@ -82,7 +82,7 @@ def test_cloning_pulls_the_policy_onto_the_guided_actions():
     errors = {}
     for bc in (0.0, 1e-2):
         model = _model(guided(SAC))
-        attach_guide(model, lambda obs: np.full((len(obs), 1), 1.0), steps=200, noise=0.1, seed=0,
+        attach_guide(model, lambda obs: np.full((len(obs), 1), 1.0), steps=300, noise=0.1, seed=0,
                      bc_learning_rate=bc)
         model.learn(300)
         obs = model.replay_buffer.observations[:200, 0]
@@ -117,3 +117,16 @@ def test_advantage_weights_favour_actions_the_critic_rates_higher():
 def test_advantage_weighting_needs_cloning():
     with pytest.raises(ConfigError, match="advantage_beta.*bc_learning_rate"):
         load_config({"guide": {"steps": 10, "advantage_beta": 1.0}})
+
+
+def test_after_the_guide_the_actor_step_carries_the_td3bc_term_and_saves_plainly(tmp_path):
+    model = _model(guided(SAC))
+    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=60, noise=0.1, seed=0, bc_learning_rate=1e-3)
+    calls = []
+    model._td3bc_gradient = lambda batch_size: calls.append(batch_size)
+    model.learn(50)
+    assert calls == []  # guided: cloning steps only
+    model.learn(40, reset_num_timesteps=False)
+    assert len(calls) == model.num_timesteps - 60 + 1 and set(calls) == {16}  # from the step the guide stops
+    model.save(tmp_path / "m.zip")
+    assert type(SAC.load(tmp_path / "m.zip", device="cpu").actor.optimizer).__name__ == "Adam"
