@@ -1,26 +1,33 @@
-"""Guided exploration: an off-policy learner's first steps act with the servo, plus noise.
+"""Servo-guided off-policy learning: the guide acts, the actor clones it, then (optionally) SAC takes over.
 
-An off-policy algorithm (SAC, TD3) learns from whatever fills its replay buffer. By default the first
-``learning_starts`` steps act uniformly at random: on a 7-D pose-reaching task, random actions almost
+An off-policy algorithm (SAC, TD3) learns from whatever fills its replay buffer. By default its first
+``learning_starts`` steps act uniformly at random: on a 7-D pose-reaching task random actions almost
 never hold the end effector within 2 cm and 5 deg of a goal, so the critic sees little of the reward's
-sharp peak and the actor is slow to find it. Here the first ``steps`` transitions are chosen by a
-*behaviour policy* (the scripted :class:`~at_suite.agents.servo.ServoPolicy`, which reads the same
-observation) with Gaussian noise of standard deviation ``noise`` in action units, clipped to [-1, 1].
-They are ordinary transitions with the env's own rewards: gradient steps still start at
-``learning_starts``, and after ``steps`` the learner's own policy acts.
+sharp peak. Here the first ``steps`` transitions are chosen by a *behaviour policy* (the scripted
+:class:`~at_suite.agents.servo.ServoPolicy`, which reads the same observation) plus Gaussian noise of
+standard deviation ``noise`` in action units, clipped to the action bounds. They are ordinary
+transitions with the env's own rewards; gradient steps still start at ``learning_starts``.
 
-Learned from such narrow data alone, the actor chases the critic's errors on actions the data never
-tried (the extrapolation problem of offline RL): after 20k guided SAC steps on WaypointReach it drove
-the arm 1.2 m from the goal. With ``bc_learning_rate > 0`` every gradient step is followed by one
-behaviour-cloning step on the actor (its own Adam, that learning rate): the deterministic action is
-regressed onto the guided transitions' actions (a batch of the same size drawn from them), the
-demonstration regulariser of DDPGfD / TD3+BC. It runs while the guided transitions are in the
-replay buffer (until the buffer wraps). With cloning on, the actor learns *only* by cloning while the
-guide acts (the algorithm's own actor steps run at learning rate 0): the critic's TD targets then
-query actions near the data, and the critic is calibrated before the actor starts to follow it.
-Without this, a clone step per gradient step still lost to the critic's pull: 15k steps into a
-WaypointReach run the clone loss had risen to 0.9 and the actions sat at the bounds. The saved model is a plain ``cls`` zip; the behaviour policy
-and the cloning optimiser are not saved with it.
+The actor, three ways (``bc_learning_rate``, ``advantage_beta``; evidence in
+``benchmarks/results/agent_v9_probes/``):
+
+* no cloning (``bc_learning_rate: 0``): the algorithm's own actor loss on the guided data. The actor
+  chases the critic's errors on actions the data never tried (the extrapolation problem of offline
+  RL): 20k guided steps into a WaypointReach run it drove the arm 1.2 m from the goal.
+* cloning (``bc_learning_rate > 0``): while the guide acts, the actor learns *only* by cloning (its
+  own Adam at that rate, one step per gradient step, a batch of guided transitions: the
+  log-likelihood of their actions for SAC's stochastic actor, their squared error for TD3's); the
+  algorithm's own actor step runs at learning rate 0, so the critic's TD targets query actions near
+  the data and the critic is calibrated on the clone's behaviour. After ``steps`` the learner's
+  own policy acts and its actor follows the algorithm's loss plus TD3+BC's cloning term
+  ``(mean |Q| / bc_alpha) * MSE(mean action, guided action)`` in the same step.
+* advantage-weighted cloning (``advantage_beta > 0``, AWAC): every stored action is cloned with weight
+  ``exp(beta A / std A)``, ``A = Q(s, a) - Q(s, mean action)``, clipped at 20; the actor never
+  follows the algorithm's loss.
+
+Cloning reads the guided rows of the replay buffer while they are there (until it wraps). The saved
+model is a plain zip of the base algorithm: the behaviour policy and the cloning optimiser are not
+saved with it.
 """
 
 from __future__ import annotations
