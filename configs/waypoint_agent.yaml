@@ -37,7 +37,7 @@ algorithm: SAC
 hyperparameters:
   gamma: 0.99
   learning_rate: 0.001
-  buffer_size: 200000
+  buffer_size: 250000  # holds every transition: the guided ones stay for cloning
   learning_starts: 3300
   train_freq: 1       # per vector step (2 transitions with n_envs 2)
   gradient_steps: 2   # one gradient step per transition (the benchmark's train_freq 2 gives one per 2):
@@ -45,10 +45,10 @@ hyperparameters:
   batch_size: 128
   tau: 0.005
   target_update_interval: 5
-  ent_coef: auto
+  ent_coef: auto_0.01  # held while the actor clones: the critic learns the clone's own return
   policy_kwargs:
     net_arch: [256, 256]
-total_steps: 200000
+total_steps: 250000
 seed: 0
 n_envs: 2
 eval:
@@ -57,12 +57,14 @@ eval:
   seed: 10000
 checkpoint_every_steps: 20000
 her: false
-# The servo (plus noise 0.1) acts for every training step; the actor learns by cloning its actions
-# (one cloning step per gradient step) while SAC's critic learns the tanh reward alongside. Pure SAC
-# reached 0.3 of 3 waypoints in 300k steps (v8); the clone, 50% success after 10k. Handing the actor
-# to SAC's own loss after a guided start collapsed it within 10k steps (also with advantage-weighted
-# cloning), so the actor stays on cloning for the whole budget.
+# The servo (plus noise 0.1) acts for the first 150k steps while the actor learns by cloning its
+# actions (one cloning step per gradient step) and SAC's critic learns the tanh reward of the clone's
+# behaviour (its entropy coefficient held at 0.01 meanwhile). Then the agent acts itself and its
+# actor follows SAC's loss plus TD3+BC's cloning term (bc_alpha). The best held-out model is kept.
+# Pure SAC reached 0.3 of 3 waypoints in 300k steps (v8); the clone, 60% success after 20k
+# (benchmarks/results/agent_v9_probes/).
 guide:
-  steps: 200000
+  steps: 150000
   noise: 0.1
   bc_learning_rate: 0.001
+  bc_alpha: 2.5

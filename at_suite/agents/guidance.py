@@ -17,8 +17,9 @@ The actor, three ways (``bc_learning_rate``, ``advantage_beta``; evidence in
 * cloning (``bc_learning_rate > 0``): while the guide acts, the actor learns *only* by cloning (its
   own Adam at that rate, one step per gradient step, a batch of guided transitions: the
   log-likelihood of their actions for SAC's stochastic actor, their squared error for TD3's); the
-  algorithm's own actor step runs at learning rate 0, so the critic's TD targets query actions near
-  the data and the critic is calibrated on the clone's behaviour. After ``steps`` the learner's
+  algorithm's own actor step (and SAC's entropy tuner: with the actor deaf to it, the coefficient
+  grew without bound and took the critic with it) runs at learning rate 0, so the critic's TD
+  targets query actions near the data and the critic is calibrated on the clone's behaviour. After ``steps`` the learner's
   own policy acts and its actor follows the algorithm's loss plus TD3+BC's cloning term
   ``(mean |Q| / bc_alpha) * MSE(mean action, guided action)`` in the same step.
 * advantage-weighted cloning (``advantage_beta > 0``, AWAC): every stored action is cloned with weight
@@ -103,8 +104,12 @@ class _GuidedMixin:
         if self.guide is None or self.guide_bc_learning_rate <= 0:
             return
         if self.guide_advantage_beta > 0 or self.num_timesteps < self.guide_steps:
-            for group in self.actor.optimizer.param_groups:
-                group["lr"] = 0.0
+            # the actor is not following the algorithm's loss: neither its step nor SAC's entropy
+            # tuner may run (the tuner would raise the coefficient without bound: 1e27 after 70k steps)
+            frozen = [self.actor.optimizer, getattr(self, "ent_coef_optimizer", None)]
+            for optimizer in filter(None, frozen):
+                for group in optimizer.param_groups:
+                    group["lr"] = 0.0
 
     def _guided_rows(self) -> int:
         """Replay-buffer rows (one transition per env each) that hold guided transitions."""

@@ -96,9 +96,13 @@ def test_with_cloning_the_actor_follows_the_critic_only_after_the_guide():
     attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.1, seed=0, bc_learning_rate=1e-3)
     model.learn(60)
     assert model.actor.optimizer.param_groups[0]["lr"] == 0.0
+    assert model.ent_coef_optimizer.param_groups[0]["lr"] == 0.0
     assert model.critic.optimizer.param_groups[0]["lr"] == 1e-3
+    ent_coef = float(model.log_ent_coef.exp())
+    assert ent_coef == pytest.approx(1.0)  # the entropy tuner has not moved it
     model.learn(100, reset_num_timesteps=False)
     assert model.actor.optimizer.param_groups[0]["lr"] == 1e-3
+    assert model.ent_coef_optimizer.param_groups[0]["lr"] == 1e-3
 
 
 def test_advantage_weights_favour_actions_the_critic_rates_higher():
