@@ -98,7 +98,7 @@ def test_with_cloning_the_actor_follows_the_critic_only_after_the_guide():
     assert model.actor.optimizer.param_groups[0]["lr"] == 0.0
     assert model.ent_coef_optimizer.param_groups[0]["lr"] == 0.0
     assert model.critic.optimizer.param_groups[0]["lr"] == 1e-3
-    ent_coef = float(model.log_ent_coef.exp())
+    ent_coef = float(model.log_ent_coef.detach().exp())
     assert ent_coef == pytest.approx(1.0)  # the entropy tuner has not moved it
     model.learn(100, reset_num_timesteps=False)
     assert model.actor.optimizer.param_groups[0]["lr"] == 1e-3

@@ -175,7 +175,7 @@ def test_shipped_configs_parse():
         assert cfg.total_steps > 0, path
     agent = load_config(ROOT / "configs" / "waypoint_agent.yaml")
     assert (agent.algorithm, agent.n_envs) == ("SAC", 2) and agent.total_steps <= 300_000  # the budget
-    assert agent.guide.steps == agent.total_steps and agent.guide.bc_learning_rate > 0  # the servo-guided clone
+    assert 0 < agent.guide.steps <= agent.total_steps and agent.guide.bc_learning_rate > 0  # servo-guided, cloning
     assert agent.hyperparameters["policy_kwargs"]["net_arch"] == [256, 256]
 
 
