@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import inspect
 import json
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import InitVar, asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -322,6 +322,27 @@ def _resolve_hyperparameters(algorithm: str, given: dict[str, Any], n_envs: int)
     return hp
 
 
+def _section(data: Mapping[str, Any], key: str, cls: type, build: Callable[[dict[str, Any]], Any]) -> Any:
+    """The nested section ``data[key]``: a ``cls`` as given, or ``build`` of its checked mapping."""
+    src = data.get(key)
+    if isinstance(src, cls):
+        return src
+    section = _mapping(src, key)
+    _check_keys(section, {f.name for f in fields(cls)}, f"{key}.")
+    return build(section)
+
+
+def _guide_config(d: dict[str, Any]) -> GuideConfig:
+    bc_lr = _number(d.get("bc_learning_rate", GuideConfig.bc_learning_rate), "guide.bc_learning_rate", 0.0, 1.0)
+    beta = _number(d.get("advantage_beta", GuideConfig.advantage_beta), "guide.advantage_beta", 0.0, 100.0)
+    if beta > 0 and bc_lr == 0:
+        raise ConfigError("guide.advantage_beta: advantage-weighted cloning needs guide.bc_learning_rate > 0")
+    return GuideConfig(steps=_int(d.get("steps", GuideConfig.steps), "guide.steps", 0),
+                       noise=_number(d.get("noise", GuideConfig.noise), "guide.noise", 0.0, 2.0),
+                       bc_learning_rate=bc_lr, advantage_beta=beta,
+                       bc_alpha=_number(d.get("bc_alpha", GuideConfig.bc_alpha), "guide.bc_alpha", 1e-6, 1e6))
+
+
 def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainConfig:
     """Parse and validate a config from a YAML/JSON file or a mapping."""
     if isinstance(source, TrainConfig):
@@ -362,15 +383,10 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     given = _mapping(data.get("hyperparameters"), "hyperparameters")
     hyper = _resolve_hyperparameters(algorithm, given, n_envs)
 
-    ev_src = data.get("eval")
-    if isinstance(ev_src, EvalConfig):
-        ev = ev_src
-    else:
-        ev_data = _mapping(ev_src, "eval")
-        _check_keys(ev_data, {f.name for f in fields(EvalConfig)}, "eval.")
-        ev = EvalConfig(every_steps=_int(ev_data.get("every_steps", EvalConfig.every_steps), "eval.every_steps", 0),
-                        episodes=_int(ev_data.get("episodes", EvalConfig.episodes), "eval.episodes", 1),
-                        seed=_int(ev_data.get("seed", EvalConfig.seed), "eval.seed", 0))
+    ev = _section(data, "eval", EvalConfig, lambda d: EvalConfig(
+        every_steps=_int(d.get("every_steps", EvalConfig.every_steps), "eval.every_steps", 0),
+        episodes=_int(d.get("episodes", EvalConfig.episodes), "eval.episodes", 1),
+        seed=_int(d.get("seed", EvalConfig.seed), "eval.seed", 0)))
     if ev.seed + ev.episodes >= EVAL_SEED_LIMIT:
         raise ConfigError(f"eval.seed: eval.seed + eval.episodes must be below {EVAL_SEED_LIMIT}, got "
                           f"{ev.seed} + {ev.episodes} (training envs use seeds from {EVAL_SEED_LIMIT} up)")
@@ -382,22 +398,7 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         raise ConfigError("her: hindsight experience replay is not supported (the observation is flat, "
                           "not a goal dict); set her: false")
 
-    guide_src = data.get("guide")
-    if isinstance(guide_src, GuideConfig):
-        guide = guide_src
-    else:
-        guide_data = _mapping(guide_src, "guide")
-        _check_keys(guide_data, {f.name for f in fields(GuideConfig)}, "guide.")
-        noise = _number(guide_data.get("noise", GuideConfig.noise), "guide.noise", 0.0, 2.0)
-        bc_lr = _number(guide_data.get("bc_learning_rate", GuideConfig.bc_learning_rate), "guide.bc_learning_rate",
-                        0.0, 1.0)
-        beta = _number(guide_data.get("advantage_beta", GuideConfig.advantage_beta), "guide.advantage_beta",
-                       0.0, 100.0)
-        if beta > 0 and bc_lr == 0:
-            raise ConfigError("guide.advantage_beta: advantage-weighted cloning needs guide.bc_learning_rate > 0")
-        bc_alpha = _number(guide_data.get("bc_alpha", GuideConfig.bc_alpha), "guide.bc_alpha", 1e-6, 1e6)
-        guide = GuideConfig(steps=_int(guide_data.get("steps", GuideConfig.steps), "guide.steps", 0),
-                            noise=noise, bc_learning_rate=bc_lr, advantage_beta=beta, bc_alpha=bc_alpha)
+    guide = _section(data, "guide", GuideConfig, _guide_config)
     if guide.steps and algorithm.upper() not in OFF_POLICY:
         raise ConfigError(f"guide.steps: guided exploration needs an off-policy algorithm "
                           f"({', '.join(OFF_POLICY)}), got {algorithm}")
