@@ -325,9 +325,7 @@ def _resolve_hyperparameters(algorithm: str, given: dict[str, Any], n_envs: int)
 def _section(data: Mapping[str, Any], key: str, cls: type, build: Callable[[dict[str, Any]], Any]) -> Any:
     """The nested section ``data[key]``: a ``cls`` as given, or ``build`` of its checked mapping."""
     src = data.get(key)
-    if isinstance(src, cls):
-        return src
-    section = _mapping(src, key)
+    section = asdict(src) if isinstance(src, cls) else _mapping(src, key)  # instances are checked too
     _check_keys(section, {f.name for f in fields(cls)}, f"{key}.")
     return build(section)
 
@@ -337,7 +335,10 @@ def _guide_config(d: dict[str, Any]) -> GuideConfig:
     beta = _number(d.get("advantage_beta", GuideConfig.advantage_beta), "guide.advantage_beta", 0.0, 100.0)
     if beta > 0 and bc_lr == 0:
         raise ConfigError("guide.advantage_beta: advantage-weighted cloning needs guide.bc_learning_rate > 0")
-    return GuideConfig(steps=_int(d.get("steps", GuideConfig.steps), "guide.steps", 0),
+    steps = _int(d.get("steps", GuideConfig.steps), "guide.steps", 0)
+    if steps == 0 and bc_lr > 0:
+        raise ConfigError("guide.bc_learning_rate: cloning needs guided transitions (guide.steps > 0)")
+    return GuideConfig(steps=steps,
                        noise=_number(d.get("noise", GuideConfig.noise), "guide.noise", 0.0, 2.0),
                        bc_learning_rate=bc_lr, advantage_beta=beta,
                        bc_alpha=_number(d.get("bc_alpha", GuideConfig.bc_alpha), "guide.bc_alpha", 1e-6, 1e6))
@@ -402,6 +403,12 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     if guide.steps and algorithm.upper() not in OFF_POLICY:
         raise ConfigError(f"guide.steps: guided exploration needs an off-policy algorithm "
                           f"({', '.join(OFF_POLICY)}), got {algorithm}")
+    if guide.bc_learning_rate > 0 and guide.steps <= hyper.get("learning_starts", 100):
+        raise ConfigError(f"guide.steps: cloning needs guided steps after learning starts "
+                          f"(hyperparameters.learning_starts {hyper.get('learning_starts', 100)}), got {guide.steps}")
+    if guide.bc_learning_rate > 0 and hyper.get("buffer_size", 1_000_000) < guide.steps:
+        raise ConfigError(f"hyperparameters.buffer_size: cloning reads the guided transitions from the replay "
+                          f"buffer; it must hold guide.steps ({guide.steps}), got {hyper.get('buffer_size', 1_000_000)}")
 
     overlap = data.get("overlap", True)
     if not isinstance(overlap, bool):

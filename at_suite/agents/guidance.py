@@ -58,6 +58,8 @@ class _GuidedMixin:
     guide_bc_learning_rate: float = 0.0
     guide_advantage_beta: float = 0.0
     guide_bc_alpha: float = 2.5
+    guide_buffer_origin: int = 0
+    """The step count at the buffer's first row (a run resumed without its buffer starts one afresh)."""
     _bc_optimizer: Any = None
 
     def _sample_action(self, learning_starts: int, action_noise: Any = None, n_envs: int = 1):
@@ -97,7 +99,7 @@ class _GuidedMixin:
             q_scale = th.min(th.cat(self.critic(obs, mean_action), dim=1), dim=1).values.abs().mean()
         mse = th.nn.functional.mse_loss(mean_action, target)
         (q_scale / self.guide_bc_alpha * mse).backward()
-        self.logger.record("train/bc_loss", float(mse.item()))
+        self.logger.record("train/td3bc_mse", float(mse.item()))
 
     def _update_learning_rate(self, optimizers: Any) -> None:
         super()._update_learning_rate(optimizers)
@@ -116,7 +118,8 @@ class _GuidedMixin:
         rb = self.replay_buffer
         if rb.full:  # wrapped: the oldest rows, the guided ones, are being overwritten
             return 0
-        return min(-(-self.guide_steps // self.n_envs), rb.pos)
+        guided_after_origin = max(0, self.guide_steps - self.guide_buffer_origin)
+        return min(-(-guided_after_origin // self.n_envs), rb.pos)
 
     def _clone_step(self, batch_size: int) -> None:
         import torch as th
@@ -160,7 +163,7 @@ class _GuidedMixin:
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "guide", "guide_steps", "guide_noise", "guide_rng",
-                "guide_bc_learning_rate", "guide_advantage_beta", "guide_bc_alpha", "_bc_optimizer"]
+                "guide_bc_learning_rate", "guide_advantage_beta", "guide_bc_alpha", "guide_buffer_origin", "_bc_optimizer"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         if isinstance(self.actor.optimizer, _RegularisedOptimizer):  # save the plain optimiser
@@ -180,6 +183,8 @@ class _RegularisedOptimizer:
         return self.optimizer.step(closure)
 
     def __getattr__(self, name: str) -> Any:
+        if name == "optimizer" or name.startswith("__"):  # not set yet (copy, unpickling): no recursion
+            raise AttributeError(name)
         return getattr(self.optimizer, name)
 
 
@@ -195,6 +200,8 @@ def attach_guide(model: Any, guide: BehaviourPolicy, steps: int, noise: float, s
     model.guide_bc_learning_rate = float(bc_learning_rate)
     model.guide_advantage_beta = float(advantage_beta)
     model.guide_bc_alpha = float(bc_alpha)
+    rb = model.replay_buffer
+    model.guide_buffer_origin = int(model.num_timesteps - (rb.pos if not rb.full else 0) * model.n_envs)
     model._bc_optimizer = None
 
 

@@ -134,3 +134,34 @@ def test_after_the_guide_the_actor_step_carries_the_td3bc_term_and_saves_plainly
     assert len(calls) == model.num_timesteps - 60 + 1 and set(calls) == {16}  # from the step the guide stops
     model.save(tmp_path / "m.zip")
     assert type(SAC.load(tmp_path / "m.zip", device="cpu").actor.optimizer).__name__ == "Adam"
+
+
+def test_cloning_config_must_have_guided_rows_to_read():
+    with pytest.raises(ConfigError, match=r"^guide\.bc_learning_rate: cloning needs guided transitions"):
+        load_config({"guide": {"steps": 0, "bc_learning_rate": 1e-3}})
+    with pytest.raises(ConfigError, match=r"^guide\.steps: cloning needs guided steps after learning starts"):
+        load_config({"guide": {"steps": 1000, "bc_learning_rate": 1e-3}})  # learning_starts 3300
+    with pytest.raises(ConfigError, match=r"^hyperparameters\.buffer_size: .* must hold guide\.steps \(50000\)"):
+        load_config({"guide": {"steps": 50_000, "bc_learning_rate": 1e-3}, "hyperparameters": {"buffer_size": 10_000}})
+    with pytest.raises(ConfigError, match="advantage_beta"):  # a GuideConfig given as such is checked too
+        load_config({"guide": GuideConfig(steps=10, advantage_beta=1.0)})
+
+
+def test_a_buffer_started_afresh_counts_guided_rows_from_its_own_origin():
+    model = _model(guided(SAC))
+    model.num_timesteps = 40  # as if resumed at step 40 without the replay buffer
+    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.0, seed=0, bc_learning_rate=1e-3)
+    assert model.guide_buffer_origin == 40
+    model.learn(100, reset_num_timesteps=False)
+    assert model._guided_rows() == 60  # steps 40..99, not 100 rows
+
+
+def test_regularised_optimizer_copies():
+    import copy
+
+    import torch as th
+
+    from at_suite.agents.guidance import _RegularisedOptimizer
+
+    opt = _RegularisedOptimizer(th.optim.Adam([th.zeros(1, requires_grad=True)]), lambda: None)
+    assert copy.deepcopy(opt).param_groups[0]["lr"] == opt.param_groups[0]["lr"]
