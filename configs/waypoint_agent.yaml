@@ -60,7 +60,9 @@ her: false
 # The servo (plus noise 0.1) acts for the first 150k steps while the actor learns by cloning its
 # actions (one cloning step per gradient step) and SAC's critic learns the tanh reward of the clone's
 # behaviour (its entropy coefficient held at 0.01 meanwhile). Then the agent acts itself and its
-# actor follows SAC's loss plus TD3+BC's cloning term (bc_alpha). The best held-out model is kept.
+# actor follows SAC's loss plus TD3+BC's cloning term (bc_alpha). The best held-out model is kept:
+# in the shipped run, 120k (the clone); the hand-over collapsed the actor within 10k steps
+# (docs/results.md, design runs).
 # Pure SAC reached 0.3 of 3 waypoints in 300k steps (v8); the clone, 60% success after 20k
 # (benchmarks/results/agent_v9_probes/).
 guide:
