@@ -89,11 +89,7 @@ class _GuidedMixin:
         rows = self._guided_rows()
         if rows == 0:
             return
-        rb = self.replay_buffer
-        i = self.guide_rng.integers(0, rows, size=batch_size)
-        j = self.guide_rng.integers(0, rb.n_envs, size=batch_size)
-        obs = th.as_tensor(rb.observations[i, j], device=self.device)
-        target = th.as_tensor(rb.actions[i, j], device=self.device)
+        obs, target = self._batch(rows, batch_size)
         mean_action = self.policy._predict(obs, deterministic=True)
         with th.no_grad():
             q_scale = th.min(th.cat(self.critic(obs, mean_action), dim=1), dim=1).values.abs().mean()
@@ -121,6 +117,16 @@ class _GuidedMixin:
         guided_after_origin = max(0, self.guide_steps - self.guide_buffer_origin)
         return min(-(-guided_after_origin // self.n_envs), rb.pos)
 
+    def _batch(self, rows: int, batch_size: int) -> tuple[Any, Any]:
+        """Observations and stored (scaled) actions of ``batch_size`` transitions from the first ``rows`` rows."""
+        import torch as th
+
+        rb = self.replay_buffer
+        i = self.guide_rng.integers(0, rows, size=batch_size)
+        j = self.guide_rng.integers(0, rb.n_envs, size=batch_size)
+        return (th.as_tensor(rb.observations[i, j], device=self.device),
+                th.as_tensor(rb.actions[i, j], device=self.device))
+
     def _clone_step(self, batch_size: int) -> None:
         import torch as th
 
@@ -131,10 +137,8 @@ class _GuidedMixin:
             return
         if self._bc_optimizer is None:
             self._bc_optimizer = th.optim.Adam(self.actor.parameters(), lr=self.guide_bc_learning_rate)
-        i = self.guide_rng.integers(0, rows, size=batch_size)
-        j = self.guide_rng.integers(0, rb.n_envs, size=batch_size)
-        obs = th.as_tensor(rb.observations[i, j], device=self.device)
-        actions = th.as_tensor(rb.actions[i, j], device=self.device).clamp(-_ACTION_CLIP, _ACTION_CLIP)
+        obs, actions = self._batch(rows, batch_size)
+        actions = actions.clamp(-_ACTION_CLIP, _ACTION_CLIP)
         self.policy.set_training_mode(True)
         weights = self._advantage_weights(obs, actions) if weighted else None
         if hasattr(self.actor, "action_dist"):  # stochastic actor (SAC): log-likelihood of the actions

@@ -78,10 +78,11 @@ def test_guide_config_parses_and_rejects_bad_values():
         load_config({"algorithm": "PPO", "guide": {"steps": 10}})
 
 
-def test_cloning_pulls_the_policy_onto_the_guided_actions():
+@pytest.mark.parametrize("algo", [SAC, TD3])
+def test_cloning_pulls_the_policy_onto_the_guided_actions(algo):
     errors = {}
     for bc in (0.0, 1e-2):
-        model = _model(guided(SAC))
+        model = _model(guided(algo))
         attach_guide(model, lambda obs: np.full((len(obs), 1), 1.0), steps=300, noise=0.1, seed=0,
                      bc_learning_rate=bc)
         model.learn(300)
