@@ -344,6 +344,21 @@ def _guide_config(d: dict[str, Any]) -> GuideConfig:
                        bc_alpha=_number(d.get("bc_alpha", GuideConfig.bc_alpha), "guide.bc_alpha", 1e-6, 1e6))
 
 
+def _check_guide(guide: GuideConfig, algorithm: str, hyper: Mapping[str, Any]) -> None:
+    """The guide against the algorithm and its (resolved) hyperparameters."""
+    if not guide.steps:
+        return
+    if algorithm not in OFF_POLICY:
+        raise ConfigError(f"guide.steps: guided exploration needs an off-policy algorithm "
+                          f"({', '.join(OFF_POLICY)}), got {algorithm}")
+    if guide.bc_learning_rate > 0 and guide.steps <= hyper["learning_starts"]:
+        raise ConfigError(f"guide.steps: cloning needs guided steps after learning starts "
+                          f"(hyperparameters.learning_starts {hyper['learning_starts']}), got {guide.steps}")
+    if guide.bc_learning_rate > 0 and hyper["buffer_size"] < guide.steps:
+        raise ConfigError(f"hyperparameters.buffer_size: cloning reads the guided transitions from the replay "
+                          f"buffer; it must hold guide.steps ({guide.steps}), got {hyper['buffer_size']}")
+
+
 def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainConfig:
     """Parse and validate a config from a YAML/JSON file or a mapping."""
     if isinstance(source, TrainConfig):
@@ -400,15 +415,7 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
                           "not a goal dict); set her: false")
 
     guide = _section(data, "guide", GuideConfig, _guide_config)
-    if guide.steps and algorithm.upper() not in OFF_POLICY:
-        raise ConfigError(f"guide.steps: guided exploration needs an off-policy algorithm "
-                          f"({', '.join(OFF_POLICY)}), got {algorithm}")
-    if guide.bc_learning_rate > 0 and guide.steps <= hyper.get("learning_starts", 100):
-        raise ConfigError(f"guide.steps: cloning needs guided steps after learning starts "
-                          f"(hyperparameters.learning_starts {hyper.get('learning_starts', 100)}), got {guide.steps}")
-    if guide.bc_learning_rate > 0 and hyper.get("buffer_size", 1_000_000) < guide.steps:
-        raise ConfigError(f"hyperparameters.buffer_size: cloning reads the guided transitions from the replay "
-                          f"buffer; it must hold guide.steps ({guide.steps}), got {hyper.get('buffer_size', 1_000_000)}")
+    _check_guide(guide, algorithm, hyper)
 
     overlap = data.get("overlap", True)
     if not isinstance(overlap, bool):

@@ -72,13 +72,21 @@ class _GuidedMixin:
         action = np.clip(action, low, high).astype(self.action_space.dtype)
         return action, self.policy.scale_action(action)
 
+    @property
+    def _cloning(self) -> bool:
+        return self.guide is not None and self.guide_bc_learning_rate > 0
+
+    @property
+    def _actor_clones_only(self) -> bool:
+        """The actor learns by cloning alone: AWAC, or plain cloning while the guide acts."""
+        return self._cloning and (self.guide_advantage_beta > 0 or self.num_timesteps < self.guide_steps)
+
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
-        cloning = self.guide is not None and self.guide_bc_learning_rate > 0
-        finetuning = cloning and self.guide_advantage_beta == 0 and self.num_timesteps >= self.guide_steps
+        finetuning = self._cloning and not self._actor_clones_only  # after the guide: SAC loss + TD3+BC term
         if finetuning and not isinstance(self.actor.optimizer, _RegularisedOptimizer):
             self.actor.optimizer = _RegularisedOptimizer(self.actor.optimizer, lambda: self._td3bc_gradient(batch_size))
         super().train(gradient_steps=gradient_steps, batch_size=batch_size)
-        if cloning and not finetuning:
+        if self._actor_clones_only:
             for _ in range(max(gradient_steps, 0)):
                 self._clone_step(batch_size)
 
@@ -99,9 +107,7 @@ class _GuidedMixin:
 
     def _update_learning_rate(self, optimizers: Any) -> None:
         super()._update_learning_rate(optimizers)
-        if self.guide is None or self.guide_bc_learning_rate <= 0:
-            return
-        if self.guide_advantage_beta > 0 or self.num_timesteps < self.guide_steps:
+        if self._actor_clones_only:
             # the actor is not following the algorithm's loss: neither its step nor SAC's entropy
             # tuner may run (the tuner would raise the coefficient without bound: 1e27 after 70k steps)
             frozen = [self.actor.optimizer, getattr(self, "ent_coef_optimizer", None)]

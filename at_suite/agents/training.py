@@ -337,9 +337,8 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
     _check_out_dir(out_dir, resume)
     out_dir.mkdir(parents=True, exist_ok=True)
 
-    from .overlap import OverlapVecEnv, overlapped, wrap_for_overlap
-
     from .guidance import attach_guide, guided
+    from .overlap import OverlapVecEnv, overlapped, wrap_for_overlap
 
     cls = algorithm_class(config.algorithm)
     if config.guide.steps:
