@@ -134,6 +134,12 @@ class GuideConfig:
     bc_alpha: float = 2.5
     """With cloning, after ``steps``: the actor follows the algorithm's loss plus TD3+BC's cloning term
     (mean |Q| / bc_alpha) * MSE to the guided actions; larger follows the critic more."""
+    labels: str = "stored"
+    """What cloning imitates: ``stored``, the guided transitions' own (noisy) actions; ``guide``, the
+    guide's noise-free action at every stored observation, the learner's own states included (DAgger)."""
+    after: str = "rl"
+    """What the actor follows once the learner acts (after ``steps``): ``rl``, the algorithm's loss plus
+    the TD3+BC term; ``clone``, cloning alone (with ``labels: guide``: DAgger)."""
 
 
 @dataclass(frozen=True)
@@ -330,6 +336,16 @@ def _section(data: Mapping[str, Any], key: str, cls: type, build: Callable[[dict
     return build(section)
 
 
+GUIDE_LABELS = ("stored", "guide")
+GUIDE_AFTER = ("rl", "clone")
+
+
+def _choice(value: Any, key: str, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise ConfigError(f"{key}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
+    return value
+
+
 def _guide_config(d: dict[str, Any]) -> GuideConfig:
     bc_lr = _number(d.get("bc_learning_rate", GuideConfig.bc_learning_rate), "guide.bc_learning_rate", 0.0, 1.0)
     beta = _number(d.get("advantage_beta", GuideConfig.advantage_beta), "guide.advantage_beta", 0.0, 100.0)
@@ -338,10 +354,16 @@ def _guide_config(d: dict[str, Any]) -> GuideConfig:
     steps = _int(d.get("steps", GuideConfig.steps), "guide.steps", 0)
     if steps == 0 and bc_lr > 0:
         raise ConfigError("guide.bc_learning_rate: cloning needs guided transitions (guide.steps > 0)")
+    labels = _choice(d.get("labels", GuideConfig.labels), "guide.labels", GUIDE_LABELS)
+    after = _choice(d.get("after", GuideConfig.after), "guide.after", GUIDE_AFTER)
+    for key, value, default in (("labels", labels, GuideConfig.labels), ("after", after, GuideConfig.after)):
+        if value != default and bc_lr == 0:
+            raise ConfigError(f"guide.{key}: {value!r} is a cloning option; it needs guide.bc_learning_rate > 0")
     return GuideConfig(steps=steps,
                        noise=_number(d.get("noise", GuideConfig.noise), "guide.noise", 0.0, 2.0),
                        bc_learning_rate=bc_lr, advantage_beta=beta,
-                       bc_alpha=_number(d.get("bc_alpha", GuideConfig.bc_alpha), "guide.bc_alpha", 1e-6, 1e6))
+                       bc_alpha=_number(d.get("bc_alpha", GuideConfig.bc_alpha), "guide.bc_alpha", 1e-6, 1e6),
+                       labels=labels, after=after)
 
 
 def _check_guide(guide: GuideConfig, algorithm: str, hyper: Mapping[str, Any]) -> None:

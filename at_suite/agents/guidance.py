@@ -26,7 +26,12 @@ The actor, three ways (``bc_learning_rate``, ``advantage_beta``; evidence in
   ``exp(beta A / std A)``, ``A = Q(s, a) - Q(s, mean action)``, clipped at 20; the actor never
   follows the algorithm's loss.
 
-Cloning reads the guided rows of the replay buffer while they are there (until it wraps). The saved
+What cloning imitates (``labels``): by default the guided transitions' own actions (``stored``:
+noise included), read from the guided rows of the replay buffer while they are there (until it
+wraps); with ``labels: guide`` the guide's noise-free action at every stored observation, the
+learner's own states included, so the clone learns what to do where it goes itself (DAgger), and
+the TD3+BC term pulls towards the guide there too. With ``after: clone`` the actor keeps cloning
+alone once the learner acts (DAgger proper); the critic still learns. The saved
 model is a plain zip of the base algorithm: the behaviour policy and the cloning optimiser are not
 saved with it.
 """
@@ -58,6 +63,8 @@ class _GuidedMixin:
     guide_bc_learning_rate: float = 0.0
     guide_advantage_beta: float = 0.0
     guide_bc_alpha: float = 2.5
+    guide_labels: str = "stored"
+    guide_after: str = "rl"
     guide_buffer_origin: int = 0
     """The step count at the buffer's first row (a run resumed without its buffer starts one afresh)."""
     _bc_optimizer: Any = None
@@ -79,7 +86,8 @@ class _GuidedMixin:
     @property
     def _actor_clones_only(self) -> bool:
         """The actor learns by cloning alone: AWAC, or plain cloning while the guide acts."""
-        return self._cloning and (self.guide_advantage_beta > 0 or self.num_timesteps < self.guide_steps)
+        return self._cloning and (self.guide_advantage_beta > 0 or self.guide_after == "clone"
+                                  or self.num_timesteps < self.guide_steps)
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         finetuning = self._cloning and not self._actor_clones_only  # after the guide: SAC loss + TD3+BC term
@@ -94,7 +102,7 @@ class _GuidedMixin:
         """Add the gradient of (mean |Q| / alpha) * MSE(mean action, guided action) to the actor's."""
         import torch as th
 
-        rows = self._guided_rows()
+        rows = self._clone_rows()
         if rows == 0:
             return
         obs, target = self._batch(rows, batch_size)
@@ -107,38 +115,50 @@ class _GuidedMixin:
 
     def _update_learning_rate(self, optimizers: Any) -> None:
         super()._update_learning_rate(optimizers)
-        if self._actor_clones_only:
-            # the actor is not following the algorithm's loss: neither its step nor SAC's entropy
-            # tuner may run (the tuner would raise the coefficient without bound: 1e27 after 70k steps)
-            frozen = [self.actor.optimizer, getattr(self, "ent_coef_optimizer", None)]
-            for optimizer in filter(None, frozen):
-                for group in optimizer.param_groups:
-                    group["lr"] = 0.0
+        # SAC's entropy tuner never runs with a cloned actor. While the actor only clones it ignores
+        # the coefficient, which grew without bound (1e27 after 70k steps); after the hand-over the
+        # clone's entropy (about -28 for 7 actions) is far below the tuner's target (-7): it raised
+        # the coefficient 20-fold within 2k steps and the actor traded the critic's value for entropy.
+        frozen = [self.actor.optimizer] if self._actor_clones_only else []
+        if self._cloning:
+            frozen.append(getattr(self, "ent_coef_optimizer", None))
+        for optimizer in filter(None, frozen):
+            for group in optimizer.param_groups:
+                group["lr"] = 0.0
 
-    def _guided_rows(self) -> int:
-        """Replay-buffer rows (one transition per env each) that hold guided transitions."""
+    def _clone_rows(self) -> int:
+        """Replay-buffer rows (one transition per env each) that cloning reads, from the first: every
+        filled row when the guide labels them, else the rows that hold guided transitions."""
         rb = self.replay_buffer
+        if self.guide_labels == "guide":
+            return rb.buffer_size if rb.full else rb.pos
         if rb.full:  # wrapped: the oldest rows, the guided ones, are being overwritten
             return 0
         guided_after_origin = max(0, self.guide_steps - self.guide_buffer_origin)
         return min(-(-guided_after_origin // self.n_envs), rb.pos)
 
     def _batch(self, rows: int, batch_size: int) -> tuple[Any, Any]:
-        """Observations and stored (scaled) actions of ``batch_size`` transitions from the first ``rows`` rows."""
+        """Observations and (scaled) cloning targets of ``batch_size`` transitions from the first
+        ``rows`` rows: their stored actions, or the guide's action at each observation."""
         import torch as th
 
         rb = self.replay_buffer
         i = self.guide_rng.integers(0, rows, size=batch_size)
         j = self.guide_rng.integers(0, rb.n_envs, size=batch_size)
-        return (th.as_tensor(rb.observations[i, j], device=self.device),
-                th.as_tensor(rb.actions[i, j], device=self.device))
+        obs = rb.observations[i, j]
+        if self.guide_labels == "guide":
+            low, high = self.action_space.low, self.action_space.high
+            actions = self.policy.scale_action(np.clip(np.asarray(self.guide(obs)), low, high)).astype(np.float32)
+        else:
+            actions = rb.actions[i, j]
+        return th.as_tensor(obs, device=self.device), th.as_tensor(actions, device=self.device)
 
     def _clone_step(self, batch_size: int) -> None:
         import torch as th
 
         rb = self.replay_buffer
         weighted = self.guide_advantage_beta > 0
-        rows = (rb.buffer_size if rb.full else rb.pos) if weighted else self._guided_rows()
+        rows = (rb.buffer_size if rb.full else rb.pos) if weighted else self._clone_rows()
         if rows == 0:
             return
         if self._bc_optimizer is None:
@@ -173,7 +193,7 @@ class _GuidedMixin:
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "guide", "guide_steps", "guide_noise", "guide_rng",
-                "guide_bc_learning_rate", "guide_advantage_beta", "guide_bc_alpha", "guide_buffer_origin", "_bc_optimizer"]
+                "guide_bc_learning_rate", "guide_advantage_beta", "guide_bc_alpha", "guide_labels", "guide_after", "guide_buffer_origin", "_bc_optimizer"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         if isinstance(self.actor.optimizer, _RegularisedOptimizer):  # save the plain optimiser
@@ -199,10 +219,12 @@ class _RegularisedOptimizer:
 
 
 def attach_guide(model: Any, guide: BehaviourPolicy, steps: int, noise: float, seed: int | None,
-                 bc_learning_rate: float = 0.0, advantage_beta: float = 0.0, bc_alpha: float = 2.5) -> None:
+                 bc_learning_rate: float = 0.0, advantage_beta: float = 0.0, bc_alpha: float = 2.5,
+                 labels: str = "stored", after: str = "rl") -> None:
     """Make ``model`` (an instance of a :func:`guided` class) act with ``guide`` until ``steps``, and
     clone the guided actions at ``bc_learning_rate`` (0: no cloning); ``advantage_beta > 0``: clone
-    every stored action weighted by its advantage instead (AWAC)."""
+    every stored action weighted by its advantage instead (AWAC). ``labels``, ``after``: as
+    :class:`~at_suite.agents.config.GuideConfig`."""
     model.guide = guide
     model.guide_steps = int(steps)
     model.guide_noise = float(noise)
@@ -210,6 +232,8 @@ def attach_guide(model: Any, guide: BehaviourPolicy, steps: int, noise: float, s
     model.guide_bc_learning_rate = float(bc_learning_rate)
     model.guide_advantage_beta = float(advantage_beta)
     model.guide_bc_alpha = float(bc_alpha)
+    model.guide_labels = labels
+    model.guide_after = after
     rb = model.replay_buffer
     model.guide_buffer_origin = int(model.num_timesteps - (rb.pos if not rb.full else 0) * model.n_envs)
     model._bc_optimizer = None

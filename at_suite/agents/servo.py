@@ -40,23 +40,24 @@ class ServoPolicy:
         self._slices = self.spec.slices()
 
     def action(self, obs: np.ndarray) -> np.ndarray:
-        """OSC_POSE action (7) for one flat observation."""
+        """OSC_POSE actions (..., 7) for flat observations (..., n): one or a batch."""
         obs = np.asarray(obs, dtype=float)
-        pos_err = obs[self._slices["pos_error"]] / POS_ERROR_SCALE
-        rot_err = obs[self._slices["rot_error"]]
+        pos_err = obs[..., self._slices["pos_error"]] / POS_ERROR_SCALE
+        rot_err = obs[..., self._slices["rot_error"]]
         dpos = _clip_norm(self.position_gain * pos_err, self.max_translation) / OSC_POS_LIMIT
         drot = _clip_norm(self.rotation_gain * rot_err, self.max_rotation) / OSC_ROT_LIMIT
-        grip = 1.0 if obs[self._slices["target_gripper"]][0] > 0 else -1.0
-        return np.concatenate([dpos, drot, [grip]])
+        grip = np.where(obs[..., self._slices["target_gripper"]][..., :1] > 0, 1.0, -1.0)
+        return np.concatenate([dpos, drot, grip], axis=-1)
 
     def predict(self, obs: np.ndarray, state=None, episode_start=None, deterministic: bool = True):
         """stable-baselines3-style ``predict``: batched or single observations."""
-        obs = np.asarray(obs)
-        if obs.ndim == 1:
-            return self.action(obs).astype(np.float32), state
-        return np.stack([self.action(o) for o in obs]).astype(np.float32), state
+        return self.action(obs).astype(np.float32), state
 
 
 def _clip_norm(v: np.ndarray, limit: float) -> np.ndarray:
-    n = float(np.linalg.norm(v))
-    return v if n <= limit else v * (limit / n)
+    """``v`` scaled down along its last axis where its norm exceeds ``limit``."""
+    # a single vector's norm as np.linalg.norm computes it (a dot product): the batched form differs in
+    # the last bit, which a contact-rich rollout amplifies
+    n = np.linalg.norm(v) if v.ndim == 1 else np.linalg.norm(v, axis=-1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(n <= limit, v, v * (limit / n))

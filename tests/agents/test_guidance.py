@@ -66,7 +66,7 @@ def test_guide_config_parses_and_rejects_bad_values():
     assert load_config({}).guide == GuideConfig()
     cfg = load_config({"guide": {"steps": 500, "noise": 0.1}})
     assert cfg.guide == GuideConfig(steps=500, noise=0.1)
-    assert cfg.to_dict()["guide"] == {"steps": 500, "noise": 0.1, "bc_learning_rate": 0.0, "advantage_beta": 0.0, "bc_alpha": 2.5}
+    assert cfg.to_dict()["guide"] == {"steps": 500, "noise": 0.1, "bc_learning_rate": 0.0, "advantage_beta": 0.0, "bc_alpha": 2.5, "labels": "stored", "after": "rl"}
     assert load_config(cfg.to_dict()).guide == cfg.guide
     with pytest.raises(ConfigError, match=r"guide\.stpes: unknown key"):
         load_config({"guide": {"stpes": 10}})
@@ -103,7 +103,8 @@ def test_with_cloning_the_actor_follows_the_critic_only_after_the_guide():
     assert ent_coef == pytest.approx(1.0)  # the entropy tuner has not moved it
     model.learn(100, reset_num_timesteps=False)
     assert model.actor.optimizer.param_groups[0]["lr"] == 1e-3
-    assert model.ent_coef_optimizer.param_groups[0]["lr"] == 1e-3
+    assert model.ent_coef_optimizer.param_groups[0]["lr"] == 0.0  # held at the value the actor cloned with
+    assert float(model.log_ent_coef.detach().exp()) == pytest.approx(1.0)
 
 
 def test_advantage_weights_favour_actions_the_critic_rates_higher():
@@ -133,6 +134,8 @@ def test_after_the_guide_the_actor_step_carries_the_td3bc_term_and_saves_plainly
     assert calls == []  # guided: cloning steps only
     model.learn(40, reset_num_timesteps=False)
     assert len(calls) == model.num_timesteps - 60 + 1 and set(calls) == {16}  # from the step the guide stops
+    assert model.actor.optimizer.param_groups[0]["lr"] == model.critic.optimizer.param_groups[0]["lr"] > 0  # SAC loss ...
+    assert model.ent_coef_optimizer.param_groups[0]["lr"] == 0.0  # ... at the entropy coefficient it cloned with
     model.save(tmp_path / "m.zip")
     assert type(SAC.load(tmp_path / "m.zip", device="cpu").actor.optimizer).__name__ == "Adam"
 
@@ -154,7 +157,7 @@ def test_a_buffer_started_afresh_counts_guided_rows_from_its_own_origin():
     attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.0, seed=0, bc_learning_rate=1e-3)
     assert model.guide_buffer_origin == 40
     model.learn(100, reset_num_timesteps=False)
-    assert model._guided_rows() == 60  # steps 40..99, not 100 rows
+    assert model._clone_rows() == 60  # steps 40..99, not 100 rows
 
 
 def test_regularised_optimizer_copies():
@@ -166,3 +169,35 @@ def test_regularised_optimizer_copies():
 
     opt = _RegularisedOptimizer(th.optim.Adam([th.zeros(1, requires_grad=True)]), lambda: None)
     assert copy.deepcopy(opt).param_groups[0]["lr"] == opt.param_groups[0]["lr"]
+
+
+def test_guide_labels_relabel_every_stored_observation_with_the_guides_action():
+    model = _model(guided(SAC))
+    # a state-dependent guide (Pendulum obs: cos, sin, velocity): torque = 2 * cos(theta), in [-2, 2]
+    attach_guide(model, lambda obs: 2.0 * np.asarray(obs)[:, :1], steps=30, noise=0.5, seed=0,
+                 bc_learning_rate=1e-3, labels="guide")
+    model.learn(80)
+    assert model._clone_rows() == 80  # the learner's own rows too, not just the 30 guided ones
+    obs, target = model._batch(80, 64)
+    np.testing.assert_allclose(target.numpy(), obs.numpy()[:, :1], atol=1e-6)  # scaled: 2 cos / 2, noise-free
+
+
+def test_after_clone_keeps_the_actor_cloning_once_the_learner_acts():
+    model = _model(guided(SAC))
+    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0, bc_learning_rate=1e-3,
+                 labels="guide", after="clone")
+    clones = []
+    clone_step = model._clone_step
+    model._clone_step = lambda batch_size: (clones.append(model.num_timesteps), clone_step(batch_size))
+    model.learn(80)
+    assert max(clones) == 80 and model.actor.optimizer.param_groups[0]["lr"] == 0.0  # DAgger: clone only
+    assert not np.allclose(_stored_actions(model)[30:], _stored_actions(model)[30])  # the learner acted
+
+
+def test_cloning_options_are_checked():
+    with pytest.raises(ConfigError, match=r"^guide\.labels: expected one of 'stored', 'guide', got 'servo'"):
+        load_config({"guide": {"steps": 5000, "bc_learning_rate": 1e-3, "labels": "servo"}})
+    with pytest.raises(ConfigError, match=r"^guide\.after: 'clone' is a cloning option"):
+        load_config({"guide": {"steps": 5000, "after": "clone"}})
+    cfg = load_config({"guide": {"steps": 5000, "bc_learning_rate": 1e-3, "labels": "guide", "after": "clone"}})
+    assert (cfg.guide.labels, cfg.guide.after) == ("guide", "clone")
