@@ -134,6 +134,9 @@ class GuideConfig:
     bc_alpha: float = 2.5
     """With cloning, after ``steps``: the actor follows the algorithm's loss plus TD3+BC's cloning term
     (mean |Q| / bc_alpha) * MSE to the guided actions; larger follows the critic more."""
+    actor_learning_rate: float = 0.0
+    """With cloning and ``after: rl``: the actor's learning rate once the learner acts (0: the
+    algorithm's own)."""
     labels: str = "stored"
     """What cloning imitates: ``stored``, the guided transitions' own (noisy) actions; ``guide``, the
     guide's noise-free action at every stored observation, the learner's own states included (DAgger)."""
@@ -363,6 +366,8 @@ def _guide_config(d: dict[str, Any]) -> GuideConfig:
                        noise=_number(d.get("noise", GuideConfig.noise), "guide.noise", 0.0, 2.0),
                        bc_learning_rate=bc_lr, advantage_beta=beta,
                        bc_alpha=_number(d.get("bc_alpha", GuideConfig.bc_alpha), "guide.bc_alpha", 1e-6, 1e6),
+                       actor_learning_rate=_number(d.get("actor_learning_rate", GuideConfig.actor_learning_rate),
+                                                   "guide.actor_learning_rate", 0.0, 1.0),
                        labels=labels, after=after)
 
 

@@ -63,6 +63,7 @@ class _GuidedMixin:
     guide_bc_learning_rate: float = 0.0
     guide_advantage_beta: float = 0.0
     guide_bc_alpha: float = 2.5
+    guide_actor_learning_rate: float = 0.0
     guide_labels: str = "stored"
     guide_after: str = "rl"
     guide_buffer_origin: int = 0
@@ -119,6 +120,9 @@ class _GuidedMixin:
         # the coefficient, which grew without bound (1e27 after 70k steps); after the hand-over the
         # clone's entropy (about -28 for 7 actions) is far below the tuner's target (-7): it raised
         # the coefficient 20-fold within 2k steps and the actor traded the critic's value for entropy.
+        if self._cloning and not self._actor_clones_only and self.guide_actor_learning_rate > 0:
+            for group in self.actor.optimizer.param_groups:
+                group["lr"] = self.guide_actor_learning_rate
         frozen = [self.actor.optimizer] if self._actor_clones_only else []
         if self._cloning:
             frozen.append(getattr(self, "ent_coef_optimizer", None))
@@ -193,7 +197,7 @@ class _GuidedMixin:
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "guide", "guide_steps", "guide_noise", "guide_rng",
-                "guide_bc_learning_rate", "guide_advantage_beta", "guide_bc_alpha", "guide_labels", "guide_after", "guide_buffer_origin", "_bc_optimizer"]
+                "guide_bc_learning_rate", "guide_advantage_beta", "guide_bc_alpha", "guide_actor_learning_rate", "guide_labels", "guide_after", "guide_buffer_origin", "_bc_optimizer"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         if isinstance(self.actor.optimizer, _RegularisedOptimizer):  # save the plain optimiser
@@ -220,11 +224,11 @@ class _RegularisedOptimizer:
 
 def attach_guide(model: Any, guide: BehaviourPolicy, steps: int, noise: float, seed: int | None,
                  bc_learning_rate: float = 0.0, advantage_beta: float = 0.0, bc_alpha: float = 2.5,
-                 labels: str = "stored", after: str = "rl") -> None:
+                 labels: str = "stored", after: str = "rl", actor_learning_rate: float = 0.0) -> None:
     """Make ``model`` (an instance of a :func:`guided` class) act with ``guide`` until ``steps``, and
     clone the guided actions at ``bc_learning_rate`` (0: no cloning); ``advantage_beta > 0``: clone
-    every stored action weighted by its advantage instead (AWAC). ``labels``, ``after``: as
-    :class:`~at_suite.agents.config.GuideConfig`."""
+    every stored action weighted by its advantage instead (AWAC). ``labels``, ``after``,
+    ``actor_learning_rate``: as :class:`~at_suite.agents.config.GuideConfig`."""
     model.guide = guide
     model.guide_steps = int(steps)
     model.guide_noise = float(noise)
@@ -233,6 +237,7 @@ def attach_guide(model: Any, guide: BehaviourPolicy, steps: int, noise: float, s
     model.guide_advantage_beta = float(advantage_beta)
     model.guide_bc_alpha = float(bc_alpha)
     model.guide_labels = labels
+    model.guide_actor_learning_rate = float(actor_learning_rate)
     model.guide_after = after
     rb = model.replay_buffer
     model.guide_buffer_origin = int(model.num_timesteps - (rb.pos if not rb.full else 0) * model.n_envs)

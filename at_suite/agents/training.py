@@ -422,7 +422,8 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
             attach_guide(model, lambda obs: servo.predict(obs)[0], config.guide.steps, config.guide.noise, base_seed,
                          bc_learning_rate=config.guide.bc_learning_rate,
                          advantage_beta=config.guide.advantage_beta, bc_alpha=config.guide.bc_alpha,
-                         labels=config.guide.labels, after=config.guide.after)
+                         labels=config.guide.labels, after=config.guide.after,
+                         actor_learning_rate=config.guide.actor_learning_rate)
         # sb3 seeds the VecEnv with the model's seed (seed + i) when it builds or loads a model: seed it
         # again so that training episodes use the seeds disjoint from evaluation's
         venv.seed(base_seed)

@@ -66,7 +66,7 @@ def test_guide_config_parses_and_rejects_bad_values():
     assert load_config({}).guide == GuideConfig()
     cfg = load_config({"guide": {"steps": 500, "noise": 0.1}})
     assert cfg.guide == GuideConfig(steps=500, noise=0.1)
-    assert cfg.to_dict()["guide"] == {"steps": 500, "noise": 0.1, "bc_learning_rate": 0.0, "advantage_beta": 0.0, "bc_alpha": 2.5, "labels": "stored", "after": "rl"}
+    assert cfg.to_dict()["guide"] == {"steps": 500, "noise": 0.1, "bc_learning_rate": 0.0, "advantage_beta": 0.0, "bc_alpha": 2.5, "actor_learning_rate": 0.0, "labels": "stored", "after": "rl"}
     assert load_config(cfg.to_dict()).guide == cfg.guide
     with pytest.raises(ConfigError, match=r"guide\.stpes: unknown key"):
         load_config({"guide": {"stpes": 10}})
@@ -201,3 +201,13 @@ def test_cloning_options_are_checked():
         load_config({"guide": {"steps": 5000, "after": "clone"}})
     cfg = load_config({"guide": {"steps": 5000, "bc_learning_rate": 1e-3, "labels": "guide", "after": "clone"}})
     assert (cfg.guide.labels, cfg.guide.after) == ("guide", "clone")
+
+
+def test_actor_learning_rate_applies_once_the_learner_acts():
+    model = _model(guided(SAC), learning_rate=1e-3)
+    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=40, noise=0.1, seed=0, bc_learning_rate=1e-3,
+                 actor_learning_rate=1e-5)
+    model.learn(35)
+    assert model.actor.optimizer.param_groups[0]["lr"] == 0.0  # cloning only
+    model.learn(20, reset_num_timesteps=False)
+    assert model.actor.optimizer.param_groups[0]["lr"] == 1e-5 and model.critic.optimizer.param_groups[0]["lr"] == 1e-3
