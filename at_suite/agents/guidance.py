@@ -21,7 +21,10 @@ The actor, three ways (``bc_learning_rate``, ``advantage_beta``; evidence in
   grew without bound and took the critic with it) runs at learning rate 0, so the critic's TD
   targets query actions near the data and the critic is calibrated on the clone's behaviour. After ``steps`` the learner's
   own policy acts and its actor follows the algorithm's loss plus TD3+BC's cloning term
-  ``(mean |Q| / bc_alpha) * MSE(mean action, guided action)`` in the same step.
+  ``(mean |Q| / bc_alpha) * MSE(mean action, guided action)`` in the same step, at
+  ``actor_learning_rate`` if set; SAC's entropy coefficient stays where it was. At TD3+BC's own
+  weight (``bc_alpha`` 2.5) the actor found actions the critic over-values and collapsed within 10k
+  steps; 0.25 held (``benchmarks/results/agent_v11_probes/``).
 * advantage-weighted cloning (``advantage_beta > 0``, AWAC): every stored action is cloned with weight
   ``exp(beta A / std A)``, ``A = Q(s, a) - Q(s, mean action)``, clipped at 20; the actor never
   follows the algorithm's loss.

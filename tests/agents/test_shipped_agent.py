@@ -21,7 +21,11 @@ def test_shipped_agent_has_its_run_record_and_layout():
     meta = read_meta(SHIPPED_AGENT)
     assert meta["env"] == "WaypointReach" and meta["algorithm"] == "SAC"
     assert run["config"]["env"] == "WaypointReach" and run["finished"]
-    assert 0 < run["steps_before"] + run["steps_done"] <= 300_000 and run["wall_time"] < 90 * 60
+    # steps_done is the run's total, resumed steps included; a run resumed from a directory without
+    # run.json did not count the earlier wall time: it is the evaluation's at the resumed step
+    evaluations = json.loads((SHIPPED_AGENT.parent / "evaluations.json").read_text())
+    wall_before = next((e["wall_time"] for e in evaluations if e["step"] == run["steps_before"]), 0.0)
+    assert 0 < run["steps_done"] <= 300_000 and wall_before + run["wall_time"] < 90 * 60
     env = make_gymnasium_env("WaypointReach", **meta["observation_kwargs"])
     assert meta["observation_layout"] == env.observation_spec.to_list()
     model, name = load_policy("agent", env.observation_spec)

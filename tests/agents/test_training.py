@@ -429,4 +429,5 @@ def test_guided_run_acts_with_the_servo(tmp_path):
     env.close()
     np.testing.assert_allclose(actions[:120], servo.predict(obs[:120])[0], atol=1e-6)
     assert not np.allclose(actions[120:], servo.predict(obs[120:])[0], atol=1e-3)
-    assert json.loads((out / "run.json").read_text())["config"]["guide"] == {"steps": 120, "noise": 0.0, "bc_learning_rate": 0.0, "advantage_beta": 0.0, "bc_alpha": 2.5}
+    assert json.loads((out / "run.json").read_text())["config"]["guide"] == {"steps": 120, "noise": 0.0, "bc_learning_rate": 0.0, "advantage_beta": 0.0, "bc_alpha": 2.5,
+                                                                     "actor_learning_rate": 0.0, "labels": "stored", "after": "rl"}

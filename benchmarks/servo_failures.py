@@ -1,0 +1,108 @@
+"""Why the servo fails on WaypointReach: the joint at its limit, and whether the goal is reachable at all.
+
+Runs the scripted servo on N episodes of WaypointReach (its defaults: the target distribution, 3
+waypoints, 45 deg cone). For every failed episode it prints the waypoint it stalled on, the final errors,
+the arm joint nearest a limit (and its margin, rad), and whether that waypoint's pose has an inverse-
+kinematics solution inside the joint limits (damped least squares from the start configuration and
+from random ones; self-collisions not checked), with the distance in joint space to the nearest one.
+
+    python benchmarks/servo_failures.py --episodes 100 --seed 1000 [--ik-starts 40] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import mujoco
+import numpy as np
+
+import at_suite  # noqa: F401  (registers the envs)
+from at_suite import geometry as geo
+from at_suite.agents.servo import ServoPolicy
+from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+
+def ik_solutions(env, world_pos: np.ndarray, world_R: np.ndarray, q_start: np.ndarray, starts: int,
+                 rng: np.random.Generator, tol: float = 1e-3, iters: int = 300) -> list[np.ndarray]:
+    """Arm configurations inside the joint limits that put the controlled site at the pose (world frame)."""
+    m, d0 = env.sim.model._model, env.sim.data._data
+    qi, dofs = env._arm_qpos_idx, np.array(env.robots[0]._ref_joint_vel_indexes)
+    lo, hi = m.jnt_range[np.array(env.robots[0]._ref_joint_indexes)].T
+    d = mujoco.MjData(m)
+    d.qpos[:] = d0.qpos
+    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    found = []
+    for k in range(starts):
+        d.qpos[qi] = q_start if k == 0 else rng.uniform(lo, hi)
+        for _ in range(iters):
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            R = d.site_xmat[env._eef_site_id].reshape(3, 3)
+            e = np.concatenate([world_pos - d.site_xpos[env._eef_site_id], geo.axis_angle(world_R @ R.T)])
+            if np.linalg.norm(e[:3]) < tol and np.linalg.norm(e[3:]) < tol:
+                found.append(d.qpos[qi].copy())
+                break
+            mujoco.mj_jacSite(m, d, jp, jr, env._eef_site_id)
+            J = np.vstack([jp[:, dofs], jr[:, dofs]])
+            d.qpos[qi] = np.clip(d.qpos[qi] + 0.5 * J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), e), lo, hi)
+    return found
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=1000)
+    parser.add_argument("--ik-starts", type=int, default=40)
+    parser.add_argument("--json", help="write the failures here")
+    args = parser.parse_args(argv)
+
+    gym_env = make_gymnasium_env("WaypointReach")
+    env = gym_env.unwrapped.env
+    servo = ServoPolicy(gym_env.observation_spec)
+    robot = env.robots[0]
+    lo, hi = env.sim.model.jnt_range[np.array(robot._ref_joint_indexes)].T
+    rng = np.random.default_rng(0)
+    failures, successes = [], 0
+    print("| seed | waypoint | position error (cm) | orientation error (deg) | joint at limit (margin, rad) | "
+          "IK inside limits | nearest solution (rad from start) |")
+    print("|---|---|---|---|---|---|---|")
+    for seed in range(args.seed, args.seed + args.episodes):
+        obs, _ = gym_env.reset(seed=seed)
+        q_start = env.sim.data.qpos[env._arm_qpos_idx].copy()
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = gym_env.step(servo.action(obs))
+            done = terminated or truncated
+        if info["is_success"]:
+            successes += 1
+            continue
+        q = env.sim.data.qpos[env._arm_qpos_idx]
+        margin = np.minimum(q - lo, hi - q)
+        target = env.targets[info["waypoint_index"]]
+        R_bw, p_bw = env.base_T_world[:3, :3], env.base_T_world[:3, 3]  # base <- world
+        sols = ik_solutions(env, R_bw.T @ (target.position - p_bw), R_bw.T @ target.rotation, q_start,
+                            args.ik_starts, rng)
+        nearest = min((float(np.linalg.norm(s - q_start)) for s in sols), default=None)
+        row = {"seed": seed, "waypoint": int(info["waypoint_index"]), "position_error": info["position_error"],
+               "orientation_error": info["orientation_error"], "joint_at_limit": int(np.argmin(margin)) + 1,
+               "joint_margin": float(margin.min()), "ik_solutions": len(sols), "ik_nearest": nearest}
+        failures.append(row)
+        print(f"| {seed} | {row['waypoint']} | {100 * row['position_error']:.1f} | "
+              f"{np.rad2deg(row['orientation_error']):.1f} | {row['joint_at_limit']} ({row['joint_margin']:.2f}) | "
+              f"{len(sols)} / {args.ik_starts} | {'-' if nearest is None else f'{nearest:.2f}'} |", flush=True)
+    gym_env.close()
+    at_limit = sum(f["joint_margin"] < 0.01 for f in failures)
+    reachable = sum(f["ik_solutions"] > 0 for f in failures)
+    print(f"\nservo success {successes}/{args.episodes}; of {len(failures)} failures, {at_limit} end with a joint "
+          f"at its limit (margin < 0.01 rad) and {reachable} stall on a pose with an IK solution inside the limits")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"episodes": args.episodes, "seed": args.seed, "successes": successes, "failures": failures}, f,
+                      indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
