@@ -1,4 +1,6 @@
-# The shipped waypoint agent (at_suite/agents/shipped/waypoint_agent.zip):
+# The shipped waypoint agent, stage 1 (at_suite/agents/shipped/README.md): the servo clone, its first
+# 120k steps (--steps 120000); stage 2 is configs/waypoint_agent_finetune.yaml. Run whole, this is
+# design run v10 (docs/results.md), whose own hand-over at 150k collapsed at bc_alpha 2.5.
 #   at-suite train --config configs/waypoint_agent.yaml --out runs/waypoint_agent
 # Multi-waypoint episodes on WaypointReach, orientation in the observation and the reward
 # (Eq. 11 + orientation + coarse terms, below), robosuite-benchmark SAC, with the servo guiding every

@@ -1,6 +1,8 @@
-# Fine-tuning the servo clone with SAC (design run v11, docs/results.md):
+# The shipped waypoint agent, stage 2 (at_suite/agents/shipped/README.md): SAC fine-tuning of the servo clone
 #   at-suite train --config configs/waypoint_agent.yaml --steps 120000 --out runs/clone
+#   rm runs/clone/final_model.replay_buffer.pkl   # the shipped stage 2 started with a fresh buffer
 #   at-suite train --config configs/waypoint_agent_finetune.yaml --resume runs/clone --out runs/finetune
+# (the shipped run stopped at 156 656 steps and was resumed to 160 000: --steps 160000)
 # Multi-waypoint episodes on WaypointReach, orientation in the observation and the reward
 # (Eq. 11 + orientation + coarse terms, below), robosuite-benchmark SAC, with the servo guiding every
 # training step and the actor learning by cloning it (guide, below; evidence in docs/results.md).

@@ -21,10 +21,12 @@ def test_shipped_agent_has_its_run_record_and_layout():
     meta = read_meta(SHIPPED_AGENT)
     assert meta["env"] == "WaypointReach" and meta["algorithm"] == "SAC"
     assert run["config"]["env"] == "WaypointReach" and run["finished"]
-    # steps_done is the run's total, resumed steps included; a run resumed from a directory without
-    # run.json did not count the earlier wall time: it is the evaluation's at the resumed step
+    # steps_done is the run's total, resumed steps included. A run resumed from a directory without
+    # run.json (the shipped one: the clone's checkpoint) restarts its wall clock: the evaluations'
+    # wall time drops there, and the time before the drop is added
     evaluations = json.loads((SHIPPED_AGENT.parent / "evaluations.json").read_text())
-    wall_before = next((e["wall_time"] for e in evaluations if e["step"] == run["steps_before"]), 0.0)
+    walls = [e["wall_time"] for e in evaluations]
+    wall_before = sum(a for a, b in zip(walls, walls[1:]) if b < a)
     assert 0 < run["steps_done"] <= 300_000 and wall_before + run["wall_time"] < 90 * 60
     env = make_gymnasium_env("WaypointReach", **meta["observation_kwargs"])
     assert meta["observation_layout"] == env.observation_spec.to_list()

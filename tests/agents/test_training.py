@@ -177,6 +177,10 @@ def test_shipped_configs_parse():
     assert (agent.algorithm, agent.n_envs) == ("SAC", 2) and agent.total_steps <= 300_000  # the budget
     assert 0 < agent.guide.steps <= agent.total_steps and agent.guide.bc_learning_rate > 0  # servo-guided, cloning
     assert agent.hyperparameters["policy_kwargs"]["net_arch"] == [256, 256]
+    finetune = load_config(ROOT / "configs" / "waypoint_agent_finetune.yaml")  # stage 2: SAC after the clone
+    assert finetune.total_steps <= 300_000 and (finetune.guide.labels, finetune.guide.after) == ("guide", "rl")
+    assert {k: v for k, v in finetune.to_dict().items() if k not in ("guide", "total_steps", "eval", "checkpoint_every_steps")} \
+        == {k: v for k, v in agent.to_dict().items() if k not in ("guide", "total_steps", "eval", "checkpoint_every_steps")}
 
 
 def test_defaults_are_benchmark_sac():
