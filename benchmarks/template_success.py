@@ -5,7 +5,9 @@ and prints a markdown table beside the seed paper's returns (obtained without or
 The first row is the agent's training task itself: WaypointReach on its defaults (3 held-out random
 waypoints, orientation goals within 45 deg, 2 cm / 5 deg / gripper tolerances).
 
-    python benchmarks/template_success.py --episodes 20 --seed 100 [--policies servo agent] [--json FILE]
+    python benchmarks/template_success.py --episodes 20 --seed 100 [--policies servo agent] [--tasks ...] [--json FILE]
+
+``--tasks`` picks rows by name (``WaypointReach``, ``push_turn``, ``grasp_turn``, ``unlock_and_open``).
 """
 
 from __future__ import annotations
@@ -29,11 +31,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=100)
     parser.add_argument("--policies", nargs="+", default=["servo", "agent"])
+    parser.add_argument("--tasks", nargs="+", choices=[action or env for _, env, action in TASKS],
+                        help="only these rows (default: all)")
     parser.add_argument("--json", help="write all results here")
     args = parser.parse_args(argv)
 
     rows, results = [], {}
     for template, env_name, action in TASKS:
+        if args.tasks and (action or env_name) not in args.tasks:
+            continue
         for spec in args.policies:
             task = {"template": template, "action": action} if template else {}
             env = make_gymnasium_env(env_name, **task, **observation_kwargs(spec))
