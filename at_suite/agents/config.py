@@ -359,16 +359,16 @@ def _guide_config(d: dict[str, Any]) -> GuideConfig:
         raise ConfigError("guide.bc_learning_rate: cloning needs guided transitions (guide.steps > 0)")
     labels = _choice(d.get("labels", GuideConfig.labels), "guide.labels", GUIDE_LABELS)
     after = _choice(d.get("after", GuideConfig.after), "guide.after", GUIDE_AFTER)
-    for key, value, default in (("labels", labels, GuideConfig.labels), ("after", after, GuideConfig.after)):
+    actor_lr = _number(d.get("actor_learning_rate", GuideConfig.actor_learning_rate), "guide.actor_learning_rate", 0.0, 1.0)
+    for key, value, default in (("labels", labels, GuideConfig.labels), ("after", after, GuideConfig.after),
+                                ("actor_learning_rate", actor_lr, GuideConfig.actor_learning_rate)):
         if value != default and bc_lr == 0:
             raise ConfigError(f"guide.{key}: {value!r} is a cloning option; it needs guide.bc_learning_rate > 0")
     return GuideConfig(steps=steps,
                        noise=_number(d.get("noise", GuideConfig.noise), "guide.noise", 0.0, 2.0),
                        bc_learning_rate=bc_lr, advantage_beta=beta,
                        bc_alpha=_number(d.get("bc_alpha", GuideConfig.bc_alpha), "guide.bc_alpha", 1e-6, 1e6),
-                       actor_learning_rate=_number(d.get("actor_learning_rate", GuideConfig.actor_learning_rate),
-                                                   "guide.actor_learning_rate", 0.0, 1.0),
-                       labels=labels, after=after)
+                       actor_learning_rate=actor_lr, labels=labels, after=after)
 
 
 def _check_guide(guide: GuideConfig, algorithm: str, hyper: Mapping[str, Any]) -> None:

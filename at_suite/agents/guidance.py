@@ -119,26 +119,30 @@ class _GuidedMixin:
 
     def _update_learning_rate(self, optimizers: Any) -> None:
         super()._update_learning_rate(optimizers)
+        if not self._cloning:
+            return
+        if self._actor_clones_only:  # the actor is not following the algorithm's loss
+            _set_learning_rate(self.actor.optimizer, 0.0)
+        elif self.guide_actor_learning_rate > 0:
+            _set_learning_rate(self.actor.optimizer, self.guide_actor_learning_rate)
         # SAC's entropy tuner never runs with a cloned actor. While the actor only clones it ignores
         # the coefficient, which grew without bound (1e27 after 70k steps); after the hand-over the
         # clone's entropy (about -28 for 7 actions) is far below the tuner's target (-7): it raised
-        # the coefficient 20-fold within 2k steps and the actor traded the critic's value for entropy.
-        if self._cloning and not self._actor_clones_only and self.guide_actor_learning_rate > 0:
-            for group in self.actor.optimizer.param_groups:
-                group["lr"] = self.guide_actor_learning_rate
-        frozen = [self.actor.optimizer] if self._actor_clones_only else []
-        if self._cloning:
-            frozen.append(getattr(self, "ent_coef_optimizer", None))
-        for optimizer in filter(None, frozen):
-            for group in optimizer.param_groups:
-                group["lr"] = 0.0
+        # the coefficient 20-fold within 2k steps (holding it did not stop the collapse, but the
+        # coefficient stays the one the critic learned with)
+        if getattr(self, "ent_coef_optimizer", None) is not None:
+            _set_learning_rate(self.ent_coef_optimizer, 0.0)
+
+    def _filled_rows(self) -> int:
+        rb = self.replay_buffer
+        return rb.buffer_size if rb.full else rb.pos
 
     def _clone_rows(self) -> int:
         """Replay-buffer rows (one transition per env each) that cloning reads, from the first: every
         filled row when the guide labels them, else the rows that hold guided transitions."""
         rb = self.replay_buffer
         if self.guide_labels == "guide":
-            return rb.buffer_size if rb.full else rb.pos
+            return self._filled_rows()
         if rb.full:  # wrapped: the oldest rows, the guided ones, are being overwritten
             return 0
         guided_after_origin = max(0, self.guide_steps - self.guide_buffer_origin)
@@ -165,7 +169,7 @@ class _GuidedMixin:
 
         rb = self.replay_buffer
         weighted = self.guide_advantage_beta > 0
-        rows = (rb.buffer_size if rb.full else rb.pos) if weighted else self._clone_rows()
+        rows = self._filled_rows() if weighted else self._clone_rows()
         if rows == 0:
             return
         if self._bc_optimizer is None:
@@ -206,6 +210,11 @@ class _GuidedMixin:
         if isinstance(self.actor.optimizer, _RegularisedOptimizer):  # save the plain optimiser
             self.actor.optimizer = self.actor.optimizer.optimizer
         return super()._get_torch_save_params()
+
+
+def _set_learning_rate(optimizer: Any, lr: float) -> None:
+    for group in optimizer.param_groups:
+        group["lr"] = lr
 
 
 class _RegularisedOptimizer:

@@ -199,6 +199,8 @@ def test_cloning_options_are_checked():
         load_config({"guide": {"steps": 5000, "bc_learning_rate": 1e-3, "labels": "servo"}})
     with pytest.raises(ConfigError, match=r"^guide\.after: 'clone' is a cloning option"):
         load_config({"guide": {"steps": 5000, "after": "clone"}})
+    with pytest.raises(ConfigError, match=r"^guide\.actor_learning_rate: 1e-05 is a cloning option"):
+        load_config({"guide": {"steps": 5000, "actor_learning_rate": 1e-5}})
     cfg = load_config({"guide": {"steps": 5000, "bc_learning_rate": 1e-3, "labels": "guide", "after": "clone"}})
     assert (cfg.guide.labels, cfg.guide.after) == ("guide", "clone")
 
