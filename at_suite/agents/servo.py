@@ -29,8 +29,10 @@ class ServoPolicy:
     spec: ObservationSpec
     position_gain: float = 1.0
     rotation_gain: float = 1.0
-    max_translation: float = 0.02
-    max_rotation: float = 0.15
+    # tuned on WaypointReach seeds 5000-5099 (benchmarks/servo_tuning.py): OSC's full translation range
+    # and a slower rotation stall less often at the wrist's limit (95% against 91% at 0.02 m / 0.15 rad)
+    max_translation: float = 0.05
+    max_rotation: float = 0.10
 
     def __post_init__(self) -> None:
         names = dict(self.spec.components)
