@@ -5,9 +5,12 @@ and prints a markdown table beside the seed paper's returns (obtained without or
 The first row is the agent's training task itself: WaypointReach on its defaults (3 held-out random
 waypoints, orientation goals within 45 deg, 2 cm / 5 deg / gripper tolerances).
 
-    python benchmarks/template_success.py --episodes 20 --seed 100 [--policies servo agent] [--tasks ...] [--json FILE]
+    python benchmarks/template_success.py --episodes 20 --seed 100 [--policies servo agent] [--tasks ...]
+        [--reach-waypoints N] [--json FILE]
 
-``--tasks`` picks rows by name (``WaypointReach``, ``push_turn``, ``grasp_turn``, ``unlock_and_open``).
+``--tasks`` picks rows by name (``WaypointReach``, ``push_turn``, ``grasp_turn``, ``unlock_and_open``);
+``--reach-waypoints`` sets the WaypointReach row's waypoints per episode (default 3; 1 is a single reach
+from the start pose, 100 steps, as in the issue's bare-reach experiments).
 """
 
 from __future__ import annotations
@@ -33,15 +36,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--policies", nargs="+", default=["servo", "agent"])
     parser.add_argument("--tasks", nargs="+", choices=[action or env for _, env, action in TASKS],
                         help="only these rows (default: all)")
+    parser.add_argument("--reach-waypoints", type=int, default=3, help="waypoints per WaypointReach episode")
     parser.add_argument("--json", help="write all results here")
     args = parser.parse_args(argv)
+    if args.reach_waypoints < 1:
+        parser.error(f"--reach-waypoints: expected a positive integer, got {args.reach_waypoints}")
 
     rows, results = [], {}
     for template, env_name, action in TASKS:
         if args.tasks and (action or env_name) not in args.tasks:
             continue
         for spec in args.policies:
-            task = {"template": template, "action": action} if template else {}
+            task = {"template": template, "action": action} if template else {"n_waypoints": args.reach_waypoints}
             env = make_gymnasium_env(env_name, **task, **observation_kwargs(spec))
             try:
                 policy, name = load_policy(spec, env.observation_spec)
