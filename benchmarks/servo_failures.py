@@ -3,10 +3,10 @@
 Runs the scripted servo on N episodes of WaypointReach (its defaults: the target distribution, 3
 waypoints, 45 deg cone). For every failed episode it prints the waypoint it stalled on, the final errors,
 the arm joint nearest a limit (and its margin, rad), and whether that waypoint's pose has an inverse-
-kinematics solution inside the joint limits (damped least squares from the start configuration and
-from random ones; self-collisions not checked), with the distance in joint space to the nearest one.
+kinematics solution inside the joint limits (:class:`at_suite.controllers.PostureSolver`: damped least
+squares from the start configuration and from fixed random ones; self-collisions not checked), with the distance in joint space to the nearest one.
 
-    python benchmarks/servo_failures.py --episodes 100 --seed 1000 [--ik-starts 40] [--json FILE]
+    python benchmarks/servo_failures.py --episodes 100 --seed 1000 [--posture start|waypoint] [--ik-starts 40] [--json FILE]
 """
 
 from __future__ import annotations
@@ -15,39 +15,13 @@ import argparse
 import json
 import sys
 
-import mujoco
 import numpy as np
 
 import at_suite  # noqa: F401  (registers the envs)
-from at_suite import geometry as geo
 from at_suite.agents.servo import ServoPolicy
+from at_suite.controllers import PostureSolver
+from at_suite.envs.base import NULLSPACE_POSTURES
 from at_suite.envs.gymnasium_env import make_gymnasium_env
-
-
-def ik_solutions(env, world_pos: np.ndarray, world_R: np.ndarray, q_start: np.ndarray, starts: int,
-                 rng: np.random.Generator, tol: float = 1e-3, iters: int = 300) -> list[np.ndarray]:
-    """Arm configurations inside the joint limits that put the controlled site at the pose (world frame)."""
-    m, d0 = env.sim.model._model, env.sim.data._data
-    qi, dofs = env._arm_qpos_idx, np.array(env.robots[0]._ref_joint_vel_indexes)
-    lo, hi = m.jnt_range[np.array(env.robots[0]._ref_joint_indexes)].T
-    d = mujoco.MjData(m)
-    d.qpos[:] = d0.qpos
-    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-    found = []
-    for k in range(starts):
-        d.qpos[qi] = q_start if k == 0 else rng.uniform(lo, hi)
-        for _ in range(iters):
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            R = d.site_xmat[env._eef_site_id].reshape(3, 3)
-            e = np.concatenate([world_pos - d.site_xpos[env._eef_site_id], geo.axis_angle(world_R @ R.T)])
-            if np.linalg.norm(e[:3]) < tol and np.linalg.norm(e[3:]) < tol:
-                found.append(d.qpos[qi].copy())
-                break
-            mujoco.mj_jacSite(m, d, jp, jr, env._eef_site_id)
-            J = np.vstack([jp[:, dofs], jr[:, dofs]])
-            d.qpos[qi] = np.clip(d.qpos[qi] + 0.5 * J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), e), lo, hi)
-    return found
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -55,15 +29,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--ik-starts", type=int, default=40)
+    parser.add_argument("--posture", choices=NULLSPACE_POSTURES, default="waypoint",
+                        help="OSC null-space target (the env's nullspace_posture; 'start' is robosuite's)")
     parser.add_argument("--json", help="write the failures here")
     args = parser.parse_args(argv)
 
-    gym_env = make_gymnasium_env("WaypointReach")
+    gym_env = make_gymnasium_env("WaypointReach", nullspace_posture=args.posture)
     env = gym_env.unwrapped.env
     servo = ServoPolicy(gym_env.observation_spec)
     robot = env.robots[0]
     lo, hi = env.sim.model.jnt_range[np.array(robot._ref_joint_indexes)].T
-    rng = np.random.default_rng(0)
+    solver = PostureSolver(env.sim.model._model, env._eef_site_id, np.array(robot._ref_joint_indexes),
+                           env._arm_qpos_idx, env._arm_qvel_idx, restarts=args.ik_starts - 1)
     failures, successes = [], 0
     print("| seed | waypoint | position error (cm) | orientation error (deg) | joint at limit (margin, rad) | "
           "IK inside limits | nearest solution (rad from start) |")
@@ -82,8 +59,7 @@ def main(argv: list[str] | None = None) -> int:
         margin = np.minimum(q - lo, hi - q)
         target = env.targets[info["waypoint_index"]]
         R_bw, p_bw = env.base_T_world[:3, :3], env.base_T_world[:3, 3]  # base <- world
-        sols = ik_solutions(env, R_bw.T @ (target.position - p_bw), R_bw.T @ target.rotation, q_start,
-                            args.ik_starts, rng)
+        sols = solver.solutions(env.sim.data.qpos, q_start, R_bw.T @ (target.position - p_bw), R_bw.T @ target.rotation)
         nearest = min((float(np.linalg.norm(s - q_start)) for s in sols), default=None)
         row = {"seed": seed, "waypoint": int(info["waypoint_index"]), "position_error": info["position_error"],
                "orientation_error": info["orientation_error"], "joint_at_limit": int(np.argmin(margin)) + 1,
@@ -99,8 +75,8 @@ def main(argv: list[str] | None = None) -> int:
           f"at its limit (margin < 0.01 rad) and {reachable} stall on a pose with an IK solution inside the limits")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"episodes": args.episodes, "seed": args.seed, "successes": successes, "failures": failures}, f,
-                      indent=1)
+            json.dump({"episodes": args.episodes, "seed": args.seed, "posture": args.posture, "successes": successes,
+                       "failures": failures}, f, indent=1)
     return 0
 
 

@@ -7,10 +7,12 @@ from at_suite.controllers.fast_osc import (
     supports_fast_control,
     unsupported_reason,
 )
+from at_suite.controllers.posture import PostureSolver
 
 __all__ = [
     "FastArmControl",
     "FastControlUnsupported",
+    "PostureSolver",
     "install_fast_control",
     "supports_fast_control",
     "unsupported_reason",

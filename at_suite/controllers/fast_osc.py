@@ -638,6 +638,13 @@ class FastArmControl:
             desired = self._grip_scale(ga) if self._g_scaling else np.array(ga)
             self._grip_out = self._grip_output(desired)
 
+    def set_nullspace_target(self, q: np.ndarray) -> None:
+        """The arm configuration OSC's null-space term pulls towards (robosuite: ``initial_joint``)."""
+        q = np.asarray(q, dtype=np.float64)
+        if q.shape != self._q0.shape:
+            raise ValueError(f"null-space target: expected {self._q0.shape[0]} joint values, got {q.shape}")
+        self._q0[:] = q
+
     # ------------------------------------------------------------------------------------------------------------
     def control(self, action: np.ndarray, policy_step: bool) -> None:
         """Drop-in for ``robot.control(action, policy_step)``: writes arm torques and gripper commands to ctrl."""

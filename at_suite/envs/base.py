@@ -22,15 +22,21 @@ from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
 from .. import geometry as geo
 from ..errors import ConfigError
 from ..rewards import RewardConfig, gripper_error, waypoint_reward
+from ..controllers.posture import PostureSolver
 from ..sequencer import WaypointSequencer
 from ..templates import GRIPPER_OPEN, AffordanceTemplate, load
 
 __all__ = ["WaypointEnv", "EnvConfigError", "ObservationSpec", "check_range", "check_observation_options", "unregister",
-           "ASSETS", "OBSERVATIONS", "ORIENTATION_REPRS"]
+           "ASSETS", "OBSERVATIONS", "ORIENTATION_REPRS", "NULLSPACE_POSTURES"]
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 """Folder of the environments' MJCF files (package data)."""
 
+
+
+NULLSPACE_POSTURES = ("waypoint", "start")
+"""OSC null-space targets: the current waypoint's inverse-kinematics solution, or robosuite's (the
+configuration at reset)."""
 
 
 class EnvConfigError(ConfigError):
@@ -129,6 +135,12 @@ class WaypointEnv(ManipulationEnv):
 
     Subclasses add their objects to the table scene (:meth:`_load_objects`), place them at reset
     (:meth:`_place_objects`), and report task success (:meth:`_check_success`).
+
+    ``nullspace_posture``: what OSC_POSE's null-space term pulls the arm towards. ``'waypoint'``
+    (default): when a waypoint becomes current, the inverse-kinematics solution of its pose nearest the
+    arm's configuration (:class:`~at_suite.controllers.PostureSolver`); ``'start'``: robosuite's, the
+    configuration at reset, which holds a joint on its limit for tilted goals far from the start
+    (docs/results.md). The agent's action is OSC_POSE's either way.
     """
 
     DEFAULT_TEMPLATE: str | None = None
@@ -153,6 +165,7 @@ class WaypointEnv(ManipulationEnv):
         settle_tolerance: float = 0.005,
         terminate_on_success: bool = False,
         fast_control: bool = True,
+        nullspace_posture: str = "waypoint",
         horizon: int | None = None,
         controller_configs: dict | None = None,
         hard_reset: bool = False,
@@ -163,6 +176,8 @@ class WaypointEnv(ManipulationEnv):
         **robosuite_kwargs: Any,
     ) -> None:
         check_observation_options(orientation_repr, observation)
+        if nullspace_posture not in NULLSPACE_POSTURES:
+            raise EnvConfigError(f"nullspace_posture: expected one of {list(NULLSPACE_POSTURES)}, got {nullspace_posture!r}")
         if len(placement_noise) != 2 or not all(np.isfinite(v) and v >= 0 for v in placement_noise):
             raise EnvConfigError(f"placement_noise: expected finite (position m >= 0, yaw rad >= 0), "
                                  f"got {placement_noise!r}")
@@ -195,7 +210,10 @@ class WaypointEnv(ManipulationEnv):
         self.settle_tolerance = settle_tolerance
         self.terminate_on_success = terminate_on_success
         self.fast_control = fast_control
+        self.nullspace_posture = nullspace_posture
         self._fast = None
+        self._posture_solver = None
+        self._posture_for: int | None = None
         self.sequencer: WaypointSequencer | None = None
         self.targets: tuple = ()
         self.terminated = False
@@ -309,6 +327,8 @@ class WaypointEnv(ManipulationEnv):
         self._events_seen = 0
         if self.fast_control:
             self._init_fast_control()
+        self._posture_for = None
+        self._update_posture()
 
     def _init_fast_control(self) -> None:
         from ..controllers import FastArmControl, supports_fast_control
@@ -326,6 +346,29 @@ class WaypointEnv(ManipulationEnv):
         if len(action) != self.action_dim:
             raise EnvConfigError(f"action: expected {self.action_dim} values, got {len(action)}")
         self._fast.control(action, policy_step)
+
+    def _update_posture(self) -> None:
+        """With ``nullspace_posture='waypoint'``, once per waypoint: OSC's null-space target becomes the
+        inverse-kinematics solution of the current waypoint's pose nearest the arm's configuration
+        (kept as it is when none is found)."""
+        if self.nullspace_posture != "waypoint" or self.sequencer.done or self.sequencer.index == self._posture_for:
+            return
+        self._posture_for = self.sequencer.index
+        if self._posture_solver is None or self._posture_solver.model is not self.sim.model._model:
+            robot = self.robots[0]
+            self._posture_solver = PostureSolver(self.sim.model._model, self._eef_site_id,
+                                                 np.array(robot._ref_joint_indexes), self._arm_qpos_idx,
+                                                 self._arm_qvel_idx)
+        wp = self.sequencer.current
+        R_bw, p_bw = self.base_T_world[:3, :3], self.base_T_world[:3, 3]  # base <- world
+        q = self.sim.data.qpos[self._arm_qpos_idx].copy()
+        posture = self._posture_solver.nearest(self.sim.data.qpos, q, R_bw.T @ (wp.position - p_bw), R_bw.T @ wp.rotation)
+        if posture is None:
+            return
+        robot = self.robots[0]
+        robot.part_controllers[robot.arms[0]].initial_joint = posture.copy()  # robosuite's OSC null-space target
+        if self._fast is not None:
+            self._fast.set_nullspace_target(posture)
 
     # -- state --------------------------------------------------------------------------------
     def anchor_pose(self) -> np.ndarray:
@@ -434,6 +477,7 @@ class WaypointEnv(ManipulationEnv):
         pos, rot = self.eef_pose()
         index_before = self.sequencer.index
         self.sequencer.update(pos, geo.mat_to_quat(rot), self.gripper_opening(), self._joint_state())
+        self._update_posture()
         # success latches: once the task is done in an episode it stays done
         self._success = self._success or bool(self._check_success())
         self.terminated = self._success and self.terminate_on_success

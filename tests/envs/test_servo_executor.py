@@ -57,10 +57,12 @@ def test_fast_control_matches_robosuite_controller():
 
     In free space the two agree to round-off. Sliding contact with the lever amplifies the ~1e-11
     relative torque difference (measured: up to ~1 mm mid-push, back to ~3e-5 m once contact ends),
-    so the contact phase is held to a documented bound and the outcome to equality.
+    so the contact phase is held to a documented bound and the outcome to equality. Robosuite's null-space
+    posture on both: the waypoint posture is solved from each path's own state, and the contact phase
+    amplifies that difference too (tests/envs/test_nullspace_posture.py covers it on both paths).
     """
-    fast = make_gymnasium_env("BallValve", action="push_turn", fast_control=True, horizon=200)
-    stock = make_gymnasium_env("BallValve", action="push_turn", fast_control=False, horizon=200)
+    fast = make_gymnasium_env("BallValve", action="push_turn", fast_control=True, horizon=200, nullspace_posture="start")
+    stock = make_gymnasium_env("BallValve", action="push_turn", fast_control=False, horizon=200, nullspace_posture="start")
     assert fast.env._fast is not None and stock.env._fast is None
     policy = ServoPolicy(fast.observation_spec)
     obs_f, _ = fast.reset(seed=3)

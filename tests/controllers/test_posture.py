@@ -1,0 +1,64 @@
+"""PostureSolver: inverse kinematics inside the joint limits, deterministic, None when unreachable."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("robosuite")
+mujoco = pytest.importorskip("mujoco")
+
+from at_suite.controllers import PostureSolver  # noqa: E402
+from at_suite.envs.gymnasium_env import make_gymnasium_env  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def setup():
+    gym_env = make_gymnasium_env("WaypointReach", nullspace_posture="start")
+    gym_env.reset(seed=0)
+    env = gym_env.unwrapped.env
+    robot = env.robots[0]
+    solver = PostureSolver(env.sim.model._model, env._eef_site_id, np.array(robot._ref_joint_indexes),
+                           env._arm_qpos_idx, env._arm_qvel_idx)
+    yield env, solver
+    gym_env.close()
+
+
+def site_pose(env, q):
+    """World pose of the controlled site for arm joints ``q``."""
+    m = env.sim.model._model
+    d = mujoco.MjData(m)
+    d.qpos[:] = env.sim.data.qpos
+    d.qpos[env._arm_qpos_idx] = q
+    mujoco.mj_kinematics(m, d)
+    return d.site_xpos[env._eef_site_id].copy(), d.site_xmat[env._eef_site_id].reshape(3, 3).copy()
+
+
+def test_solution_reaches_the_pose_inside_the_limits(setup):
+    env, solver = setup
+    q_now = env.sim.data.qpos[env._arm_qpos_idx].copy()
+    q_goal = q_now + np.array([0.3, 0.2, -0.2, 0.3, 0.4, -0.3, 0.5])
+    pos, R = site_pose(env, q_goal)
+    q = solver.nearest(env.sim.data.qpos, q_now, pos, R)
+    assert q is not None
+    assert np.all(q >= solver.lower - 1e-9) and np.all(q <= solver.upper + 1e-9)
+    got_pos, got_R = site_pose(env, q)
+    assert np.linalg.norm(got_pos - pos) < 2e-3 and np.linalg.norm(got_R - R) < 5e-3
+
+
+def test_nearest_is_the_closest_of_all_solutions_and_repeatable(setup):
+    env, solver = setup
+    q_now = env.sim.data.qpos[env._arm_qpos_idx].copy()
+    pos, R = site_pose(env, q_now + np.array([0.0, 0.3, 0.0, 0.4, 0.0, -0.2, 0.0]))
+    found = solver.solutions(env.sim.data.qpos, q_now, pos, R)
+    nearest = solver.nearest(env.sim.data.qpos, q_now, pos, R)
+    assert len(found) >= 2
+    assert np.linalg.norm(nearest - q_now) == pytest.approx(min(np.linalg.norm(q - q_now) for q in found))
+    np.testing.assert_array_equal(nearest, solver.nearest(env.sim.data.qpos, q_now, pos, R))
+
+
+def test_unreachable_pose_gives_none(setup):
+    env, solver = setup
+    q_now = env.sim.data.qpos[env._arm_qpos_idx].copy()
+    pos, R = site_pose(env, q_now)
+    assert solver.nearest(env.sim.data.qpos, q_now, pos + np.array([3.0, 0.0, 0.0]), R) is None
