@@ -49,6 +49,14 @@ class PostureSolver:
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
 
+    def site_pose(self, qpos: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World position and rotation matrix of the site with the arm at ``q`` (the rest from ``qpos``)."""
+        d = self._data
+        d.qpos[:] = qpos
+        d.qpos[self.qpos_idx] = q
+        mujoco.mj_kinematics(self.model, d)
+        return d.site_xpos[self.site_id].copy(), d.site_xmat[self.site_id].reshape(3, 3).copy()
+
     def solve(self, qpos: np.ndarray, q_start: np.ndarray, world_pos: np.ndarray,
               world_R: np.ndarray) -> np.ndarray | None:
         """One solution from ``q_start`` (the arm's joints; the rest of the state from ``qpos``), or None."""

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 pytest.importorskip("robosuite")
-mujoco = pytest.importorskip("mujoco")
 
 from at_suite.controllers import PostureSolver  # noqa: E402
 from at_suite.envs.gymnasium_env import make_gymnasium_env  # noqa: E402
@@ -24,32 +23,22 @@ def setup():
     gym_env.close()
 
 
-def site_pose(env, q):
-    """World pose of the controlled site for arm joints ``q``."""
-    m = env.sim.model._model
-    d = mujoco.MjData(m)
-    d.qpos[:] = env.sim.data.qpos
-    d.qpos[env._arm_qpos_idx] = q
-    mujoco.mj_kinematics(m, d)
-    return d.site_xpos[env._eef_site_id].copy(), d.site_xmat[env._eef_site_id].reshape(3, 3).copy()
-
-
 def test_solution_reaches_the_pose_inside_the_limits(setup):
     env, solver = setup
     q_now = env.sim.data.qpos[env._arm_qpos_idx].copy()
     q_goal = q_now + np.array([0.3, 0.2, -0.2, 0.3, 0.4, -0.3, 0.5])
-    pos, R = site_pose(env, q_goal)
+    pos, R = solver.site_pose(env.sim.data.qpos, q_goal)
     q = solver.nearest(env.sim.data.qpos, q_now, pos, R)
     assert q is not None
     assert np.all(q >= solver.lower - 1e-9) and np.all(q <= solver.upper + 1e-9)
-    got_pos, got_R = site_pose(env, q)
+    got_pos, got_R = solver.site_pose(env.sim.data.qpos, q)
     assert np.linalg.norm(got_pos - pos) < 2e-3 and np.linalg.norm(got_R - R) < 5e-3
 
 
 def test_nearest_is_the_closest_of_all_solutions_and_repeatable(setup):
     env, solver = setup
     q_now = env.sim.data.qpos[env._arm_qpos_idx].copy()
-    pos, R = site_pose(env, q_now + np.array([0.0, 0.3, 0.0, 0.4, 0.0, -0.2, 0.0]))
+    pos, R = solver.site_pose(env.sim.data.qpos, q_now + np.array([0.0, 0.3, 0.0, 0.4, 0.0, -0.2, 0.0]))
     found = solver.solutions(env.sim.data.qpos, q_now, pos, R)
     nearest = solver.nearest(env.sim.data.qpos, q_now, pos, R)
     assert len(found) >= 2
@@ -60,5 +49,5 @@ def test_nearest_is_the_closest_of_all_solutions_and_repeatable(setup):
 def test_unreachable_pose_gives_none(setup):
     env, solver = setup
     q_now = env.sim.data.qpos[env._arm_qpos_idx].copy()
-    pos, R = site_pose(env, q_now)
+    pos, R = solver.site_pose(env.sim.data.qpos, q_now)
     assert solver.nearest(env.sim.data.qpos, q_now, pos + np.array([3.0, 0.0, 0.0]), R) is None

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -22,15 +21,11 @@ def null_target(env) -> np.ndarray:
     return np.array(robot.part_controllers[robot.arms[0]].initial_joint, dtype=float)
 
 
-def site_pose(env, q):
-    m = env.sim.model._model
-    d = mujoco.MjData(m)
-    d.qpos[:] = env.sim.data.qpos
-    d.qpos[env._arm_qpos_idx] = q
-    mujoco.mj_kinematics(m, d)
-    world_T_base = env.world_T_base
-    pos = world_T_base[:3, :3].T @ (d.site_xpos[env._eef_site_id] - world_T_base[:3, 3])
-    return pos, world_T_base[:3, :3].T @ d.site_xmat[env._eef_site_id].reshape(3, 3)
+def site_pose_base(env, q):
+    """Base-frame pose of the controlled site with the arm at ``q``."""
+    pos, R = env._posture_solver.site_pose(env.sim.data.qpos, q)
+    R_bw, p_bw = env.base_T_world[:3, :3], env.base_T_world[:3, 3]
+    return R_bw @ pos + p_bw, R_bw @ R
 
 
 @pytest.mark.parametrize("fast_control", [True, False])
@@ -47,7 +42,7 @@ def test_waypoint_posture_reaches_each_current_waypoint(fast_control):
             q0 = null_target(env)
             if fast_control:
                 np.testing.assert_array_equal(env._fast._q0, q0)
-            pos, R = site_pose(env, q0)
+            pos, R = site_pose_base(env, q0)
             wp = env.sequencer.current
             assert np.linalg.norm(pos - wp.position) < 2e-3 and np.linalg.norm(R - wp.rotation) < 5e-3
         obs, _, terminated, truncated, _ = gym_env.step(servo.action(obs))
