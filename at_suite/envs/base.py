@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 from robosuite.controllers import load_composite_controller_config
+from robosuite.controllers.parts.arm.osc import OperationalSpaceController
 from robosuite.environments.base import REGISTERED_ENVS
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
 
@@ -354,8 +355,11 @@ class WaypointEnv(ManipulationEnv):
         if self.nullspace_posture != "waypoint" or self.sequencer.done or self.sequencer.index == self._posture_for:
             return
         self._posture_for = self.sequencer.index
+        robot = self.robots[0]
+        controller = robot.part_controllers[robot.arms[0]]
+        if not isinstance(controller, OperationalSpaceController):
+            return  # only OSC has a null-space target
         if self._posture_solver is None or self._posture_solver.model is not self.sim.model._model:
-            robot = self.robots[0]
             self._posture_solver = PostureSolver(self.sim.model._model, self._eef_site_id,
                                                  np.array(robot._ref_joint_indexes), self._arm_qpos_idx,
                                                  self._arm_qvel_idx)
@@ -365,8 +369,7 @@ class WaypointEnv(ManipulationEnv):
         posture = self._posture_solver.nearest(self.sim.data.qpos, q, R_bw.T @ (wp.position - p_bw), R_bw.T @ wp.rotation)
         if posture is None:
             return
-        robot = self.robots[0]
-        robot.part_controllers[robot.arms[0]].initial_joint = posture.copy()  # robosuite's OSC null-space target
+        controller.initial_joint = posture.copy()  # robosuite's OSC null-space target
         if self._fast is not None:
             self._fast.set_nullspace_target(posture)
 
