@@ -21,9 +21,9 @@ from robosuite.environments.base import REGISTERED_ENVS
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
 
 from .. import geometry as geo
+from ..controllers.posture import PostureSolver
 from ..errors import ConfigError
 from ..rewards import RewardConfig, gripper_error, waypoint_reward
-from ..controllers.posture import PostureSolver
 from ..sequencer import WaypointSequencer
 from ..templates import GRIPPER_OPEN, AffordanceTemplate, load
 
