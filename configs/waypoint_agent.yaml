@@ -1,6 +1,6 @@
-# The shipped waypoint agent, stage 1 (at_suite/agents/shipped/README.md): the servo clone, its first
-# 120k steps (--steps 120000); stage 2 is configs/waypoint_agent_finetune.yaml. Run whole, this is
-# design run v10 (docs/results.md), whose own hand-over at 150k collapsed at bc_alpha 2.5.
+# The shipped waypoint agent (at_suite/agents/shipped/README.md): this config's first 120k steps
+# (--steps 120000), run v13: the servo clone at the waypoint null-space posture. Run whole, the agent
+# acts after 150k steps and SAC fine-tunes it (v10's hand-over at bc_alpha 2.5 collapsed; docs/results.md).
 #   at-suite train --config configs/waypoint_agent.yaml --out runs/waypoint_agent
 # Multi-waypoint episodes on WaypointReach, orientation in the observation and the reward
 # (Eq. 11 + orientation + coarse terms, below), robosuite-benchmark SAC, with the servo guiding every

@@ -1,4 +1,4 @@
-# The shipped waypoint agent, stage 2 (at_suite/agents/shipped/README.md): SAC fine-tuning of the servo clone
+# Agent v11's stage 2 (shipped in session 4, before the waypoint posture; reproduced at commit 49e676e): SAC fine-tuning of the servo clone
 #   at-suite train --config configs/waypoint_agent.yaml --steps 120000 --out runs/clone
 #   rm runs/clone/final_model.replay_buffer.pkl   # the shipped stage 2 started with a fresh buffer
 #   at-suite train --config configs/waypoint_agent_finetune.yaml --resume runs/clone --out runs/finetune
