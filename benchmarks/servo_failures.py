@@ -38,7 +38,6 @@ def main(argv: list[str] | None = None) -> int:
     env = gym_env.unwrapped.env
     servo = ServoPolicy(gym_env.observation_spec)
     robot = env.robots[0]
-    lo, hi = env.sim.model.jnt_range[np.array(robot._ref_joint_indexes)].T
     solver = PostureSolver(env.sim.model._model, env._eef_site_id, np.array(robot._ref_joint_indexes),
                            env._arm_qpos_idx, env._arm_qvel_idx, restarts=args.ik_starts - 1)
     failures, successes = [], 0
@@ -56,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
             successes += 1
             continue
         q = env.sim.data.qpos[env._arm_qpos_idx]
-        margin = np.minimum(q - lo, hi - q)
+        margin = np.minimum(q - solver.lower, solver.upper - q)
         target = env.targets[info["waypoint_index"]]
         R_bw, p_bw = env.base_T_world[:3, :3], env.base_T_world[:3, 3]  # base <- world
         sols = solver.solutions(env.sim.data.qpos, q_start, R_bw.T @ (target.position - p_bw), R_bw.T @ target.rotation)
