@@ -20,7 +20,7 @@ import numpy as np
 import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.servo import ServoPolicy
 from at_suite.controllers import PostureSolver
-from at_suite.envs.base import NULLSPACE_POSTURES
+from at_suite.envs import NULLSPACE_POSTURES
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 
 

@@ -20,7 +20,7 @@ from concurrent.futures import ProcessPoolExecutor
 import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.evaluation import evaluate, write_json_atomic
 from at_suite.agents.servo import ServoPolicy
-from at_suite.envs.base import NULLSPACE_POSTURES
+from at_suite.envs import NULLSPACE_POSTURES
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 
 DEFAULT_PAIRS = ["0.02,0.15", "0.05,0.15", "0.04,0.15", "0.05,0.30", "0.05,0.10", "0.05,0.07", "0.03,0.10"]

@@ -300,7 +300,7 @@ def _check_env_kwargs(env: str, kwargs: dict[str, Any]) -> None:
         for k in kwargs:
             if k not in names:
                 raise ConfigError(f"env_kwargs.{k}: unknown argument of {env}")
-    from ..envs.base import EnvConfigError, check_observation_options
+    from ..envs import EnvConfigError, check_observation_options
 
     try:  # the env's own check, so that both name the same choices
         check_observation_options(**{k: kwargs[k] for k in ("orientation_repr", "observation") if k in kwargs})

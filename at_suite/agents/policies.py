@@ -12,7 +12,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from ..envs.base import ObservationSpec
+from ..envs import ObservationSpec
 from ..errors import ATSuiteError
 from .servo import ServoPolicy
 

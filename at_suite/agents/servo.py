@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..envs.base import POS_ERROR_SCALE, ObservationSpec
+from ..envs import POS_ERROR_SCALE, ObservationSpec
 from ..errors import ConfigError
 
 __all__ = ["ServoPolicy"]

@@ -39,7 +39,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..envs.base import OBSERVATIONS
+from ..envs import OBSERVATIONS
 from .config import EVAL_SEED_LIMIT, ConfigError, TrainConfig, load_config
 from .evaluation import evaluate, write_json_atomic
 from .policies import algorithm_class, meta_path

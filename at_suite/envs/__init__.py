@@ -7,7 +7,9 @@ metaclass) and, via :func:`register_gymnasium`, with gymnasium as ``at_suite/<Na
 from __future__ import annotations
 
 from .ball_valve import BallValve
-from .base import EnvConfigError, ObservationSpec, WaypointEnv
+from .base import (NULLSPACE_POSTURES, OBSERVATIONS, ORIENTATION_REPRS, POS_ERROR_SCALE, EnvConfigError,
+                   ObservationSpec, WaypointEnv, check_observation_options)
+from .gymnasium_env import OBS_KEY
 from .waypoint_door import WaypointDoor
 from .waypoint_reach import WaypointReach
 
@@ -18,7 +20,8 @@ ENVS: dict[str, type[WaypointEnv]] = {
 }
 
 __all__ = ["ENVS", "BallValve", "WaypointDoor", "WaypointReach", "WaypointEnv", "EnvConfigError",
-           "ObservationSpec", "gym_id", "register_gymnasium"]
+           "ObservationSpec", "gym_id", "register_gymnasium", "NULLSPACE_POSTURES", "OBSERVATIONS",
+           "ORIENTATION_REPRS", "POS_ERROR_SCALE", "OBS_KEY", "check_observation_options"]
 
 
 def gym_id(name: str) -> str:

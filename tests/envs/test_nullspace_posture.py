@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("robosuite")
 
 from at_suite.agents.servo import ServoPolicy  # noqa: E402
-from at_suite.envs.base import EnvConfigError  # noqa: E402
+from at_suite.envs import EnvConfigError  # noqa: E402
 from at_suite.envs.gymnasium_env import make_gymnasium_env  # noqa: E402
 
 # a WaypointReach episode (its defaults) where the servo stalls with joint 6 on its limit under
