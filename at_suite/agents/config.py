@@ -16,14 +16,13 @@ from dataclasses import InitVar, asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from ..errors import ATSuiteError
+from ..errors import ConfigError
+from ..frozen import freeze, thaw
 from ..rewards import RewardConfig
+from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
 
-__all__ = ["ConfigError", "EvalConfig", "GuideConfig", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS", "OFF_POLICY",
-           "FrozenDict", "freeze", "thaw", "EVAL_SEED_LIMIT"]
-
-ALGORITHMS = ("SAC", "TD3", "PPO", "TRPO")
-OFF_POLICY = ("SAC", "TD3")
+__all__ = ["ConfigError", "EvalConfig", "GuideConfig", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS",
+           "EVAL_SEED_LIMIT"]
 
 _OFF_POLICY_COMMON: dict[str, Any] = {
     "gamma": 0.99, "learning_rate": 1e-3, "buffer_size": 300_000, "learning_starts": 3300, "train_freq": 2,
@@ -47,67 +46,6 @@ EVAL_SEED_LIMIT = 1_000_000
 
 # set by the trainer itself, not by a config
 _RESERVED_HYPERPARAMETERS = ("policy", "env", "seed", "tensorboard_log", "verbose", "device", "_init_setup_model")
-
-
-class ConfigError(ATSuiteError, ValueError):
-    """A training configuration is invalid (the message names the key path)."""
-
-
-# ------------------------------------------------------------------------------------------ frozen values
-
-class FrozenDict(Mapping):
-    """A read-only mapping holding a private deep copy; every read hands out a deep copy of the value.
-
-    So nothing reached through it can change it: ``d[k] = v`` raises ``TypeError``, and mutating a value
-    read from it (``d["policy_kwargs"]["net_arch"].append(8)``) changes only that copy. The copies are
-    plain dicts and lists, so ``dict(d)``/``**d`` give what stable-baselines3 expects (it updates
-    ``policy_kwargs`` in place). Pickling and ``copy.deepcopy`` give a plain ``dict``.
-    """
-
-    __slots__ = ("_data",)
-
-    def __init__(self, data: Mapping[str, Any] | None = None) -> None:
-        object.__setattr__(self, "_data", thaw(data) if data is not None else {})
-
-    def __getitem__(self, key: str) -> Any:
-        return copy.deepcopy(self._data[key])
-
-    def __iter__(self):
-        return iter(self._data)
-
-    def __len__(self) -> int:
-        return len(self._data)
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        raise TypeError("FrozenDict is read-only")
-
-    def __reduce__(self):
-        return dict, (self.to_dict(),)
-
-    def __repr__(self) -> str:
-        return f"FrozenDict({self._data!r})"
-
-    def to_dict(self) -> dict[str, Any]:
-        """A plain, mutable deep copy."""
-        return copy.deepcopy(self._data)
-
-
-def freeze(value: Mapping[str, Any]) -> FrozenDict:
-    """A read-only deep copy of a mapping."""
-    return value if isinstance(value, FrozenDict) else FrozenDict(value)
-
-
-def thaw(value: Any) -> Any:
-    """A plain deep copy (mappings -> dict, lists -> list; tuples stay tuples), e.g. for JSON."""
-    if isinstance(value, FrozenDict):
-        return value.to_dict()
-    if isinstance(value, Mapping):
-        return {k: thaw(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [thaw(v) for v in value]
-    if isinstance(value, tuple):
-        return tuple(thaw(v) for v in value)
-    return copy.deepcopy(value)
 
 
 @dataclass(frozen=True)
@@ -149,8 +87,8 @@ class GuideConfig:
 class TrainConfig:
     """Everything that defines a training run (see ``configs/*.yaml``).
 
-    Deeply immutable: ``env_kwargs`` and ``hyperparameters`` are read-only :class:`FrozenDict` deep
-    copies (reads hand out copies); :meth:`to_dict` gives plain dicts and lists for JSON.
+    Deeply immutable: ``env_kwargs`` and ``hyperparameters`` are read-only
+    :class:`~at_suite.frozen.FrozenDict` deep copies (reads hand out copies); :meth:`to_dict` gives plain dicts and lists for JSON.
     ``hyperparameters`` are the resolved ones (defaults merged in); the user's own hyperparameters are
     kept aside so that :meth:`replace` re-derives the defaults (e.g. ``train_freq`` from ``n_envs``).
     """
@@ -277,15 +215,6 @@ def _init_params(cls: type) -> tuple[set[str], bool]:
     return names, True
 
 
-def _algorithm_class(name: str):
-    from .policies import PolicyLoadError, algorithm_class
-
-    try:
-        return algorithm_class(name)
-    except PolicyLoadError as e:
-        raise ConfigError(str(e)) from None
-
-
 def _check_env_kwargs(env: str, kwargs: dict[str, Any]) -> None:
     from ..envs import ENVS
 
@@ -320,7 +249,7 @@ def _resolve_hyperparameters(algorithm: str, given: dict[str, Any], n_envs: int)
             hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), **copy.deepcopy(v)}
         else:
             hp[k] = copy.deepcopy(v)
-    cls = _algorithm_class(algorithm)
+    cls = algorithm_class(algorithm)
     names, _ = _init_params(cls)
     for k in hp:
         if k not in names:
@@ -417,10 +346,7 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
                 raise
             raise ConfigError(str(e)) from None
 
-    algorithm = data.get("algorithm", "SAC")
-    if not isinstance(algorithm, str) or algorithm.upper() not in ALGORITHMS:
-        raise ConfigError(f"algorithm: unknown {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
-    algorithm = algorithm.upper()
+    algorithm = algorithm_name(data.get("algorithm", "SAC"))
 
     n_envs = _int(data.get("n_envs", 2), "n_envs", 1)
     given = _mapping(data.get("hyperparameters"), "hyperparameters")

@@ -13,16 +13,15 @@ from pathlib import Path
 from typing import Any
 
 from ..envs import ObservationSpec
-from ..errors import ATSuiteError
+from ..errors import ATSuiteError, ConfigError
+from .algorithms import algorithm_class
 from .servo import ServoPolicy
 
-__all__ = ["PolicyLoadError", "SHIPPED_AGENT", "ALGORITHMS", "load_policy", "meta_path", "read_meta", "algorithm_class",
-           "resolve_model_path", "observation_kwargs"]
+__all__ = ["PolicyLoadError", "SHIPPED_AGENT", "load_policy", "meta_path", "read_meta", "resolve_model_path",
+           "observation_kwargs"]
 
 SHIPPED_AGENT = Path(__file__).resolve().parent / "shipped" / "waypoint_agent.zip"
 """The waypoint agent shipped with the package (trained on WaypointReach)."""
-
-ALGORITHMS = ("SAC", "TD3", "PPO", "TRPO")
 
 
 class PolicyLoadError(ATSuiteError, ValueError):
@@ -44,22 +43,6 @@ def read_meta(model_path: str | Path) -> dict[str, Any]:
         return json.loads(mp.read_text())
     except json.JSONDecodeError as e:
         raise PolicyLoadError(f"{mp}: invalid JSON ({e.msg}, line {e.lineno} column {e.colno})") from None
-
-
-def algorithm_class(name: str):
-    """The stable-baselines3 (or sb3-contrib) class of an algorithm name."""
-    key = name.upper()
-    if key not in ALGORITHMS:
-        raise PolicyLoadError(f"algorithm: unknown {name!r}; choose one of {', '.join(ALGORITHMS)}")
-    if key == "TRPO":
-        try:
-            from sb3_contrib import TRPO
-        except ImportError:
-            raise PolicyLoadError("algorithm: TRPO needs sb3-contrib (pip install 'at_suite[trpo]')") from None
-        return TRPO
-    import stable_baselines3
-
-    return getattr(stable_baselines3, key)
 
 
 def _latest_checkpoint(run_dir: Path) -> Path | None:
@@ -126,7 +109,10 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
             f"but this environment gives {_fmt_layout(observation_spec.to_list())}; "
             "train for this layout or build the env with the model's observation_kwargs "
             "(orientation_repr, observation; at-suite run/evaluate read them from the model's .meta.json)")
-    cls = algorithm_class(meta.get("algorithm", "SAC"))
+    try:
+        cls = algorithm_class(meta.get("algorithm", "SAC"))
+    except ConfigError as e:
+        raise PolicyLoadError(f"policy: {path.name}: {e}") from None
     try:
         model = cls.load(str(path), device=device)
     except Exception as e:  # sb3 raises assorted errors for a wrong or corrupt file

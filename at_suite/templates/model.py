@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from at_suite.frozen import FrozenDict
 from at_suite.geometry import (compose, invert, make_pose, pose_position, pose_quat, quat_to_mat, quat_to_rpy,
                                rpy_to_quat)
 from at_suite.templates.errors import TemplateError, UnknownActionError, UnknownObjectError
@@ -50,36 +51,6 @@ def _floats(values: Iterable[Any], name: str, n: int | None = None) -> tuple[flo
     if n is not None and len(out) != n:
         raise ValueError(f"{name} needs {n} numbers, got {len(out)}")
     return out
-
-
-class FrozenDict(dict):
-    """A dict that cannot be changed and can be hashed (for ``TemplateObject.shape``)."""
-
-    def _readonly(self, *args, **kwargs):
-        raise TypeError("FrozenDict is read-only")
-
-    __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = _readonly  # type: ignore
-    __ior__ = _readonly  # type: ignore
-
-    def __hash__(self) -> int:  # type: ignore[override]
-        return hash(tuple(sorted((k, _hashable(v)) for k, v in self.items())))
-
-    def __reduce__(self):
-        return (FrozenDict, (dict(self),))
-
-    def __copy__(self):
-        return self
-
-    def __deepcopy__(self, memo):
-        return self
-
-
-def _hashable(v: Any) -> Any:
-    if isinstance(v, (list, tuple)):
-        return tuple(_hashable(x) for x in v)
-    if isinstance(v, dict):
-        return tuple(sorted((k, _hashable(x)) for k, x in v.items()))
-    return v
 
 
 @dataclass(frozen=True)
@@ -175,7 +146,8 @@ class Tolerance:
 class TemplateObject:
     """A frame of the template: ``origin`` is ``parent_T_object`` (parent ``None`` = template root).
 
-    ``shape`` (display only) is a read-only dict such as ``{"type": "box", "size": (0.1, 0.1, 0.1)}``.
+    ``shape`` (display only) is a read-only :class:`~at_suite.frozen.FrozenDict` such as
+    ``{"type": "box", "size": (0.1, 0.1, 0.1)}``.
     """
 
     name: str
