@@ -42,7 +42,8 @@ from typing import Any
 from ..envs import OBSERVATIONS
 from .config import EVAL_SEED_LIMIT, ConfigError, TrainConfig, load_config
 from .evaluation import evaluate, write_json_atomic
-from .policies import algorithm_class, meta_path
+from .algorithms import algorithm_class
+from .policies import meta_path
 from .servo import ServoPolicy
 
 __all__ = ["train", "latest_model", "versions", "save_model_atomic", "train_seed", "model_num_timesteps",
