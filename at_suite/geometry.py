@@ -38,6 +38,7 @@ __all__ = [
     "relative_rotation",
     "rotation_angle",
     "quat_angle",
+    "quat_angle_between",
     "angle_between",
     "axis_angle",
     "axis_angle_to_mat",
@@ -169,7 +170,21 @@ def relative_rotation(R_current: ArrayLike, R_goal: ArrayLike) -> np.ndarray:
 def quat_angle(q_wxyz: ArrayLike) -> np.ndarray | float:
     """Rotation angle of a (w, x, y, z) quaternion, ``2 acos(|w|)`` in [0, pi]; q and -q agree."""
     q = quat_normalize(q_wxyz)
-    return 2.0 * np.arccos(np.clip(np.abs(q[..., 0]), 0.0, 1.0))
+    return _angle_of_cos_half(q[..., 0])
+
+
+def quat_angle_between(q_a: ArrayLike, q_b: ArrayLike) -> np.ndarray | float:
+    """Angle (rad, in [0, pi]) of the rotation between two (w, x, y, z) orientations.
+
+    ``2 acos(|<q_a, q_b>|)``: the :func:`quat_angle` of ``q_a^-1 q_b``, so sign-invariant in each.
+    """
+    a, b = quat_normalize(q_a), quat_normalize(q_b)
+    return _angle_of_cos_half(np.sum(a * b, axis=-1))
+
+
+def _angle_of_cos_half(c: np.ndarray) -> np.ndarray | float:
+    """``2 acos(|c|)`` with ``|c|`` clipped to [0, 1]: the angle whose half-angle cosine is ``c`` (sign-free)."""
+    return 2.0 * np.arccos(np.clip(np.abs(c), 0.0, 1.0))
 
 
 def rotation_angle(R: ArrayLike) -> np.ndarray | float:

@@ -14,7 +14,8 @@ from typing import Protocol
 import numpy as np
 
 from .errors import ATSuiteError, ConfigError
-from .geometry import quat_normalize
+from .geometry import quat_angle_between
+from .rewards import gripper_error
 
 __all__ = ["WaypointLike", "WaypointErrors", "SequencerEvent", "WaypointSequencer", "WaypointIndexError"]
 
@@ -36,7 +37,7 @@ class WaypointLike(Protocol):
 
 @dataclass(frozen=True)
 class WaypointErrors:
-    """Errors to one waypoint: position (m), orientation (rad), gripper opening (m)."""
+    """Errors to one waypoint: position (m), orientation (rad), gripper (m, :func:`~at_suite.rewards.gripper_error`)."""
 
     position: float
     orientation: float
@@ -57,17 +58,11 @@ class SequencerEvent:
     to_index: int | None
 
 
-def quat_error_angle(q_a: np.ndarray, q_b: np.ndarray) -> float:
-    """Angle (rad) between two (w, x, y, z) orientations: ``2 acos(|<q_a, q_b>|)``, sign-invariant."""
-    a, b = quat_normalize(q_a), quat_normalize(q_b)
-    return float(2.0 * np.arccos(np.clip(abs(float(np.dot(a, b))), 0.0, 1.0)))
-
-
 class WaypointSequencer:
     """Holds an action's waypoints and the index of the current one.
 
-    Call :meth:`update` once per control step with the end-effector pose, the gripper opening and
-    the joint positions; it advances when the current waypoint is reached.
+    Call :meth:`update` once per control step with the end-effector pose, the two finger joint
+    positions and the arm joint positions; it advances when the current waypoint is reached.
     """
 
     def __init__(self, waypoints: Sequence[WaypointLike], *, position_tolerance: float | None = None,
@@ -116,13 +111,17 @@ class WaypointSequencer:
         return self.reached / len(self._waypoints)
 
     # -- evaluation --------------------------------------------------------------------------
-    def errors(self, ee_pos: np.ndarray, ee_quat: np.ndarray, gripper_opening: float,
+    def errors(self, ee_pos: np.ndarray, ee_quat: np.ndarray, finger_qpos: np.ndarray,
                waypoint: WaypointLike | None = None) -> WaypointErrors:
-        """Errors of the given (default: current) waypoint; ``ee_quat`` is (w, x, y, z)."""
+        """Errors of the given (default: current) waypoint.
+
+        ``ee_quat`` is (w, x, y, z); ``finger_qpos`` the two finger joint positions, compared with the
+        waypoint's opening by :func:`~at_suite.rewards.gripper_error`.
+        """
         wp = self.current if waypoint is None else waypoint
         pos = float(np.linalg.norm(np.asarray(ee_pos, dtype=float) - wp.position))
-        ori = quat_error_angle(np.asarray(ee_quat, dtype=float), wp.quat)
-        grip = abs(float(gripper_opening) - float(wp.gripper))
+        ori = float(quat_angle_between(ee_quat, wp.quat))
+        grip = float(gripper_error(finger_qpos, float(wp.gripper)))
         return WaypointErrors(pos, ori, grip)
 
     def within_tolerance(self, errors: WaypointErrors, waypoint: WaypointLike | None = None) -> bool:
@@ -138,7 +137,7 @@ class WaypointSequencer:
             return False
         return True
 
-    def update(self, ee_pos: np.ndarray, ee_quat: np.ndarray, gripper_opening: float,
+    def update(self, ee_pos: np.ndarray, ee_quat: np.ndarray, finger_qpos: np.ndarray,
                joint_pos: np.ndarray) -> bool:
         """Feed one control step's state; returns True when the current waypoint was just reached."""
         self._updates += 1
@@ -148,7 +147,7 @@ class WaypointSequencer:
         self._last_joints = joints
         if self._done or not settled:
             return False
-        if not self.within_tolerance(self.errors(ee_pos, ee_quat, gripper_opening)):
+        if not self.within_tolerance(self.errors(ee_pos, ee_quat, finger_qpos)):
             return False
         last = len(self._waypoints) - 1
         if self.index < last:

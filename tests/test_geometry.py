@@ -244,6 +244,27 @@ class TestAngles:
         out = g.quat_angle(np.array([[1.0, 0, 0, 0], [0.5, 0.5, 0.5, 0.5], [-0.5, 0.5, 0.5, 0.5]]))
         np.testing.assert_allclose(out, [0.0, 2 * math.pi / 3, 2 * math.pi / 3], atol=1e-12)
 
+    def test_quat_angle_between(self):
+        def quat_z(a):
+            return np.array([math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)])
+
+        identity = np.array([1.0, 0.0, 0.0, 0.0])
+        assert g.quat_angle_between(identity, identity) == pytest.approx(0.0, abs=1e-7)
+        assert g.quat_angle_between(quat_z(0.3), quat_z(-0.4)) == pytest.approx(0.7)
+        assert g.quat_angle_between(quat_z(0.3), -quat_z(-0.4)) == pytest.approx(0.7)
+        q = np.array([0.5, 0.5, 0.5, 0.5])  # 120 degrees about (1,1,1)
+        assert g.quat_angle_between(identity, q) == pytest.approx(2 * math.pi / 3)
+        assert isinstance(g.quat_angle_between(identity, q), float)
+
+    def test_quat_angle_between_is_the_angle_of_the_relative_rotation(self):
+        rng = np.random.default_rng(11)
+        qa, qb = random_quats(rng, 50), random_quats(rng, 50)
+        for a, b in zip(qa, qb):
+            rel = g.angle_between(g.quat_to_mat(a), g.quat_to_mat(b))
+            assert g.quat_angle_between(a, b) == pytest.approx(rel, abs=1e-6)
+        np.testing.assert_allclose(g.quat_angle_between(qa, qb),
+                                   [g.quat_angle_between(a, b) for a, b in zip(qa, qb)], atol=1e-12)
+
     def test_rotation_angle(self):
         assert g.rotation_angle(np.eye(3)) == pytest.approx(0.0, abs=1e-7)
         assert g.rotation_angle(RZ90) == pytest.approx(math.pi / 2)

@@ -479,7 +479,7 @@ class WaypointEnv(ManipulationEnv):
         reward, horizon_done, _ = super()._post_action(action)
         pos, rot = self.eef_pose()
         index_before = self.sequencer.index
-        self.sequencer.update(pos, geo.mat_to_quat(rot), self.gripper_opening(), self._joint_state())
+        self.sequencer.update(pos, geo.mat_to_quat(rot), self.finger_qpos(), self._joint_state())
         self._update_posture()
         # success latches: once the task is done in an episode it stays done
         self._success = self._success or bool(self._check_success())
