@@ -8,7 +8,7 @@ See ``docs/template-format.md`` for the file format (JSON, ``format_version`` 1)
 """
 
 from at_suite.templates.errors import (ATSuiteError, TemplateError, TemplateValidationError,
-                                       UnknownActionError, UnknownObjectError)
+                                       UnknownActionError, UnknownNameError, UnknownObjectError)
 from at_suite.templates.loader import (builtin_dir, dump, dumps, from_dict, list_templates, load, load_file,
                                        loads, schema, schema_path, template_path, validate)
 from at_suite.templates.model import (DEFAULT_POSITION_TOLERANCE, FORMAT_VERSION, GRIPPER_CLOSED, GRIPPER_MAX,
@@ -20,6 +20,7 @@ __all__ = [
     "template_path", "list_templates", "builtin_dir", "schema", "schema_path",
     "AffordanceTemplate", "Action", "Waypoint", "WaypointTarget", "Tolerance", "ToleranceSpec", "Pose",
     "TemplateObject",
-    "ATSuiteError", "TemplateError", "TemplateValidationError", "UnknownActionError", "UnknownObjectError",
+    "ATSuiteError", "TemplateError", "TemplateValidationError", "UnknownNameError", "UnknownActionError",
+    "UnknownObjectError",
     "FORMAT_VERSION", "GRIPPER_OPEN", "GRIPPER_CLOSED", "GRIPPER_MAX", "DEFAULT_POSITION_TOLERANCE",
 ]

@@ -23,6 +23,7 @@ __all__ = [
     "ATSuiteError",
     "TemplateError",
     "TemplateValidationError",
+    "UnknownNameError",
     "UnknownActionError",
     "UnknownObjectError",
     "format_path",
@@ -107,33 +108,38 @@ class TemplateValidationError(TemplateError):
         return [str(e) for e in self.errors]
 
 
-class UnknownActionError(TemplateError, KeyError):
+class UnknownNameError(TemplateError, KeyError):
+    """A name the template does not define; ``available`` holds the names it does.
+
+    Subclasses say what kind of name (:attr:`kind`) and how the message lists the others
+    (:attr:`listing`): ``unknown <kind> 'x' in template 't'; <listing>: a, b``.
+    """
+
+    kind = "name"
+    listing = "available names"
+
+    def __init__(self, name: str, available: Sequence[str] = (), template: str | None = None,
+                 source: str | None = None):
+        self.name = name
+        self.available = tuple(available)
+        self.template = template
+        where = f" in template {template!r}" if template else ""
+        names = ", ".join(self.available) if self.available else "(none)"
+        super().__init__("", f"unknown {self.kind} {name!r}{where}; {self.listing}: {names}", source)
+
+    def __reduce__(self):
+        return (type(self), (self.name, self.available, self.template, self.source), {})
+
+
+class UnknownActionError(UnknownNameError):
     """``template.action(name)`` with a name the template does not define."""
 
-    def __init__(self, name: str, available: Sequence[str] = (), template: str | None = None,
-                 source: str | None = None):
-        self.name = name
-        self.available = tuple(available)
-        self.template = template
-        where = f" in template {template!r}" if template else ""
-        names = ", ".join(self.available) if self.available else "(none)"
-        super().__init__("", f"unknown action {name!r}{where}; available actions: {names}", source)
-
-    def __reduce__(self):
-        return (type(self), (self.name, self.available, self.template, self.source), {})
+    kind = "action"
+    listing = "available actions"
 
 
-class UnknownObjectError(TemplateError, KeyError):
+class UnknownObjectError(UnknownNameError):
     """``template.object_pose(name)`` with a name the template does not define."""
 
-    def __init__(self, name: str, available: Sequence[str] = (), template: str | None = None,
-                 source: str | None = None):
-        self.name = name
-        self.available = tuple(available)
-        self.template = template
-        where = f" in template {template!r}" if template else ""
-        names = ", ".join(self.available) if self.available else "(none)"
-        super().__init__("", f"unknown object {name!r}{where}; objects: {names}", source)
-
-    def __reduce__(self):
-        return (type(self), (self.name, self.available, self.template, self.source), {})
+    kind = "object"
+    listing = "objects"

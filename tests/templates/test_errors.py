@@ -7,8 +7,8 @@ import pickle
 import pytest
 
 from at_suite.errors import ATSuiteError
-from at_suite.templates import (TemplateError, TemplateValidationError, UnknownActionError, UnknownObjectError,
-                                load)
+from at_suite.templates import (TemplateError, TemplateValidationError, UnknownActionError, UnknownNameError,
+                                UnknownObjectError, load)
 from at_suite.templates import errors as template_errors
 from at_suite.templates.errors import format_path
 
@@ -60,10 +60,17 @@ def test_unknown_action_message_is_not_a_quoted_keyerror():
         raise e
 
 
+def test_unknown_object_message_and_shared_base():
+    e = UnknownObjectError("lid", ["lever", "body"], template="ball_valve")
+    assert str(e) == "unknown object 'lid' in template 'ball_valve'; objects: lever, body"
+    assert str(UnknownActionError("x")) == "unknown action 'x'; available actions: (none)"
+    assert issubclass(UnknownActionError, UnknownNameError) and issubclass(UnknownObjectError, UnknownNameError)
+
+
 def test_errors_pickle():
     for e in (TemplateError("a.b", "bad", "f.json"),
               TemplateValidationError([TemplateError("a", "x"), TemplateError("b", "y")], source="s"),
-              UnknownActionError("n", ["a"], "t")):
+              UnknownActionError("n", ["a"], "t"), UnknownObjectError("o", ["b"], "t", "f.json")):
         back = pickle.loads(pickle.dumps(e))
         assert type(back) is type(e) and str(back) == str(e) and back.source == e.source
 
