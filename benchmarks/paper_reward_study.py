@@ -1,24 +1,53 @@
 """The seed paper's reward study: train SAC with each reward variant and compare.
 
-Trains ``configs/paper_{gripper_only,position_only,orientation_only,eq10,eq11}.yaml`` (budget from each
-config, or ``--steps``), each evaluated on the same held-out seeds at the end; writes
-``benchmarks/results/paper_reward_study.md`` (success rate, median final position / orientation error,
-return) and ``benchmarks/results/paper_reward_study.png`` (evaluation success rate and training return
-vs steps). Run directories go to ``runs/paper_reward_study/<config>``.
+Trains ``configs/paper_reward_study.yaml`` once per variant in ``VARIANTS`` (the reward and the
+tolerances that count as success; budget from the config, or ``--steps``), each evaluated on the same
+held-out seeds at the end; writes ``benchmarks/results/paper_reward_study.md`` (success rate, median
+final position / orientation error, return) and ``benchmarks/results/paper_reward_study.png``
+(evaluation success rate and training return vs steps). Run directories go to
+``runs/paper_reward_study/<variant>``.
 
-    PYTHONPATH=. python benchmarks/paper_reward_study.py [--steps N] [--configs eq10 eq11 ...]
+    python benchmarks/paper_reward_study.py [--steps N] [--variants eq10 eq11 ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import time
 from pathlib import Path
+from typing import Any
+
+from at_suite.rewards import RewardConfig
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = ("gripper_only", "position_only", "orientation_only", "eq10", "eq11")
+BASE_CONFIG = ROOT / "configs" / "paper_reward_study.yaml"
+
+_ONLY = dict(position_weight=0.0, gripper_weight=0.0, orientation_weight=0.0)
+VARIANTS: dict[str, tuple[RewardConfig, dict[str, Any]]] = {
+    # name: (reward, env tolerances). The paper's rewards are written for one waypoint: no
+    # reached-waypoint credit. Success counts only the rewarded terms (10 m: position never blocks).
+    "gripper_only": (RewardConfig(**{**_ONLY, "gripper_weight": 1.0}, gripper_scale=75.0, reached_credit=0.0),
+                     {"position_tolerance": 10.0, "orientation_tolerance": None}),
+    "position_only": (RewardConfig(**{**_ONLY, "position_weight": 1.0}, position_scale=20.0, reached_credit=0.0),
+                      {"orientation_tolerance": None, "gripper_tolerance": None}),
+    "orientation_only": (RewardConfig(**{**_ONLY, "orientation_weight": 1.0}, orientation_scale=5.0,
+                                      reached_credit=0.0),
+                         {"position_tolerance": 10.0, "gripper_tolerance": None}),
+    "eq10": (dataclasses.replace(RewardConfig.paper_eq10(), reached_credit=0.0), {"orientation_tolerance": None}),
+    "eq11": (dataclasses.replace(RewardConfig.paper_eq11(), reached_credit=0.0), {"orientation_tolerance": None}),
+}
+
+
+def variant_config(name: str, base: str | Path = BASE_CONFIG):
+    """The training config of one variant: ``base`` with the variant's reward and tolerances."""
+    from at_suite.agents.config import load_config
+
+    reward, tolerances = VARIANTS[name]
+    cfg = load_config(base)
+    return cfg.replace(reward=reward.to_dict(), env_kwargs={**cfg.to_dict()["env_kwargs"], **tolerances})
 
 
 def _table(rows: list[dict], steps_note: str) -> str:
@@ -84,20 +113,20 @@ def _plot(runs: list[tuple[str, Path]], path: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, help="training steps per config (default: each config's total_steps)")
-    ap.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=CONFIGS)
+    ap.add_argument("--steps", type=int, help="training steps per variant (default: the config's total_steps)")
+    ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     ap.add_argument("--eval-episodes", type=int, help="final/periodic evaluation episodes (default: the config's)")
     ap.add_argument("--runs", default=str(ROOT / "runs" / "paper_reward_study"), help="run directories root")
     ap.add_argument("--results", default=str(ROOT / "benchmarks" / "results"), help="where the .md and .png go")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args()
 
-    from at_suite.agents.config import EvalConfig, load_config
+    from at_suite.agents.config import EvalConfig
     from at_suite.agents.training import train
 
     rows, runs = [], []
-    for name in args.configs:
-        cfg = load_config(ROOT / "configs" / f"paper_{name}.yaml")
+    for name in args.variants:
+        cfg = variant_config(name)
         if args.eval_episodes is not None:
             cfg = cfg.replace(eval=EvalConfig(cfg.eval.every_steps, args.eval_episodes, cfg.eval.seed))
         out = Path(args.runs) / name

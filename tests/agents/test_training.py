@@ -175,12 +175,33 @@ def test_shipped_configs_parse():
         assert cfg.total_steps > 0, path
     agent = load_config(ROOT / "configs" / "waypoint_agent.yaml")
     assert (agent.algorithm, agent.n_envs) == ("SAC", 2) and agent.total_steps <= 300_000  # the budget
-    assert 0 < agent.guide.steps <= agent.total_steps and agent.guide.bc_learning_rate > 0  # servo-guided, cloning
+    assert agent.guide.steps >= agent.total_steps and agent.guide.bc_learning_rate > 0  # the servo acts throughout, cloning
     assert agent.hyperparameters["policy_kwargs"]["net_arch"] == [256, 256]
-    finetune = load_config(ROOT / "configs" / "waypoint_agent_finetune.yaml")  # stage 2: SAC after the clone
-    assert finetune.total_steps <= 300_000 and (finetune.guide.labels, finetune.guide.after) == ("guide", "rl")
-    assert {k: v for k, v in finetune.to_dict().items() if k not in ("guide", "total_steps", "eval", "checkpoint_every_steps")} \
-        == {k: v for k, v in agent.to_dict().items() if k not in ("guide", "total_steps", "eval", "checkpoint_every_steps")}
+    # the config is the shipped agent's recipe, field for field
+    shipped = ROOT / "at_suite" / "agents" / "shipped"
+    assert agent.to_dict() == json.loads((shipped / "config.json").read_text()) \
+        == json.loads((shipped / "run.json").read_text())["config"]
+
+
+def test_paper_reward_variants_differ_from_the_base_only_in_reward_and_success():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("paper_reward_study", ROOT / "benchmarks" / "paper_reward_study.py")
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    base = load_config(ROOT / "configs" / "paper_reward_study.yaml").to_dict()
+    rewards = set()
+    for name in study.VARIANTS:
+        cfg = study.variant_config(name).to_dict()
+        assert cfg["reward"]["reached_credit"] == 0.0, name
+        rewards.add(json.dumps(cfg["reward"], sort_keys=True))
+        env_kwargs = cfg.pop("env_kwargs")
+        assert set(env_kwargs) - set(base["env_kwargs"]) <= {"position_tolerance", "orientation_tolerance",
+                                                             "gripper_tolerance"}, name
+        assert {k: env_kwargs[k] for k in base["env_kwargs"]} == base["env_kwargs"], name
+        assert {k: v for k, v in cfg.items() if k != "reward"} \
+            == {k: v for k, v in base.items() if k not in ("reward", "env_kwargs")}, name
+    assert len(rewards) == len(study.VARIANTS)
 
 
 def test_defaults_are_benchmark_sac():
