@@ -1,9 +1,11 @@
 # Set-up and entry points. `make demo` and `make test` each do all set-up on a fresh machine.
+# `make test-fast` is the development tier on an installed checkout: the tests not marked `slow`
+# (pure modules and light env tests, under a minute); `make test` runs everything (CI).
 PY ?= python
 SYSTEM_PACKAGES := libegl1 libgl1 libgles2 libegl-mesa0
 export MUJOCO_GL ?= egl
 
-.PHONY: system-deps install demo test benchmarks
+.PHONY: system-deps install demo test test-fast benchmarks
 
 system-deps:
 	@if ! dpkg -s $(SYSTEM_PACKAGES) >/dev/null 2>&1; then \
@@ -20,6 +22,9 @@ demo: install
 
 test: install
 	$(PY) -m pytest -q
+
+test-fast:
+	$(PY) -m pytest -q -m "not slow"
 
 benchmarks: install
 	$(PY) benchmarks/env_throughput.py
