@@ -5,15 +5,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("robosuite")
+from at_suite.agents.servo import ServoPolicy
+from at_suite.envs import EnvConfigError
+from at_suite.envs.gymnasium_env import make_gymnasium_env
 
-from at_suite.agents.servo import ServoPolicy  # noqa: E402
-from at_suite.envs import EnvConfigError  # noqa: E402
-from at_suite.envs.gymnasium_env import make_gymnasium_env  # noqa: E402
-
-# a WaypointReach episode (its defaults) where the servo stalls with joint 6 on its limit under
-# robosuite's start posture and completes with the waypoint's (benchmarks/servo_failures.py)
-STALL_SEED = 1052
+# WaypointReach episodes (its defaults) where the servo stalls under robosuite's start posture, at rest
+# short of the goal with a wrist joint on its limit (joint 6: the bias stalls of docs/results.md, "Why
+# the servo fails"; or joint 7), and completes with the waypoint posture. (seed, joint on its limit,
+# 1-based); found with benchmarks/servo_failures.py --posture start on seeds 1000-1099 and 2000-2099.
+JOINT_LIMIT_STALLS = [
+    (1083, 6),
+    pytest.param(1052, 6, marks=pytest.mark.slow),
+    pytest.param(1090, 7, marks=pytest.mark.slow),
+    pytest.param(2006, 7, marks=pytest.mark.slow),
+]
 
 
 def null_target(env) -> np.ndarray:
@@ -23,15 +28,13 @@ def null_target(env) -> np.ndarray:
 
 def site_pose_base(env, q):
     """Base-frame pose of the controlled site with the arm at ``q``."""
-    pos, R = env._posture_solver.site_pose(env.sim.data.qpos, q)
-    R_bw, p_bw = env.base_T_world[:3, :3], env.base_T_world[:3, 3]
-    return R_bw @ pos + p_bw, R_bw @ R
+    return env.to_base(*env.posture_solver.site_pose(env.sim.data.qpos, q))
 
 
 @pytest.mark.parametrize("fast_control", [True, False])
 def test_waypoint_posture_reaches_each_current_waypoint(fast_control):
     gym_env = make_gymnasium_env("WaypointReach", fast_control=fast_control)
-    env = gym_env.unwrapped.env
+    env = gym_env.unwrapped.robosuite_env
     seen = set()
     servo = ServoPolicy(gym_env.observation_spec)
     obs, _ = gym_env.reset(seed=3)
@@ -41,7 +44,7 @@ def test_waypoint_posture_reaches_each_current_waypoint(fast_control):
             seen.add(index)
             q0 = null_target(env)
             if fast_control:
-                np.testing.assert_array_equal(env._fast._q0, q0)
+                np.testing.assert_array_equal(env.fast_arm_control.nullspace_target, q0)
             pos, R = site_pose_base(env, q0)
             wp = env.sequencer.current
             assert np.linalg.norm(pos - wp.position) < 2e-3 and np.linalg.norm(R - wp.rotation) < 5e-3
@@ -52,27 +55,39 @@ def test_waypoint_posture_reaches_each_current_waypoint(fast_control):
     gym_env.close()
 
 
-def test_start_posture_is_robosuites():
+@pytest.mark.parametrize("seed", [3, 1083])
+def test_start_posture_is_robosuites(seed):
     gym_env = make_gymnasium_env("WaypointReach", nullspace_posture="start")
-    gym_env.reset(seed=3)
-    env = gym_env.unwrapped.env
-    np.testing.assert_allclose(null_target(env), env.sim.data.qpos[env._arm_qpos_idx], atol=1e-12)
+    gym_env.reset(seed=seed)
+    env = gym_env.unwrapped.robosuite_env
+    np.testing.assert_allclose(null_target(env), env.sim.data.qpos[env.arm_qpos_indexes], atol=1e-12)
     gym_env.close()
 
 
-def test_waypoint_posture_frees_a_joint_limit_stall():
-    results = {}
-    for posture in ("start", "waypoint"):
-        gym_env = make_gymnasium_env("WaypointReach", nullspace_posture=posture)
-        servo = ServoPolicy(gym_env.observation_spec)
-        obs, _ = gym_env.reset(seed=STALL_SEED)
-        done = False
-        while not done:
-            obs, _, terminated, truncated, info = gym_env.step(servo.action(obs))
-            done = terminated or truncated
-        results[posture] = info["is_success"]
-        gym_env.close()
-    assert results == {"start": False, "waypoint": True}
+def run_servo(posture: str, seed: int) -> tuple[bool, np.ndarray, float]:
+    """One servo episode: its success, the arm joints' final margins to their limits (rad) and speed."""
+    gym_env = make_gymnasium_env("WaypointReach", nullspace_posture=posture)
+    env = gym_env.unwrapped.robosuite_env
+    servo = ServoPolicy(gym_env.observation_spec)
+    obs, _ = gym_env.reset(seed=seed)
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = gym_env.step(servo.action(obs))
+        done = terminated or truncated
+    q = env.sim.data.qpos[env.arm_qpos_indexes]
+    solver = env.posture_solver
+    margin = np.minimum(q - solver.lower, solver.upper - q)
+    speed = float(np.linalg.norm(env.sim.data.qvel[env.arm_qvel_indexes]))
+    gym_env.close()
+    return bool(info["is_success"]), margin, speed
+
+
+@pytest.mark.parametrize("seed,joint", JOINT_LIMIT_STALLS)
+def test_waypoint_posture_frees_a_joint_limit_stall(seed, joint):
+    success, margin, speed = run_servo("start", seed)
+    assert not success and speed < 1e-2, (success, speed)  # stalled: the arm at rest off the goal
+    assert int(np.argmin(margin)) + 1 == joint and margin.min() < 1e-2, margin  # on that joint's limit
+    assert run_servo("waypoint", seed)[0]
 
 
 def test_unknown_posture_is_rejected_by_name():
