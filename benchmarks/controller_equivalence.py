@@ -13,11 +13,18 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from _stock import make_stock_env
 
 import at_suite  # noqa: F401  (quiet robosuite logging)
 from at_suite import geometry as geo
 from at_suite.controllers import FastArmControl
+
+
+def make_stock_env(name: str, robot: str, seed: int = 0, **kwargs):
+    """A stock robosuite env with the benchmarks' settings: no renderer, no camera observations, 20 Hz."""
+    import robosuite
+
+    return robosuite.make(name, robots=robot, has_renderer=False, has_offscreen_renderer=False,
+                          use_camera_obs=False, control_freq=20, hard_reset=False, seed=seed, **kwargs)
 
 
 def compare(env_name: str, robot: str, steps: int, seed: int) -> tuple[float, float, float]:

@@ -5,7 +5,7 @@ interleaved in chunks so machine-load drift hits both equally.  Prints env steps
 controller-only (``_pre_action``) time per env step and its ratio, and a breakdown of the remaining robosuite
 ``env.step`` cost for the fast env.
 
-    PYTHONPATH=. python benchmarks/controller_speed.py [--steps 400] [--chunk 50] [--env Door] [--robot Panda]
+    python benchmarks/controller_speed.py [--steps 400] [--chunk 50] [--env Door] [--robot Panda]
 """
 
 from __future__ import annotations
@@ -15,7 +15,14 @@ import time
 from collections import defaultdict
 
 import numpy as np
-from _stock import make_stock_env as make_env
+
+
+def make_env(name: str, robot: str, seed: int = 0, **kwargs):
+    """A stock robosuite env with the benchmarks' settings: no renderer, no camera observations, 20 Hz."""
+    import robosuite
+
+    return robosuite.make(name, robots=robot, has_renderer=False, has_offscreen_renderer=False,
+                          use_camera_obs=False, control_freq=20, hard_reset=False, seed=seed, **kwargs)
 
 
 def _timed(obj, attr, acc, key):

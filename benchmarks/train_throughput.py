@@ -10,7 +10,7 @@ Both do one gradient step per 2 transitions with the same SAC hyperparameters (c
 ``learning_starts`` overridden); the rate is measured over the ``--steps`` transitions after
 ``learning_starts`` (the part that dominates a real run). Prints steps/s for each and the ratio.
 
-    PYTHONPATH=. python benchmarks/train_throughput.py [--steps 3000] [--learning-starts 500] [--n-envs 2]
+    python benchmarks/train_throughput.py [--steps 3000] [--learning-starts 500] [--n-envs 2]
 """
 
 from __future__ import annotations
