@@ -19,7 +19,6 @@ import numpy as np
 
 import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.servo import ServoPolicy
-from at_suite.controllers import PostureSolver
 from at_suite.envs import NULLSPACE_POSTURES
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 
@@ -35,18 +34,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     gym_env = make_gymnasium_env("WaypointReach", nullspace_posture=args.posture)
-    env = gym_env.unwrapped.env
+    env = gym_env.unwrapped.robosuite_env
     servo = ServoPolicy(gym_env.observation_spec)
-    robot = env.robots[0]
-    solver = PostureSolver(env.sim.model._model, env._eef_site_id, np.array(robot._ref_joint_indexes),
-                           env._arm_qpos_idx, env._arm_qvel_idx, restarts=args.ik_starts - 1)
+    solver = env.make_posture_solver(restarts=args.ik_starts - 1)
     failures, successes = [], 0
     print("| seed | waypoint | position error (cm) | orientation error (deg) | joint at limit (margin, rad) | "
           "IK inside limits | nearest solution (rad from start) |")
     print("|---|---|---|---|---|---|---|")
     for seed in range(args.seed, args.seed + args.episodes):
         obs, _ = gym_env.reset(seed=seed)
-        q_start = env.sim.data.qpos[env._arm_qpos_idx].copy()
+        q_start = env.sim.data.qpos[env.arm_qpos_indexes].copy()
         done = False
         while not done:
             obs, _, terminated, truncated, info = gym_env.step(servo.action(obs))
@@ -54,11 +51,10 @@ def main(argv: list[str] | None = None) -> int:
         if info["is_success"]:
             successes += 1
             continue
-        q = env.sim.data.qpos[env._arm_qpos_idx]
+        q = env.sim.data.qpos[env.arm_qpos_indexes]
         margin = np.minimum(q - solver.lower, solver.upper - q)
         target = env.targets[info["waypoint_index"]]
-        R_bw, p_bw = env.base_T_world[:3, :3], env.base_T_world[:3, 3]  # base <- world
-        sols = solver.solutions(env.sim.data.qpos, q_start, R_bw.T @ (target.position - p_bw), R_bw.T @ target.rotation)
+        sols = solver.solutions(env.sim.data.qpos, q_start, *env.to_world(target.position, target.rotation))
         nearest = min((float(np.linalg.norm(s - q_start)) for s in sols), default=None)
         row = {"seed": seed, "waypoint": int(info["waypoint_index"]), "position_error": info["position_error"],
                "orientation_error": info["orientation_error"], "joint_at_limit": int(np.argmin(margin)) + 1,

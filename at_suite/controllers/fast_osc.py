@@ -638,6 +638,11 @@ class FastArmControl:
             desired = self._grip_scale(ga) if self._g_scaling else np.array(ga)
             self._grip_out = self._grip_output(desired)
 
+    @property
+    def nullspace_target(self) -> np.ndarray:
+        """The arm configuration OSC's null-space term pulls towards (a copy)."""
+        return self._q0.copy()
+
     def set_nullspace_target(self, q: np.ndarray) -> None:
         """The arm configuration OSC's null-space term pulls towards (robosuite: ``initial_joint``)."""
         q = np.asarray(q, dtype=np.float64)

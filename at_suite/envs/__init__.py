@@ -1,27 +1,74 @@
 """Environments, listed in one place: :data:`ENVS` maps each registered name to its class.
 
+Layout:
+
+- :mod:`.core`: what every env shares, with an arm or without (:class:`~.core.CoreMixin`: argument
+  checks, ``reset(seed=...)``, success latching, ``terminated`` / ``truncated``, ``info["is_success"]``,
+  rendering; :class:`EnvConfigError`).
+- :mod:`.observation`: the flat observation (:data:`OBS_KEY`, :class:`ObservationSpec`, bounds, scales)
+  and the waypoint-following layout.
+- :mod:`.manipulation`: arm tasks at a table. :class:`~.manipulation.arm.ArmEnv` (scene, robot
+  references, base/world frames, fast OSC control, null-space posture) and
+  :class:`~.manipulation.waypoint.WaypointEnv` (template waypoints, sequencer, waypoint observation and
+  reward) under the registered :class:`BallValve`, :class:`WaypointDoor` and :class:`WaypointReach`.
+- :mod:`.gymnasium_env`: the gymnasium adapter.
+
+Where the coming tasks plug in, each in its own file:
+
+- Push (a whole template action inside one step, a (theta, l) push primitive):
+  ``manipulation/push.py``, on :class:`~.manipulation.arm.ArmEnv`; its ``_pre_action``/step runs the
+  action's waypoints through the arm's controller, its ``_step_task`` rewards the outcome.
+- SequentialReach (no template, joint-position actions, touch detection):
+  ``manipulation/sequential_reach.py``, on :class:`~.manipulation.arm.ArmEnv` with a joint-position
+  controller (``fast_control=False``: the fast path is OSC only) and its own observation spec.
+- Navigation (a wheeled base, no arm, lidar): ``navigation/``, on ``(CoreMixin, MujocoEnv)``
+  (robosuite's base env) with its own scene and observation spec.
+
+A new env is listed in :data:`ENVS`; a base class that is not a task calls :func:`~.core.unregister`
+(robosuite's metaclass registers every subclass by its bare class name, so no class may share a stock
+robosuite env's name).
+
 Importing this module registers each class with robosuite (by its class name, through robosuite's
 metaclass) and, via :func:`register_gymnasium`, with gymnasium as ``at_suite/<Name>-v0``.
 """
 
 from __future__ import annotations
 
-from .ball_valve import BallValve
-from .base import (NULLSPACE_POSTURES, OBSERVATIONS, ORIENTATION_REPRS, POS_ERROR_SCALE, EnvConfigError,
-                   ObservationSpec, WaypointEnv, check_observation_options)
-from .gymnasium_env import OBS_KEY
-from .waypoint_door import WaypointDoor
-from .waypoint_reach import WaypointReach
+from collections.abc import Mapping
+from typing import Any
 
-ENVS: dict[str, type[WaypointEnv]] = {
+from .core import CoreMixin, EnvConfigError
+from .manipulation import NULLSPACE_POSTURES, ArmEnv, BallValve, WaypointDoor, WaypointEnv, WaypointReach
+from .observation import (OBS_KEY, OBSERVATIONS, ORIENTATION_REPRS, POS_ERROR_SCALE, ObservationSpec,
+                          check_observation_options)
+
+ENVS: dict[str, type[CoreMixin]] = {
     "BallValve": BallValve,
     "WaypointDoor": WaypointDoor,
     "WaypointReach": WaypointReach,
 }
 
-__all__ = ["ENVS", "BallValve", "WaypointDoor", "WaypointReach", "WaypointEnv", "EnvConfigError",
-           "ObservationSpec", "gym_id", "register_gymnasium", "NULLSPACE_POSTURES", "OBSERVATIONS",
-           "ORIENTATION_REPRS", "POS_ERROR_SCALE", "OBS_KEY", "check_observation_options"]
+__all__ = ["ENVS", "env_class", "check_env_kwargs", "BallValve", "WaypointDoor", "WaypointReach", "ArmEnv",
+           "WaypointEnv", "CoreMixin", "EnvConfigError", "ObservationSpec", "gym_id", "register_gymnasium",
+           "NULLSPACE_POSTURES", "OBSERVATIONS", "ORIENTATION_REPRS", "POS_ERROR_SCALE", "OBS_KEY",
+           "check_observation_options"]
+
+
+def env_class(name: str) -> type[CoreMixin]:
+    """The class registered as ``name`` in :data:`ENVS`, else :class:`EnvConfigError`."""
+    try:
+        return ENVS[name]
+    except (KeyError, TypeError):
+        raise EnvConfigError(f"env: unknown environment {name!r}; registered: {', '.join(ENVS)}") from None
+
+
+def check_env_kwargs(name: str, kwargs: Mapping[str, Any]) -> None:
+    """Run env ``name``'s own argument checks on ``kwargs`` without building a simulation.
+
+    Raises :class:`EnvConfigError` (or another :class:`~at_suite.errors.ConfigError`) whose message
+    starts with the argument's name, as ``env_class(name)(**kwargs)`` would.
+    """
+    env_class(name).check_arguments(kwargs)
 
 
 def gym_id(name: str) -> str:

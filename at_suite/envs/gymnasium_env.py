@@ -13,24 +13,24 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from .base import EnvConfigError, WaypointEnv
+from .core import CoreMixin, EnvConfigError
+from .observation import OBS_KEY
 
-__all__ = ["GymnasiumEnv", "make_gymnasium_env", "OBS_KEY"]
-
-OBS_KEY = "at-state"
-"""Key of the flat observation in a :class:`WaypointEnv` observation dict."""
+__all__ = ["GymnasiumEnv", "make_gymnasium_env"]
 
 
 class GymnasiumEnv(gymnasium.Env):
-    """A :class:`~at_suite.envs.base.WaypointEnv` as a ``gymnasium.Env`` with a flat float32 observation."""
+    """An at_suite env (:class:`~at_suite.envs.core.CoreMixin`) as a ``gymnasium.Env`` with a flat float32
+    observation; ``env_name``: the registered name it was built from (default: its class name)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
-    def __init__(self, env: WaypointEnv, render_mode: str | None = None, width: int = 256, height: int = 256,
-                 camera: str = "frontview") -> None:
+    def __init__(self, env: CoreMixin, render_mode: str | None = None, width: int = 256, height: int = 256,
+                 camera: str = "frontview", env_name: str | None = None) -> None:
         if render_mode not in (None, "rgb_array"):
             raise EnvConfigError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
-        self.env = env
+        self._env = env
+        self.env_name = env_name if env_name is not None else type(env).__name__
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
         self.metadata = {**self.metadata, "render_fps": int(env.control_freq)}
@@ -42,9 +42,9 @@ class GymnasiumEnv(gymnasium.Env):
         self.action_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
     @property
-    def unwrapped_robosuite(self) -> WaypointEnv:
+    def robosuite_env(self) -> CoreMixin:
         """The robosuite environment inside."""
-        return self.env
+        return self._env
 
     def _obs(self, obs: dict) -> np.ndarray:
         # clipped into the declared bounds (reached only in a simulation blow-up)
@@ -52,35 +52,32 @@ class GymnasiumEnv(gymnasium.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
-        obs = self.env.reset(seed=seed)
-        info = {"is_success": False, "waypoint_index": 0, "waypoints_reached": 0,
-                "n_waypoints": len(self.env.sequencer), **self.env.waypoint_errors(), **self.env.task_state()}
-        return self._obs(obs), info
+        obs = self._env.reset(seed=seed)
+        return self._obs(obs), self._env.reset_info()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         # robosuite controllers may write into the array they are given: pass a private copy
         a = np.array(action, dtype=np.float64, copy=True).reshape(-1)
-        obs, reward, _, info = self.env.step(a)
+        obs, reward, _, info = self._env.step(a)
         return self._obs(obs), float(reward), bool(info["terminated"]), bool(info["truncated"]), info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
-        return self.env.render_frame(self.width, self.height, self.camera)
+        return self._env.render_frame(self.width, self.height, self.camera)
 
     def close(self) -> None:
-        self.env.close()
+        self._env.close()
 
 
 def make_gymnasium_env(env_name: str, render_mode: str | None = None, width: int = 256, height: int = 256,
                        camera: str = "frontview", **env_kwargs: Any) -> GymnasiumEnv:
     """Build a registered at_suite env by name and wrap it (gymnasium's entry point)."""
-    from . import ENVS
+    from . import env_class
 
-    if env_name not in ENVS:
-        raise EnvConfigError(f"env: unknown environment {env_name!r}; registered: {', '.join(ENVS)}")
+    cls = env_class(env_name)
     env_kwargs.setdefault("robots", "Panda")
     if render_mode == "rgb_array":
         env_kwargs["has_offscreen_renderer"] = True
-    env = ENVS[env_name](**env_kwargs)
-    return GymnasiumEnv(env, render_mode=render_mode, width=width, height=height, camera=camera)
+    env = cls(**env_kwargs)
+    return GymnasiumEnv(env, render_mode=render_mode, width=width, height=height, camera=camera, env_name=env_name)

@@ -15,17 +15,16 @@ from at_suite.envs.gymnasium_env import make_gymnasium_env  # noqa: E402
 def setup():
     gym_env = make_gymnasium_env("WaypointReach", nullspace_posture="start")
     gym_env.reset(seed=0)
-    env = gym_env.unwrapped.env
-    robot = env.robots[0]
-    solver = PostureSolver(env.sim.model._model, env._eef_site_id, np.array(robot._ref_joint_indexes),
-                           env._arm_qpos_idx, env._arm_qvel_idx)
+    env = gym_env.unwrapped.robosuite_env
+    solver = env.make_posture_solver()
+    assert isinstance(solver, PostureSolver)
     yield env, solver
     gym_env.close()
 
 
 def test_solution_reaches_the_pose_inside_the_limits(setup):
     env, solver = setup
-    q_now = env.sim.data.qpos[env._arm_qpos_idx].copy()
+    q_now = env.sim.data.qpos[env.arm_qpos_indexes].copy()
     q_goal = q_now + np.array([0.3, 0.2, -0.2, 0.3, 0.4, -0.3, 0.5])
     pos, R = solver.site_pose(env.sim.data.qpos, q_goal)
     q = solver.nearest(env.sim.data.qpos, q_now, pos, R)
@@ -37,7 +36,7 @@ def test_solution_reaches_the_pose_inside_the_limits(setup):
 
 def test_nearest_is_the_closest_of_all_solutions_and_repeatable(setup):
     env, solver = setup
-    q_now = env.sim.data.qpos[env._arm_qpos_idx].copy()
+    q_now = env.sim.data.qpos[env.arm_qpos_indexes].copy()
     pos, R = solver.site_pose(env.sim.data.qpos, q_now + np.array([0.0, 0.3, 0.0, 0.4, 0.0, -0.2, 0.0]))
     found = solver.solutions(env.sim.data.qpos, q_now, pos, R)
     nearest = solver.nearest(env.sim.data.qpos, q_now, pos, R)
@@ -48,6 +47,6 @@ def test_nearest_is_the_closest_of_all_solutions_and_repeatable(setup):
 
 def test_unreachable_pose_gives_none(setup):
     env, solver = setup
-    q_now = env.sim.data.qpos[env._arm_qpos_idx].copy()
+    q_now = env.sim.data.qpos[env.arm_qpos_indexes].copy()
     pos, R = solver.site_pose(env.sim.data.qpos, q_now)
     assert solver.nearest(env.sim.data.qpos, q_now, pos + np.array([3.0, 0.0, 0.0]), R) is None

@@ -11,7 +11,7 @@ from at_suite.agents import ServoPolicy
 @pytest.mark.parametrize("robot", ["IIWA", "UR5e"])
 def test_waypoint_reach_other_arm_servo_reaches_position(robot):
     env = robosuite.make("WaypointReach", robots=robot, n_waypoints=1, horizon=120)
-    assert env._fast is not None
+    assert env.fast_arm_control is not None
     obs = env.reset(seed=0)
     start_error = env.waypoint_errors()["position_error"]
     policy = ServoPolicy(env.observation_spec_flat)

@@ -16,7 +16,7 @@ mujoco = pytest.importorskip("mujoco")
 suite = pytest.importorskip("robosuite")
 
 import at_suite  # noqa: E402
-from at_suite.envs import ENVS, gym_id  # noqa: E402
+from at_suite.envs import ENVS, OBS_KEY, gym_id  # noqa: E402
 from at_suite.envs.gymnasium_env import GymnasiumEnv  # noqa: E402
 
 NAMES = list(ENVS)
@@ -42,15 +42,15 @@ def make(name: str, **kw) -> GymnasiumEnv:
 
 def task_object_body(env: GymnasiumEnv) -> str | None:
     """Root body of the env's task object (the template's anchor), None for WaypointReach."""
-    u = env.env
+    u = env.robosuite_env
     return u.template.anchor if u.template is not None else None
 
 
 def task_joints(env: GymnasiumEnv) -> list[str]:
     """Every joint in the model that is not one of the robot's arm or gripper joints."""
-    u = env.env
-    m = u.sim.model._model
-    robot_qpos = set(u._arm_qpos_idx.tolist()) | set(u._grip_qpos_idx.tolist())
+    u = env.robosuite_env
+    m = u.mj_model
+    robot_qpos = set(u.arm_qpos_indexes.tolist()) | set(u.gripper_qpos_indexes.tolist())
     robot_qpos |= set(u.robots[0]._ref_joint_pos_indexes)
     names = []
     for j in range(m.njnt):
@@ -61,7 +61,7 @@ def task_joints(env: GymnasiumEnv) -> list[str]:
 
 def snapshot(env: GymnasiumEnv) -> dict[str, np.ndarray]:
     """Sim state, task-object placement and waypoint targets after a reset."""
-    u = env.env
+    u = env.robosuite_env
     s = {
         "qpos": u.sim.data.qpos.copy(),
         "qvel": u.sim.data.qvel.copy(),
@@ -134,7 +134,7 @@ def test_sb3_check_env(name):
 @parametrize_envs
 def test_seeding_reproducible_and_random(name):
     a, b = make(name, seed=7), make(name, seed=7)
-    assert a.env.sim.model.get_xml() == b.env.sim.model.get_xml()
+    assert a.robosuite_env.sim.model.get_xml() == b.robosuite_env.sim.model.get_xml()
 
     # same seed, two envs: the same state, placement, targets and observation
     obs_a, _ = a.reset(seed=11)
@@ -171,9 +171,9 @@ def test_seeding_robot_initial_joints(name):
     b.reset(seed=3)
     snap = snapshot(a)
     assert_same(snap, snapshot(b))
-    arm = a.env._arm_qpos_idx
+    arm = a.robosuite_env.arm_qpos_indexes
     a.reset(seed=4)
-    assert not np.allclose(a.env.sim.data.qpos[arm], snap["qpos"][arm])
+    assert not np.allclose(a.robosuite_env.sim.data.qpos[arm], snap["qpos"][arm])
     a.reset(seed=3)
     assert_same(snap, snapshot(a))
 
@@ -196,7 +196,7 @@ def test_random_rollout(name):
         assert obs.dtype == np.float32 and obs.shape == space.shape
         assert np.all(np.isfinite(obs)) and space.contains(obs)
         # the adapter clips into the bounds: the unclipped observation must already lie inside them
-        raw = env.env._get_observations()["at-state"]
+        raw = env.robosuite_env._get_observations()[OBS_KEY]
         assert np.all(np.isfinite(raw))
         assert np.all(raw >= space.low - 1e-6) and np.all(raw <= space.high + 1e-6)
         assert np.isfinite(reward)
@@ -207,7 +207,7 @@ def test_random_rollout(name):
             obs, info = env.reset()
             assert "is_success" in info
             t = 0
-    assert np.all(np.isfinite(env.env.sim.data.qpos))
+    assert np.all(np.isfinite(env.robosuite_env.sim.data.qpos))
     env.close()
 
 
@@ -216,7 +216,7 @@ def test_random_rollout(name):
 @parametrize_envs
 def test_observation_has_no_task_object_state(name):
     env = make(name)
-    u = env.env
+    u = env.robosuite_env
     joints = task_joints(env)
     body = task_object_body(env)
     if name == "BallValve":
@@ -226,7 +226,7 @@ def test_observation_has_no_task_object_state(name):
     if not joints and body is None:
         pytest.skip(f"{name} has no task object")
 
-    m, d = u.sim.model._model, u.sim.data._data
+    m, d = u.mj_model, u.mj_data
     env.action_space.seed(0)
     env.reset(seed=0)
     for _ in range(3):
@@ -234,7 +234,7 @@ def test_observation_has_no_task_object_state(name):
     # kinematics of the current qpos first (after mj_step they lag it by one substep), then the reference
     mujoco.mj_forward(m, d)
     before = u._get_observations()
-    robot_qpos = d.qpos[u._arm_qpos_idx].copy()
+    robot_qpos = d.qpos[u.arm_qpos_indexes].copy()
 
     for j in joints:
         adr = u.sim.model.get_joint_qpos_addr(j)
@@ -246,7 +246,7 @@ def test_observation_has_no_task_object_state(name):
     mujoco.mj_forward(m, d)
     after = u._get_observations()
 
-    np.testing.assert_array_equal(d.qpos[u._arm_qpos_idx], robot_qpos)
+    np.testing.assert_array_equal(d.qpos[u.arm_qpos_indexes], robot_qpos)
     assert before.keys() == after.keys()
     for k in before:
         np.testing.assert_array_equal(before[k], after[k], err_msg=k)
@@ -256,7 +256,7 @@ def test_observation_has_no_task_object_state(name):
 @parametrize_envs
 def test_observation_keys_name_no_task_object(name):
     env = make(name)
-    keys = list(env.env.reset(seed=0).keys()) + list(env.env.observation_spec().keys())
+    keys = list(env.robosuite_env.reset(seed=0).keys()) + list(env.robosuite_env.observation_spec().keys())
     keys += [c for c, _ in env.observation_spec.components]
     for k in keys:
         assert not any(w in k.lower() for w in FORBIDDEN_OBS_WORDS), k

@@ -14,7 +14,7 @@ def test_reward_across_a_waypoint_switch(credit):
     env = make_gymnasium_env("WaypointReach", n_waypoints=2, reward_config={"reached_credit": credit})
     policy = ServoPolicy(env.observation_spec)
     obs, _ = env.reset(seed=5)
-    max_reward = env.unwrapped_robosuite.reward_config.max_reward
+    max_reward = env.robosuite_env.reward_config.max_reward
     for _ in range(200):
         obs, at_reach, terminated, truncated, info = env.step(policy.action(obs))
         if info["waypoints_reached"] == 1:  # this step's reward was still against the first waypoint

@@ -36,17 +36,17 @@ def test_shipped_actions_are_covered():
 def test_servo_completes_template_action(env_name, action):
     env = make_gymnasium_env(env_name, action=action)  # default horizon, terminate_on_success False
     policy = ServoPolicy(env.observation_spec)
-    result = evaluate(env, policy, episodes=SEEDS, seed=0, env_name=env_name, policy_name="servo",
-                      template=env.env.template.name, action=action, progress=False)
+    result = evaluate(env, policy, episodes=SEEDS, seed=0, policy_name="servo", progress=False)
     assert len(result.episodes) == SEEDS
     assert [e.seed for e in result.episodes] == list(range(SEEDS))
     for ep in result.episodes:
         assert ep.success, ep.to_dict()
-        assert ep.waypoints_reached == ep.n_waypoints == len(env.env.template.action(action).waypoints_spec)
+        assert ep.waypoints_reached == ep.n_waypoints == len(env.robosuite_env.template.action(action).waypoints_spec)
         assert len(ep.reached_at) == ep.n_waypoints and ep.reached_at == sorted(ep.reached_at)
         assert ep.reached_at[-1] < ep.steps  # all reached before the horizon
         assert np.isfinite(ep.final_position_error) and ep.final_position_error < 0.05
     assert result.success_rate == 1.0
+    assert (result.env, result.template, result.action) == (env_name, env.robosuite_env.template_name, action)
     d = result.to_dict()
     assert d["episodes"] == SEEDS and d["success_rate"] == 1.0
     env.close()
@@ -63,23 +63,23 @@ def test_fast_control_matches_robosuite_controller():
     """
     fast = make_gymnasium_env("BallValve", action="push_turn", fast_control=True, horizon=200, nullspace_posture="start")
     stock = make_gymnasium_env("BallValve", action="push_turn", fast_control=False, horizon=200, nullspace_posture="start")
-    assert fast.env._fast is not None and stock.env._fast is None
+    assert fast.robosuite_env.fast_arm_control is not None and stock.robosuite_env.fast_arm_control is None
     policy = ServoPolicy(fast.observation_spec)
     obs_f, _ = fast.reset(seed=3)
     obs_s, _ = stock.reset(seed=3)
     np.testing.assert_array_equal(obs_f, obs_s)
-    start = fast.env.eef_pose()[0]
+    start = fast.robosuite_env.eef_pose()[0]
     for step in range(200):
         action = policy.action(obs_f)
         obs_f, *_ = fast.step(action)
         obs_s, *_ = stock.step(action)
-        (pf, Rf), (ps, Rs) = fast.env.eef_pose(), stock.env.eef_pose()
-        free_space = fast.env.sequencer.index < 2  # approach, before the fingers touch the lever
+        (pf, Rf), (ps, Rs) = fast.robosuite_env.eef_pose(), stock.robosuite_env.eef_pose()
+        free_space = fast.robosuite_env.sequencer.index < 2  # approach, before the fingers touch the lever
         bound = 1e-9 if free_space else 2e-3
         assert np.linalg.norm(pf - ps) < bound, (step, np.linalg.norm(pf - ps))
         assert geo.angle_between(Rf, Rs) < (1e-9 if free_space else 2e-2)
-    assert np.linalg.norm(fast.env.eef_pose()[0] - start) > 0.05  # the arm really moved
-    assert fast.env.handle_angle > 1.6 and stock.env.handle_angle > 1.6  # same outcome: both pushed through
-    np.testing.assert_allclose(fast.env.eef_pose()[0], stock.env.eef_pose()[0], atol=1e-4, rtol=0)
+    assert np.linalg.norm(fast.robosuite_env.eef_pose()[0] - start) > 0.05  # the arm really moved
+    assert fast.robosuite_env.handle_angle > 1.6 and stock.robosuite_env.handle_angle > 1.6  # same outcome: both pushed through
+    np.testing.assert_allclose(fast.robosuite_env.eef_pose()[0], stock.robosuite_env.eef_pose()[0], atol=1e-4, rtol=0)
     fast.close()
     stock.close()

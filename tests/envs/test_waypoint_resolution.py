@@ -286,3 +286,18 @@ def test_non_finite_argument_raises_env_config_error(cls, kwargs, arg):
         assert str(e).startswith(arg), str(e)
         return
     raise AssertionError(f"{cls.__name__}({kwargs}) raised no EnvConfigError")
+
+
+@pytest.mark.parametrize("cls,kwargs,arg", BAD_ARGS + NON_FINITE_ARGS,
+                         ids=[f"{c.__name__}-{a}-{i}" for i, (c, _, a) in enumerate(BAD_ARGS + NON_FINITE_ARGS)])
+def test_check_env_kwargs_rejects_the_same_arguments_without_a_simulation(monkeypatch, cls, kwargs, arg):
+    from robosuite.environments.base import MujocoEnv
+
+    from at_suite.envs import check_env_kwargs
+
+    def no_simulation(self, *args, **kw):
+        raise AssertionError("a simulation was built")
+
+    monkeypatch.setattr(MujocoEnv, "__init__", no_simulation)
+    with pytest.raises(EnvConfigError, match=rf"^{arg}\b"):
+        check_env_kwargs(cls.__name__, kwargs)

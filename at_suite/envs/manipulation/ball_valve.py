@@ -7,8 +7,9 @@ from typing import Any
 import numpy as np
 from robosuite.models.objects import MujocoXMLObject
 
-from .. import geometry as geo
-from .base import ASSETS, EnvConfigError, WaypointEnv, check_range
+from ... import geometry as geo
+from ..core import ASSETS, EnvConfigError, check_range
+from .waypoint import WaypointEnv
 
 __all__ = ["BallValve", "BallValveObject"]
 
@@ -46,7 +47,7 @@ class BallValve(WaypointEnv):
 
     **Arguments.** ``valve_x_range``, ``valve_y_range`` (m, relative to the table centre) and
     ``valve_yaw_range`` (rad) of the valve's placement; ``success_angle`` (rad); the rest as
-    :class:`~at_suite.envs.base.WaypointEnv` and robosuite.
+    :class:`~at_suite.envs.manipulation.waypoint.WaypointEnv` and robosuite.
     """
 
     DEFAULT_TEMPLATE = "ball_valve"

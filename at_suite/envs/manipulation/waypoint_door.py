@@ -7,8 +7,9 @@ from typing import Any
 import numpy as np
 from robosuite.models.objects import DoorObject
 
-from .. import geometry as geo
-from .base import EnvConfigError, WaypointEnv, check_range
+from ... import geometry as geo
+from ..core import EnvConfigError, check_range
+from .waypoint import WaypointEnv
 
 __all__ = ["WaypointDoor"]
 
@@ -23,7 +24,7 @@ class WaypointDoor(WaypointEnv):
 
     **Action.** OSC_POSE deltas (6, in [-1, 1]) and the gripper (1: -1 opens, +1 closes).
 
-    **Observation.** Same layout as every :class:`~at_suite.envs.base.WaypointEnv`; no hinge angle,
+    **Observation.** Same layout as every :class:`~at_suite.envs.manipulation.waypoint.WaypointEnv`; no hinge angle,
     no handle position.
 
     **Reward.** :func:`at_suite.rewards.waypoint_reward` against the current waypoint.
@@ -35,7 +36,7 @@ class WaypointDoor(WaypointEnv):
 
     **Arguments.** ``door_x_range``, ``door_y_range`` (m, from the table reference point),
     ``door_yaw_range`` (rad), ``success_angle`` (rad); the rest as
-    :class:`~at_suite.envs.base.WaypointEnv` and robosuite.
+    :class:`~at_suite.envs.manipulation.waypoint.WaypointEnv` and robosuite.
     """
 
     DEFAULT_TEMPLATE = "door"

@@ -6,9 +6,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import geometry as geo
-from ..templates import GRIPPER_OPEN, Tolerance, WaypointTarget
-from .base import EnvConfigError, WaypointEnv
+from ... import geometry as geo
+from ...templates import GRIPPER_OPEN, Tolerance, WaypointTarget
+from ..core import EnvConfigError
+from .waypoint import WaypointEnv
 
 __all__ = ["WaypointReach", "PAPER_WORKSPACE"]
 
@@ -32,7 +33,7 @@ class WaypointReach(WaypointEnv):
 
     **Action.** OSC_POSE deltas (6, in [-1, 1]) and the gripper (1: -1 opens, +1 closes).
 
-    **Observation.** Same layout as every :class:`~at_suite.envs.base.WaypointEnv`.
+    **Observation.** Same layout as every :class:`~at_suite.envs.manipulation.waypoint.WaypointEnv`.
 
     **Reward.** :func:`at_suite.rewards.waypoint_reward` against the current waypoint.
 
@@ -44,7 +45,7 @@ class WaypointReach(WaypointEnv):
 
     **Arguments.** ``n_waypoints``, ``workspace`` ((x_lo, x_hi), (y_lo, y_hi), (z_lo, z_hi)),
     ``orientation_cone``, ``position_tolerance``, ``orientation_tolerance``, ``gripper_tolerance``;
-    the rest as :class:`~at_suite.envs.base.WaypointEnv` and robosuite.
+    the rest as :class:`~at_suite.envs.manipulation.waypoint.WaypointEnv` and robosuite.
     """
 
     DEFAULT_TEMPLATE = None
@@ -78,13 +79,12 @@ class WaypointReach(WaypointEnv):
                                    gripper=gripper_tolerance)
         super().__init__(robots, horizon=horizon if horizon is not None else 100 * self.n_waypoints, **kwargs)
 
-
     def _task_targets(self) -> tuple[WaypointTarget, ...]:
         _, R_start = self.eef_pose()
         targets = []
         for i in range(self.n_waypoints):
             world_pos = self.rng.uniform(self.workspace[:, 0], self.workspace[:, 1])
-            pos = self.base_T_world[:3, :3] @ world_pos + self.base_T_world[:3, 3]
+            pos = self.to_base(world_pos)
             axis = self.rng.normal(size=3)
             axis /= np.linalg.norm(axis)
             angle = self.rng.uniform(0.0, self.orientation_cone)

@@ -1,0 +1,169 @@
+"""What every at_suite environment shares, with an arm or without: argument checks, seeding, the step's
+success / termination / truncation bookkeeping, the flat observation contract and rendering.
+
+:class:`CoreMixin` goes first among the bases of an environment, before robosuite's class
+(``class ArmEnv(CoreMixin, ManipulationEnv)``; a task with no arm: ``(CoreMixin, MujocoEnv)``).
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections import OrderedDict
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from robosuite.environments.base import REGISTERED_ENVS
+
+from ..errors import ConfigError
+
+if TYPE_CHECKING:
+    from .observation import ObservationSpec
+
+__all__ = ["CoreMixin", "EnvConfigError", "check_range", "unregister", "ASSETS"]
+
+ASSETS = Path(__file__).resolve().parent / "assets"
+"""Folder of the environments' MJCF files (package data)."""
+
+
+class EnvConfigError(ConfigError):
+    """An environment argument is invalid (names the argument)."""
+
+
+def check_range(name: str, value: Any) -> tuple[float, float]:
+    """A finite ``(low, high)`` pair with ``low <= high``, else :class:`EnvConfigError` naming ``name``."""
+    try:
+        low, high = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise EnvConfigError(f"{name}: expected (low, high), got {value!r}") from None
+    if not (np.isfinite(low) and np.isfinite(high)) or low > high:
+        raise EnvConfigError(f"{name}: expected finite (low, high) with low <= high, got {value!r}")
+    return low, high
+
+
+def unregister(cls: type) -> type:
+    """Remove an intermediate base class from robosuite's registry (its metaclass adds every subclass by
+    its bare class name, so a base must neither stay listed nor share a stock robosuite env's name)."""
+    REGISTERED_ENVS.pop(cls.__name__, None)
+    return cls
+
+
+class _ArgumentsChecked(Exception):
+    """Raised by :meth:`CoreMixin.__init__` in place of building the simulation (see :meth:`check_arguments`)."""
+
+
+class CoreMixin:
+    """Shared behaviour of every at_suite environment (a mixin placed before robosuite's env class).
+
+    The constructors of an at_suite env check and store their own arguments, then call their base's;
+    this one checks what is left against robosuite's constructor and only then lets robosuite build the
+    simulation. :meth:`check_arguments` runs that chain without the last step.
+
+    A subclass provides :attr:`observation_spec_flat` and ``_get_observations`` (with the flat vector
+    under :data:`~at_suite.envs.observation.OBS_KEY`), :meth:`_step_task` (the step's reward and info),
+    ``_check_success`` and, optionally, :meth:`task_state` and :meth:`reset_info`.
+
+    ``terminate_on_success``: the episode terminates when the task succeeds (else it runs to the
+    horizon). Success latches: once reached in an episode, ``info["is_success"]`` stays True. The horizon
+    only ever truncates.
+    """
+
+    DEFAULT_HORIZON: int = 500
+    """Episode length (control steps) when ``horizon`` is not given."""
+
+    _arguments_only = False  # set on the throwaway instance of check_arguments()
+
+    def __init__(self, *, terminate_on_success: bool = False, horizon: int | None = None,
+                 use_camera_obs: bool = False, **robosuite_kwargs: Any) -> None:
+        robosuite_init = super().__init__
+        unknown = sorted(set(robosuite_kwargs) - (set(inspect.signature(robosuite_init).parameters) - {"self"}))
+        if unknown:
+            raise EnvConfigError(f"{unknown[0]}: unknown argument of {type(self).__name__}")
+        if use_camera_obs:
+            raise EnvConfigError("use_camera_obs: camera observations are not supported; render with env.render_frame()")
+        self.terminate_on_success = terminate_on_success
+        self.terminated = False
+        self._success = False
+        if self._arguments_only:
+            raise _ArgumentsChecked
+        robosuite_init(horizon=horizon if horizon is not None else self.DEFAULT_HORIZON, use_camera_obs=False,
+                       **robosuite_kwargs)
+
+    @classmethod
+    def check_arguments(cls, kwargs: Mapping[str, Any]) -> None:
+        """Run the checks of ``cls(**kwargs)`` without building a simulation.
+
+        The constructor chain runs on a throwaway instance and stops where robosuite would build the
+        model, so the checks are exactly the constructor's. Raises :class:`EnvConfigError` (or another
+        :class:`~at_suite.errors.ConfigError`) naming the first invalid argument.
+        """
+        env = cls.__new__(cls)
+        env._arguments_only = True
+        try:
+            env.__init__(**kwargs)
+        except _ArgumentsChecked:
+            return
+        raise AssertionError(f"{cls.__name__}.__init__ does not reach CoreMixin.__init__")  # pragma: no cover
+
+    # -- observation -----------------------------------------------------------------------------
+    @property
+    def observation_spec_flat(self) -> ObservationSpec:
+        """Layout of the flat observation ``obs[OBS_KEY]``."""
+        raise NotImplementedError
+
+    def _setup_observables(self) -> OrderedDict:
+        """No robosuite observables: the observation is computed once per control step instead."""
+        return OrderedDict()
+
+    def _update_observables(self, force: bool = False) -> None:
+        """Skipped every physics substep; ``_get_observations`` computes the observation."""
+
+    # -- reset -----------------------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> OrderedDict:
+        """Reset; a ``seed`` reseeds ``self.rng`` in place (robot noise and object placement use it)."""
+        if seed is not None:
+            self.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
+        return super().reset()
+
+    def _reset_internal(self) -> None:
+        super()._reset_internal()
+        self.terminated = False
+        self._success = False
+
+    def reset_info(self) -> dict[str, Any]:
+        """``info`` of a fresh episode, as the gymnasium adapter's ``reset`` returns it."""
+        return {"is_success": False, **self.task_state()}
+
+    # -- step ------------------------------------------------------------------------------------
+    def _step_task(self, action: np.ndarray) -> tuple[float, dict[str, Any]]:
+        """After the step's physics: the reward and the task's ``info`` entries, each computed once,
+        and any task bookkeeping (the success check runs after it)."""
+        raise NotImplementedError
+
+    def task_state(self) -> dict[str, float]:
+        """Task-object state for ``info`` and evaluation (never part of the observation)."""
+        return {}
+
+    def _post_action(self, action: np.ndarray) -> tuple[float, bool, dict]:
+        reward, info = self._step_task(action)
+        horizon_done = self.timestep >= self.horizon and not self.ignore_done
+        self._success = self._success or bool(self._check_success())
+        self.terminated = self._success and self.terminate_on_success
+        self.done = bool(horizon_done or self.terminated)
+        info = {
+            **info,
+            "is_success": self._success,
+            "terminated": self.terminated,
+            "truncated": bool(horizon_done and not self.terminated),
+            **self.task_state(),
+        }
+        return reward, self.done, info
+
+    # -- rendering -------------------------------------------------------------------------------
+    def render_frame(self, width: int = 256, height: int = 256, camera: str = "frontview") -> np.ndarray:
+        """RGB frame (H, W, 3, uint8) rendered offscreen; needs ``has_offscreen_renderer=True``."""
+        if not self.has_offscreen_renderer:
+            raise EnvConfigError("has_offscreen_renderer: pass has_offscreen_renderer=True to render frames")
+        img = self.sim.render(width=width, height=height, camera_name=camera)
+        return np.ascontiguousarray(img[::-1])

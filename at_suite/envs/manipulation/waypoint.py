@@ -1,0 +1,229 @@
+"""Arm tasks that follow an affordance template's waypoints (or waypoints of their own).
+
+:class:`WaypointEnv` resolves a template action into base-frame waypoint targets from the pose of the
+template's anchor body at reset, runs a :class:`~at_suite.sequencer.WaypointSequencer` every control
+step, observes the current target (:func:`~at_suite.envs.observation.waypoint_observation`) and rewards
+the agent with :func:`~at_suite.rewards.waypoint_reward` against it.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ... import geometry as geo
+from ...rewards import RewardConfig, RewardTerms, gripper_error, waypoint_reward
+from ...sequencer import WaypointSequencer
+from ...templates import AffordanceTemplate, WaypointTarget, load
+from ..core import EnvConfigError, unregister
+from ..observation import ObservationSpec, check_observation_options, waypoint_observation, waypoint_observation_spec
+from .arm import ArmEnv
+
+__all__ = ["WaypointEnv", "NULLSPACE_POSTURES"]
+
+NULLSPACE_POSTURES = ("waypoint", "start")
+"""OSC null-space targets: the current waypoint's inverse-kinematics solution, or robosuite's (the
+configuration at reset)."""
+
+
+class WaypointEnv(ArmEnv):
+    """Base: a robot arm following the waypoints of an affordance-template action.
+
+    Subclasses add their objects (:meth:`_load_objects`, :meth:`_place_objects`), report task success
+    (``_check_success``) and, when they take no template, give their own targets (:meth:`_task_targets`).
+
+    ``nullspace_posture``: what OSC_POSE's null-space term pulls the arm towards. ``'waypoint'``
+    (default): when a waypoint becomes current, the inverse-kinematics solution of its pose nearest the
+    arm's configuration (:meth:`~at_suite.envs.manipulation.arm.ArmEnv.set_nullspace_posture`);
+    ``'start'``: robosuite's, the configuration at reset, which holds a joint on its limit for tilted
+    goals far from the start (docs/results.md). The agent's action is OSC_POSE's either way.
+
+    The rest: ``template`` and ``action`` (default: :attr:`DEFAULT_TEMPLATE` and its first action),
+    ``reward_config`` (:class:`~at_suite.rewards.RewardConfig`), the observation options
+    (``orientation_repr``, ``observation``: :mod:`at_suite.envs.observation`), ``placement_noise``
+    (an operator's error in placing the template: position m, yaw rad, standard deviations) and the
+    sequencer's ``position_tolerance`` (overriding the template's) and ``settle_tolerance``; then
+    :class:`~at_suite.envs.manipulation.arm.ArmEnv`'s, :class:`~at_suite.envs.core.CoreMixin`'s and
+    robosuite's.
+    """
+
+    DEFAULT_TEMPLATE: str | None = None
+    """Builtin template used when ``template`` is not given."""
+
+    def __init__(
+        self,
+        robots: str | list[str] = "Panda",
+        *,
+        template: str | Path | Mapping | AffordanceTemplate | None = None,
+        action: str | None = None,
+        reward_config: RewardConfig | Mapping[str, float] | None = None,
+        orientation_repr: str = "rot6d",
+        observation: str = "full",
+        placement_noise: tuple[float, float] = (0.0, 0.0),
+        position_tolerance: float | None = None,
+        settle_tolerance: float = 0.005,
+        nullspace_posture: str = "waypoint",
+        **kwargs: Any,
+    ) -> None:
+        check_observation_options(orientation_repr, observation)
+        if nullspace_posture not in NULLSPACE_POSTURES:
+            raise EnvConfigError(f"nullspace_posture: expected one of {list(NULLSPACE_POSTURES)}, got {nullspace_posture!r}")
+        if len(placement_noise) != 2 or not all(np.isfinite(v) and v >= 0 for v in placement_noise):
+            raise EnvConfigError(f"placement_noise: expected finite (position m >= 0, yaw rad >= 0), "
+                                 f"got {placement_noise!r}")
+        template_src = template if template is not None else self.DEFAULT_TEMPLATE
+        if template_src is None:
+            self.template = None
+            self.action_name = action
+        else:
+            self.template = load(template_src)
+            if self.template.env != type(self).__name__ and not self._accepts_template(self.template):
+                raise EnvConfigError(
+                    f"template: '{self.template.name}' is written for env '{self.template.env}', not '{type(self).__name__}'")
+            self.action_name = self.template.action(action if action is not None else self.template.action_names[0]).name
+        if isinstance(reward_config, RewardConfig):
+            self.reward_config = reward_config
+        else:
+            try:
+                self.reward_config = RewardConfig.from_dict(reward_config)
+            except ValueError as e:
+                raise EnvConfigError(f"reward_config: {e}") from None
+        self.orientation_repr = orientation_repr
+        self.observation = observation
+        self.placement_noise = (float(placement_noise[0]), float(placement_noise[1]))
+        self.position_tolerance = position_tolerance
+        self.settle_tolerance = settle_tolerance
+        self.nullspace_posture = nullspace_posture
+        self._posture_for: int | None = None
+        self._obs_spec: ObservationSpec | None = None
+        self.sequencer: WaypointSequencer | None = None
+        self.targets: tuple[WaypointTarget, ...] = ()
+        self._events_seen = 0
+        super().__init__(robots, **kwargs)
+
+    # -- task identity --------------------------------------------------------------------------
+    @property
+    def template_name(self) -> str | None:
+        """Name of the template the waypoints come from (None when the env makes its own)."""
+        return self.template.name if self.template is not None else None
+
+    def waypoint_labels(self) -> tuple[str, ...]:
+        """Labels of this episode's targets, ``"#i"`` for an unlabelled one."""
+        return tuple(t.label or f"#{t.index}" for t in self.targets)
+
+    # -- hooks for subclasses -------------------------------------------------------------------
+    def _accepts_template(self, template: AffordanceTemplate) -> bool:
+        """Whether a template written for another env can run here (default: no)."""
+        return False
+
+    def _task_targets(self) -> tuple[WaypointTarget, ...]:
+        """Base-frame waypoint targets for this episode (default: the template action at the anchor)."""
+        base_T_root = geo.compose(self.base_T_world, self.anchor_pose(), self._sample_placement_error())
+        return self.template.action(self.action_name).waypoints(base_T_root)
+
+    # -- reset -----------------------------------------------------------------------------------
+    def _reset_internal(self) -> None:
+        super()._reset_internal()
+        self._obs_spec = self.observation_spec_flat  # once per reset, not per step
+        self.targets = tuple(self._task_targets())
+        self.sequencer = WaypointSequencer(self.targets, position_tolerance=self.position_tolerance,
+                                           settle_tolerance=self.settle_tolerance)
+        self._events_seen = 0
+        self._posture_for = None
+        self._update_posture()
+
+    def reset_info(self) -> dict[str, Any]:
+        return {"is_success": False, "waypoint_index": 0, "waypoints_reached": 0, "n_waypoints": len(self.sequencer),
+                **self.waypoint_errors(), **self.task_state()}
+
+    def _update_posture(self) -> None:
+        """With ``nullspace_posture='waypoint'``, once per waypoint: OSC's null-space target becomes the
+        inverse-kinematics solution of the current waypoint's pose nearest the arm's configuration
+        (kept as it is when none is found)."""
+        if self.nullspace_posture != "waypoint" or self.sequencer.done or self.sequencer.index == self._posture_for:
+            return
+        self._posture_for = self.sequencer.index
+        wp = self.sequencer.current
+        self.set_nullspace_posture(wp.position, wp.rotation)
+
+    # -- state --------------------------------------------------------------------------------
+    def anchor_pose(self) -> np.ndarray:
+        """World pose of the template's anchor body."""
+        bid = self.sim.model.body_name2id(self.template.anchor)
+        return geo.make_pose(self.sim.data.xpos[bid], rotation=self.sim.data.xmat[bid].reshape(3, 3))
+
+    def _sample_placement_error(self) -> np.ndarray:
+        """Operator placement error applied to the template root (identity when the noise is zero)."""
+        pos_sigma, yaw_sigma = self.placement_noise
+        if pos_sigma == 0 and yaw_sigma == 0:
+            return np.eye(4)
+        dxy = self.rng.normal(0.0, pos_sigma, size=2)
+        yaw = self.rng.normal(0.0, yaw_sigma)
+        return geo.make_pose([dxy[0], dxy[1], 0.0], geo.rpy_to_quat([0.0, 0.0, yaw]))
+
+    def waypoint_errors(self) -> dict[str, float]:
+        """Position (m), orientation (rad) and gripper (m, both fingers) errors to the current target."""
+        pos, rot = self.eef_pose()
+        wp = self.sequencer.current
+        return {
+            "position_error": float(np.linalg.norm(wp.position - pos)),
+            "orientation_error": float(geo.angle_between(rot, wp.rotation)),
+            "gripper_error": float(gripper_error(self.finger_qpos(), wp.gripper)),
+        }
+
+    # -- observation ----------------------------------------------------------------------------
+    @property
+    def observation_spec_flat(self) -> ObservationSpec:
+        """Layout of ``obs[OBS_KEY]``; a policy trained on one layout needs the same layout."""
+        return waypoint_observation_spec(len(self._arm_qpos_idx), self.observation, self.orientation_repr)
+
+    def _get_observations(self, force_update: bool = False) -> OrderedDict:
+        pos, rot = self.eef_pose()
+        return waypoint_observation(
+            self._obs_spec, joint_pos=self.sim.data.qpos[self._arm_qpos_idx].copy(),
+            joint_vel=self.sim.data.qvel[self._arm_qvel_idx].copy(), eef_pos=pos, eef_rot=rot,
+            fingers=self.finger_qpos(), target=self.sequencer.current, progress=self.sequencer.progress,
+            orientation_repr=self.orientation_repr)
+
+    # -- reward and info ------------------------------------------------------------------------
+    def reward_terms(self, errors: Mapping[str, float] | None = None) -> RewardTerms:
+        """The waypoint reward's terms against the current target (``errors``: :meth:`waypoint_errors`,
+        computed when not given)."""
+        err = self.waypoint_errors() if errors is None else errors
+        return waypoint_reward(err["position_error"], err["gripper_error"], err["orientation_error"],
+                               self.reward_config, reached=self.sequencer.reached)
+
+    def reward(self, action: np.ndarray | None = None) -> float:
+        """Tanh waypoint reward against the current target (see :mod:`at_suite.rewards`)."""
+        return self.reward_terms().total
+
+    def _step_task(self, action: np.ndarray) -> tuple[float, dict[str, Any]]:
+        """The reward against the waypoint current during the step, then the sequencer's advance."""
+        errors = self.waypoint_errors()
+        terms = self.reward_terms(errors)
+        pos, rot = self.eef_pose()
+        index_before = self.sequencer.index
+        self.sequencer.update(pos, geo.mat_to_quat(rot), self.finger_qpos(), self._joint_state())
+        self._update_posture()
+        new_events = self.sequencer.events[self._events_seen:]
+        self._events_seen = len(self.sequencer.events)
+        info = {
+            "waypoint_index": index_before,
+            "waypoints_reached": self.sequencer.reached,
+            "n_waypoints": len(self.sequencer),
+            **errors,
+            "reward_position": terms.position,
+            "reward_gripper": terms.gripper,
+            "reward_orientation": terms.orientation,
+            "reward_reached": terms.reached,
+            "sequencer_done": self.sequencer.done,
+            "events": [(e.kind, e.from_index, e.to_index) for e in new_events],
+        }
+        return terms.total, info
+
+
+unregister(WaypointEnv)
