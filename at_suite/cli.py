@@ -194,13 +194,10 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
 
     from at_suite.agents.evaluation import evaluate, write_json_atomic
     from at_suite.agents.policies import load_policy, observation_kwargs
-    from at_suite.envs import ENVS
     from at_suite.envs.gymnasium_env import make_gymnasium_env
 
     if args.episodes < 1:
         raise _UsageError(f"--episodes: must be >= 1, got {args.episodes}")
-    if env_name not in ENVS:
-        raise _UsageError(f"env: unknown environment {env_name!r}; registered: {', '.join(ENVS)}")
     kwargs = {}
     if template is not None:
         kwargs.update(template=template, action=action)
@@ -210,10 +207,6 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
     env = make_gymnasium_env(env_name, render_mode="rgb_array" if args.video else None, **kwargs)
     try:
         policy, policy_name = load_policy(policy_spec, env.observation_spec)
-        inner = env.unwrapped_robosuite
-        labels = [w.label or f"#{w.index}" for w in inner.targets] if inner.template is not None else None
-        tname = inner.template.name if inner.template is not None else None
-        aname = inner.action_name if inner.template is not None else None
         from tqdm.auto import tqdm
 
         def report(i: int, ep) -> None:
@@ -223,17 +216,17 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
             tqdm.write(f"episode {i + 1}/{args.episodes} (seed {ep.seed}): {status}, return {ep.episode_return:.1f}, "
                        f"{ep.waypoints_reached}/{ep.n_waypoints} waypoints, {ep.steps} steps")
             for k, step in enumerate(ep.reached_at):
-                label = labels[k] if labels and k < len(labels) else f"#{k}"
+                label = ep.waypoint_labels[k] if k < len(ep.waypoint_labels) else f"#{k}"
                 tqdm.write(f"    waypoint {k} {label!r} reached at step {step}")
 
-        result = evaluate(env, policy, episodes=args.episodes, seed=args.seed, env_name=env_name,
-                          policy_name=policy_name, template=tname, action=aname, progress=not args.quiet,
-                          video=args.video, video_episodes=args.video_episodes, on_episode=report)
+        result = evaluate(env, policy, episodes=args.episodes, seed=args.seed, policy_name=policy_name,
+                          progress=not args.quiet, video=args.video, video_episodes=args.video_episodes,
+                          on_episode=report)
     finally:
         env.close()
     d = result.to_dict()
-    print(f"{env_name} {tname or ''}:{aname or ''} policy={policy_name}: success {d['success_rate']:.0%} "
-          f"({sum(e.success for e in result.episodes)}/{d['episodes']}), return {d['return_mean']:.1f} "
+    print(f"{result.env} {result.template or ''}:{result.action or ''} policy={policy_name}: "
+          f"success {d['success_rate']:.0%} ({sum(e.success for e in result.episodes)}/{d['episodes']}), return {d['return_mean']:.1f} "
           f"+- {d['return_std']:.1f}, waypoints {d['waypoints_reached_mean']:.1f}, "
           f"final position error {1000 * d['final_position_error_median']:.1f} mm, "
           f"orientation {np.degrees(d['final_orientation_error_median']):.1f} deg")
@@ -280,11 +273,13 @@ def cmd_run(args: argparse.Namespace) -> int:
 @_guarded
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """``at-suite evaluate --model M --env E``."""
-    from at_suite.envs import ENVS
+    from at_suite.envs import EnvConfigError, env_class
     from at_suite.templates import load
 
-    if args.env not in ENVS:
-        raise _UsageError(f"--env: unknown environment {args.env!r}; registered: {', '.join(ENVS)}")
+    try:
+        cls = env_class(args.env)
+    except EnvConfigError as e:  # "env: unknown environment ...", named as the option
+        raise _UsageError(f"--{e}") from None
     template = None
     if args.template is not None:
         template = load(args.template)
@@ -293,7 +288,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         if args.action is not None:
             template.action(args.action)
     elif args.action is not None:
-        default = ENVS[args.env].DEFAULT_TEMPLATE
+        default = cls.DEFAULT_TEMPLATE
         if default is None:
             raise _UsageError(f"--action: {args.env} takes no template")
         template = load(default)

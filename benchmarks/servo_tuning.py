@@ -30,7 +30,7 @@ def score(pair: tuple[float, float], episodes: int, seed: int, posture: str) -> 
     """Success of the servo with these per-step limits (m, rad) on WaypointReach's defaults."""
     env = make_gymnasium_env("WaypointReach", nullspace_posture=posture)
     servo = ServoPolicy(env.observation_spec, max_translation=pair[0], max_rotation=pair[1])
-    res = evaluate(env, servo, episodes=episodes, seed=seed, env_name="WaypointReach", policy_name="servo").to_dict()
+    res = evaluate(env, servo, episodes=episodes, seed=seed, policy_name="servo").to_dict()
     env.close()
     return {"max_translation": pair[0], "max_rotation": pair[1], "success_rate": res["success_rate"],
             "waypoints_reached_mean": res["waypoints_reached_mean"],

@@ -55,8 +55,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"skipping {spec}: {e}", file=sys.stderr)
                 env.close()
                 continue
-            res = evaluate(env, policy, episodes=args.episodes, seed=args.seed, env_name=env_name,
-                           policy_name=name, template=template, action=action).to_dict()
+            res = evaluate(env, policy, episodes=args.episodes, seed=args.seed, policy_name=name).to_dict()
             env.close()
             results[f"{action or env_name}/{name}"] = res
             n_wp = res["per_episode"][0]["n_waypoints"]

@@ -146,6 +146,8 @@ def test_run_servo_writes_documented_json(tmp_path, capsys):
         ("BallValve", "ball_valve", "push_turn", "servo", 1)
     assert EPISODE_KEYS <= set(data["per_episode"][0])
     assert data["per_episode"][0]["success"] is True and data["success_rate"] == 1.0
+    labels = [w.label or f"#{w.index}" for w in load("ball_valve").action("push_turn").waypoints()]
+    assert data["per_episode"][0]["waypoint_labels"] == labels
     assert "success 100%" in capsys.readouterr().out
 
 

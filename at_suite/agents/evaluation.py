@@ -1,4 +1,9 @@
-"""Run a policy for N seeded episodes and summarise: the JSON shared by ``at-suite run`` and ``evaluate``."""
+"""Run a policy for N seeded episodes and summarise: the JSON shared by ``at-suite run`` and ``evaluate``.
+
+The env says what task it is: :func:`evaluate` reads the env name (``GymnasiumEnv.env_name``) and the
+template and action names (``template_name``, ``action_name`` of the inner robosuite env) from it, and
+each :class:`EpisodeResult` carries the labels of its waypoints.
+"""
 
 from __future__ import annotations
 
@@ -37,7 +42,8 @@ class EpisodeResult:
 
     The ``final_*_error`` fields are the errors at the last step to the waypoint that was current then:
     the last waypoint after a success, but the not-yet-reached one when the episode ended early
-    (truncated), not necessarily the sequence's final waypoint.
+    (truncated), not necessarily the sequence's final waypoint. ``waypoint_labels`` are the episode's
+    waypoints' labels (``"#i"`` for an unlabelled one); ``reached_at`` the step at which each was reached.
     """
 
     seed: int
@@ -50,6 +56,7 @@ class EpisodeResult:
     final_gripper_error: float
     wall_time: float
     reached_at: list[int] = field(default_factory=list)
+    waypoint_labels: list[str] = field(default_factory=list)
     task_state: dict[str, float] = field(default_factory=dict)
     # "return" is a keyword: stored as episode_return, written as "return"
     episode_return: float = 0.0
@@ -100,6 +107,7 @@ def _median(values) -> float:
 def run_episode(env: GymnasiumEnv, policy: Policy, seed: int, deterministic: bool = True,
                 on_frame: Callable[[np.ndarray], None] | None = None, frame_every: int = 2) -> EpisodeResult:
     """One episode from ``reset(seed=seed)`` until terminated or truncated."""
+    inner = env.unwrapped.robosuite_env
     t0 = time.perf_counter()
     obs, info = env.reset(seed=seed)
     total, steps, reached_at = 0.0, 0, []
@@ -120,23 +128,29 @@ def run_episode(env: GymnasiumEnv, policy: Policy, seed: int, deterministic: boo
         waypoints_reached=int(info["waypoints_reached"]), n_waypoints=int(info["n_waypoints"]),
         final_position_error=float(info["position_error"]), final_orientation_error=float(info["orientation_error"]),
         final_gripper_error=float(info["gripper_error"]), wall_time=time.perf_counter() - t0, reached_at=reached_at,
-        task_state={k: float(v) for k, v in env.env.task_state().items()},
+        waypoint_labels=list(inner.waypoint_labels()),
+        task_state={k: float(v) for k, v in inner.task_state().items()},
     )
 
 
-def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, env_name: str, policy_name: str,
-             template: str | None = None, action: str | None = None, progress: bool = True,
-             video: str | Path | None = None, video_episodes: int = 1,
+def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, policy_name: str,
+             progress: bool = True, video: str | Path | None = None, video_episodes: int = 1,
              on_episode: Callable[[int, EpisodeResult], None] | None = None) -> EvaluationResult:
-    """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; optionally record the first ones to MP4."""
+    """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; optionally record the first ones to MP4.
+
+    The result names the env, template and action as the env reports them (see the module docstring).
+    """
     from tqdm.auto import tqdm
 
     if episodes < 1:
         raise EvaluationError(f"episodes: must be >= 1, got {episodes}")
+    if video is not None and env.render_mode != "rgb_array":
+        raise EvaluationError("video: the environment must be made with render_mode='rgb_array'")
+    gym_env = env.unwrapped
+    env_name, template, action = (gym_env.env_name, gym_env.robosuite_env.template_name,
+                                  gym_env.robosuite_env.action_name)
     writer = None
     if video is not None:
-        if env.render_mode != "rgb_array":
-            raise EvaluationError("video: the environment must be made with render_mode='rgb_array'")
         import imageio.v2 as imageio
 
         Path(video).parent.mkdir(parents=True, exist_ok=True)

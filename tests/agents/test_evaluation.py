@@ -50,8 +50,60 @@ def test_summary_has_the_gripper_error_median():
 
 def test_bad_evaluate_arguments_raise_at_suite_errors():
     with pytest.raises(EvaluationError, match="episodes: must be >= 1"):
-        evaluate(None, None, episodes=0, seed=0, env_name="E", policy_name="p", progress=False)
+        evaluate(None, None, episodes=0, seed=0, policy_name="p", progress=False)
     with pytest.raises(EvaluationError, match="render_mode='rgb_array'") as e:
-        evaluate(SimpleNamespace(render_mode=None), None, episodes=1, seed=0, env_name="E", policy_name="p",
-                 progress=False, video="x.mp4")
+        evaluate(SimpleNamespace(render_mode=None), None, episodes=1, seed=0, policy_name="p", progress=False,
+                 video="x.mp4")
     assert isinstance(e.value, ATSuiteError) and isinstance(e.value, ValueError)
+
+
+class _Task:
+    """The inner env's task identity, as a WaypointEnv reports it."""
+
+    template_name = "ball_valve"
+    action_name = "push_turn"
+
+    def waypoint_labels(self):
+        return ("above", "#1")
+
+    def task_state(self):
+        return {"angle": 0.5}
+
+
+class _FakeEnv:
+    """A two-step episode that reaches both waypoints, with the env-side names evaluate reads."""
+
+    render_mode = None
+    env_name = "BallValve"
+
+    def __init__(self):
+        self.robosuite_env = _Task()
+
+    @property
+    def unwrapped(self):
+        return self
+
+    def reset(self, seed=None):
+        self._t = 0
+        return 0.0, {}
+
+    def step(self, action):
+        self._t += 1
+        done = self._t == 2
+        info = {"events": [("reached", self._t - 1, self._t)], "is_success": done, "waypoints_reached": self._t,
+                "n_waypoints": 2, "position_error": 0.0, "orientation_error": 0.0, "gripper_error": 0.0}
+        return 0.0, 1.0, done, False, info
+
+
+class _Still:
+    def predict(self, obs, deterministic=True):
+        return 0.0, None
+
+
+def test_evaluate_reads_the_task_names_and_labels_from_the_env():
+    result = evaluate(_FakeEnv(), _Still(), episodes=2, seed=7, policy_name="p", progress=False)
+    d = result.to_dict()
+    assert (d["env"], d["template"], d["action"], d["policy"]) == ("BallValve", "ball_valve", "push_turn", "p")
+    ep = d["per_episode"][1]
+    assert ep["seed"] == 8 and ep["reached_at"] == [1, 2] and ep["waypoint_labels"] == ["above", "#1"]
+    assert ep["task_state"] == {"angle": 0.5} and d["success_rate"] == 1.0

@@ -64,8 +64,7 @@ def test_saved_model_loads_and_evaluates(tiny_run):
     env = _env_for(tiny_run)
     try:
         policy, _ = load_policy(tiny_run, env.observation_spec)
-        result = evaluate(env, policy, episodes=2, seed=10_000, env_name="WaypointReach", policy_name="tiny",
-                          progress=False)
+        result = evaluate(env, policy, episodes=2, seed=10_000, policy_name="tiny", progress=False)
     finally:
         env.close()
     assert len(result.episodes) == 2 and all(e.steps == 50 for e in result.episodes)
@@ -407,8 +406,7 @@ def test_tiny_td3_and_ppo_runs_train_save_and_load(tmp_path, algorithm, hyper):
     try:
         policy, _ = load_policy(out, env.observation_spec)
         assert type(policy).__name__ == algorithm
-        result = evaluate(env, policy, episodes=1, seed=10_000, env_name="WaypointReach", policy_name=algorithm,
-                          progress=False)
+        result = evaluate(env, policy, episodes=1, seed=10_000, policy_name=algorithm, progress=False)
     finally:
         env.close()
     assert result.episodes[0].steps == 50
