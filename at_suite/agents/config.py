@@ -3,7 +3,8 @@
 Every unknown key, unknown algorithm or badly typed value raises :class:`ConfigError` naming the key
 path (``eval.episodes``, ``hyperparameters.policy_kwargs``, ...). Hyperparameters are merged over the
 per-algorithm defaults (:data:`DEFAULT_HYPERPARAMETERS`, the robosuite benchmark's SAC settings for
-SAC) and checked against the stable-baselines3 constructor.
+SAC) and checked against the stable-baselines3 constructor; ``env`` and ``env_kwargs`` are checked by
+the env's own argument checks (:func:`at_suite.envs.check_env_kwargs`, no simulation built).
 """
 
 from __future__ import annotations
@@ -202,8 +203,8 @@ def _check_keys(data: Mapping, known, prefix: str) -> None:
             raise ConfigError(f"{prefix}{k}: unknown key (known: {', '.join(sorted(known))})")
 
 
-def _init_params(cls: type) -> tuple[set[str], bool]:
-    """Names accepted by ``cls(...)`` following ``**kwargs`` up the MRO; and whether anything goes."""
+def _init_params(cls: type) -> set[str]:
+    """Keyword names accepted by ``cls(...)``, following ``**kwargs`` up the MRO (the hyperparameter check)."""
     names: set[str] = set()
     for klass in cls.__mro__:
         if "__init__" not in vars(klass) or klass is object:
@@ -211,29 +212,28 @@ def _init_params(cls: type) -> tuple[set[str], bool]:
         params = inspect.signature(vars(klass)["__init__"]).parameters
         names.update(n for n, p in params.items() if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL) and n != "self")
         if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
-            return names, False
-    return names, True
+            break
+    return names
 
 
-def _check_env_kwargs(env: str, kwargs: dict[str, Any]) -> None:
-    from ..envs import ENVS
+def _check_env(env: Any, kwargs: dict[str, Any]) -> None:
+    """The env name and its arguments, by the env's own checks (no simulation is built).
 
+    A training config sets the reward with its top-level ``reward`` and trains without a template,
+    action or renderer; everything else is the env constructor's to judge.
+    """
+    from ..envs import check_env_kwargs, env_class  # here, not at the top: importing the envs loads robosuite
+
+    env_class(env)  # EnvConfigError, a ConfigError: "env: unknown environment ..."
     for k in ("reward_config",):
         if k in kwargs:
             raise ConfigError(f"env_kwargs.{k}: set the reward with the top-level 'reward' mapping")
     for k in ("template", "action", "has_renderer", "has_offscreen_renderer", "use_camera_obs"):
         if k in kwargs:
             raise ConfigError(f"env_kwargs.{k}: not allowed in a training config")
-    names, anything = _init_params(ENVS[env])
-    if not anything:
-        for k in kwargs:
-            if k not in names:
-                raise ConfigError(f"env_kwargs.{k}: unknown argument of {env}")
-    from ..envs import EnvConfigError, check_observation_options
-
-    try:  # the env's own check, so that both name the same choices
-        check_observation_options(**{k: kwargs[k] for k in ("orientation_repr", "observation") if k in kwargs})
-    except EnvConfigError as e:
+    try:
+        check_env_kwargs(env, kwargs)
+    except ConfigError as e:  # the message starts with the argument's name
         raise ConfigError(f"env_kwargs.{e}") from None
 
 
@@ -250,7 +250,7 @@ def _resolve_hyperparameters(algorithm: str, given: dict[str, Any], n_envs: int)
         else:
             hp[k] = copy.deepcopy(v)
     cls = algorithm_class(algorithm)
-    names, _ = _init_params(cls)
+    names = _init_params(cls)
     for k in hp:
         if k not in names:
             raise ConfigError(f"hyperparameters.{k}: unknown hyperparameter of {cls.__name__}")
@@ -327,13 +327,9 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     known = {f.name for f in fields(TrainConfig)}
     _check_keys(data, known, "")
 
-    from ..envs import ENVS
-
     env = data.get("env", "WaypointReach")
-    if env not in ENVS:
-        raise ConfigError(f"env: unknown environment {env!r}; registered: {', '.join(ENVS)}")
     env_kwargs = _mapping(data.get("env_kwargs"), "env_kwargs")
-    _check_env_kwargs(env, env_kwargs)
+    _check_env(env, env_kwargs)
 
     reward_src = data.get("reward")
     if isinstance(reward_src, RewardConfig):

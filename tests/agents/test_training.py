@@ -163,6 +163,21 @@ def test_invalid_config_rejected_naming_the_key(data, key):
     assert str(e.value).startswith(f"{key}:"), str(e.value)
 
 
+@pytest.mark.parametrize("data, key", [
+    ({"env_kwargs": {"nullspace_posture": "ik"}}, "env_kwargs.nullspace_posture"),
+    ({"env_kwargs": {"n_waypoints": 0}}, "env_kwargs.n_waypoints"),
+    ({"env_kwargs": {"orientation_repr": "euler"}}, "env_kwargs.orientation_repr"),
+    ({"env": "BallValve", "env_kwargs": {"valve_x_range": (0.1, -0.1)}}, "env_kwargs.valve_x_range"),
+    ({"env": "WaypointDoor", "env_kwargs": {"n_waypoints": 2}}, "env_kwargs.n_waypoints"),
+    ({"env_kwargs": {"reward_config": {}}}, "env_kwargs.reward_config"),
+    ({"env_kwargs": {"has_renderer": True}}, "env_kwargs.has_renderer"),
+])
+def test_config_env_kwargs_are_checked_by_the_env_at_load(data, key):
+    with pytest.raises(ConfigError) as e:
+        load_config(data)
+    assert str(e.value).startswith(f"{key}:"), str(e.value)
+
+
 def test_unknown_algorithm_message_lists_choices():
     with pytest.raises(ConfigError, match=r"algorithm: unknown 'DQN'; choose one of SAC, TD3, PPO, TRPO"):
         load_config({"algorithm": "DQN"})
