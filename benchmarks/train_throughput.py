@@ -22,15 +22,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _ours(n_envs: int, env_kwargs: dict, overlap: bool):
+def _ours(n_envs: int, env_kwargs: dict):
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    from at_suite.agents.overlap import wrap_for_overlap
     from at_suite.envs.gymnasium_env import make_gymnasium_env
 
     fns = [lambda: make_gymnasium_env("WaypointReach", **env_kwargs) for _ in range(n_envs)]
-    venv = SubprocVecEnv(fns) if n_envs > 1 else DummyVecEnv(fns)
-    return wrap_for_overlap(venv) if overlap else venv
+    return SubprocVecEnv(fns) if n_envs > 1 else DummyVecEnv(fns)
 
 
 def _naive(env_kwargs: dict):
@@ -47,12 +45,13 @@ def _naive(env_kwargs: dict):
     return DummyVecEnv([make])
 
 
-def measure(venv, hyper: dict, learning_starts: int, steps: int, seed: int = 0) -> float:
-    """Transitions per second of ``SAC.learn`` over ``steps`` transitions after ``learning_starts``."""
+def measure(venv, hyper: dict, learning_starts: int, steps: int, overlap: bool = False, seed: int = 0) -> float:
+    """Transitions per second of ``SAC.learn`` over ``steps`` transitions after ``learning_starts``
+    (``overlap``: at_suite's :class:`~at_suite.agents.overlap.OverlappedSAC` with ``overlap=True``)."""
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from at_suite.agents.overlap import OverlapVecEnv, overlapped
+    from at_suite.agents.overlap import OverlappedSAC
 
     marks: dict[str, float] = {}
 
@@ -62,10 +61,10 @@ def measure(venv, hyper: dict, learning_starts: int, steps: int, seed: int = 0) 
                 marks["start"], marks["n0"] = time.perf_counter(), self.num_timesteps
             return True
 
-    cls = overlapped(SAC) if isinstance(venv, OverlapVecEnv) else SAC
-    model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, **{**hyper, "learning_starts": learning_starts})
-    if isinstance(venv, OverlapVecEnv):
-        venv.attach(model)
+    kwargs = {"overlap": True} if overlap else {}
+    cls = OverlappedSAC if overlap else SAC
+    model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, **{**hyper, "learning_starts": learning_starts},
+                **kwargs)
     model.learn(total_timesteps=learning_starts + steps, callback=Clock())
     elapsed = time.perf_counter() - marks["start"]
     n = model.num_timesteps - marks["n0"]
@@ -95,13 +94,13 @@ def main() -> None:
     naive_hyper = {**hyper, "train_freq": 2, "gradient_steps": 1}
     fused = {**ours_hyper, "policy_kwargs": {**ours_hyper["policy_kwargs"], "optimizer_kwargs": {"fused": True}}}
     rates = {}
-    for name, make, hp in [
-        ("ours (GymnasiumEnv, fast control, SubprocVecEnv, overlapped)", lambda: _ours(args.n_envs, env_kwargs, True), ours_hyper),
-        ("ours, same, fused Adam", lambda: _ours(args.n_envs, env_kwargs, True), fused),
-        ("ours without overlap", lambda: _ours(args.n_envs, env_kwargs, False), ours_hyper),
-        ("naive (GymWrapper, stock control, 1 env)", lambda: _naive(env_kwargs), naive_hyper),
+    for name, make, hp, overlap in [
+        ("ours (GymnasiumEnv, fast control, SubprocVecEnv, overlapped)", lambda: _ours(args.n_envs, env_kwargs), ours_hyper, True),
+        ("ours, same, fused Adam", lambda: _ours(args.n_envs, env_kwargs), fused, True),
+        ("ours without overlap", lambda: _ours(args.n_envs, env_kwargs), ours_hyper, False),
+        ("naive (GymWrapper, stock control, 1 env)", lambda: _naive(env_kwargs), naive_hyper, False),
     ]:
-        rates[name] = measure(make(), hp, args.learning_starts, args.steps)
+        rates[name] = measure(make(), hp, args.learning_starts, args.steps, overlap=overlap)
         print(f"{name:64s} {rates[name]:7.1f} steps/s", flush=True)
     naive = rates["naive (GymWrapper, stock control, 1 env)"]
     for name, rate in rates.items():
