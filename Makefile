@@ -26,5 +26,11 @@ test: install
 test-fast:
 	$(PY) -m pytest -q -m "not slow"
 
+# The quick benchmarks (minutes; rates need an otherwise idle machine), each rewriting the record in
+# benchmarks/results/ that docs/results.md cites. The long ones (success rates, the reward study) run
+# one by one with the commands in docs/results.md.
 benchmarks: install
-	$(PY) benchmarks/env_throughput.py
+	$(PY) benchmarks/env_throughput.py --json benchmarks/results/env_throughput.json
+	$(PY) benchmarks/controller_equivalence.py --steps 200 > benchmarks/results/controller_equivalence.txt
+	$(PY) benchmarks/controller_speed.py > benchmarks/results/controller_speed.txt
+	$(PY) benchmarks/train_throughput.py > benchmarks/results/train_throughput.txt
