@@ -29,8 +29,8 @@ class ServoPolicy:
     spec: ObservationSpec
     position_gain: float = 1.0
     rotation_gain: float = 1.0
-    # tuned on WaypointReach seeds 5000-5099 (benchmarks/servo_tuning.py): OSC's full translation range
-    # and a slower rotation stall less often at the wrist's limit (95% against 91% at 0.02 m / 0.15 rad)
+    # OSC's full translation range and a slower rotation: a faster rotation drives the wrist into its
+    # joint limit first (benchmarks/servo_tuning.py, docs/results.md)
     max_translation: float = 0.05
     max_rotation: float = 0.10
 
