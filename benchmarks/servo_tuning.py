@@ -2,9 +2,8 @@
 
 Runs the scripted servo (:class:`at_suite.agents.servo.ServoPolicy`) on N episodes of WaypointReach (its
 defaults: 3 waypoints, 45 deg cone, 2 cm / 5 deg) for each pair of per-step limits, all on the same seeds,
-and prints success, waypoints reached and the failing seeds. The shipped defaults were chosen on seeds
-5000-5099 with robosuite's null-space posture (``--posture start``) and are reported on the held-out
-seeds 1000-1099 (docs/results.md).
+and prints success, waypoints reached and the failing seeds. The servo's defaults are the best pair of
+``--seed 5000 --posture start`` (robosuite's null-space posture; docs/results.md).
 
     python benchmarks/servo_tuning.py --episodes 100 --seed 5000 [--pairs 0.02,0.15 0.05,0.10] [--posture start]
         [--workers 2] [--json FILE]

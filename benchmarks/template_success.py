@@ -10,7 +10,7 @@ waypoints, orientation goals within 45 deg, 2 cm / 5 deg / gripper tolerances).
 
 ``--tasks`` picks rows by name (``WaypointReach``, ``push_turn``, ``grasp_turn``, ``unlock_and_open``);
 ``--reach-waypoints`` sets the WaypointReach row's waypoints per episode (default 3; 1 is a single reach
-from the start pose, 100 steps, as in the issue's bare-reach experiments).
+from the start pose, 100 steps).
 """
 
 from __future__ import annotations
