@@ -65,8 +65,8 @@ def env_class(name: str) -> type[CoreMixin]:
 def check_env_kwargs(name: str, kwargs: Mapping[str, Any]) -> None:
     """Run env ``name``'s own argument checks on ``kwargs`` without building a simulation.
 
-    Raises :class:`EnvConfigError` (or another :class:`~at_suite.errors.ConfigError`) whose message
-    starts with the argument's name, as ``env_class(name)(**kwargs)`` would.
+    Raises what ``env_class(name)(**kwargs)`` would: :class:`EnvConfigError` whose message starts with
+    the argument's name, or the template loader's error for a bad ``template`` / ``action``.
     """
     env_class(name).check_arguments(kwargs)
 

@@ -65,8 +65,10 @@ class CoreMixin:
     ``_check_success`` and, optionally, :meth:`task_state` and :meth:`reset_info`.
 
     ``terminate_on_success``: the episode terminates when the task succeeds (else it runs to the
-    horizon). Success latches: once reached in an episode, ``info["is_success"]`` stays True. The horizon
-    only ever truncates.
+    horizon). Success latches: once reached in an episode, ``info["is_success"]`` stays True.
+    ``horizon``: the episode length in control steps (default :attr:`DEFAULT_HORIZON`); it only ever
+    truncates. ``use_camera_obs``: not supported (render with :meth:`render_frame`). The remaining
+    keyword arguments go to robosuite's constructor; a name it does not take is an error.
     """
 
     DEFAULT_HORIZON: int = 500
@@ -77,7 +79,8 @@ class CoreMixin:
     def __init__(self, *, terminate_on_success: bool = False, horizon: int | None = None,
                  use_camera_obs: bool = False, **robosuite_kwargs: Any) -> None:
         robosuite_init = super().__init__
-        unknown = sorted(set(robosuite_kwargs) - (set(inspect.signature(robosuite_init).parameters) - {"self"}))
+        accepted = set(inspect.signature(robosuite_init).parameters) - {"self"}
+        unknown = sorted(set(robosuite_kwargs) - accepted)
         if unknown:
             raise EnvConfigError(f"{unknown[0]}: unknown argument of {type(self).__name__}")
         if use_camera_obs:
@@ -87,16 +90,17 @@ class CoreMixin:
         self._success = False
         if self._arguments_only:
             raise _ArgumentsChecked
-        robosuite_init(horizon=horizon if horizon is not None else self.DEFAULT_HORIZON, use_camera_obs=False,
-                       **robosuite_kwargs)
+        if "use_camera_obs" in accepted:  # robosuite's RobotEnv and below; its MujocoEnv has no cameras
+            robosuite_kwargs["use_camera_obs"] = False
+        robosuite_init(horizon=horizon if horizon is not None else self.DEFAULT_HORIZON, **robosuite_kwargs)
 
     @classmethod
     def check_arguments(cls, kwargs: Mapping[str, Any]) -> None:
         """Run the checks of ``cls(**kwargs)`` without building a simulation.
 
         The constructor chain runs on a throwaway instance and stops where robosuite would build the
-        model, so the checks are exactly the constructor's. Raises :class:`EnvConfigError` (or another
-        :class:`~at_suite.errors.ConfigError`) naming the first invalid argument.
+        model, so the checks are exactly the constructor's. Raises what the constructor would
+        (:class:`EnvConfigError` naming the first invalid argument).
         """
         env = cls.__new__(cls)
         env._arguments_only = True
