@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import copy
 
+import mujoco
 import numpy as np
 import pytest
+import robosuite as suite
 
-suite = pytest.importorskip("robosuite")
-mujoco = pytest.importorskip("mujoco")
-
-from at_suite.controllers import (  # noqa: E402
+from at_suite.controllers import (
     FastArmControl,
     FastControlUnsupported,
     install_fast_control,

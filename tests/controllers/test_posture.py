@@ -5,10 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("robosuite")
-
-from at_suite.controllers import PostureSolver  # noqa: E402
-from at_suite.envs.gymnasium_env import make_gymnasium_env  # noqa: E402
+from at_suite.controllers import PostureSolver
+from at_suite.envs.gymnasium_env import make_gymnasium_env
 
 
 @pytest.fixture(scope="module")

@@ -8,16 +8,16 @@ from __future__ import annotations
 
 import warnings
 
+import gymnasium
+import mujoco
 import numpy as np
 import pytest
+import robosuite as suite
+from stable_baselines3.common import env_checker as sb3_checker
 
-gymnasium = pytest.importorskip("gymnasium")
-mujoco = pytest.importorskip("mujoco")
-suite = pytest.importorskip("robosuite")
-
-import at_suite  # noqa: E402
-from at_suite.envs import ENVS, OBS_KEY, gym_id  # noqa: E402
-from at_suite.envs.gymnasium_env import GymnasiumEnv  # noqa: E402
+import at_suite
+from at_suite.envs import ENVS, OBS_KEY, gym_id
+from at_suite.envs.gymnasium_env import GymnasiumEnv
 
 NAMES = list(ENVS)
 IDS = [gym_id(n) for n in NAMES]
@@ -119,8 +119,6 @@ def test_gymnasium_check_env(name):
 
 @parametrize_envs
 def test_sb3_check_env(name):
-    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
-
     env = make(name)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -3,17 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
-
-from at_suite import geometry as geo
 import pytest
 
-pytest.importorskip("robosuite")
-
-from at_suite.agents.evaluation import evaluate  # noqa: E402
-from at_suite.agents.servo import ServoPolicy  # noqa: E402
-from at_suite.envs import ENVS  # noqa: E402
-from at_suite.envs.gymnasium_env import make_gymnasium_env  # noqa: E402
-from at_suite.templates import load  # noqa: E402
+from at_suite import geometry as geo
+from at_suite.agents.evaluation import evaluate
+from at_suite.agents.servo import ServoPolicy
+from at_suite.envs import ENVS
+from at_suite.envs.gymnasium_env import make_gymnasium_env
+from at_suite.templates import load
 
 SEEDS = 3
 

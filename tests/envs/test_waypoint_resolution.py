@@ -6,14 +6,13 @@ Poses are computed here by hand (numpy and MuJoCo's own quaternion conversion), 
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
+import robosuite as suite
 
-mujoco = pytest.importorskip("mujoco")
-suite = pytest.importorskip("robosuite")
-
-from at_suite.envs import BallValve, EnvConfigError, WaypointDoor, WaypointReach  # noqa: E402
-from at_suite.templates import UnknownActionError, load  # noqa: E402
+from at_suite.envs import BallValve, EnvConfigError, WaypointDoor, WaypointReach
+from at_suite.templates import UnknownActionError, load
 
 TOL = 1e-9
 
@@ -250,7 +249,8 @@ def test_bad_argument_raises_env_config_error(cls, kwargs, arg):
 
 
 def test_bad_argument_through_robosuite_and_gymnasium():
-    gymnasium = pytest.importorskip("gymnasium")
+    import gymnasium
+
     from at_suite.envs import gym_id
 
     with pytest.raises(EnvConfigError, match=r"^valve_x_range\b"):
