@@ -1,4 +1,5 @@
-"""Fast control paths replicating robosuite controllers with less per-substep overhead."""
+"""Arm control: a fast path replicating robosuite's OSC_POSE with less per-substep overhead
+(:class:`FastArmControl`), and the null-space posture solver (:class:`PostureSolver`)."""
 
 from at_suite.controllers.fast_osc import (
     FastArmControl,
