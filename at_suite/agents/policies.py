@@ -8,13 +8,13 @@ different layout fails with :class:`PolicyLoadError` naming both layouts.
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 from typing import Any
 
 from ..envs import ObservationSpec
 from ..errors import ATSuiteError, ConfigError
 from .algorithms import algorithm_class
+from .checkpoints import latest_checkpoint
 from .servo import ServoPolicy
 
 __all__ = ["PolicyLoadError", "SHIPPED_AGENT", "load_policy", "meta_path", "read_meta", "resolve_model_path",
@@ -45,15 +45,6 @@ def read_meta(model_path: str | Path) -> dict[str, Any]:
         raise PolicyLoadError(f"{mp}: invalid JSON ({e.msg}, line {e.lineno} column {e.colno})") from None
 
 
-def _latest_checkpoint(run_dir: Path) -> Path | None:
-    steps = []
-    for p in (run_dir / "checkpoints").glob("step_*.zip"):
-        m = re.fullmatch(r"step_(\d+)\.zip", p.name)
-        if m and p.is_file():
-            steps.append((int(m.group(1)), p))
-    return max(steps)[1] if steps else None
-
-
 def resolve_model_path(spec: str | Path | None) -> Path:
     """The model zip a policy spec names (its sidecar meta is :func:`read_meta` of the result).
 
@@ -72,7 +63,7 @@ def resolve_model_path(spec: str | Path | None) -> Path:
         for name in ("best_model.zip", "final_model.zip"):
             if (path / name).is_file():
                 return path / name
-        ckpt = _latest_checkpoint(path)
+        ckpt = latest_checkpoint(path)
         if ckpt is None:
             raise PolicyLoadError(f"policy: no best_model.zip, final_model.zip or checkpoints/step_*.zip in {spec}")
         return ckpt
