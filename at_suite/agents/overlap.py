@@ -2,15 +2,16 @@
 
 stable-baselines3 alternates: choose actions, step the envs, store the transitions, then run the
 gradient steps. With subprocess envs the learner sits idle while the workers step, and the workers
-sit idle while it learns. Here the gradient steps that sb3 would run after a rollout's last env step
-run *while* the workers compute that step (between ``step_async`` and ``step_wait``):
+sit idle while it learns. With ``overlap=True`` the gradient steps that sb3 would run after a
+rollout's last env step run *while* the workers compute that step (between ``step_async`` and
+``step_wait``):
 
 * the actions of every step are still chosen by the policy after all earlier updates (no lag);
 * the only difference is that those gradient steps sample the replay buffer before the last
   ``n_envs`` transitions are stored (1 in ``buffer size / n_envs`` of the samples would have been one).
 
 The number of gradient steps, their order relative to action selection and every hyperparameter
-stay the same. Rollouts counted in episodes, or envs stepped in-process, fall back to sb3's order.
+stay the same. Rollouts counted in episodes, or envs stepped in-process, run in sb3's order.
 """
 
 from __future__ import annotations
@@ -18,22 +19,27 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.vec_env import SubprocVecEnv, VecEnv, VecEnvWrapper
 
-__all__ = ["OverlapVecEnv", "overlapped", "wrap_for_overlap"]
+__all__ = ["OverlapVecEnv", "OverlapMixin", "OverlappedSAC", "OverlappedTD3"]
 
 
 class OverlapVecEnv(VecEnvWrapper):
-    """Runs the attached model's pending gradient steps between ``step_async`` and ``step_wait``."""
+    """Runs the attached model's pending gradient steps between ``step_async`` and ``step_wait``.
+
+    An :class:`OverlapMixin` model built with ``overlap=True`` wraps its subprocess env in one itself
+    (or attaches itself to one it is given).
+    """
 
     def __init__(self, venv: VecEnv) -> None:
         super().__init__(venv)
         self.model: Any = None
 
     def attach(self, model: Any) -> None:
-        """Run ``model``'s gradient steps ahead (an instance of an :func:`overlapped` class)."""
-        if not isinstance(model, _OverlapMixin):
-            raise TypeError(f"attach: {type(model).__name__} is not an overlapped algorithm (see overlapped())")
+        """Run ``model``'s gradient steps ahead (an :class:`OverlapMixin` algorithm)."""
+        if not isinstance(model, OverlapMixin):
+            raise TypeError(f"attach: {type(model).__name__} is not an overlapped algorithm (see OverlapMixin)")
         self.model = model
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -48,17 +54,48 @@ class OverlapVecEnv(VecEnvWrapper):
         return self.venv.reset()
 
 
-class _OverlapMixin:
-    """Off-policy algorithm whose gradient steps run ahead, during the rollout's last env step."""
+class OverlapMixin:
+    """Mixin for an off-policy sb3 algorithm (listed first among the bases): with ``overlap=True`` its
+    gradient steps run during the rollout's last env step.
 
-    _ahead_done = 0
-    _rollout_steps = 0
+    Its :meth:`train` is the whole of the class's ``train`` below it in the method order (e.g. with
+    the cloning steps of :class:`~at_suite.agents.guidance.GuidedMixin`), run ahead.
+
+    :param overlap: run the gradient steps while the env workers step. Only a ``SubprocVecEnv`` (or
+        an :class:`OverlapVecEnv` given as the env) overlaps: the model wraps it in an
+        :class:`OverlapVecEnv` attached to itself; in-process envs run in sb3's order. Not saved:
+        pass it again to ``load`` (``cls.load(path, env=..., overlap=True)``).
+    """
+
+    def __init__(self, *args: Any, overlap: bool = False, **kwargs: Any) -> None:
+        self.overlap = bool(overlap)
+        self._ahead_done = 0
+        self._rollout_steps = 0
+        super().__init__(*args, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        self._attach_to_env()
+
+    def set_env(self, env: Any, force_reset: bool = True) -> None:
+        super().set_env(env, force_reset)
+        self._attach_to_env()
+
+    def _attach_to_env(self) -> None:
+        env = getattr(self, "env", None)
+        if not self.overlap or env is None:
+            return
+        if not isinstance(env, OverlapVecEnv):
+            if not isinstance(env, SubprocVecEnv):
+                return  # in-process envs: nothing to overlap with
+            env = self.env = OverlapVecEnv(env)
+        env.attach(self)
 
     def _can_overlap(self) -> bool:
         from stable_baselines3.common.type_aliases import TrainFrequencyUnit
 
         env = getattr(self, "env", None)
-        return (isinstance(env, OverlapVecEnv) and env.model is self
+        return (self.overlap and isinstance(env, OverlapVecEnv) and env.model is self
                 and self.train_freq.unit == TrainFrequencyUnit.STEP)
 
     def collect_rollouts(self, *args: Any, **kwargs: Any):
@@ -85,21 +122,13 @@ class _OverlapMixin:
             return
         super().train(gradient_steps=gradient_steps, batch_size=batch_size)
 
-
-_CLASSES: dict[type, type] = {}
-
-
-def overlapped(cls: type) -> type:
-    """The off-policy algorithm class ``cls`` (e.g. SAC) with overlapped gradient steps.
-
-    Its saved zips are plain ``cls`` zips: ``cls.load`` reads them.
-    """
-    if cls not in _CLASSES:
-        name = f"Overlapped{cls.__name__}"
-        _CLASSES[cls] = type(name, (_OverlapMixin, cls), {"__module__": __name__, "__qualname__": name})
-    return _CLASSES[cls]
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "overlap", "_ahead_done", "_rollout_steps"]
 
 
-def wrap_for_overlap(venv: VecEnv) -> VecEnv:
-    """``venv`` wrapped for overlap when its envs run in subprocesses, else ``venv`` unchanged."""
-    return OverlapVecEnv(venv) if isinstance(venv, SubprocVecEnv) else venv
+class OverlappedSAC(OverlapMixin, SAC):
+    """SAC with ``overlap`` (:class:`OverlapMixin`); its zips are plain SAC zips."""
+
+
+class OverlappedTD3(OverlapMixin, TD3):
+    """TD3 with ``overlap`` (:class:`OverlapMixin`); its zips are plain TD3 zips."""

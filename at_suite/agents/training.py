@@ -28,25 +28,27 @@ two never overlap.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import platform
-import re
 import signal
 import sys
 import time
-import zipfile
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..envs import OBSERVATIONS
-from .config import EVAL_SEED_LIMIT, ConfigError, TrainConfig, load_config
-from .evaluation import evaluate, write_json_atomic
+from ..envs import OBSERVATIONS, ObservationSpec
+from ..errors import ConfigError
 from .algorithms import algorithm_class
+from .checkpoints import checkpoint_path, latest_model, model_num_timesteps, replay_buffer_path
+from .config import EVAL_SEED_LIMIT, TrainConfig, load_config
+from .evaluation import evaluate, write_json_atomic
 from .policies import meta_path
 from .servo import ServoPolicy
 
-__all__ = ["train", "latest_model", "versions", "save_model_atomic", "train_seed", "model_num_timesteps",
+__all__ = ["train", "learner_class", "RunState", "ResumePoint", "versions", "save_model_atomic", "train_seed",
            "TRAIN_SEED_STRIDE"]
 
 TRAIN_SEED_STRIDE = EVAL_SEED_LIMIT
@@ -57,6 +59,7 @@ at or above ``TRAIN_SEED_STRIDE``, where evaluation seeds (``< EVAL_SEED_LIMIT``
 def train_seed(seed: int, steps_before: int = 0) -> int:
     """Base seed of a run's training envs (env ``i`` gets ``+ i``); disjoint from every evaluation seed."""
     return TRAIN_SEED_STRIDE * (int(seed) + 1) + int(steps_before)
+
 
 _VERSION_PACKAGES = ("at_suite", "robosuite", "mujoco", "stable_baselines3", "torch", "numpy", "gymnasium")
 
@@ -80,19 +83,6 @@ def versions() -> dict[str, str | None]:
 
 # ------------------------------------------------------------------------------------------ saving
 
-def _meta(config: TrainConfig, layout: list, num_timesteps: int) -> dict[str, Any]:
-    return {
-        "algorithm": config.algorithm,
-        "env": config.env,
-        "observation_layout": layout,
-        "observation_kwargs": {"orientation_repr": config.env_kwargs.get("orientation_repr", "rot6d"),
-                               "observation": config.env_kwargs.get("observation", OBSERVATIONS[0])},
-        "num_timesteps": int(num_timesteps),
-        "env_kwargs": config.to_dict()["env_kwargs"],
-        "reward": config.reward.to_dict(),
-    }
-
-
 def _write_then_rename(write: Callable[[str], None], path: Path, tmp: Path) -> None:
     """``write(tmp)`` then rename onto ``path``: readers see the old file or the new one, never half."""
     try:
@@ -107,51 +97,157 @@ def save_model_atomic(model, path: Path, meta: dict[str, Any] | None = None, rep
 
     The zip, the replay buffer and the meta are each replaced atomically, in that order, but not
     together: after an interruption between them the meta (or buffer) may be one save behind the zip.
-    Readers that need the step count use :func:`model_num_timesteps` (the zip's own), not the meta.
+    Readers that need the step count use :func:`~.checkpoints.model_num_timesteps` (the zip's own), not
+    the meta.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     stem = path.name[:-4] if path.name.endswith(".zip") else path.name
     _write_then_rename(model.save, path, path.with_name(f".{stem}.tmp.zip"))
     if replay_buffer and getattr(model, "replay_buffer", None) is not None:
-        _write_then_rename(model.save_replay_buffer, path.with_name(f"{stem}.replay_buffer.pkl"),
-                           path.with_name(f".{stem}.tmp.pkl"))
+        _write_then_rename(model.save_replay_buffer, replay_buffer_path(path), path.with_name(f".{stem}.tmp.pkl"))
     if meta is not None:
         write_json_atomic(meta_path(path), meta)
 
 
-def _replay_buffer_path(model_path: Path) -> Path:
-    return model_path.with_name(model_path.name[:-4] + ".replay_buffer.pkl")
+# ------------------------------------------------------------------------------------------ the run
+
+@dataclass(frozen=True)
+class ResumePoint:
+    """Where a run starts: from scratch (the defaults), or from a resumed run's latest model."""
+
+    model: Path | None = None
+    """The model zip to continue (``None``: a new model)."""
+    steps: int = 0
+    """The model zip's own step count (never its sidecar meta's, which may be one save behind)."""
+    wall_time: float = 0.0
+    """Training wall time before this run (the resumed ``run.json``'s)."""
+    evaluations: tuple[dict[str, Any], ...] = ()
+    """The resumed run's periodic evaluations (``evaluations.json``)."""
+
+    @classmethod
+    def of_run(cls, run_dir: str | Path, total_steps: int) -> ResumePoint:
+        """The latest model of ``run_dir`` (final or checkpoint) and its records; :class:`ConfigError`
+        when there is none, or when it already has ``total_steps``."""
+        run_dir = Path(run_dir)
+        model = latest_model(run_dir)
+        if model is None:
+            raise ConfigError(f"resume: no final_model.zip or checkpoints/step_*.zip in {run_dir}")
+        steps = model_num_timesteps(model)
+        if steps >= total_steps:
+            raise ConfigError(f"resume: {model} already has {steps} steps; pass a total --steps above it")
+        evaluations = run_dir / "evaluations.json"
+        run_json = run_dir / "run.json"
+        return cls(model=model, steps=steps,
+                   wall_time=float(json.loads(run_json.read_text()).get("wall_time", 0.0)) if run_json.is_file() else 0.0,
+                   evaluations=tuple(json.loads(evaluations.read_text())) if evaluations.is_file() else ())
 
 
-def model_num_timesteps(model_path: str | Path) -> int:
-    """The ``num_timesteps`` stored in an sb3 model zip itself (what ``cls.load(...).num_timesteps`` gives),
-    read without loading the networks. Raises :class:`ConfigError` for a file that is not an sb3 zip."""
-    import json
-
-    try:
-        with zipfile.ZipFile(model_path) as z:
-            data = json.loads(z.read("data"))
-        return int(data["num_timesteps"])
-    except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile) as e:
-        raise ConfigError(f"resume: {model_path} is not a readable stable-baselines3 model ({e})") from None
+def _score(summary: dict[str, Any]) -> tuple[float, float]:
+    return (summary["success_rate"], summary["return_mean"])
 
 
-def latest_model(run_dir: str | Path) -> Path | None:
-    """The model of ``run_dir`` with the most timesteps: ``final_model.zip`` or a checkpoint (the final
-    model's step count is read from its zip, not its possibly stale sidecar meta)."""
-    run_dir = Path(run_dir)
-    candidates = []
-    final = run_dir / "final_model.zip"
-    if final.is_file():
-        candidates.append((model_num_timesteps(final), 1, final))
-    for p in (run_dir / "checkpoints").glob("step_*.zip"):
-        m = re.fullmatch(r"step_(\d+)\.zip", p.name)
-        if m:
-            candidates.append((int(m.group(1)), 0, p))
-    if not candidates:
-        return None
-    return max(candidates)[2]
+@dataclass
+class RunState:
+    """A training run's progress and its records: ``run.json``, ``evaluations.json`` and the models' meta.
+
+    ``wall_time()`` counts from ``t0`` plus ``wall_before`` (a resumed run's time). Every write is atomic.
+    """
+
+    out_dir: Path
+    config: TrainConfig
+    layout: list
+    """The observation layout (``ObservationSpec.to_list()``) recorded with every model."""
+    record: dict[str, Any]
+    """The content of ``run.json``."""
+    wall_before: float = 0.0
+    evaluations: list[dict[str, Any]] = field(default_factory=list)
+    best: tuple[float, float] | None = None
+    """The best ``(success rate, mean return)`` so far, the one ``best_model.zip`` has."""
+    t0: float = field(default_factory=time.time)
+
+    @classmethod
+    def start(cls, out_dir: Path, config: TrainConfig, layout: list, start: ResumePoint,
+              command: Sequence[str] | None = None) -> RunState:
+        """A run's state at its start; writes ``config.json`` and the first ``run.json``."""
+        record = {
+            "command": list(command) if command is not None else list(sys.argv),
+            "config": config.to_dict(),
+            "versions": versions(),
+            "seed": config.seed,
+            "algorithm": config.algorithm,
+            "observation_layout": layout,
+            "resumed_from": str(start.model) if start.model is not None else None,
+            "steps_before": start.steps,
+            "steps_done": start.steps,
+            "total_steps": config.total_steps,
+            "wall_time": start.wall_time,
+            "finished": False,
+            "interrupted": False,
+            "final_evaluation": None,
+        }
+        evaluations = [dict(e) for e in start.evaluations]
+        run = cls(out_dir=out_dir, config=config, layout=layout, record=record, wall_before=start.wall_time,
+                  evaluations=evaluations, best=max((_score(e) for e in evaluations), default=None))
+        write_json_atomic(out_dir / "config.json", config.to_dict())
+        run.write()
+        return run
+
+    def wall_time(self) -> float:
+        """Training wall time so far, the resumed run's included."""
+        return self.wall_before + time.time() - self.t0
+
+    def write(self) -> None:
+        write_json_atomic(self.out_dir / "run.json", self.record)
+
+    def meta(self, num_timesteps: int) -> dict[str, Any]:
+        """The sidecar meta of a model saved at ``num_timesteps``."""
+        config = self.config
+        return {
+            "algorithm": config.algorithm,
+            "env": config.env,
+            "observation_layout": self.layout,
+            "observation_kwargs": {"orientation_repr": config.env_kwargs.get("orientation_repr", "rot6d"),
+                                   "observation": config.env_kwargs.get("observation", OBSERVATIONS[0])},
+            "num_timesteps": int(num_timesteps),
+            "env_kwargs": config.to_dict()["env_kwargs"],
+            "reward": config.reward.to_dict(),
+        }
+
+    def record_progress(self, steps: int) -> None:
+        """Steps and wall time so far into run.json, so that a killed run (no Ctrl-C) resumes with its totals."""
+        self.record["steps_done"] = int(steps)
+        self.record["wall_time"] = self.wall_time()
+        self.write()
+
+    def add_evaluation(self, step: int, summary: dict[str, Any]) -> bool:
+        """Append an evaluation at ``step`` to ``evaluations.json``; whether it is the best so far.
+
+        Its ``wall_time`` is the training time so far; the evaluation's own duration is ``eval_wall_time``.
+        """
+        entry = {"step": int(step), **summary, "eval_wall_time": summary["wall_time"], "wall_time": self.wall_time()}
+        self.evaluations.append(entry)
+        write_json_atomic(self.out_dir / "evaluations.json", self.evaluations)
+        if self.best is not None and _score(summary) <= self.best:
+            return False
+        self.best = _score(summary)
+        return True
+
+    def evaluation_at(self, step: int) -> dict[str, Any] | None:
+        """The summary of the latest evaluation if it was at ``step`` (without its step and training time)."""
+        if not self.evaluations or self.evaluations[-1]["step"] != step:
+            return None
+        return {k: v for k, v in self.evaluations[-1].items() if k not in ("step", "wall_time")}
+
+    def finish(self, steps: int, interrupted: bool) -> None:
+        """The final ``run.json``: steps, wall time, whether the run finished or was interrupted."""
+        self.record["steps_done"] = int(steps)
+        self.record["wall_time"] = self.wall_time()
+        self.record["interrupted"] = interrupted
+        self.record["finished"] = not interrupted and steps >= self.config.total_steps
+        if self.record["final_evaluation"] is None and self.evaluations:
+            self.record["last_evaluation"] = self.evaluations[-1]
+        self.write()
 
 
 # ------------------------------------------------------------------------------------------ envs
@@ -184,81 +280,98 @@ def _make_vec_env(config: TrainConfig, out_dir: Path, seed: int, append: bool):
     return venv
 
 
-# ------------------------------------------------------------------------------------------ callbacks
+# ------------------------------------------------------------------------------------------ the learner
 
-def _callbacks(config: TrainConfig, out_dir: Path, eval_env, layout: list, evaluations: list, state: dict):
-    from stable_baselines3.common.callbacks import BaseCallback
+def learner_class(algorithm: str) -> type:
+    """The class ``train`` builds for ``algorithm``: :class:`~.guidance.GuidedSAC` /
+    :class:`~.guidance.GuidedTD3` for the off-policy ones (guide and overlap options), else the sb3 class."""
+    from .guidance import GuidedSAC, GuidedTD3
 
-    class Periodic(BaseCallback):
-        """Evaluation on held-out seeds (best_model.zip) and checkpoints, on step-count crossings."""
-
-        def _init_callback(self) -> None:
-            n = self.model.num_timesteps
-            ev, ck = config.eval.every_steps, config.checkpoint_every_steps
-            self.next_eval = (n // ev + 1) * ev if ev > 0 else None
-            self.next_ckpt = (n // ck + 1) * ck if ck > 0 else None
-
-        def _on_step(self) -> bool:
-            n = self.model.num_timesteps
-            state["steps"] = n
-            if self.next_eval is not None and n >= self.next_eval:
-                self.next_eval = (n // config.eval.every_steps + 1) * config.eval.every_steps
-                _evaluate_and_record(self.model, config, out_dir, eval_env, layout, evaluations, state,
-                                     logger=self.logger)
-            if self.next_ckpt is not None and n >= self.next_ckpt:
-                self.next_ckpt = (n // config.checkpoint_every_steps + 1) * config.checkpoint_every_steps
-                _checkpoint(self.model, config, out_dir, layout)
-                _record_progress(out_dir, state)
-            return True
-
-    return Periodic()
+    return {"SAC": GuidedSAC, "TD3": GuidedTD3}.get(algorithm.upper()) or algorithm_class(algorithm)
 
 
-def _score(summary: dict[str, Any]) -> tuple[float, float]:
-    return (summary["success_rate"], summary["return_mean"])
+def _learner_options(config: TrainConfig, observation_spec: ObservationSpec, guide_seed: int) -> dict[str, Any]:
+    """The constructor (and ``load``) arguments of :func:`learner_class`'s class beyond sb3's own."""
+    if not config.off_policy:
+        return {}
+    options: dict[str, Any] = {"overlap": config.overlap}
+    if config.guide.steps:
+        servo = ServoPolicy(observation_spec)
+        options.update(guide=config.guide, behaviour_policy=lambda obs: servo.predict(obs)[0], guide_seed=guide_seed)
+    return options
 
 
-def _evaluate_and_record(model, config: TrainConfig, out_dir: Path, eval_env, layout: list, evaluations: list,
-                         state: dict, logger=None) -> dict[str, Any]:
+def _make_learner(run: RunState, venv, start: ResumePoint, options: dict[str, Any]):
+    """A new model, or the resumed one with its replay buffer (``run.json`` records whether it had one)."""
+    config = run.config
+    cls = learner_class(config.algorithm)
+    common = {"device": "cpu", "tensorboard_log": str(run.out_dir / "tb"), **options}
+    if start.model is None:
+        return cls("MlpPolicy", venv, seed=config.seed, verbose=0, **common, **config.to_dict()["hyperparameters"])
+    model = cls.load(str(start.model), env=venv, **common)
+    if config.off_policy:
+        buffer = replay_buffer_path(start.model)
+        run.record["replay_buffer_loaded"] = buffer.is_file()
+        if buffer.is_file():
+            model.load_replay_buffer(str(buffer))
+    return model
+
+
+# ------------------------------------------------------------------------------------------ evaluations, checkpoints
+
+def _evaluate(model, eval_env, run: RunState, logger=None) -> dict[str, Any]:
+    """Evaluate ``model`` on the held-out seeds, record it, and save it as ``best_model.zip`` if best."""
     n = int(model.num_timesteps)
-    result = evaluate(eval_env, model, episodes=config.eval.episodes, seed=config.eval.seed, env_name=config.env,
+    config = run.config
+    result = evaluate(eval_env, model, episodes=config.eval.episodes, seed=config.eval.seed,
                       policy_name=f"step_{n}", progress=False)
     d = result.to_dict()
     d.pop("per_episode")
-    # "wall_time": training time so far; the evaluation's own duration is "eval_wall_time"
-    entry = {"step": n, **d, "eval_wall_time": d["wall_time"],
-             "wall_time": time.time() - state["t0"] + state.get("wall_before", 0.0)}
-    evaluations.append(entry)
-    write_json_atomic(out_dir / "evaluations.json", evaluations)
     if logger is not None:
-        logger.record("eval/success_rate", d["success_rate"])
-        logger.record("eval/return_mean", d["return_mean"])
-        logger.record("eval/final_position_error_median", d["final_position_error_median"])
-        logger.record("eval/final_orientation_error_median", d["final_orientation_error_median"])
-    best = state.get("best")
-    if best is None or _score(d) > best:
-        state["best"] = _score(d)
-        save_model_atomic(model, out_dir / "best_model.zip", {**_meta(config, layout, n), "evaluation": d})
+        for key in ("success_rate", "return_mean", "final_position_error_median", "final_orientation_error_median"):
+            logger.record(f"eval/{key}", d[key])
+    if run.add_evaluation(n, d):
+        save_model_atomic(model, run.out_dir / "best_model.zip", {**run.meta(n), "evaluation": d})
     return d
 
 
-def _record_progress(out_dir: Path, state: dict) -> None:
-    """Steps and wall time so far into run.json, so that a killed run (no Ctrl-C) resumes with its totals."""
-    run = state.get("run")
-    if run is not None:
-        run["steps_done"] = int(state["steps"])
-        run["wall_time"] = state["wall_before"] + time.time() - state["t0"]
-        write_json_atomic(out_dir / "run.json", run)
-
-
-def _checkpoint(model, config: TrainConfig, out_dir: Path, layout: list) -> None:
+def _checkpoint(model, run: RunState) -> None:
     n = int(model.num_timesteps)
-    path = out_dir / "checkpoints" / f"step_{n}.zip"
-    save_model_atomic(model, path, _meta(config, layout, n), replay_buffer=config.off_policy)
+    path = checkpoint_path(run.out_dir, n)
+    save_model_atomic(model, path, run.meta(n), replay_buffer=run.config.off_policy)
     # keep only the latest checkpoint's replay buffer (each can be hundreds of MB)
-    for old in (out_dir / "checkpoints").glob("step_*.replay_buffer.pkl"):
-        if old.name != f"step_{n}.replay_buffer.pkl":
+    for old in path.parent.glob("step_*.replay_buffer.pkl"):
+        if old != replay_buffer_path(path):
             old.unlink(missing_ok=True)
+    run.record_progress(n)
+
+
+def _periodic(run: RunState, eval_env):
+    """The sb3 callback that evaluates (``eval.every_steps``) and checkpoints (``checkpoint_every_steps``)
+    on step-count crossings."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    every_eval, every_ckpt = run.config.eval.every_steps, run.config.checkpoint_every_steps
+
+    def next_crossing(n: int, every: int) -> int | None:
+        return (n // every + 1) * every if every > 0 else None
+
+    class Periodic(BaseCallback):
+        def _init_callback(self) -> None:
+            self.next_eval = next_crossing(self.model.num_timesteps, every_eval)
+            self.next_ckpt = next_crossing(self.model.num_timesteps, every_ckpt)
+
+        def _on_step(self) -> bool:
+            n = self.model.num_timesteps
+            if self.next_eval is not None and n >= self.next_eval:
+                self.next_eval = next_crossing(n, every_eval)
+                _evaluate(self.model, eval_env, run, logger=self.logger)
+            if self.next_ckpt is not None and n >= self.next_ckpt:
+                self.next_ckpt = next_crossing(n, every_ckpt)
+                _checkpoint(self.model, run)
+            return True
+
+    return Periodic()
 
 
 # ------------------------------------------------------------------------------------------ train
@@ -314,6 +427,25 @@ def _set_threads(n_envs: int) -> None:
         torch.set_num_threads(max(1, cores - n_envs))
 
 
+def _learn(model, total_steps: int, callbacks: list, progress: bool, fresh: bool) -> bool:
+    """``model.learn`` up to ``total_steps``; whether it was interrupted (Ctrl-C, SIGINT, SIGTERM)."""
+    try:
+        with _stop_signals_interrupt():
+            model.learn(total_timesteps=total_steps - model.num_timesteps, callback=callbacks,
+                        reset_num_timesteps=fresh, progress_bar=progress, tb_log_name="run")
+    except KeyboardInterrupt:
+        return True
+    return False
+
+
+def _close(*envs) -> None:
+    for env in envs:
+        try:
+            env.close()
+        except Exception:  # workers may already be gone after Ctrl-C
+            pass
+
+
 def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: int | None = None,
           seed: int | None = None, resume: str | Path | None = None, progress: bool = True,
           callbacks: Sequence[Any] = (), command: Sequence[str] | None = None) -> Path:
@@ -329,6 +461,8 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
     Raises :class:`ConfigError` when ``out_dir`` already holds a run (``run.json`` or a model zip)
     and is not the directory being resumed: pass ``resume`` or a new ``out_dir``.
     """
+    from ..envs.gymnasium_env import make_gymnasium_env
+
     config = load_config(config)
     if steps is not None:
         config = config.replace(total_steps=int(steps))
@@ -337,123 +471,26 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
     out_dir = Path(out_dir)
     _check_out_dir(out_dir, resume)
     out_dir.mkdir(parents=True, exist_ok=True)
-
-    from .guidance import attach_guide, guided
-    from .overlap import OverlapVecEnv, overlapped, wrap_for_overlap
-
-    cls = algorithm_class(config.algorithm)
-    if config.guide.steps:
-        cls = guided(cls)
-    overlap = config.overlap and config.off_policy and config.n_envs > 1
-    if overlap:  # outermost, so that the gradient steps it runs ahead include the cloning steps
-        cls = overlapped(cls)
-    resume_from = None
-    done_before = 0
-    wall_before = 0.0
-    evaluations: list[dict[str, Any]] = []
-    if resume is not None:
-        resume = Path(resume)
-        resume_from = latest_model(resume)
-        if resume_from is None:
-            raise ConfigError(f"resume: no final_model.zip or checkpoints/step_*.zip in {resume}")
-        done_before = model_num_timesteps(resume_from)  # the zip's own count: the meta may be stale
-        if done_before >= config.total_steps:
-            raise ConfigError(f"resume: {resume_from} already has {done_before} steps; pass a total --steps above it")
-        import json
-
-        if (resume / "evaluations.json").is_file():
-            evaluations = json.loads((resume / "evaluations.json").read_text())
-        if (resume / "run.json").is_file():
-            wall_before = float(json.loads((resume / "run.json").read_text()).get("wall_time", 0.0))
-
-    from ..envs.gymnasium_env import make_gymnasium_env
+    start = ResumePoint.of_run(resume, config.total_steps) if resume is not None else ResumePoint()
+    base_seed = train_seed(config.seed, start.steps)  # a resumed run does not replay its episodes
 
     _set_threads(config.n_envs)
     eval_env = make_gymnasium_env(config.env, **config.env_construction_kwargs())
-    layout = eval_env.observation_spec.to_list()
-    state: dict[str, Any] = {"t0": time.time(), "steps": done_before, "wall_before": wall_before}
-    if evaluations:
-        state["best"] = max(_score(e) for e in evaluations)
-    base_seed = train_seed(config.seed, done_before)  # a resumed run does not replay its episodes
-    run = {
-        "command": list(command) if command is not None else list(sys.argv),
-        "config": config.to_dict(),
-        "versions": versions(),
-        "seed": config.seed,
-        "algorithm": config.algorithm,
-        "observation_layout": layout,
-        "resumed_from": str(resume_from) if resume_from is not None else None,
-        "steps_before": done_before,
-        "steps_done": done_before,
-        "total_steps": config.total_steps,
-        "wall_time": wall_before,
-        "finished": False,
-        "interrupted": False,
-        "final_evaluation": None,
-    }
-    write_json_atomic(out_dir / "config.json", config.to_dict())
-    write_json_atomic(out_dir / "run.json", run)
-    state["run"] = run
-
+    run = RunState.start(out_dir, config, eval_env.observation_spec.to_list(), start, command)
     venv = _make_vec_env(config, out_dir, base_seed, append=resume is not None and Path(resume) == out_dir)
-    if overlap:
-        venv = wrap_for_overlap(venv)
-    interrupted = False
-    model = None
+    model, interrupted = None, False
     try:
-        if resume_from is not None:
-            model = cls.load(str(resume_from), env=venv, device="cpu", tensorboard_log=str(out_dir / "tb"))
-            if int(model.num_timesteps) != done_before:  # cannot happen for an sb3 zip; be safe anyway
-                done_before = run["steps_before"] = int(model.num_timesteps)
-                base_seed = train_seed(config.seed, done_before)
-            rb = _replay_buffer_path(resume_from)
-            if config.off_policy:
-                if rb.is_file():
-                    model.load_replay_buffer(str(rb))
-                    run["replay_buffer_loaded"] = True
-                else:
-                    run["replay_buffer_loaded"] = False
-        else:
-            model = cls("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0,
-                        tensorboard_log=str(out_dir / "tb"), **config.to_dict()["hyperparameters"])
-        if isinstance(venv, OverlapVecEnv):
-            venv.attach(model)
-        if config.guide.steps:
-            servo = ServoPolicy(eval_env.observation_spec)
-            attach_guide(model, lambda obs: servo.predict(obs)[0], config.guide.steps, config.guide.noise, base_seed,
-                         bc_learning_rate=config.guide.bc_learning_rate,
-                         advantage_beta=config.guide.advantage_beta, bc_alpha=config.guide.bc_alpha,
-                         labels=config.guide.labels, after=config.guide.after,
-                         actor_learning_rate=config.guide.actor_learning_rate)
+        model = _make_learner(run, venv, start, _learner_options(config, eval_env.observation_spec, base_seed))
         # sb3 seeds the VecEnv with the model's seed (seed + i) when it builds or loads a model: seed it
         # again so that training episodes use the seeds disjoint from evaluation's
         venv.seed(base_seed)
-        cb = [_callbacks(config, out_dir, eval_env, layout, evaluations, state), *callbacks]
-        try:
-            with _stop_signals_interrupt():
-                model.learn(total_timesteps=config.total_steps - model.num_timesteps, callback=cb,
-                            reset_num_timesteps=resume_from is None, progress_bar=progress, tb_log_name="run")
-        except KeyboardInterrupt:
-            interrupted = True
-        save_model_atomic(model, out_dir / "final_model.zip", _meta(config, layout, model.num_timesteps),
-                          replay_buffer=config.off_policy)
+        interrupted = _learn(model, config.total_steps, [_periodic(run, eval_env), *callbacks], progress,
+                             fresh=start.model is None)
+        n = int(model.num_timesteps)
+        save_model_atomic(model, out_dir / "final_model.zip", run.meta(n), replay_buffer=config.off_policy)
         if not interrupted:
-            if evaluations and evaluations[-1]["step"] == model.num_timesteps:
-                d = {k: v for k, v in evaluations[-1].items() if k not in ("step", "wall_time")}
-            else:
-                d = _evaluate_and_record(model, config, out_dir, eval_env, layout, evaluations, state)
-            run["final_evaluation"] = d
+            run.record["final_evaluation"] = run.evaluation_at(n) or _evaluate(model, eval_env, run)
     finally:
-        try:
-            venv.close()
-        except Exception:  # workers may already be gone after Ctrl-C
-            pass
-        eval_env.close()
-        run["steps_done"] = int(model.num_timesteps) if model is not None else done_before
-        run["wall_time"] = wall_before + time.time() - state["t0"]
-        run["interrupted"] = interrupted
-        run["finished"] = model is not None and not interrupted and model.num_timesteps >= config.total_steps
-        if run["final_evaluation"] is None and evaluations:
-            run["last_evaluation"] = evaluations[-1]
-        write_json_atomic(out_dir / "run.json", run)
+        _close(venv, eval_env)
+        run.finish(model.num_timesteps if model is not None else start.steps, interrupted)
     return out_dir

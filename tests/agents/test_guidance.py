@@ -9,13 +9,21 @@ from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from at_suite.agents.config import ConfigError, GuideConfig, load_config
-from at_suite.agents.guidance import attach_guide, guided
+from at_suite.agents.guidance import GuidedSAC, GuidedTD3
+
+GUIDED = {SAC: GuidedSAC, TD3: GuidedTD3}
 
 
-def _model(cls, n_envs: int = 1, **hyper):
-    venv = DummyVecEnv([lambda: gym.make("Pendulum-v1") for _ in range(n_envs)])
-    return cls("MlpPolicy", venv, learning_starts=20, batch_size=16, policy_kwargs={"net_arch": [16]},
-               seed=0, device="cpu", buffer_size=1000, **hyper)
+def _venv(n_envs: int = 1) -> DummyVecEnv:
+    return DummyVecEnv([lambda: gym.make("Pendulum-v1") for _ in range(n_envs)])
+
+
+def _model(algo=SAC, guide=None, *, steps, noise, seed, n_envs: int = 1, hyper=None, **options):
+    """A guided ``algo`` on Pendulum acting with ``guide`` for ``steps``; ``options``: the rest of GuideConfig."""
+    return GUIDED[algo]("MlpPolicy", _venv(n_envs), learning_starts=20, batch_size=16,
+                        policy_kwargs={"net_arch": [16]}, seed=0, device="cpu", buffer_size=1000,
+                        guide=GuideConfig(steps=steps, noise=noise, **options), behaviour_policy=guide,
+                        guide_seed=seed, **(hyper or {}))
 
 
 def _stored_actions(model) -> np.ndarray:
@@ -25,14 +33,13 @@ def _stored_actions(model) -> np.ndarray:
 
 @pytest.mark.parametrize("algo", [SAC, TD3])
 def test_first_steps_act_with_the_guide_then_the_policy(algo):
-    model = _model(guided(algo), n_envs=2)
     seen = []
 
     def guide(obs):
         seen.append(obs.shape)
         return np.full((len(obs), 1), 0.5)  # Pendulum torque in [-2, 2]: 0.5 is 0.25 in [-1, 1]
 
-    attach_guide(model, guide, steps=40, noise=0.0, seed=0)
+    model = _model(algo, guide, steps=40, noise=0.0, seed=0, n_envs=2)
     model.learn(100)
     actions = _stored_actions(model)
     # the buffer holds the scaled action ([-1, 1]); 40 guided transitions = 20 steps of 2 envs
@@ -44,8 +51,7 @@ def test_first_steps_act_with_the_guide_then_the_policy(algo):
 def test_guide_noise_is_seeded_and_actions_clipped():
     runs = []
     for _ in range(2):
-        model = _model(guided(SAC))
-        attach_guide(model, lambda obs: np.full((len(obs), 1), 1.9), steps=30, noise=0.5, seed=3)
+        model = _model(SAC, lambda obs: np.full((len(obs), 1), 1.9), steps=30, noise=0.5, seed=3)
         model.learn(30)
         runs.append(_stored_actions(model)[:30].copy())
     np.testing.assert_array_equal(runs[0], runs[1])
@@ -53,8 +59,7 @@ def test_guide_noise_is_seeded_and_actions_clipped():
 
 
 def test_guided_model_saves_as_a_plain_model_without_the_guide(tmp_path):
-    model = _model(guided(SAC))
-    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0)
+    model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0)
     model.learn(40)
     model.save(tmp_path / "m.zip")
     loaded = SAC.load(tmp_path / "m.zip", device="cpu")
@@ -82,9 +87,8 @@ def test_guide_config_parses_and_rejects_bad_values():
 def test_cloning_pulls_the_policy_onto_the_guided_actions(algo):
     errors = {}
     for bc in (0.0, 1e-2):
-        model = _model(guided(algo))
-        attach_guide(model, lambda obs: np.full((len(obs), 1), 1.0), steps=300, noise=0.1, seed=0,
-                     bc_learning_rate=bc)
+        model = _model(algo, lambda obs: np.full((len(obs), 1), 1.0), steps=300, noise=0.1, seed=0,
+                       bc_learning_rate=bc)
         model.learn(300)
         obs = model.replay_buffer.observations[:200, 0]
         action, _ = model.predict(obs, deterministic=True)
@@ -93,8 +97,8 @@ def test_cloning_pulls_the_policy_onto_the_guided_actions(algo):
 
 
 def test_with_cloning_the_actor_follows_the_critic_only_after_the_guide():
-    model = _model(guided(SAC), learning_rate=1e-3)
-    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.1, seed=0, bc_learning_rate=1e-3)
+    model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.1, seed=0, bc_learning_rate=1e-3,
+                   hyper={"learning_rate": 1e-3})
     model.learn(60)
     assert model.actor.optimizer.param_groups[0]["lr"] == 0.0
     assert model.ent_coef_optimizer.param_groups[0]["lr"] == 0.0
@@ -110,13 +114,12 @@ def test_with_cloning_the_actor_follows_the_critic_only_after_the_guide():
 def test_advantage_weights_favour_actions_the_critic_rates_higher():
     import torch as th
 
-    model = _model(guided(SAC))
-    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0, bc_learning_rate=1e-3,
-                 advantage_beta=1.0)
+    model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0, bc_learning_rate=1e-3,
+                   advantage_beta=1.0)
     model.learn(40)
     model.critic.forward = lambda obs, act: (-(act - 0.5).abs(), -(act - 0.5).abs())  # best action: 0.5
     obs = th.zeros((3, 3))
-    weights = model._advantage_weights(obs, th.tensor([[0.5], [0.0], [-0.9]])).numpy()
+    weights = model.guidance.advantage_weights(obs, th.tensor([[0.5], [0.0], [-0.9]])).numpy()
     assert weights[0] > weights[1] > weights[2] > 0 and weights.max() <= 20.0
 
 
@@ -126,10 +129,9 @@ def test_advantage_weighting_needs_cloning():
 
 
 def test_after_the_guide_the_actor_step_carries_the_td3bc_term_and_saves_plainly(tmp_path):
-    model = _model(guided(SAC))
-    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=60, noise=0.1, seed=0, bc_learning_rate=1e-3)
+    model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=60, noise=0.1, seed=0, bc_learning_rate=1e-3)
     calls = []
-    model._td3bc_gradient = lambda batch_size: calls.append(batch_size)
+    model.guidance.td3bc_gradient = lambda batch_size: calls.append(batch_size)
     model.learn(50)
     assert calls == []  # guided: cloning steps only
     model.learn(40, reset_num_timesteps=False)
@@ -151,44 +153,63 @@ def test_cloning_config_must_have_guided_rows_to_read():
         load_config({"guide": GuideConfig(steps=10, advantage_beta=1.0)})
 
 
-def test_a_buffer_started_afresh_counts_guided_rows_from_its_own_origin():
-    model = _model(guided(SAC))
-    model.num_timesteps = 40  # as if resumed at step 40 without the replay buffer
-    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.0, seed=0, bc_learning_rate=1e-3)
-    assert model.guide_buffer_origin == 40
+def _resumed(path, steps: int = 100):
+    """``GuidedSAC.load`` of ``path`` with a guide until ``steps``, as ``train`` resumes a run."""
+    guide = GuideConfig(steps=steps, noise=0.0, bc_learning_rate=1e-3)
+    return GuidedSAC.load(path, env=_venv(), device="cpu", guide=guide,
+                          behaviour_policy=lambda obs: np.zeros((len(obs), 1)), guide_seed=0)
+
+
+def test_a_buffer_started_afresh_counts_guided_rows_from_its_own_origin(tmp_path):
+    first = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.0, seed=0, bc_learning_rate=1e-3)
+    first.learn(40)
+    first.save(tmp_path / "m.zip")
+    model = _resumed(tmp_path / "m.zip")  # resumed at step 40 without the replay buffer
+    assert model.num_timesteps == 40 and model.guidance.buffer_origin == 40
     model.learn(100, reset_num_timesteps=False)
-    assert model._clone_rows() == 60  # steps 40..99, not 100 rows
+    assert model.guidance.clone_rows() == 60  # steps 40..99, not 100 rows
 
 
-def test_regularised_optimizer_copies():
+def test_a_resumed_replay_buffer_counts_guided_rows_from_the_first_step(tmp_path):
+    first = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.0, seed=0, bc_learning_rate=1e-3)
+    first.learn(40)
+    first.save(tmp_path / "m.zip")
+    first.save_replay_buffer(tmp_path / "m.pkl")
+    model = _resumed(tmp_path / "m.zip")
+    model.load_replay_buffer(tmp_path / "m.pkl")
+    assert model.guidance.buffer_origin == 0
+    model.learn(100, reset_num_timesteps=False)
+    assert model.guidance.clone_rows() == 100
+
+
+def test_the_actor_optimizer_carrying_the_td3bc_term_is_a_plain_adam_that_copies():
     import copy
 
     import torch as th
 
-    from at_suite.agents.guidance import _RegularisedOptimizer
-
-    opt = _RegularisedOptimizer(th.optim.Adam([th.zeros(1, requires_grad=True)]), lambda: None)
+    model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0, bc_learning_rate=1e-3)
+    model.learn(50)  # past the guide: the actor's step carries the TD3+BC term
+    opt = model.actor.optimizer
+    assert type(opt) is th.optim.Adam
     assert copy.deepcopy(opt).param_groups[0]["lr"] == opt.param_groups[0]["lr"]
 
 
 def test_guide_labels_relabel_every_stored_observation_with_the_guides_action():
-    model = _model(guided(SAC))
     # a state-dependent guide (Pendulum obs: cos, sin, velocity): torque = 2 * cos(theta), in [-2, 2]
-    attach_guide(model, lambda obs: 2.0 * np.asarray(obs)[:, :1], steps=30, noise=0.5, seed=0,
-                 bc_learning_rate=1e-3, labels="guide")
+    model = _model(SAC, lambda obs: 2.0 * np.asarray(obs)[:, :1], steps=30, noise=0.5, seed=0,
+                   bc_learning_rate=1e-3, labels="guide")
     model.learn(80)
-    assert model._clone_rows() == 80  # the learner's own rows too, not just the 30 guided ones
-    obs, target = model._batch(80, 64)
+    assert model.guidance.clone_rows() == 80  # the learner's own rows too, not just the 30 guided ones
+    obs, target = model.guidance.batch(80, 64)
     np.testing.assert_allclose(target.numpy(), obs.numpy()[:, :1], atol=1e-6)  # scaled: 2 cos / 2, noise-free
 
 
 def test_after_clone_keeps_the_actor_cloning_once_the_learner_acts():
-    model = _model(guided(SAC))
-    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0, bc_learning_rate=1e-3,
-                 labels="guide", after="clone")
+    model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0, bc_learning_rate=1e-3,
+                   labels="guide", after="clone")
     clones = []
-    clone_step = model._clone_step
-    model._clone_step = lambda batch_size: (clones.append(model.num_timesteps), clone_step(batch_size))
+    clone_step = model.guidance.clone_step
+    model.guidance.clone_step = lambda batch_size: (clones.append(model.num_timesteps), clone_step(batch_size))
     model.learn(80)
     assert max(clones) == 80 and model.actor.optimizer.param_groups[0]["lr"] == 0.0  # DAgger: clone only
     assert not np.allclose(_stored_actions(model)[30:], _stored_actions(model)[30])  # the learner acted
@@ -206,9 +227,8 @@ def test_cloning_options_are_checked():
 
 
 def test_actor_learning_rate_applies_once_the_learner_acts():
-    model = _model(guided(SAC), learning_rate=1e-3)
-    attach_guide(model, lambda obs: np.zeros((len(obs), 1)), steps=40, noise=0.1, seed=0, bc_learning_rate=1e-3,
-                 actor_learning_rate=1e-5)
+    model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=40, noise=0.1, seed=0, bc_learning_rate=1e-3,
+                   actor_learning_rate=1e-5, hyper={"learning_rate": 1e-3})
     model.learn(35)
     assert model.actor.optimizer.param_groups[0]["lr"] == 0.0  # cloning only
     model.learn(20, reset_num_timesteps=False)

@@ -8,7 +8,9 @@ from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 from at_suite.agents.config import ConfigError, load_config
-from at_suite.agents.overlap import OverlapVecEnv, overlapped, wrap_for_overlap
+from at_suite.agents.overlap import OverlappedSAC, OverlappedTD3, OverlapVecEnv
+
+OVERLAPPED = {SAC: OverlappedSAC, TD3: OverlappedTD3}
 
 
 class _Spy(OverlapVecEnv):
@@ -29,8 +31,6 @@ def _pendulums(n: int = 2) -> SubprocVecEnv:
 def _learn(cls, venv, steps: int = 240, **hyper):
     model = cls("MlpPolicy", venv, learning_starts=40, batch_size=16, policy_kwargs={"net_arch": [16]},
                 seed=0, device="cpu", **hyper)
-    if isinstance(venv, OverlapVecEnv):
-        venv.attach(model)
     model.learn(steps)
     venv.close()
     return model
@@ -41,7 +41,8 @@ def test_same_number_of_updates_all_run_during_env_steps(algo, train_freq, gradi
     hyper = {"train_freq": train_freq, "gradient_steps": gradient_steps}
     plain = _learn(algo, _pendulums(), **hyper)
     spy = _Spy(_pendulums())
-    fast = _learn(overlapped(algo), spy, **hyper)
+    fast = _learn(OVERLAPPED[algo], spy, overlap=True, **hyper)
+    assert fast.get_env() is spy and spy.model is fast
     assert plain._n_updates > 0
     assert fast._n_updates == plain._n_updates
     assert spy.during_step == fast._n_updates
@@ -50,20 +51,38 @@ def test_same_number_of_updates_all_run_during_env_steps(algo, train_freq, gradi
 
 def test_episode_rollouts_fall_back_to_sb3_order():
     spy = _Spy(_pendulums(1))  # sb3 allows episode rollouts with one env only
-    model = _learn(overlapped(SAC), spy, steps=500, train_freq=(1, "episode"), gradient_steps=2)
+    model = _learn(OverlappedSAC, spy, steps=500, overlap=True, train_freq=(1, "episode"), gradient_steps=2)
     assert model._n_updates > 0 and spy.during_step == 0
 
 
 def test_in_process_envs_are_not_wrapped():
     venv = DummyVecEnv([lambda: gym.make("Pendulum-v1")])
-    assert wrap_for_overlap(venv) is venv
+    assert OverlappedSAC("MlpPolicy", venv, overlap=True, device="cpu").get_env() is venv
 
 
-def test_overlapped_model_saves_as_a_plain_model(tmp_path):
-    venv = wrap_for_overlap(_pendulums())
-    model = _learn(overlapped(SAC), venv, steps=100)
+def test_subprocess_envs_are_wrapped_only_with_overlap():
+    venv = _pendulums()
+    try:
+        model = OverlappedSAC("MlpPolicy", venv, overlap=True, device="cpu")
+        assert isinstance(model.get_env(), OverlapVecEnv) and model.get_env().venv is venv
+        assert model.get_env().model is model
+        assert OverlappedSAC("MlpPolicy", venv, device="cpu").get_env() is venv
+    finally:
+        venv.close()
+
+
+def test_overlapped_model_saves_as_a_plain_model_and_loads_overlapped(tmp_path):
+    model = _learn(OverlappedSAC, _pendulums(), steps=100, overlap=True)
     model.save(tmp_path / "m.zip")
-    assert SAC.load(tmp_path / "m.zip", device="cpu").num_timesteps == 100
+    plain = SAC.load(tmp_path / "m.zip", device="cpu")
+    assert type(plain) is SAC and plain.num_timesteps == 100 and not hasattr(plain, "overlap")
+    venv = _pendulums()
+    try:
+        resumed = OverlappedSAC.load(tmp_path / "m.zip", env=venv, device="cpu", overlap=True)
+        assert resumed.overlap and isinstance(resumed.get_env(), OverlapVecEnv)
+        assert resumed.get_env().model is resumed
+    finally:
+        venv.close()
 
 
 def test_overlap_flag_parses():

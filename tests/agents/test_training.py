@@ -467,3 +467,26 @@ def test_guided_run_acts_with_the_servo(tmp_path):
     assert not np.allclose(actions[120:], servo.predict(obs[120:])[0], atol=1e-3)
     assert json.loads((out / "run.json").read_text())["config"]["guide"] == {"steps": 120, "noise": 0.0, "bc_learning_rate": 0.0, "advantage_beta": 0.0, "bc_alpha": 2.5,
                                                                      "actor_learning_rate": 0.0, "labels": "stored", "after": "rl"}
+
+
+def test_resumed_guided_run_keeps_acting_with_the_servo_until_guide_steps(tmp_path):
+    from stable_baselines3 import SAC
+
+    from at_suite.agents.servo import ServoPolicy
+
+    out = tmp_path / "guided"
+    guide = {"steps": 200, "noise": 0.0, "bc_learning_rate": 1e-3}
+    train(_fast(total_steps=120, guide=guide), out, progress=False)
+    train(out / "config.json", out, steps=260, resume=out, progress=False)
+    run = json.loads((out / "run.json").read_text())
+    assert (run["steps_before"], run["steps_done"], run["replay_buffer_loaded"]) == (120, 260, True)
+    model = SAC.load(out / "final_model.zip", device="cpu")
+    model.load_replay_buffer(str(out / "final_model.replay_buffer.pkl"))
+    rb = model.replay_buffer
+    obs, actions = rb.observations[: rb.pos, 0], rb.actions[: rb.pos, 0]
+    assert rb.pos == 260
+    env = _env_for(out)
+    servo = ServoPolicy(env.observation_spec)
+    env.close()
+    np.testing.assert_allclose(actions[:200], servo.predict(obs[:200])[0], atol=1e-6)  # the resumed part too
+    assert not np.allclose(actions[200:], servo.predict(obs[200:])[0], atol=1e-3)
