@@ -10,14 +10,16 @@ Layout:
 - :mod:`.manipulation`: arm tasks at a table. :class:`~.manipulation.arm.ArmEnv` (scene, robot
   references, base/world frames, fast OSC control, null-space posture) and
   :class:`~.manipulation.waypoint.WaypointEnv` (template waypoints, sequencer, waypoint observation and
-  reward) under the registered :class:`BallValve`, :class:`WaypointDoor` and :class:`WaypointReach`.
+  reward) under the registered :class:`BallValve`, :class:`WaypointDoor` and :class:`WaypointReach`;
+  :mod:`.manipulation.template_action` (a template chosen for an env, the placement error).
 - :mod:`.gymnasium_env`: the gymnasium adapter.
 
 Where the coming tasks plug in, each in its own file:
 
 - Push (a whole template action inside one step, a (theta, l) push primitive):
-  ``manipulation/push.py``, on :class:`~.manipulation.arm.ArmEnv`; its ``_pre_action``/step runs the
-  action's waypoints through the arm's controller, its ``_step_task`` rewards the outcome.
+  ``manipulation/push.py``, on :class:`~.manipulation.arm.ArmEnv` (no sequencer in the observation);
+  it loads and places its template with :mod:`.manipulation.template_action`, runs the action's
+  waypoints through the arm's controller inside one ``step`` and rewards the outcome in ``_step_task``.
 - SequentialReach (no template, joint-position actions, touch detection):
   ``manipulation/sequential_reach.py``, on :class:`~.manipulation.arm.ArmEnv` with a joint-position
   controller (``fast_control=False``: the fast path is OSC only) and its own observation spec.

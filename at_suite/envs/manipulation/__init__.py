@@ -1,6 +1,7 @@
 """Arm tasks at a table: :class:`~.arm.ArmEnv` (scene, robot, frames, fast control, null-space posture),
 :class:`~.waypoint.WaypointEnv` (template waypoints, sequencer, waypoint observation and reward), and
-the registered tasks built on them."""
+:mod:`.template_action` (the template chosen for an env, the operator's placement error), and the
+registered tasks built on them."""
 
 from .arm import ArmEnv
 from .ball_valve import BallValve

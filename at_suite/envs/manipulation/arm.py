@@ -6,7 +6,6 @@ No template, no sequencer: :class:`~at_suite.envs.manipulation.waypoint.Waypoint
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -222,6 +221,11 @@ class ArmEnv(CoreMixin, ManipulationEnv):
         R, p = self.base_T_world[:3, :3], self.base_T_world[:3, 3]  # base <- world
         world_pos = R.T @ (pos - p)
         return world_pos if rot is None else (world_pos, R.T @ rot)
+
+    def body_pose(self, body: str) -> np.ndarray:
+        """World pose (4x4) of a MuJoCo body, by name."""
+        bid = self.sim.model.body_name2id(body)
+        return geo.make_pose(self.sim.data.xpos[bid], rotation=self.sim.data.xmat[bid].reshape(3, 3))
 
     def eef_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """End-effector (controlled site) position and rotation matrix in the robot base frame."""

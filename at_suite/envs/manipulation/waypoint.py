@@ -18,10 +18,11 @@ import numpy as np
 from ... import geometry as geo
 from ...rewards import RewardConfig, RewardTerms, gripper_error, waypoint_reward
 from ...sequencer import WaypointSequencer
-from ...templates import AffordanceTemplate, WaypointTarget, load
+from ...templates import AffordanceTemplate, WaypointTarget
 from ..core import EnvConfigError, unregister
 from ..observation import ObservationSpec, check_observation_options, waypoint_observation, waypoint_observation_spec
 from .arm import ArmEnv
+from .template_action import check_placement_noise, load_template_action, sample_placement_error
 
 __all__ = ["WaypointEnv", "NULLSPACE_POSTURES"]
 
@@ -72,19 +73,9 @@ class WaypointEnv(ArmEnv):
         check_observation_options(orientation_repr, observation)
         if nullspace_posture not in NULLSPACE_POSTURES:
             raise EnvConfigError(f"nullspace_posture: expected one of {list(NULLSPACE_POSTURES)}, got {nullspace_posture!r}")
-        if len(placement_noise) != 2 or not all(np.isfinite(v) and v >= 0 for v in placement_noise):
-            raise EnvConfigError(f"placement_noise: expected finite (position m >= 0, yaw rad >= 0), "
-                                 f"got {placement_noise!r}")
-        template_src = template if template is not None else self.DEFAULT_TEMPLATE
-        if template_src is None:
-            self.template = None
-            self.action_name = action
-        else:
-            self.template = load(template_src)
-            if self.template.env != type(self).__name__ and not self._accepts_template(self.template):
-                raise EnvConfigError(
-                    f"template: '{self.template.name}' is written for env '{self.template.env}', not '{type(self).__name__}'")
-            self.action_name = self.template.action(action if action is not None else self.template.action_names[0]).name
+        self.placement_noise = check_placement_noise(placement_noise)
+        self.template, self.action_name = load_template_action(
+            type(self).__name__, template if template is not None else self.DEFAULT_TEMPLATE, action)
         if isinstance(reward_config, RewardConfig):
             self.reward_config = reward_config
         else:
@@ -94,7 +85,6 @@ class WaypointEnv(ArmEnv):
                 raise EnvConfigError(f"reward_config: {e}") from None
         self.orientation_repr = orientation_repr
         self.observation = observation
-        self.placement_noise = (float(placement_noise[0]), float(placement_noise[1]))
         self.position_tolerance = position_tolerance
         self.settle_tolerance = settle_tolerance
         self.nullspace_posture = nullspace_posture
@@ -116,13 +106,10 @@ class WaypointEnv(ArmEnv):
         return tuple(t.label or f"#{t.index}" for t in self.targets)
 
     # -- hooks for subclasses -------------------------------------------------------------------
-    def _accepts_template(self, template: AffordanceTemplate) -> bool:
-        """Whether a template written for another env can run here (default: no)."""
-        return False
-
     def _task_targets(self) -> tuple[WaypointTarget, ...]:
         """Base-frame waypoint targets for this episode (default: the template action at the anchor)."""
-        base_T_root = geo.compose(self.base_T_world, self.anchor_pose(), self._sample_placement_error())
+        placement_error = sample_placement_error(self.rng, self.placement_noise)
+        base_T_root = geo.compose(self.base_T_world, self.body_pose(self.template.anchor), placement_error)
         return self.template.action(self.action_name).waypoints(base_T_root)
 
     # -- reset -----------------------------------------------------------------------------------
@@ -151,20 +138,6 @@ class WaypointEnv(ArmEnv):
         self.set_nullspace_posture(wp.position, wp.rotation)
 
     # -- state --------------------------------------------------------------------------------
-    def anchor_pose(self) -> np.ndarray:
-        """World pose of the template's anchor body."""
-        bid = self.sim.model.body_name2id(self.template.anchor)
-        return geo.make_pose(self.sim.data.xpos[bid], rotation=self.sim.data.xmat[bid].reshape(3, 3))
-
-    def _sample_placement_error(self) -> np.ndarray:
-        """Operator placement error applied to the template root (identity when the noise is zero)."""
-        pos_sigma, yaw_sigma = self.placement_noise
-        if pos_sigma == 0 and yaw_sigma == 0:
-            return np.eye(4)
-        dxy = self.rng.normal(0.0, pos_sigma, size=2)
-        yaw = self.rng.normal(0.0, yaw_sigma)
-        return geo.make_pose([dxy[0], dxy[1], 0.0], geo.rpy_to_quat([0.0, 0.0, yaw]))
-
     def waypoint_errors(self) -> dict[str, float]:
         """Position (m), orientation (rad) and gripper (m, both fingers) errors to the current target."""
         pos, rot = self.eef_pose()

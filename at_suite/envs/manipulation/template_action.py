@@ -1,0 +1,47 @@
+"""A template action in an arm env: the template chosen for the env, and the operator's placement
+error applied when the action is resolved at its anchor body (shared by every task that runs one)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ... import geometry as geo
+from ...templates import AffordanceTemplate, load
+from ..core import EnvConfigError
+
+__all__ = ["load_template_action", "check_placement_noise", "sample_placement_error"]
+
+
+def load_template_action(env_name: str, template: str | Path | Mapping | AffordanceTemplate | None,
+                         action: str | None) -> tuple[AffordanceTemplate | None, str | None]:
+    """The loaded template and the name of its chosen action (default: its first); ``(None, action)``
+    without a template. :class:`EnvConfigError` when the template is written for another env; the
+    loader's errors for a bad template or action."""
+    if template is None:
+        return None, action
+    loaded = load(template)
+    if loaded.env != env_name:
+        raise EnvConfigError(f"template: '{loaded.name}' is written for env '{loaded.env}', not '{env_name}'")
+    return loaded, loaded.action(action if action is not None else loaded.action_names[0]).name
+
+
+def check_placement_noise(placement_noise: Any) -> tuple[float, float]:
+    """``(position m, yaw rad)`` standard deviations, finite and >= 0, else :class:`EnvConfigError`."""
+    if len(placement_noise) != 2 or not all(np.isfinite(v) and v >= 0 for v in placement_noise):
+        raise EnvConfigError(f"placement_noise: expected finite (position m >= 0, yaw rad >= 0), got {placement_noise!r}")
+    return float(placement_noise[0]), float(placement_noise[1])
+
+
+def sample_placement_error(rng: np.random.Generator, placement_noise: tuple[float, float]) -> np.ndarray:
+    """An operator's error in placing a template's root: a 4x4 pose, x/y shift and yaw drawn from ``rng``
+    (the identity, and no draw, when the noise is zero)."""
+    pos_sigma, yaw_sigma = placement_noise
+    if pos_sigma == 0 and yaw_sigma == 0:
+        return np.eye(4)
+    dxy = rng.normal(0.0, pos_sigma, size=2)
+    yaw = rng.normal(0.0, yaw_sigma)
+    return geo.make_pose([dxy[0], dxy[1], 0.0], geo.rpy_to_quat([0.0, 0.0, yaw]))
