@@ -119,6 +119,7 @@ def test_no_command_and_help(capsys):
     assert "validate" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_python_dash_m(tmp_path):
     for module in ("at_suite.cli", "at_suite"):
         r = subprocess.run([sys.executable, "-m", module, "validate", str(template_path("door"))],
@@ -135,6 +136,7 @@ RUN_KEYS = {"env", "template", "action", "policy", "episodes", "success_rate", "
 EPISODE_KEYS = {"success", "return", "steps", "waypoints_reached"}
 
 
+@pytest.mark.slow
 def test_run_servo_writes_documented_json(tmp_path, capsys):
     out = tmp_path / "r.json"
     rc = main(["run", "ball_valve", "--action", "push_turn", "--policy", "servo", "--episodes", "1", "--seed", "3",

@@ -31,6 +31,7 @@ def _stored_actions(model) -> np.ndarray:
     return rb.actions[: rb.pos].reshape(-1, model.action_space.shape[0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", [SAC, TD3])
 def test_first_steps_act_with_the_guide_then_the_policy(algo):
     seen = []
@@ -83,6 +84,7 @@ def test_guide_config_parses_and_rejects_bad_values():
         load_config({"algorithm": "PPO", "guide": {"steps": 10}})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", [SAC, TD3])
 def test_cloning_pulls_the_policy_onto_the_guided_actions(algo):
     errors = {}
@@ -96,6 +98,7 @@ def test_cloning_pulls_the_policy_onto_the_guided_actions(algo):
     assert errors[1e-2] < 0.1 < errors[0.0]
 
 
+@pytest.mark.slow
 def test_with_cloning_the_actor_follows_the_critic_only_after_the_guide():
     model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.1, seed=0, bc_learning_rate=1e-3,
                    hyper={"learning_rate": 1e-3})
@@ -128,6 +131,7 @@ def test_advantage_weighting_needs_cloning():
         load_config({"guide": {"steps": 10, "advantage_beta": 1.0}})
 
 
+@pytest.mark.slow
 def test_after_the_guide_the_actor_step_carries_the_td3bc_term_and_saves_plainly(tmp_path):
     model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=60, noise=0.1, seed=0, bc_learning_rate=1e-3)
     calls = []
@@ -163,6 +167,7 @@ def _resumed(path, steps: int = 100):
 def test_a_buffer_started_afresh_counts_guided_rows_from_its_own_origin(tmp_path):
     first = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.0, seed=0, bc_learning_rate=1e-3)
     first.learn(40)
+@pytest.mark.slow
     first.save(tmp_path / "m.zip")
     model = _resumed(tmp_path / "m.zip")  # resumed at step 40 without the replay buffer
     assert model.num_timesteps == 40 and model.guidance.buffer_origin == 40
@@ -173,6 +178,7 @@ def test_a_buffer_started_afresh_counts_guided_rows_from_its_own_origin(tmp_path
 def test_a_resumed_replay_buffer_counts_guided_rows_from_the_first_step(tmp_path):
     first = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.0, seed=0, bc_learning_rate=1e-3)
     first.learn(40)
+@pytest.mark.slow
     first.save(tmp_path / "m.zip")
     first.save_replay_buffer(tmp_path / "m.pkl")
     model = _resumed(tmp_path / "m.zip")
@@ -185,6 +191,7 @@ def test_a_resumed_replay_buffer_counts_guided_rows_from_the_first_step(tmp_path
 def test_the_actor_optimizer_carrying_the_td3bc_term_is_a_plain_adam_that_copies():
     import copy
 
+@pytest.mark.slow
     import torch as th
 
     model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0, bc_learning_rate=1e-3)
@@ -197,6 +204,7 @@ def test_the_actor_optimizer_carrying_the_td3bc_term_is_a_plain_adam_that_copies
 def test_guide_labels_relabel_every_stored_observation_with_the_guides_action():
     # a state-dependent guide (Pendulum obs: cos, sin, velocity): torque = 2 * cos(theta), in [-2, 2]
     model = _model(SAC, lambda obs: 2.0 * np.asarray(obs)[:, :1], steps=30, noise=0.5, seed=0,
+@pytest.mark.slow
                    bc_learning_rate=1e-3, labels="guide")
     model.learn(80)
     assert model.guidance.clone_rows() == 80  # the learner's own rows too, not just the 30 guided ones
@@ -207,6 +215,7 @@ def test_guide_labels_relabel_every_stored_observation_with_the_guides_action():
 def test_after_clone_keeps_the_actor_cloning_once_the_learner_acts():
     model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0, bc_learning_rate=1e-3,
                    labels="guide", after="clone")
+@pytest.mark.slow
     clones = []
     clone_step = model.guidance.clone_step
     model.guidance.clone_step = lambda batch_size: (clones.append(model.num_timesteps), clone_step(batch_size))
@@ -229,6 +238,7 @@ def test_cloning_options_are_checked():
 def test_actor_learning_rate_applies_once_the_learner_acts():
     model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=40, noise=0.1, seed=0, bc_learning_rate=1e-3,
                    actor_learning_rate=1e-5, hyper={"learning_rate": 1e-3})
+@pytest.mark.slow
     model.learn(35)
     assert model.actor.optimizer.param_groups[0]["lr"] == 0.0  # cloning only
     model.learn(20, reset_num_timesteps=False)

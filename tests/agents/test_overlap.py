@@ -36,6 +36,7 @@ def _learn(cls, venv, steps: int = 240, **hyper):
     return model
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo,train_freq,gradient_steps", [(SAC, 1, 1), (SAC, 2, 3), (SAC, 1, -1), (TD3, 1, 1)])
 def test_same_number_of_updates_all_run_during_env_steps(algo, train_freq, gradient_steps):
     hyper = {"train_freq": train_freq, "gradient_steps": gradient_steps}
@@ -49,6 +50,7 @@ def test_same_number_of_updates_all_run_during_env_steps(algo, train_freq, gradi
     assert fast.num_timesteps == plain.num_timesteps
 
 
+@pytest.mark.slow
 def test_episode_rollouts_fall_back_to_sb3_order():
     spy = _Spy(_pendulums(1))  # sb3 allows episode rollouts with one env only
     model = _learn(OverlappedSAC, spy, steps=500, overlap=True, train_freq=(1, "episode"), gradient_steps=2)
@@ -60,6 +62,7 @@ def test_in_process_envs_are_not_wrapped():
     assert OverlappedSAC("MlpPolicy", venv, overlap=True, device="cpu").get_env() is venv
 
 
+@pytest.mark.slow
 def test_subprocess_envs_are_wrapped_only_with_overlap():
     venv = _pendulums()
     try:
@@ -71,6 +74,7 @@ def test_subprocess_envs_are_wrapped_only_with_overlap():
         venv.close()
 
 
+@pytest.mark.slow
 def test_overlapped_model_saves_as_a_plain_model_and_loads_overlapped(tmp_path):
     model = _learn(OverlappedSAC, _pendulums(), steps=100, overlap=True)
     model.save(tmp_path / "m.zip")

@@ -10,6 +10,9 @@ from at_suite.cli import main
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 from at_suite.templates import list_templates, load
 
+# every test loads the shipped agent (torch) or runs whole episodes with it
+pytestmark = pytest.mark.slow
+
 RUN_KEYS = {"env", "template", "action", "policy", "episodes", "success_rate", "return_mean", "return_std",
             "per_episode"}
 EPISODE_KEYS = {"success", "return", "steps", "waypoints_reached", "n_waypoints"}
@@ -43,7 +46,6 @@ def assert_completed(data: dict, episodes: int) -> None:
         assert ep["success"] and ep["waypoints_reached"] == ep["n_waypoints"] > 0, ep
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("template,action", TEMPLATE_ACTIONS, ids=[f"{t}:{a}" for t, a in TEMPLATE_ACTIONS])
 def test_shipped_agent_completes_each_template_action(template, action, tmp_path):
     # the default policy is the shipped agent: no task-specific model anywhere; the env's own horizon
@@ -52,7 +54,6 @@ def test_shipped_agent_completes_each_template_action(template, action, tmp_path
     assert_completed(data, episodes=1)
 
 
-@pytest.mark.slow
 def test_shipped_agent_completes_waypoint_reach(tmp_path):
     # seeds 110-112 of the held-out 100-119 (it fails 101 and 103 there: 90%, docs/results.md)
     data = run_json(["evaluate", "--model", "agent", "--env", "WaypointReach", "--episodes", "3", "--seed", "110"],

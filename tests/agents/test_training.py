@@ -31,6 +31,7 @@ def _env_for(run_dir: Path, **overrides):
     return make_gymnasium_env(cfg.env, **{**cfg.env_construction_kwargs(), **overrides})
 
 
+@pytest.mark.slow
 def test_tiny_run_writes_models_meta_and_run_json(tiny_run):
     for name in ("final_model", "best_model"):
         assert (tiny_run / f"{name}.zip").is_file()
@@ -58,6 +59,7 @@ def test_tiny_run_writes_models_meta_and_run_json(tiny_run):
     assert [e["step"] for e in evals] == [200, 300]
 
 
+@pytest.mark.slow
 def test_saved_model_loads_and_evaluates(tiny_run):
     env = _env_for(tiny_run)
     try:
@@ -68,6 +70,7 @@ def test_saved_model_loads_and_evaluates(tiny_run):
     assert len(result.episodes) == 2 and all(e.steps == 50 for e in result.episodes)
 
 
+@pytest.mark.slow
 def test_layout_mismatch_is_caught(tiny_run):
     env = _env_for(tiny_run, observation="relative")  # the tiny run used the default, full layout
     try:
@@ -77,6 +80,7 @@ def test_layout_mismatch_is_caught(tiny_run):
         env.close()
 
 
+@pytest.mark.slow
 def test_resume_continues_counting_and_loads_replay_buffer(tiny_run, tmp_path):
     run_dir = tmp_path / "resumed"
     shutil.copytree(tiny_run, run_dir)
@@ -92,6 +96,7 @@ def test_resume_continues_counting_and_loads_replay_buffer(tiny_run, tmp_path):
         train(run_dir / "config.json", run_dir, steps=400, resume=run_dir, progress=False)
 
 
+@pytest.mark.slow
 def test_keyboard_interrupt_leaves_loadable_final_model(tmp_path):
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -117,6 +122,7 @@ def test_keyboard_interrupt_leaves_loadable_final_model(tmp_path):
         env.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signame", ["SIGTERM", "SIGINT"])
 def test_stop_signal_saves_like_ctrl_c_even_when_sigint_was_ignored(tmp_path, signame):
     """kill -TERM (schedulers) or kill -INT of a background job (started with SIGINT ignored)."""
@@ -223,6 +229,7 @@ def test_defaults_are_benchmark_sac():
     assert load_config({"n_envs": 2}).hyperparameters["train_freq"] == 1  # train_freq counts vector steps
 
 
+@pytest.mark.slow
 def test_cli_train_with_subprocess_envs_and_plot(tmp_path, capsys):
     from at_suite.cli import main
 
@@ -256,6 +263,7 @@ def _fast(**changes) -> dict:
 
 # ------------------------------------------------------------------------------------------ existing out dir
 
+@pytest.mark.slow
 def test_train_refuses_an_out_dir_holding_a_run(tiny_run, tmp_path):
     before = sorted(p.name for p in tiny_run.iterdir())
     with pytest.raises(ConfigError, match=r"already holds a training run.*--resume") as e:
@@ -293,6 +301,7 @@ def quat_run(tmp_path_factory):
     return out, seeds
 
 
+@pytest.mark.slow
 def test_training_seeds_are_disjoint_from_eval_seeds(quat_run):
     _, seeds = quat_run
     assert sorted(set(seeds)) == [10_000, 11_000_000]  # one eval episode, one training env
@@ -301,6 +310,7 @@ def test_training_seeds_are_disjoint_from_eval_seeds(quat_run):
         load_config({"eval": {"seed": 999_990, "episodes": 10}})
 
 
+@pytest.mark.slow
 def test_load_policy_of_a_quat_run_dir_with_meta_observation_kwargs(quat_run):
     run_dir, _ = quat_run
     path = resolve_model_path(run_dir)
@@ -322,6 +332,7 @@ def test_load_policy_of_a_quat_run_dir_with_meta_observation_kwargs(quat_run):
         env.close()
 
 
+@pytest.mark.slow
 def test_resolve_model_path_fallbacks(tiny_run, tmp_path):
     assert resolve_model_path(tiny_run) == tiny_run / "best_model.zip"
     assert resolve_model_path(tiny_run / "final_model.zip") == tiny_run / "final_model.zip"
@@ -344,6 +355,7 @@ def test_resolve_model_path_fallbacks(tiny_run, tmp_path):
 
 # ------------------------------------------------------------------------------------------ resume
 
+@pytest.mark.slow
 def test_resume_takes_the_step_count_from_the_zip_not_a_stale_meta(tiny_run, tmp_path):
     run_dir = tmp_path / "stale"
     shutil.copytree(tiny_run, run_dir)
@@ -400,6 +412,7 @@ def test_train_config_is_deeply_immutable_and_to_dict_is_plain():
 
 # ------------------------------------------------------------------------------------------ TD3 / PPO
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm, hyper", [
     ("TD3", None),  # tiny.yaml's off-policy hyperparameters over TD3's defaults
     ("PPO", {"n_steps": 128, "batch_size": 32, "policy_kwargs": {"net_arch": [32, 32]}}),
@@ -425,6 +438,7 @@ def test_tiny_td3_and_ppo_runs_train_save_and_load(tmp_path, algorithm, hyper):
     assert result.episodes[0].steps == 50
 
 
+@pytest.mark.slow
 def test_run_json_is_current_after_each_checkpoint(tmp_path):
     """A run killed without Ctrl-C (no final write) still records its steps and wall time."""
     from stable_baselines3.common.callbacks import BaseCallback
@@ -442,12 +456,14 @@ def test_run_json_is_current_after_each_checkpoint(tmp_path):
     assert seen["run"]["steps_done"] == 100 and seen["run"]["wall_time"] > 0 and not seen["run"]["finished"]
 
 
+@pytest.mark.slow
 def test_evaluation_records_training_and_evaluation_wall_time(tiny_run):
     evals = json.loads((tiny_run / "evaluations.json").read_text())
     assert all(e["eval_wall_time"] > 0 for e in evals)
     assert evals[1]["wall_time"] > evals[0]["wall_time"] >= evals[0]["eval_wall_time"]
 
 
+@pytest.mark.slow
 def test_guided_run_acts_with_the_servo(tmp_path):
     from stable_baselines3 import SAC
 
@@ -469,6 +485,7 @@ def test_guided_run_acts_with_the_servo(tmp_path):
                                                                      "actor_learning_rate": 0.0, "labels": "stored", "after": "rl"}
 
 
+@pytest.mark.slow
 def test_resumed_guided_run_keeps_acting_with_the_servo_until_guide_steps(tmp_path):
     from stable_baselines3 import SAC
 

@@ -78,6 +78,7 @@ def _perturb(env, rng, scale=0.25):
     env.sim.data.qvel[c.qvel_index] = rng.normal(0.0, 0.5, len(c.qvel_index))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name,robot,hard_reset",
     [("Door", "Panda", False), ("Lift", "UR5e", True)],
@@ -122,6 +123,7 @@ def _rot_angle(Ra, Rb):
     return float(np.arctan2(s, c))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name,robot,steps",
     [("Door", "Panda", 200), ("Lift", "Panda", 100), ("Lift", "Jaco", 100)],

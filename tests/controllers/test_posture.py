@@ -32,6 +32,7 @@ def test_solution_reaches_the_pose_inside_the_limits(setup):
     assert np.linalg.norm(got_pos - pos) < 2e-3 and np.linalg.norm(got_R - R) < 5e-3
 
 
+@pytest.mark.slow
 def test_nearest_is_the_closest_of_all_solutions_and_repeatable(setup):
     env, solver = setup
     q_now = env.sim.data.qpos[env.arm_qpos_indexes].copy()
@@ -43,6 +44,7 @@ def test_nearest_is_the_closest_of_all_solutions_and_repeatable(setup):
     np.testing.assert_array_equal(nearest, solver.nearest(env.sim.data.qpos, q_now, pos, R))
 
 
+@pytest.mark.slow
 def test_unreachable_pose_gives_none(setup):
     env, solver = setup
     q_now = env.sim.data.qpos[env.arm_qpos_indexes].copy()

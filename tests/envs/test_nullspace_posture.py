@@ -31,6 +31,7 @@ def site_pose_base(env, q):
     return env.to_base(*env.posture_solver.site_pose(env.sim.data.qpos, q))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fast_control", [True, False])
 def test_waypoint_posture_reaches_each_current_waypoint(fast_control):
     gym_env = make_gymnasium_env("WaypointReach", fast_control=fast_control)

@@ -8,6 +8,7 @@ import at_suite  # noqa: F401
 from at_suite.agents import ServoPolicy
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot", ["IIWA", "UR5e"])
 def test_waypoint_reach_other_arm_servo_reaches_position(robot):
     env = robosuite.make("WaypointReach", robots=robot, n_waypoints=1, horizon=120)

@@ -106,6 +106,7 @@ def test_every_env_registered_with_gymnasium():
 
 # -- API checkers ---------------------------------------------------------------------------------
 
+@pytest.mark.slow
 @parametrize_envs
 def test_gymnasium_check_env(name):
     from gymnasium.utils.env_checker import check_env
@@ -117,6 +118,7 @@ def test_gymnasium_check_env(name):
     assert not _unexpected(caught), _unexpected(caught)
 
 
+@pytest.mark.slow
 @parametrize_envs
 def test_sb3_check_env(name):
     env = make(name)
@@ -129,6 +131,7 @@ def test_sb3_check_env(name):
 
 # -- seeding --------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 @parametrize_envs
 def test_seeding_reproducible_and_random(name):
     a, b = make(name, seed=7), make(name, seed=7)
@@ -161,6 +164,7 @@ def test_seeding_reproducible_and_random(name):
     b.close()
 
 
+@pytest.mark.slow
 @parametrize_envs
 def test_seeding_robot_initial_joints(name):
     """With robosuite's initialisation noise on, the seed also draws the robot's initial joints."""

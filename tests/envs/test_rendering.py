@@ -3,6 +3,7 @@
 import gymnasium
 import imageio_ffmpeg
 import numpy as np
+import pytest
 
 import at_suite
 from at_suite.cli import main
@@ -20,6 +21,7 @@ def test_rgb_array_frames_show_the_scene_and_change_with_it():
     env.close()
 
 
+@pytest.mark.slow
 def test_run_video_writes_a_playable_mp4(tmp_path):
     video = tmp_path / "run.mp4"
     assert main(["run", "ball_valve", "--action", "push_turn", "--policy", "servo", "--episodes", "1",

@@ -29,6 +29,7 @@ def test_shipped_actions_are_covered():
             ("WaypointDoor", "unlock_and_open")} <= set(shipped_actions())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_name,action", shipped_actions(), ids=lambda v: str(v))
 def test_servo_completes_template_action(env_name, action):
     env = make_gymnasium_env(env_name, action=action)  # default horizon, terminate_on_success False
@@ -49,6 +50,7 @@ def test_servo_completes_template_action(env_name, action):
     env.close()
 
 
+@pytest.mark.slow
 def test_fast_control_matches_robosuite_controller():
     """Same seed, same servo actions through a whole push_turn: the fast path tracks robosuite's OSC_POSE.
 

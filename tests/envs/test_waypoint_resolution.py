@@ -93,6 +93,7 @@ def fixed(name: str, x: float, y: float, yaw: float) -> dict:
 
 # -- resolution -----------------------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,action", CASES)
 def test_targets_are_template_waypoints_at_the_object(name, action):
     env = make_env(name, action=action)
@@ -112,6 +113,7 @@ def test_targets_are_template_waypoints_at_the_object(name, action):
     env.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,action", CASES)
 def test_targets_follow_the_object_between_seeds(name, action):
     env = make_env(name, action=action)
@@ -127,6 +129,7 @@ def test_targets_follow_the_object_between_seeds(name, action):
     env.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,action", CASES)
 def test_fixed_placement_moves_targets_by_that_transform(name, action):
     (x1, y1, yaw1), (x2, y2, yaw2) = PLACEMENTS[name]
@@ -163,6 +166,7 @@ def test_fixed_placement_moves_targets_by_that_transform(name, action):
     e2.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,action", [("BallValve", "grasp_turn"), ("WaypointDoor", "unlock_and_open")])
 def test_placement_noise_perturbs_targets_not_object(name, action):
     clean = make_env(name, action=action)

@@ -403,6 +403,7 @@ def test_waypoints_hand_computed():
 def test_waypoint_target_is_frozen_and_comparable():
     t = load(minimal())
     a = t.action("grasp").waypoints()
+@pytest.mark.slow
     b = t.action("grasp").waypoints()
     assert a == b
     with pytest.raises(ValueError):
