@@ -136,10 +136,9 @@ class ResumePoint:
         steps = model_num_timesteps(model)
         if steps >= total_steps:
             raise ConfigError(f"resume: {model} already has {steps} steps; pass a total --steps above it")
-        evaluations = run_dir / "evaluations.json"
-        run_json = run_dir / "run.json"
-        return cls(model=model, steps=steps,
-                   wall_time=float(json.loads(run_json.read_text()).get("wall_time", 0.0)) if run_json.is_file() else 0.0,
+        run_json, evaluations = run_dir / "run.json", run_dir / "evaluations.json"
+        wall_time = float(json.loads(run_json.read_text()).get("wall_time", 0.0)) if run_json.is_file() else 0.0
+        return cls(model=model, steps=steps, wall_time=wall_time,
                    evaluations=tuple(json.loads(evaluations.read_text())) if evaluations.is_file() else ())
 
 

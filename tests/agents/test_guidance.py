@@ -144,6 +144,9 @@ def test_after_the_guide_the_actor_step_carries_the_td3bc_term_and_saves_plainly
     assert model.ent_coef_optimizer.param_groups[0]["lr"] == 0.0  # ... at the entropy coefficient it cloned with
     model.save(tmp_path / "m.zip")
     assert type(SAC.load(tmp_path / "m.zip", device="cpu").actor.optimizer).__name__ == "Adam"
+    before = len(calls)
+    model.learn(10, reset_num_timesteps=False)
+    assert len(calls) == before + 10  # saving leaves the term in place
 
 
 def test_cloning_config_must_have_guided_rows_to_read():
@@ -164,10 +167,10 @@ def _resumed(path, steps: int = 100):
                           behaviour_policy=lambda obs: np.zeros((len(obs), 1)), guide_seed=0)
 
 
+@pytest.mark.slow
 def test_a_buffer_started_afresh_counts_guided_rows_from_its_own_origin(tmp_path):
     first = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.0, seed=0, bc_learning_rate=1e-3)
     first.learn(40)
-@pytest.mark.slow
     first.save(tmp_path / "m.zip")
     model = _resumed(tmp_path / "m.zip")  # resumed at step 40 without the replay buffer
     assert model.num_timesteps == 40 and model.guidance.buffer_origin == 40
@@ -175,10 +178,10 @@ def test_a_buffer_started_afresh_counts_guided_rows_from_its_own_origin(tmp_path
     assert model.guidance.clone_rows() == 60  # steps 40..99, not 100 rows
 
 
+@pytest.mark.slow
 def test_a_resumed_replay_buffer_counts_guided_rows_from_the_first_step(tmp_path):
     first = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=100, noise=0.0, seed=0, bc_learning_rate=1e-3)
     first.learn(40)
-@pytest.mark.slow
     first.save(tmp_path / "m.zip")
     first.save_replay_buffer(tmp_path / "m.pkl")
     model = _resumed(tmp_path / "m.zip")
@@ -188,10 +191,10 @@ def test_a_resumed_replay_buffer_counts_guided_rows_from_the_first_step(tmp_path
     assert model.guidance.clone_rows() == 100
 
 
+@pytest.mark.slow
 def test_the_actor_optimizer_carrying_the_td3bc_term_is_a_plain_adam_that_copies():
     import copy
 
-@pytest.mark.slow
     import torch as th
 
     model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0, bc_learning_rate=1e-3)
@@ -201,10 +204,10 @@ def test_the_actor_optimizer_carrying_the_td3bc_term_is_a_plain_adam_that_copies
     assert copy.deepcopy(opt).param_groups[0]["lr"] == opt.param_groups[0]["lr"]
 
 
+@pytest.mark.slow
 def test_guide_labels_relabel_every_stored_observation_with_the_guides_action():
     # a state-dependent guide (Pendulum obs: cos, sin, velocity): torque = 2 * cos(theta), in [-2, 2]
     model = _model(SAC, lambda obs: 2.0 * np.asarray(obs)[:, :1], steps=30, noise=0.5, seed=0,
-@pytest.mark.slow
                    bc_learning_rate=1e-3, labels="guide")
     model.learn(80)
     assert model.guidance.clone_rows() == 80  # the learner's own rows too, not just the 30 guided ones
@@ -212,10 +215,10 @@ def test_guide_labels_relabel_every_stored_observation_with_the_guides_action():
     np.testing.assert_allclose(target.numpy(), obs.numpy()[:, :1], atol=1e-6)  # scaled: 2 cos / 2, noise-free
 
 
+@pytest.mark.slow
 def test_after_clone_keeps_the_actor_cloning_once_the_learner_acts():
     model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0, bc_learning_rate=1e-3,
                    labels="guide", after="clone")
-@pytest.mark.slow
     clones = []
     clone_step = model.guidance.clone_step
     model.guidance.clone_step = lambda batch_size: (clones.append(model.num_timesteps), clone_step(batch_size))
@@ -235,10 +238,10 @@ def test_cloning_options_are_checked():
     assert (cfg.guide.labels, cfg.guide.after) == ("guide", "clone")
 
 
+@pytest.mark.slow
 def test_actor_learning_rate_applies_once_the_learner_acts():
     model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=40, noise=0.1, seed=0, bc_learning_rate=1e-3,
                    actor_learning_rate=1e-5, hyper={"learning_rate": 1e-3})
-@pytest.mark.slow
     model.learn(35)
     assert model.actor.optimizer.param_groups[0]["lr"] == 0.0  # cloning only
     model.learn(20, reset_num_timesteps=False)
