@@ -3,13 +3,16 @@
 The env says what task it is: :func:`evaluate` reads the env name (``GymnasiumEnv.env_name``) and the
 template and action names (``template_name``, ``action_name`` of the inner robosuite env) from it, and
 each :class:`EpisodeResult` carries the labels of its waypoints.
+
+A KeyboardInterrupt (Ctrl-C) during :func:`evaluate` ends it with :class:`EvaluationInterrupted`, a
+KeyboardInterrupt that carries the episodes that finished (``result``, marked ``interrupted``), so that
+callers that only know KeyboardInterrupt stop as before and those that want the partial result have it.
+The JSON is written by :func:`at_suite.outputs.write_json_atomic` (re-exported here).
 """
 
 from __future__ import annotations
 
-import json
 import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -20,13 +23,22 @@ import numpy as np
 
 from ..envs.gymnasium_env import GymnasiumEnv
 from ..errors import ATSuiteError
+from ..outputs import temporary_sibling, write_json_atomic
 
-__all__ = ["Policy", "EpisodeResult", "EvaluationResult", "EvaluationError", "run_episode", "evaluate",
-           "write_json_atomic"]
+__all__ = ["Policy", "EpisodeResult", "EvaluationResult", "EvaluationError", "EvaluationInterrupted", "run_episode",
+           "evaluate", "write_json_atomic"]
 
 
 class EvaluationError(ATSuiteError, ValueError):
     """An evaluation was asked for with invalid arguments (episode count, video without rgb_array rendering)."""
+
+
+class EvaluationInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`evaluate`; ``result`` holds the episodes that finished (``interrupted=True``)."""
+
+    def __init__(self, result: "EvaluationResult"):
+        super().__init__(f"evaluation interrupted after {len(result.episodes)} episode(s)")
+        self.result = result
 
 
 class Policy(Protocol):
@@ -69,13 +81,15 @@ class EpisodeResult:
 
 @dataclass
 class EvaluationResult:
-    """Summary over episodes, in the documented JSON shape."""
+    """Summary over episodes, in the documented JSON shape; ``interrupted``: stopped by Ctrl-C, so
+    ``episodes`` holds fewer than were asked for."""
 
     env: str
     template: str | None
     action: str | None
     policy: str
     episodes: list[EpisodeResult]
+    interrupted: bool = False
 
     @property
     def success_rate(self) -> float:
@@ -86,7 +100,7 @@ class EvaluationResult:
         per = [e.to_dict() for e in self.episodes]
         return {
             "env": self.env, "template": self.template, "action": self.action, "policy": self.policy,
-            "episodes": len(self.episodes), "success_rate": self.success_rate,
+            "episodes": len(self.episodes), "interrupted": self.interrupted, "success_rate": self.success_rate,
             "return_mean": float(returns.mean()) if len(returns) else 0.0,
             "return_std": float(returns.std()) if len(returns) else 0.0,
             "steps_mean": float(np.mean([e.steps for e in self.episodes])) if per else 0.0,
@@ -139,6 +153,9 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, pol
     """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; optionally record the first ones to MP4.
 
     The result names the env, template and action as the env reports them (see the module docstring).
+    The video is written to a temporary file next to ``video`` and renamed onto it when the episodes
+    end (also after Ctrl-C, with the frames recorded so far); after any other error it is removed.
+    Ctrl-C raises :class:`EvaluationInterrupted` with the finished episodes.
     """
     from tqdm.auto import tqdm
 
@@ -149,52 +166,45 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, pol
     gym_env = env.unwrapped
     env_name, template, action = (gym_env.env_name, gym_env.robosuite_env.template_name,
                                   gym_env.robosuite_env.action_name)
-    writer = None
-    if video is not None:
-        import imageio.v2 as imageio
-
-        Path(video).parent.mkdir(parents=True, exist_ok=True)
-        writer = imageio.get_writer(str(video), fps=max(1, env.metadata["render_fps"] // 2), macro_block_size=1)
-    results = []
+    writer, video_tmp = None, None
+    results: list[EpisodeResult] = []
+    interrupted = False
     try:
+        if video is not None:
+            import imageio.v2 as imageio
+
+            video = Path(video)
+            video.parent.mkdir(parents=True, exist_ok=True)
+            video_tmp = temporary_sibling(video, suffix=video.suffix)  # the suffix tells imageio the format
+            writer = imageio.get_writer(str(video_tmp), fps=max(1, env.metadata["render_fps"] // 2),
+                                        macro_block_size=1)
         # disable=None: tqdm shows the bar only on a terminal (logs and pipes get the episode lines alone)
         bar = tqdm(range(episodes), desc=f"{env_name}:{action or ''}", unit="ep",
                    disable=None if progress else True, leave=False)
-        for i in bar:
-            record = writer is not None and i < video_episodes
-            ep = run_episode(env, policy, seed + i, on_frame=writer.append_data if record else None)
-            results.append(ep)
-            bar.set_postfix(success=f"{np.mean([r.success for r in results]):.0%}")
-            if on_episode is not None:
-                on_episode(i, ep)
+        try:
+            for i in bar:
+                record = writer is not None and i < video_episodes
+                ep = run_episode(env, policy, seed + i, on_frame=writer.append_data if record else None)
+                results.append(ep)
+                bar.set_postfix(success=f"{np.mean([r.success for r in results]):.0%}")
+                if on_episode is not None:
+                    on_episode(i, ep)
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            bar.close()
+        if writer is not None:
+            finished, writer = writer, None
+            finished.close()
+            os.replace(video_tmp, video)
+            video_tmp = None
     finally:
         if writer is not None:
             writer.close()
-    return EvaluationResult(env=env_name, template=template, action=action, policy=policy_name, episodes=results)
-
-
-def write_json_atomic(path: str | Path, data: Any) -> None:
-    """Write JSON to ``path`` through a temporary file and a rename: never a half-written file.
-
-    The file gets the mode an ordinary ``open(path, "w")`` would (``0o666`` less the umask, usually
-    0644), not the 0600 of :func:`tempfile.mkstemp`.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.chmod(tmp, 0o666 & ~_umask())
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _umask() -> int:
-    """The process umask (read by setting and restoring it: there is no getter)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
+        if video_tmp is not None:
+            video_tmp.unlink(missing_ok=True)
+    result = EvaluationResult(env=env_name, template=template, action=action, policy=policy_name,
+                              episodes=results, interrupted=interrupted)
+    if interrupted:
+        raise EvaluationInterrupted(result)
+    return result
