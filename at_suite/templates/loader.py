@@ -1,8 +1,12 @@
 """Load, validate and dump affordance templates (format_version 1, JSON).
 
 Validation runs in two passes: the JSON Schema (``schema/affordance_template.schema.json``) for
-structure and types, then Python checks for what a schema cannot say (unit quaternions, unique
-object names, the object tree, waypoint frames). Every problem becomes a
+structure, types and the physical range of every number (each bound carries its unit, ``x-unit``,
+for the message: ``...xyz[0]: 1e+308 is outside [-10, 10] m``), then Python checks for what a schema
+cannot say (unit quaternions, unique object names, the object tree, waypoint frames). Before both,
+the document is copied into plain JSON types, which rejects non-finite numbers and strings that are
+not valid Unicode (a lone surrogate, which a JSON ``\\u`` escape such as ``"\\ud800"`` can spell but
+no UTF-8 file or terminal can hold). Every problem becomes a
 :class:`~at_suite.templates.errors.TemplateError` with a path such as
 ``actions.grasp_turn.waypoints[2].origin.quat``; all problems found are raised together as one
 :class:`~at_suite.templates.errors.TemplateValidationError`.
@@ -116,6 +120,8 @@ def load(template: Any) -> AffordanceTemplate:
             stem = template[:-5] if template.endswith(".json") else template
             if stem in list_templates():
                 return load_file(template_path(stem))
+        if p.exists():  # a directory or a special file: load_file says which
+            return load_file(p)
         if looks_like_path or template.endswith(".json"):
             raise TemplateError("", "no such file", source=template)
         raise TemplateError(
@@ -135,6 +141,8 @@ def load_file(path: str | Path) -> AffordanceTemplate:
         raise TemplateError("", "no such file", source=source) from None
     except IsADirectoryError:
         raise TemplateError("", "is a directory, not a template file", source=source) from None
+    except NotADirectoryError:
+        raise TemplateError("", "no such file (a parent is not a directory)", source=source) from None
     except OSError as e:
         raise TemplateError("", f"cannot read file: {e.strerror or e}", source=source) from None
     try:
@@ -234,6 +242,18 @@ def _short(v: Any, limit: int = 40) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+_LARGEST_INT = 2 ** 63  # integers in a template are small; larger ones are refused before any check
+
+
+def _lone_surrogate(text: str) -> int | None:
+    """Index of the first lone surrogate in ``text`` (not encodable as UTF-8), or ``None``."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as e:
+        return e.start
+    return None
+
+
 def _plain(value: Any, path: list, problems: list[TemplateError], depth: int = 0) -> Any:
     """Deep copy into plain JSON types (tuples -> lists, numpy scalars -> Python numbers)."""
     if depth > 64:
@@ -245,17 +265,30 @@ def _plain(value: Any, path: list, problems: list[TemplateError], depth: int = 0
             if not isinstance(k, str):
                 problems.append(TemplateError(format_path(path), f"key {k!r} is not a string"))
                 continue
+            if _lone_surrogate(k) is not None:  # the key cannot be part of a printable path
+                problems.append(TemplateError(format_path(path), f"key {ascii(k)} is not valid Unicode text "
+                                                                 "(lone surrogate)"))
+                continue
             out[k] = _plain(v, path + [k], problems, depth + 1)
         return out
     if isinstance(value, (list, tuple)):
         return [_plain(v, path + [i], problems, depth + 1) for i, v in enumerate(value)]
     if isinstance(value, np.ndarray):
         return _plain(value.tolist(), path, problems, depth)
-    if value is None or isinstance(value, (bool, str)):
+    if isinstance(value, str):
+        bad = _lone_surrogate(value)
+        if bad is not None:
+            problems.append(TemplateError(format_path(path), f"not valid Unicode text: lone surrogate "
+                                                             f"{ascii(value[bad])} at character {bad}"))
+        return value
+    if value is None or isinstance(value, bool):
         return value
     if isinstance(value, np.bool_):
         return bool(value)
     if isinstance(value, (int, np.integer)):
+        if abs(int(value)) > _LARGEST_INT:  # beyond a float: no arithmetic on it is safe
+            problems.append(TemplateError(format_path(path), f"number too large ({len(str(abs(int(value))))} digits)"))
+            return None
         return int(value)
     if isinstance(value, (float, np.floating)):
         f = float(value)
@@ -297,6 +330,26 @@ def _schema_problems(data: Any) -> list[TemplateError]:
                 seen.add(key)
                 out.append(TemplateError(p, problem))
     return out
+
+
+_BOUNDS = ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum")
+
+
+def _number(x: Any) -> str:
+    return f"{x:g}" if isinstance(x, (int, float)) and not isinstance(x, bool) else _short(x)
+
+
+def _interval(schema_: dict) -> str:
+    """A bounded number's range as written in messages: ``[-10, 10] m``, ``(0, 1] m``."""
+    if "exclusiveMinimum" in schema_:
+        low = f"({_number(schema_['exclusiveMinimum'])}"
+    else:
+        low = f"[{_number(schema_['minimum'])}" if "minimum" in schema_ else "(-inf"
+    if "exclusiveMaximum" in schema_:
+        high = f"{_number(schema_['exclusiveMaximum'])})"
+    else:
+        high = f"{_number(schema_['maximum'])}]" if "maximum" in schema_ else "inf)"
+    return f"{low}, {high} {schema_['x-unit']}"
 
 
 def _describe(e, path: list) -> list[tuple[str, str]]:
@@ -355,6 +408,8 @@ def _describe(e, path: list) -> list[tuple[str, str]]:
         if e.relative_schema_path and "propertyNames" in e.relative_schema_path:
             return [(where, "names must not be empty")]
         return [(where, "must not be empty")]
+    if v in _BOUNDS and "x-unit" in schema_:
+        return [(where, f"{_number(inst)} is outside {_interval(schema_)}")]
     if v == "minimum":
         m = e.validator_value
         if m == 0:
@@ -533,13 +588,16 @@ def dump(template: AffordanceTemplate) -> dict:
         ad["waypoints"] = wps
         actions[a.name] = ad
     out["actions"] = actions
+    problems, _ = _check(out)  # a template built in Python was never validated: its dump must load
+    if problems:
+        raise TemplateValidationError(problems, source=t.source)
     return out
 
 
 def dumps(template: AffordanceTemplate, indent: int | None = 2) -> str:
     """:func:`dump` as JSON text (arrays of numbers kept on one line)."""
     if indent is None:
-        return json.dumps(dump(template)) + "\n"
+        return json.dumps(dump(template), allow_nan=False) + "\n"
     return format_json(dump(template), indent) + "\n"
 
 
@@ -554,7 +612,7 @@ def format_json(value: Any, indent: int = 2, _level: int = 0) -> str:
         return "{\n" + ",\n".join(items) + "\n" + end + "}"
     if isinstance(value, (list, tuple)):
         if all(not isinstance(v, (dict, list, tuple)) for v in value):
-            return "[" + ", ".join(json.dumps(v) for v in value) + "]"
+            return "[" + ", ".join(json.dumps(v, allow_nan=False) for v in value) + "]"
         items = [pad + format_json(v, indent, _level + 1) for v in value]
         return "[\n" + ",\n".join(items) + "\n" + end + "]"
-    return json.dumps(value)
+    return json.dumps(value, allow_nan=False)

@@ -203,9 +203,35 @@ CASES = [
     ("gripper bool", lambda d: d["actions"]["grasp"]["waypoints"][2].update(gripper=True),
      "actions.grasp.waypoints[2].gripper", "expected 'open', 'closed' or a number, got boolean true"),
     ("negative tolerance", lambda d: d["actions"]["grasp"]["waypoints"][1]["tolerance"].update(position=-0.1),
-     "actions.grasp.waypoints[1].tolerance.position", "must be non-negative (got -0.1)"),
+     "actions.grasp.waypoints[1].tolerance.position", "-0.1 is outside (0, 1] m"),
     ("negative template tolerance", lambda d: d.update(defaults={"tolerance": {"orientation": -1}}),
-     "defaults.tolerance.orientation", "must be non-negative (got -1)"),
+     "defaults.tolerance.orientation", "-1 is outside (0, 3.14159] rad"),
+    ("zero tolerance", lambda d: d["actions"]["grasp"]["waypoints"][1]["tolerance"].update(position=0),
+     "actions.grasp.waypoints[1].tolerance.position", "0 is outside (0, 1] m"),
+    ("huge tolerance", lambda d: d["actions"]["grasp"]["waypoints"][1]["tolerance"].update(position=1e9),
+     "actions.grasp.waypoints[1].tolerance.position", "1e+09 is outside (0, 1] m"),
+    ("gripper tolerance", lambda d: d.update(defaults={"tolerance": {"gripper": 0.5}}),
+     "defaults.tolerance.gripper", "0.5 is outside (0, 0.2] m"),
+    ("far waypoint", lambda d: d["actions"]["grasp"]["waypoints"][0]["origin"].update(xyz=[1e308, 0, 0]),
+     "actions.grasp.waypoints[0].origin.xyz[0]", "1e+308 is outside [-10, 10] m"),
+    ("far object", lambda d: d["objects"][1]["origin"]["xyz"].__setitem__(2, -10.5),
+     "objects[1].origin.xyz[2]", "-10.5 is outside [-10, 10] m"),
+    ("far tool offset", lambda d: d["actions"]["grasp"]["waypoints"][2]["tool_offset"]["xyz"].__setitem__(0, 11),
+     "actions.grasp.waypoints[2].tool_offset.xyz[0]", "11 is outside [-10, 10] m"),
+    ("angle past a turn", lambda d: d["objects"][1]["origin"]["rpy"].__setitem__(0, 7),
+     "objects[1].origin.rpy[0]", "7 is outside [-6.28319, 6.28319] rad"),
+    ("huge shape", lambda d: d["objects"][1]["shape"]["size"].__setitem__(0, 1e6),
+     "objects[1].shape.size[0]", "1e+06 is outside [0, 10] m"),
+    ("huge quaternion", lambda d: d["objects"][0]["origin"].update(quat=[1e308, 0, 0, 0]),
+     "objects[0].origin.quat", "not a unit quaternion (norm inf)"),
+    ("integer beyond a float", lambda d: d["objects"][0]["origin"]["xyz"].__setitem__(0, 10 ** 400),
+     "objects[0].origin.xyz[0]", "number too large (401 digits)"),
+    ("lone surrogate, name", lambda d: d.update(name="\ud800"), "name",
+     "not valid Unicode text: lone surrogate '\\ud800' at character 0"),
+    ("lone surrogate, label", lambda d: d["actions"]["grasp"]["waypoints"][0].update(label="ok \udfff"),
+     "actions.grasp.waypoints[0].label", "not valid Unicode text: lone surrogate '\\udfff' at character 3"),
+    ("lone surrogate, action name", lambda d: d["actions"].update({"\ud83d": d["actions"]["grasp"]}), "actions",
+     "key '\\ud83d' is not valid Unicode text (lone surrogate)"),
     ("empty waypoints", lambda d: d["actions"]["grasp"].update(waypoints=[]), "actions.grasp.waypoints",
      "no waypoints (an action needs at least one)"),
     ("no actions", lambda d: d.update(actions={}), "actions", "no actions (a template needs at least one)"),
@@ -257,6 +283,50 @@ def test_file_errors_carry_source(tmp_path):
     assert info.value.source == str(p)
     assert all(e.source == str(p) for e in info.value.errors)
     assert str(info.value) == "objects[1].colour: unknown key"
+
+
+def test_every_bound_is_in_the_schema_with_its_unit():
+    """One mechanism: each bounded number of the schema names its unit (the messages read it)."""
+    def walk(node):
+        if isinstance(node, dict):
+            if any(k in node for k in ("minimum", "maximum", "exclusiveMinimum")) and node.get("title") is None:
+                yield node
+            for v in node.values():
+                yield from walk(v)
+        elif isinstance(node, list):
+            for v in node:
+                yield from walk(v)
+
+    s = schema()
+    bounded = list(walk(s))
+    assert len(bounded) >= 6
+    gripper_choice = s["$defs"]["gripper"]["anyOf"][1]  # has its own message (finger opening)
+    assert all("x-unit" in b for b in bounded if b is not gripper_choice), bounded
+
+
+def test_a_lone_surrogate_from_a_json_escape_is_refused():
+    text = json.dumps(minimal()).replace('"mini"', '"\\ud800x"')
+    with pytest.raises(TemplateError) as info:
+        loads(text)
+    assert str(info.value) == "name: not valid Unicode text: lone surrogate '\\ud800' at character 0"
+    str(info.value).encode("utf-8")  # the message itself prints anywhere
+
+
+def test_a_directory_is_not_a_template(tmp_path):
+    (tmp_path / "d").mkdir()
+    for given in (tmp_path / "d", str(tmp_path / "d")):
+        with pytest.raises(TemplateError) as info:
+            load(given)
+        assert str(info.value) == "is a directory, not a template file" and info.value.source == str(given)
+
+
+def test_dump_refuses_a_template_built_out_of_range():
+    t = AffordanceTemplate(name="t", env="BallValve", anchor="root",
+                           objects=(TemplateObject("a", origin=Pose((float("inf"), 0.0, 0.0))),),
+                           actions=(Action("go", (Waypoint("a", Pose((0.0, 0.0, 20.0))),)),))
+    with pytest.raises(TemplateValidationError) as info:
+        dumps(t)
+    assert [str(e) for e in info.value.errors] == ["objects[0].origin.xyz[0]: not a finite number (inf)"]
 
 
 def test_missing_file_and_unknown_name(tmp_path):
@@ -333,6 +403,7 @@ def _mutate(d, rng):
     return d
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(4))
 def test_fuzz_only_template_errors(seed):
     rng = random.Random(seed)
@@ -403,7 +474,6 @@ def test_waypoints_hand_computed():
 def test_waypoint_target_is_frozen_and_comparable():
     t = load(minimal())
     a = t.action("grasp").waypoints()
-@pytest.mark.slow
     b = t.action("grasp").waypoints()
     assert a == b
     with pytest.raises(ValueError):
