@@ -2,6 +2,11 @@
 
 Each subcommand is one ``_register_<name>(subparsers)`` function that adds its parser and sets
 ``func`` to a ``cmd_<name>(args) -> int`` handler; add new ones to :data:`COMMANDS`.
+
+Errors the user can fix end in one place, :func:`main`: a bad argument value is argparse's (the
+``type=`` checkers below), anything at_suite raises on purpose (:class:`~at_suite.errors.ATSuiteError`)
+and any :class:`OSError` become one ``at-suite COMMAND: ...`` line on stderr and exit status 2; Ctrl-C
+exits 130. Output paths (``--json``, ``--video``, ``--out``) are checked before any work starts.
 """
 
 from __future__ import annotations
@@ -16,6 +21,40 @@ __all__ = ["main", "build_parser", "COMMANDS", "cmd_validate", "cmd_show", "cmd_
 
 EXIT_OK = 0
 EXIT_INVALID = 2
+EXIT_INTERRUPTED = 130
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line: ``at-suite run: argument --seed: ...``."""
+
+    def error(self, message: str):
+        self.exit(EXIT_INVALID, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
+def _int_at_least(minimum: int, kind: str) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+    parse.__name__ = kind  # argparse names the type in some messages
+    return parse
+
+
+#: ``type=`` of integer options that count something (``--episodes``, ``--horizon``, ``--steps``).
+positive_int = _int_at_least(1, "positive_int")
+#: ``type=`` of integer options that may be 0 (``--seed``).
+non_negative_int = _int_at_least(0, "non_negative_int")
+
+
+def non_empty_path(text: str) -> str:
+    """``type=`` of file and directory options: an empty string is an error, not "no file"."""
+    if text == "":
+        raise argparse.ArgumentTypeError("empty path")
+    return text
 
 
 def _fmt_vec(values, digits: int = 3) -> str:
@@ -33,7 +72,7 @@ def _register_validate(sub) -> None:
     p = sub.add_parser("validate", help="check affordance template files",
                        description="Check affordance template files. Prints 'FILE: OK' or one "
                                    "'FILE: path: problem' line per problem; exit status 2 if any is invalid.")
-    p.add_argument("files", nargs="+", metavar="FILE", help="template .json file (or builtin template name)")
+    p.add_argument("files", nargs="+", metavar="FILE", type=non_empty_path, help="template .json file (or builtin template name)")
     p.set_defaults(func=cmd_validate)
 
 
@@ -46,8 +85,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
         path = Path(name)
         if path.is_file():
             target = path
+        elif path.is_dir():
+            print(f"{name}: is a directory, not a template file")
+            rc = EXIT_INVALID
+            continue
         elif path.exists():
-            print(f"{name}: not a file")
+            print(f"{name}: not a regular file")
             rc = EXIT_INVALID
             continue
         elif name in builtins:
@@ -73,7 +116,8 @@ def _register_show(sub) -> None:
     p = sub.add_parser("show", help="print a template: objects and resolved waypoints",
                        description="Print a template's objects (tree, xyz, rpy in degrees) and each action's "
                                    "waypoints resolved in the template root frame.")
-    p.add_argument("template", metavar="FILE_OR_NAME", help="template .json file or builtin template name")
+    p.add_argument("template", metavar="FILE_OR_NAME", type=non_empty_path,
+                   help="template .json file or builtin template name")
     p.add_argument("--json", action="store_true", help="print the normalised template as JSON instead")
     p.set_defaults(func=cmd_show)
 
@@ -137,7 +181,7 @@ def cmd_show(args: argparse.Namespace) -> int:
     from at_suite.templates import TemplateError, dumps, load
 
     try:
-        t = load(Path(args.template) if Path(args.template).is_file() else args.template)
+        t = load(args.template)
     except TemplateError as e:
         for line in _problem_lines(e):
             print(f"{args.template}: {line}", file=sys.stderr)
@@ -155,13 +199,21 @@ class _UsageError(Exception):
     """A bad command-line argument: printed as one line, exit status 2."""
 
 
+#: File names ``--video`` writes (imageio picks the ffmpeg format by the name).
+VIDEO_SUFFIXES = (".mp4",)
+
+
 def _add_execution_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--episodes", type=int, default=20, help="number of episodes (default 20)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed + i")
-    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
-    p.add_argument("--video", metavar="FILE", help="write an MP4 of the first episode(s), rendered offscreen")
-    p.add_argument("--video-episodes", type=int, default=1, metavar="N", help="episodes recorded with --video")
-    p.add_argument("--horizon", type=int, help="episode length in steps (default: the env's)")
+    p.add_argument("--episodes", type=positive_int, default=20, help="number of episodes (default 20)")
+    p.add_argument("--seed", type=non_negative_int, default=0,
+                   help="seed of the first episode (>= 0); episode i uses seed + i")
+    p.add_argument("--json", metavar="FILE", type=non_empty_path,
+                   help="write the results as JSON (also the finished episodes after Ctrl-C, marked interrupted)")
+    p.add_argument("--video", metavar="FILE", type=non_empty_path,
+                   help="write an MP4 (.mp4) of the first episode(s), rendered offscreen")
+    p.add_argument("--video-episodes", type=positive_int, default=1, metavar="N",
+                   help="episodes recorded with --video (default 1)")
+    p.add_argument("--horizon", type=positive_int, help="episode length in steps (default: the env's)")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no per-episode lines")
 
 
@@ -169,9 +221,9 @@ def _register_run(sub) -> None:
     p = sub.add_parser("run", help="execute a template action with a policy",
                        description="Execute one action of an affordance template for N randomised episodes and "
                                    "print per-waypoint progress and a summary.")
-    p.add_argument("template", metavar="TEMPLATE", help="template .json file or builtin name")
+    p.add_argument("template", metavar="TEMPLATE", type=non_empty_path, help="template .json file or builtin name")
     p.add_argument("--action", help="action name (default: the template's first action)")
-    p.add_argument("--policy", default="agent",
+    p.add_argument("--policy", default="agent", type=non_empty_path,
                    help="'agent' (the shipped agent, default), 'servo' (scripted baseline) or a model path")
     _add_execution_args(p)
     p.set_defaults(func=cmd_run)
@@ -181,23 +233,37 @@ def _register_evaluate(sub) -> None:
     p = sub.add_parser("evaluate", help="evaluate a trained model on an environment",
                        description="Evaluate a saved model (the seed paper's protocol plus success rate, final "
                                    "errors, waypoints reached, steps, wall time).")
-    p.add_argument("--model", required=True, help="model .zip (or a run directory), 'agent' or 'servo'")
+    p.add_argument("--model", required=True, type=non_empty_path,
+                   help="model .zip (or a run directory), 'agent' or 'servo'")
     p.add_argument("--env", required=True, help="registered environment name")
-    p.add_argument("--template", help="template .json file or builtin name (default: the env's)")
+    p.add_argument("--template", type=non_empty_path, help="template .json file or builtin name (default: the env's)")
     p.add_argument("--action", help="action name (default: the template's first action)")
     _add_execution_args(p)
     p.set_defaults(func=cmd_evaluate)
 
 
-def _execute(env_name: str, template, action: str | None, policy_spec: str, args: argparse.Namespace) -> int:
+def _summary_line(result, policy_name: str) -> str:
     import numpy as np
 
-    from at_suite.agents.evaluation import evaluate, write_json_atomic
+    d = result.to_dict()
+    n_success = sum(e.success for e in result.episodes)
+    return (f"{result.env} {result.template or ''}:{result.action or ''} policy={policy_name}: "
+            f"success {d['success_rate']:.0%} ({n_success}/{d['episodes']}), return {d['return_mean']:.1f} "
+            f"+- {d['return_std']:.1f}, waypoints {d['waypoints_reached_mean']:.1f}, "
+            f"final position error {1000 * d['final_position_error_median']:.1f} mm, "
+            f"orientation {np.degrees(d['final_orientation_error_median']):.1f} deg")
+
+
+def _execute(env_name: str, template, action: str | None, policy_spec: str, args: argparse.Namespace) -> int:
+    from at_suite.agents.evaluation import EvaluationInterrupted, evaluate
     from at_suite.agents.policies import load_policy, observation_kwargs
     from at_suite.envs.gymnasium_env import make_gymnasium_env
+    from at_suite.outputs import check_writable, write_json_atomic
 
-    if args.episodes < 1:
-        raise _UsageError(f"--episodes: must be >= 1, got {args.episodes}")
+    if args.json is not None:  # before any episode: a bad path must not cost the run
+        check_writable(args.json, "--json")
+    if args.video is not None:
+        check_writable(args.video, "--video", suffixes=VIDEO_SUFFIXES)
     kwargs = {}
     if template is not None:
         kwargs.update(template=template, action=action)
@@ -205,6 +271,7 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
         kwargs["horizon"] = args.horizon
     kwargs.update(observation_kwargs(policy_spec))  # a model decides the observation layout it needs
     env = make_gymnasium_env(env_name, render_mode="rgb_array" if args.video else None, **kwargs)
+    rc = EXIT_OK
     try:
         policy, policy_name = load_policy(policy_spec, env.observation_spec)
         from tqdm.auto import tqdm
@@ -219,47 +286,27 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
                 label = ep.waypoint_labels[k] if k < len(ep.waypoint_labels) else f"#{k}"
                 tqdm.write(f"    waypoint {k} {label!r} reached at step {step}")
 
-        result = evaluate(env, policy, episodes=args.episodes, seed=args.seed, policy_name=policy_name,
-                          progress=not args.quiet, video=args.video, video_episodes=args.video_episodes,
-                          on_episode=report)
+        try:
+            result = evaluate(env, policy, episodes=args.episodes, seed=args.seed, policy_name=policy_name,
+                              progress=not args.quiet, video=args.video, video_episodes=args.video_episodes,
+                              on_episode=report)
+        except EvaluationInterrupted as e:  # Ctrl-C: the finished episodes are still written
+            result, rc = e.result, EXIT_INTERRUPTED
+            print(f"at-suite {args.command}: interrupted after {len(result.episodes)}/{args.episodes} episodes",
+                  file=sys.stderr)
     finally:
         env.close()
-    d = result.to_dict()
-    print(f"{result.env} {result.template or ''}:{result.action or ''} policy={policy_name}: "
-          f"success {d['success_rate']:.0%} ({sum(e.success for e in result.episodes)}/{d['episodes']}), return {d['return_mean']:.1f} "
-          f"+- {d['return_std']:.1f}, waypoints {d['waypoints_reached_mean']:.1f}, "
-          f"final position error {1000 * d['final_position_error_median']:.1f} mm, "
-          f"orientation {np.degrees(d['final_orientation_error_median']):.1f} deg")
+    if not result.episodes:
+        return rc
+    print(_summary_line(result, policy_name))
     if args.json:
-        write_json_atomic(args.json, d)
+        write_json_atomic(args.json, result.to_dict())
         print(f"wrote {args.json}")
     if args.video:
         print(f"wrote {args.video}")
-    return EXIT_OK
+    return rc
 
 
-def _guarded(fn):
-    """Turn expected errors (bad arguments, templates, policies, env arguments) into one line and exit 2."""
-    def wrapper(args: argparse.Namespace) -> int:
-        from at_suite.errors import ATSuiteError
-
-        try:
-            return fn(args)
-        except (_UsageError, ATSuiteError) as e:
-            lines = _problem_lines(e)
-            source = getattr(e, "source", None)
-            if source:
-                lines = [f"{source}: {line}" for line in lines]
-            print(f"at-suite {args.command}: {lines[0]}", file=sys.stderr)
-            for line in lines[1:]:
-                print(f"    {line}", file=sys.stderr)
-            return EXIT_INVALID
-    wrapper.__name__ = fn.__name__
-    wrapper.__doc__ = fn.__doc__
-    return wrapper
-
-
-@_guarded
 def cmd_run(args: argparse.Namespace) -> int:
     """``at-suite run TEMPLATE``: the env comes from the template."""
     from at_suite.templates import load
@@ -270,7 +317,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     return _execute(template.env, template, args.action, args.policy, args)
 
 
-@_guarded
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """``at-suite evaluate --model M --env E``."""
     from at_suite.envs import EnvConfigError, env_class
@@ -303,17 +349,19 @@ def _register_train(sub) -> None:
                        description="Train an agent from a YAML/JSON config (see configs/). Writes models, "
                                    "checkpoints, evaluations, Monitor CSVs, TensorBoard logs and run.json to the "
                                    "run directory. Ctrl-C saves a usable final_model.zip and exits 130.")
-    p.add_argument("--config", metavar="FILE", help="training config (YAML/JSON); optional with --resume")
-    p.add_argument("--steps", type=int, metavar="N", help="total training steps (overrides total_steps)")
-    p.add_argument("--seed", type=int, metavar="S", help="seed (overrides the config's)")
-    p.add_argument("--out", metavar="DIR", help="run directory (default runs/<config-stem>-<timestamp>; "
-                                                  "with --resume, the resumed run's directory)")
-    p.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its latest model and replay buffer")
+    p.add_argument("--config", metavar="FILE", type=non_empty_path,
+                   help="training config (YAML/JSON); optional with --resume")
+    p.add_argument("--steps", type=positive_int, metavar="N", help="total training steps (overrides total_steps)")
+    p.add_argument("--seed", type=non_negative_int, metavar="S", help="seed (overrides the config's)")
+    p.add_argument("--out", metavar="DIR", type=non_empty_path,
+                   help="run directory (default runs/<config-stem>-<timestamp>; with --resume, the resumed run's "
+                        "directory)")
+    p.add_argument("--resume", metavar="DIR", type=non_empty_path,
+                   help="continue the run in DIR from its latest model and replay buffer")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
 
 
-@_guarded
 def cmd_train(args: argparse.Namespace) -> int:
     """``at-suite train --config FILE``."""
     import json
@@ -321,9 +369,11 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     from at_suite.agents.config import load_config
     from at_suite.agents.training import train
+    from at_suite.outputs import check_dir_writable
 
-    if args.steps is not None and args.steps < 1:
-        raise _UsageError(f"--steps: must be >= 1, got {args.steps}")
+    if args.resume is not None and not Path(args.resume).is_dir():
+        what = "not a directory" if Path(args.resume).exists() else "no such directory"
+        raise _UsageError(f"--resume: {args.resume}: {what}")
     if args.config is None:
         if args.resume is None:
             raise _UsageError("--config: required (unless --resume DIR is given)")
@@ -340,14 +390,16 @@ def cmd_train(args: argparse.Namespace) -> int:
     else:
         stem = Path(args.config).stem
         out = Path("runs") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+    check_dir_writable(out, "--out")
     print(f"training {config.algorithm} on {config.env} -> {out}", flush=True)
     train(config, out, steps=args.steps, seed=args.seed, resume=args.resume, progress=not args.quiet)
     run = json.loads((out / "run.json").read_text())
     ev = run.get("final_evaluation") or run.get("last_evaluation")
     line = f"{run['steps_done']} steps in {run['wall_time']:.0f} s"
     if ev:
-        line += (f"; evaluation: success {ev['success_rate']:.0%}, return {ev['return_mean']:.1f}, "
-                 f"final position error {1000 * ev['final_position_error_median']:.1f} mm")
+        line += (f"; evaluation: success {_fmt_number(ev['success_rate'], '.0%')}, "
+                 f"return {_fmt_number(ev['return_mean'], '.1f')}, "
+                 f"final position error {_fmt_number(ev['final_position_error_median'], '.1f', 1000)} mm")
     print(line)
     if run.get("interrupted"):
         print(f"interrupted: saved {out / 'final_model.zip'}; continue with at-suite train --resume {out}")
@@ -356,15 +408,19 @@ def cmd_train(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _fmt_number(value, spec: str, scale: float = 1.0) -> str:
+    """``value * scale`` formatted, or ``n/a`` for the ``null`` a non-finite number is written as."""
+    return "n/a" if value is None else format(scale * value, spec)
+
+
 def _register_plot(sub) -> None:
     p = sub.add_parser("plot", help="plot a training run's learning curves",
                        description="Write learning-curve PNGs of a run directory (training episode return from "
                                    "the Monitor CSVs; evaluation success rate and return) to RUN_DIR/plots/.")
-    p.add_argument("run_dir", metavar="RUN_DIR", help="run directory written by at-suite train")
+    p.add_argument("run_dir", metavar="RUN_DIR", type=non_empty_path, help="run directory written by at-suite train")
     p.set_defaults(func=cmd_plot)
 
 
-@_guarded
 def cmd_plot(args: argparse.Namespace) -> int:
     """``at-suite plot RUN_DIR``."""
     from at_suite.agents.plotting import plot_run
@@ -384,14 +440,27 @@ COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="at-suite", description="Affordance templates in robosuite.")
+    parser = _Parser(prog="at-suite", description="Affordance templates in robosuite.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for register in COMMANDS:
         register(sub)
     return parser
 
 
+def _error_lines(e: BaseException) -> list[str]:
+    """What an expected error says, one line per problem, prefixed with its file when it has one."""
+    if isinstance(e, OSError) and e.filename is not None:
+        return [f"{e.filename}: {e.strerror or e}"]
+    lines = _problem_lines(e)
+    source = getattr(e, "source", None)
+    if source:
+        lines = [f"{source}: {line}" for line in lines]
+    return lines
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    from at_suite.errors import ATSuiteError
+
     parser = build_parser()
     try:
         args = parser.parse_args(list(argv) if argv is not None else None)
@@ -400,7 +469,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)
         return EXIT_INVALID
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except (_UsageError, ATSuiteError, OSError) as e:
+        lines = _error_lines(e)
+        print(f"at-suite {args.command}: {lines[0]}", file=sys.stderr)
+        for line in lines[1:]:
+            print(f"    {line}", file=sys.stderr)
+        return EXIT_INVALID
+    except KeyboardInterrupt:
+        print(f"at-suite {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -165,3 +165,233 @@ def test_run_and_evaluate_bad_arguments_one_line_exit_2(argv, needle, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0], err
+
+
+# ------------------------------------------------------------------------------------------ bad input fails first
+
+class _Task:
+    template_name, action_name = "ball_valve", "push_turn"
+
+    def waypoint_labels(self):
+        return ("a",)
+
+    def task_state(self):
+        return {}
+
+
+class _FakeEnv:
+    """One-step episodes; ``position_error`` is what each step reports (inf to test non-finite output)."""
+
+    render_mode = None
+    env_name = "BallValve"
+    metadata = {"render_fps": 20}
+    observation_spec = None
+
+    def __init__(self, position_error=0.0):
+        self.robosuite_env = _Task()
+        self.position_error = position_error
+
+    @property
+    def unwrapped(self):
+        return self
+
+    def reset(self, seed=None):
+        return 0.0, {}
+
+    def step(self, action):
+        info = {"events": [("reached", 0, 1)], "is_success": True, "waypoints_reached": 1, "n_waypoints": 1,
+                "position_error": self.position_error, "orientation_error": 0.0, "gripper_error": 0.0}
+        return 0.0, 1.0, True, False, info
+
+    def close(self):
+        pass
+
+
+class _Policy:
+    """Acts; raises KeyboardInterrupt (Ctrl-C) at its ``interrupt_at``-th call."""
+
+    def __init__(self, interrupt_at=None):
+        self.calls, self.interrupt_at = 0, interrupt_at
+
+    def predict(self, obs, deterministic=True):
+        self.calls += 1
+        if self.calls == self.interrupt_at:
+            raise KeyboardInterrupt
+        return 0.0, None
+
+
+def _fake_run(monkeypatch, env=None, policy=None):
+    """``run``/``evaluate`` on a fake env and policy (no simulation)."""
+    import at_suite.agents.policies as policies
+    import at_suite.envs.gymnasium_env as gymnasium_env
+
+    monkeypatch.setattr(gymnasium_env, "make_gymnasium_env", lambda *a, **k: env or _FakeEnv())
+    monkeypatch.setattr(policies, "load_policy", lambda *a, **k: (policy or _Policy(), "fake"))
+
+
+def _no_env(monkeypatch):
+    """Fail the test if an env is built: the argument must be refused before any work."""
+    import at_suite.envs.gymnasium_env as gymnasium_env
+
+    def boom(*a, **k):
+        raise AssertionError("an env was built before the bad argument was reported")
+
+    monkeypatch.setattr(gymnasium_env, "make_gymnasium_env", boom)
+
+
+def _one_error_line(capsys) -> str:
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1, err
+    assert captured.out == "", captured.out
+    return err[0]
+
+
+def _files(root: Path) -> set[Path]:
+    return set(root.rglob("*"))
+
+
+_RUN = ["run", "ball_valve", "--policy", "servo", "--episodes", "1", "--quiet"]
+_EVALUATE = ["evaluate", "--model", "servo", "--env", "BallValve", "--episodes", "1", "--quiet"]
+
+
+@pytest.mark.parametrize("command", [_RUN, _EVALUATE], ids=["run", "evaluate"])
+@pytest.mark.parametrize("option, where, message", [
+    ("--json", "file/r.json", "--json: cannot create {p}: {tmp}/file is not a directory"),
+    ("--json", "dir", "--json: {p} is a directory"),
+    ("--video", "file/v.mp4", "--video: cannot create {p}: {tmp}/file is not a directory"),
+    ("--video", "dir.mp4", "--video: {p} is a directory"),
+    ("--video", "v.avi", "--video: {p} must end with .mp4"),
+])
+def test_output_paths_are_checked_before_any_episode(command, option, where, message, tmp_path, monkeypatch, capsys):
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "dir").mkdir()
+    (tmp_path / "dir.mp4").mkdir()
+    before = _files(tmp_path)
+    _no_env(monkeypatch)
+    p = tmp_path / where
+    assert main([*command, option, str(p)]) == 2
+    assert _one_error_line(capsys) == f"at-suite {command[0]}: " + message.format(p=p, tmp=tmp_path)
+    assert _files(tmp_path) == before
+
+
+def test_output_path_in_a_directory_nobody_may_write(monkeypatch, capsys):
+    """/sys refuses new files even to root (os.access would say yes to root); the probe finds out."""
+    if not Path("/sys").is_dir():
+        pytest.skip("needs Linux /sys")
+    _no_env(monkeypatch)
+    assert main([*_RUN, "--json", "/sys/at-suite-test/r.json"]) == 2
+    line = _one_error_line(capsys)
+    assert line.startswith("at-suite run: --json: cannot write to /sys ("), line
+
+
+def test_a_write_that_fails_late_is_one_line_naming_the_file(tmp_path, monkeypatch, capsys):
+    """An OSError from a writer after the up-front check passed (the disk changed meanwhile): one line, exit 2,
+    no temporary file left."""
+    import at_suite.outputs as outputs
+
+    _fake_run(monkeypatch)
+    monkeypatch.setattr(outputs, "check_writable", lambda path, name, suffixes=None: Path(path))
+    (tmp_path / "r.json").mkdir()
+    assert main([*_RUN, "--json", str(tmp_path / "r.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"at-suite run: {tmp_path / 'r.json'}: "), err
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
+
+
+@pytest.mark.parametrize("command", [_RUN, _EVALUATE], ids=["run", "evaluate"])
+def test_ctrl_c_writes_the_finished_episodes_marked_interrupted(command, tmp_path, monkeypatch, capsys):
+    _fake_run(monkeypatch, policy=_Policy(interrupt_at=3))
+    out = tmp_path / "r.json"
+    argv = [a for a in command if a not in ("--episodes", "1")]
+    assert main([*argv, "--episodes", "5", "--json", str(out)]) == 130
+    data = json.loads(out.read_text())
+    assert data["interrupted"] is True and data["episodes"] == 2 and len(data["per_episode"]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.strip().splitlines() == [f"at-suite {command[0]}: interrupted after 2/5 episodes"]
+    assert f"wrote {out}" in captured.out
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
+
+
+def test_results_json_has_null_and_a_reason_for_non_finite_numbers(tmp_path, monkeypatch):
+    _fake_run(monkeypatch, env=_FakeEnv(position_error=float("inf")))
+    out = tmp_path / "r.json"
+    assert main([*_RUN, "--json", str(out)]) == 0
+    data = json.loads(out.read_text(), parse_constant=lambda c: pytest.fail(f"{c} in the results JSON"))
+    assert data["per_episode"][0]["final_position_error"] is None
+    assert data["final_position_error_median"] is None
+    assert data["non_finite"] == {"final_position_error_median": "inf", "per_episode[0].final_position_error": "inf"}
+
+
+def test_a_waypoint_out_of_range_is_refused_naming_the_bound(tmp_path, monkeypatch, capsys):
+    d = _valid()
+    action = next(iter(d["actions"]))
+    d["actions"][action]["waypoints"][0]["origin"]["xyz"] = [1e308, 0, 0]
+    f = _write(tmp_path, "far.json", d)
+    problem = f"actions.{action}.waypoints[0].origin.xyz[0]: 1e+308 is outside [-10, 10] m"
+    assert main(["validate", f]) == 2
+    assert capsys.readouterr().out.splitlines() == [f"{f}: {problem}"]
+    _no_env(monkeypatch)
+    assert main(["run", f, "--policy", "servo", "--json", str(tmp_path / "r.json")]) == 2
+    assert _one_error_line(capsys) == f"at-suite run: {f}: {problem}"
+    assert not (tmp_path / "r.json").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    ([*_RUN, "--seed", "-1"], "argument --seed: must be >= 0, got -1"),
+    ([*_RUN, "--horizon", "0"], "argument --horizon: must be >= 1, got 0"),
+    ([*_RUN, "--horizon", "-5"], "argument --horizon: must be >= 1, got -5"),
+    ([*_RUN, "--horizon", "ten"], "argument --horizon: expected an integer, got 'ten'"),
+    ([*_RUN, "--video-episodes", "-1"], "argument --video-episodes: must be >= 1, got -1"),
+    ([*_RUN, "--episodes", "0"], "argument --episodes: must be >= 1, got 0"),
+    ([*_RUN, "--json", ""], "argument --json: empty path"),
+    ([*_EVALUATE, "--seed", "-1"], "argument --seed: must be >= 0, got -1"),
+    (["train", "--config", "x.yaml", "--steps", "0"], "argument --steps: must be >= 1, got 0"),
+    (["train", "--config", "x.yaml", "--seed", "-2"], "argument --seed: must be >= 0, got -2"),
+    (["train", "--config", ""], "argument --config: empty path"),
+])
+def test_arguments_out_of_range_are_argparse_errors(argv, message, monkeypatch, capsys):
+    _no_env(monkeypatch)
+    assert main(argv) == 2
+    assert _one_error_line(capsys) == f"at-suite {argv[0]}: {message} (see at-suite {argv[0]} --help)"
+
+
+def test_a_lone_surrogate_is_refused_at_load_not_when_printed(tmp_path, capsys):
+    d = _valid()
+    d["name"] = "\ud800"
+    f = tmp_path / "s.json"
+    f.write_text(json.dumps(d))  # json.dumps escapes it: the file is plain ASCII
+    problem = "name: not valid Unicode text: lone surrogate '\\ud800' at character 0"
+    assert main(["show", str(f)]) == 2
+    assert capsys.readouterr().err.splitlines() == [f"{f}: {problem}"]
+    assert main(["validate", str(f)]) == 2
+    assert capsys.readouterr().out.splitlines() == [f"{f}: {problem}"]
+
+
+def test_a_directory_is_named_as_one(tmp_path, capsys):
+    d = tmp_path / "templates"
+    d.mkdir()
+    assert main(["show", str(d)]) == 2
+    assert capsys.readouterr().err.splitlines() == [f"{d}: is a directory, not a template file"]
+    assert main(["validate", str(d)]) == 2
+    assert capsys.readouterr().out.splitlines() == [f"{d}: is a directory, not a template file"]
+    assert main(["train", "--config", str(d)]) == 2
+    assert _one_error_line(capsys) == f"at-suite train: {d}: is a directory, not a config file"
+
+
+def test_a_binary_config_is_one_line(tmp_path, capsys):
+    f = tmp_path / "c.yaml"
+    f.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe\x00")
+    assert main(["train", "--config", str(f)]) == 2
+    assert _one_error_line(capsys) == f"at-suite train: {f}: not a YAML/JSON text file (not UTF-8 at byte 0)"
+
+
+def test_train_out_or_resume_on_a_regular_file_is_one_line(tmp_path, capsys):
+    f = tmp_path / "taken"
+    f.write_text("x")
+    cfg = _write(tmp_path, "c.json", {"total_steps": 10})
+    assert main(["train", "--config", cfg, "--out", str(f)]) == 2
+    assert _one_error_line(capsys) == f"at-suite train: --out: {f} is a file, not a directory"
+    assert main(["train", "--resume", str(f)]) == 2
+    assert _one_error_line(capsys) == f"at-suite train: --resume: {f}: not a directory"
+    assert f.read_text() == "x"

@@ -153,9 +153,19 @@ class TrainConfig:
 
 
 def _read(path: Path) -> Any:
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such config file")
-    text = path.read_text()
+    """The parsed YAML/JSON of a config file; every way of not being one is a one-line ConfigError."""
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such config file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, not a config file") from None
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read ({e.strerror or e})") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not a YAML/JSON text file (not UTF-8 at byte {e.start})") from None
     if path.suffix.lower() == ".json":
         try:
             return json.loads(text)
