@@ -13,12 +13,7 @@ from at_suite.envs.gymnasium_env import make_gymnasium_env
 # short of the goal with a wrist joint on its limit (joint 6: the bias stalls of docs/results.md, "Why
 # the servo fails"; or joint 7), and completes with the waypoint posture. (seed, joint on its limit,
 # 1-based); found with benchmarks/servo_failures.py --posture start on seeds 1000-1099 and 2000-2099.
-JOINT_LIMIT_STALLS = [
-    (1083, 6),
-    pytest.param(1052, 6, marks=pytest.mark.slow),
-    pytest.param(1090, 7, marks=pytest.mark.slow),
-    pytest.param(2006, 7, marks=pytest.mark.slow),
-]
+JOINT_LIMIT_STALLS = [(1052, 6), (1083, 6), (1090, 7), (2006, 7)]
 
 
 def null_target(env) -> np.ndarray:
@@ -83,6 +78,7 @@ def run_servo(posture: str, seed: int) -> tuple[bool, np.ndarray, float]:
     return bool(info["is_success"]), margin, speed
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed,joint", JOINT_LIMIT_STALLS)
 def test_waypoint_posture_frees_a_joint_limit_stall(seed, joint):
     success, margin, speed = run_servo("start", seed)

@@ -9,6 +9,7 @@ import at_suite
 from at_suite.cli import main
 
 
+@pytest.mark.slow
 def test_rgb_array_frames_show_the_scene_and_change_with_it():
     env = gymnasium.make(at_suite.gym_id("BallValve"), render_mode="rgb_array", width=96, height=80)
     env.reset(seed=0)

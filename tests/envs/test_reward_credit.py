@@ -9,6 +9,7 @@ from at_suite.agents.servo import ServoPolicy
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("credit", [1.0, 0.0])
 def test_reward_across_a_waypoint_switch(credit):
     env = make_gymnasium_env("WaypointReach", n_waypoints=2, reward_config={"reached_credit": credit})
