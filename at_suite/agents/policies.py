@@ -3,25 +3,41 @@
 A saved model is a stable-baselines3 zip with a sidecar ``<name>.meta.json`` beside it recording
 the algorithm and the observation layout it was trained on; loading it for an environment with a
 different layout fails with :class:`PolicyLoadError` naming both layouts.
+
+Model files are untrusted input. stable-baselines3's own ``load`` unpickles (cloudpickle) objects from
+the zip's ``data`` entry, and unpickling runs whatever code the file names. :func:`load_policy`
+therefore never unpickles anything: it builds the network of the algorithm's ``MlpPolicy`` from plain
+JSON (the sidecar meta, else the JSON-only fields of ``data``) and loads the weights ``policy.pth`` with
+``torch.load(..., weights_only=True)``. A model whose network cannot be rebuilt that way (a pickled
+``policy_kwargs``, a non-Box action space) is refused with :class:`PolicyLoadError`, never loaded through
+pickle. Resuming a training run (``at-suite train --resume``) still uses sb3's ``load`` and the pickled
+replay buffer: only resume runs you trust.
 """
 
 from __future__ import annotations
 
+import io
 import json
+import math
+import zipfile
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
-from ..envs import ObservationSpec
+from ..envs import EnvConfigError, ObservationSpec, check_env_kwargs, check_observation_options
 from ..errors import ATSuiteError, ConfigError
-from .algorithms import algorithm_class
+from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
 from .checkpoints import latest_checkpoint
 from .servo import ServoPolicy
 
-__all__ = ["PolicyLoadError", "SHIPPED_AGENT", "load_policy", "meta_path", "read_meta", "resolve_model_path",
-           "observation_kwargs"]
+__all__ = ["PolicyLoadError", "SHIPPED_AGENT", "ModelMeta", "TrainedPolicy", "load_policy", "meta_path",
+           "read_meta", "model_meta", "resolve_model_path", "observation_kwargs"]
 
 SHIPPED_AGENT = Path(__file__).resolve().parent / "shipped" / "waypoint_agent.zip"
 """The waypoint agent shipped with the package (trained on WaypointReach)."""
+
+OBSERVATION_KWARGS = ("orientation_repr", "observation")
+"""The env arguments a model's meta may set (``observation_kwargs``): the ones that decide the layout."""
 
 
 class PolicyLoadError(ATSuiteError, ValueError):
@@ -35,14 +51,97 @@ def meta_path(model_path: str | Path) -> Path:
 
 
 def read_meta(model_path: str | Path) -> dict[str, Any]:
-    """The sidecar metadata of a model ({} when absent)."""
+    """The sidecar metadata of a model as stored ({} when absent); :class:`PolicyLoadError` unless it is a
+    JSON object. :func:`model_meta` validates the fields a policy is loaded from."""
     mp = meta_path(model_path)
     if not mp.is_file():
         return {}
     try:
-        return json.loads(mp.read_text())
-    except json.JSONDecodeError as e:
-        raise PolicyLoadError(f"{mp}: invalid JSON ({e.msg}, line {e.lineno} column {e.colno})") from None
+        data = json.loads(mp.read_bytes())
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        where = f"{e.msg}, line {e.lineno} column {e.colno}" if isinstance(e, json.JSONDecodeError) else "not UTF-8"
+        raise PolicyLoadError(f"{mp}: invalid JSON ({where})") from None
+    except OSError as e:
+        raise PolicyLoadError(f"{mp}: cannot read ({e.strerror or e})") from None
+    if not isinstance(data, dict):
+        raise PolicyLoadError(f"{mp}: expected a JSON object, got {type(data).__name__}")
+    return data
+
+
+@dataclass(frozen=True)
+class ModelMeta:
+    """The validated fields of a model's sidecar meta that loading it depends on (the rest is a record)."""
+
+    algorithm: str = "SAC"
+    """Canonical algorithm name (a zip without meta is taken as SAC)."""
+    env: str | None = None
+    """The registered env the model was trained on."""
+    observation_layout: tuple[tuple[str, int], ...] | None = None
+    """``(component, size)`` pairs of the observation the model reads."""
+    observation_kwargs: tuple[tuple[str, str], ...] = ()
+    """Env arguments (:data:`OBSERVATION_KWARGS`) that give that layout, checked by the env's own checker."""
+    policy_kwargs: Mapping[str, Any] | None = field(default=None, compare=False)
+    """Keyword arguments of the policy network (``net_arch``...); ``None``: read from the zip's JSON."""
+    action_space: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    """``(low, high)`` of the Box action space; ``None``: read from the zip's JSON."""
+
+    @classmethod
+    def parse(cls, data: Mapping[str, Any], source: Path) -> ModelMeta:
+        """Validate ``data`` (a meta JSON object); :class:`PolicyLoadError` ``"<source>: <field>: ..."``."""
+        def bad(name: str, message: str) -> PolicyLoadError:
+            return PolicyLoadError(f"{source}: {name}: {message}")
+
+        try:
+            algorithm = algorithm_name(data.get("algorithm", "SAC"))
+        except ConfigError as e:
+            raise bad("algorithm", str(e).removeprefix("algorithm: ")) from None
+        env = data.get("env")
+        if env is not None and not isinstance(env, str):
+            raise bad("env", f"expected an env name, got {env!r}")
+        layout = data.get("observation_layout")
+        if layout is not None:
+            if not isinstance(layout, list) or not layout:
+                raise bad("observation_layout", f"expected a list of [name, size] pairs, got {layout!r}")
+            for i, item in enumerate(layout):
+                if not (isinstance(item, list) and len(item) == 2 and isinstance(item[0], str) and item[0]
+                        and type(item[1]) is int and item[1] > 0):
+                    raise bad(f"observation_layout[{i}]", f"expected [name, positive size], got {item!r}")
+            layout = tuple((name, size) for name, size in layout)
+            if len({name for name, _ in layout}) != len(layout):
+                raise bad("observation_layout", "a component is listed twice")
+        kwargs = data.get("observation_kwargs", {})
+        if not isinstance(kwargs, dict):
+            raise bad("observation_kwargs", f"expected an object, got {kwargs!r}")
+        for key, value in kwargs.items():
+            if key not in OBSERVATION_KWARGS:
+                raise bad(f"observation_kwargs.{key}", f"not an observation argument; expected "
+                                                       f"{', '.join(OBSERVATION_KWARGS)}")
+            if not isinstance(value, str):
+                raise bad(f"observation_kwargs.{key}", f"expected a string, got {value!r}")
+        try:
+            check_observation_options(**kwargs)
+            if env is not None:
+                check_env_kwargs(env, kwargs)
+        except EnvConfigError as e:  # its message starts with the argument's name
+            message = str(e)
+            if message.startswith("env:"):
+                raise bad("env", message.removeprefix("env: ")) from None
+            raise PolicyLoadError(f"{source}: observation_kwargs.{message}") from None
+        policy_kwargs = data.get("policy_kwargs")
+        if policy_kwargs is not None:
+            policy_kwargs = _plain_policy_kwargs(policy_kwargs, lambda m: bad("policy_kwargs", m))
+        action_space = data.get("action_space")
+        if action_space is not None:
+            if not isinstance(action_space, dict) or set(action_space) != {"low", "high"}:
+                raise bad("action_space", f"expected {{\"low\": [...], \"high\": [...]}}, got {action_space!r}")
+            action_space = _box_bounds(action_space["low"], action_space["high"], lambda m: bad("action_space", m))
+        return cls(algorithm=algorithm, env=env, observation_layout=layout,
+                   observation_kwargs=tuple(kwargs.items()), policy_kwargs=policy_kwargs, action_space=action_space)
+
+
+def model_meta(model_path: str | Path) -> ModelMeta:
+    """The validated sidecar meta of a model (defaults when there is none)."""
+    return ModelMeta.parse(read_meta(model_path), meta_path(model_path))
 
 
 def resolve_model_path(spec: str | Path | None) -> Path:
@@ -76,24 +175,55 @@ def observation_kwargs(spec: str | Path | None) -> dict[str, Any]:
     """Env arguments that give the observation layout a policy needs ({} for the servo or without meta).
 
     ``make_gymnasium_env(name, **observation_kwargs(spec))`` builds an env that ``load_policy(spec, ...)`` fits.
+    The arguments are validated by the env's own checker first: a missing model, or a meta that is not
+    valid, raises :class:`PolicyLoadError` (naming the file and the field) before any env is built.
     """
     if spec == "servo":
         return {}
-    try:
-        return dict(read_meta(resolve_model_path(spec)).get("observation_kwargs", {}))
-    except PolicyLoadError:
-        return {}  # a missing model is reported by load_policy
+    return dict(model_meta(resolve_model_path(spec)).observation_kwargs)
+
+
+@dataclass(frozen=True, eq=False)
+class TrainedPolicy:
+    """A trained stable-baselines3 policy network, loaded from its weights alone: sb3's ``predict``
+    without the learner (no optimiser state, replay buffer or schedules)."""
+
+    algorithm: str
+    """The algorithm that trained it (canonical name)."""
+    policy: Any
+    """The sb3 policy module (``<algorithm>.policy_aliases["MlpPolicy"]``), in evaluation mode."""
+    path: Path
+    """The model zip it was loaded from."""
+
+    @property
+    def observation_space(self):
+        """Box of the model's input size, unbounded (the bounds play no part in ``predict``)."""
+        return self.policy.observation_space
+
+    @property
+    def action_space(self):
+        """The Box action space it was trained with; ``predict`` maps the network's output into it."""
+        return self.policy.action_space
+
+    def predict(self, observation, state: Any = None, episode_start: Any = None,
+                deterministic: bool = False) -> tuple[Any, Any]:
+        """stable-baselines3's ``model.predict``: ``(action, state)``."""
+        return self.policy.predict(observation, state, episode_start, deterministic)
 
 
 def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, device: str = "cpu") -> tuple[Any, str]:
     """``(policy, name)`` for ``spec``: ``"servo"``, ``"agent"``/``None`` (the shipped agent) or a model path
-    (a file, or a run directory resolved by :func:`resolve_model_path`)."""
+    (a file, or a run directory resolved by :func:`resolve_model_path`).
+
+    A model is a :class:`TrainedPolicy` built from the meta and the zip's weights, never unpickled (see the
+    module docstring); :class:`PolicyLoadError` names the file and the field for anything it cannot use.
+    """
     if spec == "servo":
         return ServoPolicy(observation_spec), "servo"
     path = resolve_model_path(spec)
     name = "agent" if spec in (None, "agent") else str(spec)
-    meta = read_meta(path)
-    layout = meta.get("observation_layout")
+    meta = model_meta(path)
+    layout = meta.observation_layout
     if layout is not None and [list(c) for c in layout] != observation_spec.to_list():
         raise PolicyLoadError(
             f"policy: {path.name} was trained on observation layout {_fmt_layout(layout)}, "
@@ -101,18 +231,140 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
             "train for this layout or build the env with the model's observation_kwargs "
             "(orientation_repr, observation; at-suite run/evaluate read them from the model's .meta.json)")
     try:
-        cls = algorithm_class(meta.get("algorithm", "SAC"))
+        cls = algorithm_class(meta.algorithm)
     except ConfigError as e:
         raise PolicyLoadError(f"policy: {path.name}: {e}") from None
-    try:
-        model = cls.load(str(path), device=device)
-    except Exception as e:  # sb3 raises assorted errors for a wrong or corrupt file
-        raise PolicyLoadError(f"policy: cannot load {path} as {cls.__name__}: {e}") from None
-    shape = getattr(model.observation_space, "shape", None)
+    policy = _load_network(path, cls, meta, device)
+    shape = policy.observation_space.shape
     if shape != (observation_spec.size,):
         raise PolicyLoadError(f"policy: {path.name} expects observations of shape {shape}, "
                               f"this environment gives ({observation_spec.size},)")
-    return model, name
+    return TrainedPolicy(algorithm=meta.algorithm, policy=policy, path=path), name
+
+
+# ------------------------------------------------------------------------------------------ weights only
+
+def _load_network(path: Path, cls: type, meta: ModelMeta, device: str):
+    """The ``MlpPolicy`` network of ``cls`` described by ``meta`` and the zip's plain JSON, with the
+    zip's ``policy.pth`` weights (strictly: every tensor, each of the right shape)."""
+    import gymnasium
+    import numpy as np
+    import torch
+
+    def bad(message: str) -> PolicyLoadError:
+        return PolicyLoadError(f"policy: {path}: {message}")
+
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = set(archive.namelist())
+            if "policy.pth" not in names:
+                raise bad("no policy.pth (the network's weights) in the zip; not a stable-baselines3 model")
+            data = json.loads(archive.read("data")) if "data" in names else {}
+            weights = archive.read("policy.pth")
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError) as e:
+        raise bad(f"not a readable model zip ({_first_line(e)})") from None
+    if not isinstance(data, dict):
+        raise bad("its data entry is not a JSON object")
+    try:
+        state = torch.load(io.BytesIO(weights), map_location=device, weights_only=True)
+    except Exception as e:  # torch raises UnpicklingError, RuntimeError... for a corrupt or non-tensor file
+        raise bad(f"policy.pth is not a weights-only state dict ({_first_line(e)})") from None
+    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise bad("policy.pth is not a state dict of tensors")
+
+    policy_cls = cls.policy_aliases["MlpPolicy"]
+    trained_with = data.get("policy_class")  # pickled; its module is written beside the pickle as text
+    if isinstance(trained_with, dict) and trained_with.get("__module__") not in (None, policy_cls.__module__):
+        raise bad(f"trained with a policy class from {trained_with['__module__']}; only {cls.__name__}'s "
+                  f"MlpPolicy ({policy_cls.__module__}) loads from weights")
+    if meta.policy_kwargs is not None:
+        kwargs = dict(meta.policy_kwargs)
+    else:
+        kwargs = _plain_policy_kwargs(data.get("policy_kwargs", {}), lambda m: bad(f"policy_kwargs: {m}"))
+    if cls.__name__.upper() not in OFF_POLICY and "use_sde" not in kwargs:  # on-policy: an algorithm argument
+        use_sde = data.get("use_sde", False)
+        if not isinstance(use_sde, bool):
+            raise bad(f"use_sde: expected true or false, got {use_sde!r}")
+        kwargs["use_sde"] = use_sde
+    low, high = meta.action_space or _zip_action_space(data.get("action_space"), bad)
+    n_obs = _model_input_size(meta, data, bad)
+    observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
+    action_space = gymnasium.spaces.Box(np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32)
+    try:
+        policy = policy_cls(observation_space, action_space, _no_learning, **kwargs)
+    except Exception as e:  # sb3 raises TypeError/ValueError/... for arguments it cannot use
+        raise bad(f"cannot build {policy_cls.__name__} from policy_kwargs {kwargs!r} ({_first_line(e)})") from None
+    try:
+        policy.load_state_dict(state)
+    except RuntimeError as e:
+        raise bad(f"policy.pth does not fit {policy_cls.__name__}(policy_kwargs={kwargs!r}, "
+                  f"{n_obs} observations, {action_space.shape[0]} actions): {_first_line(e)}") from None
+    policy.set_training_mode(False)
+    return policy.to(device)
+
+
+def _no_learning(_progress: float) -> float:
+    """The learning-rate schedule of a policy that is only evaluated."""
+    return 0.0
+
+
+def _plain_policy_kwargs(value: Any, bad) -> dict[str, Any]:
+    """``policy_kwargs`` as plain JSON (names, numbers, lists of them); a pickled value is refused."""
+    if not isinstance(value, dict):
+        raise bad(f"expected an object, got {value!r}")
+    if ":serialized:" in value:
+        raise bad("stored pickled (a class or function in it); pickles are never loaded")
+    return json.loads(json.dumps(value))  # a deep, plain copy
+
+
+def _zip_action_space(value: Any, bad) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``(low, high)`` of the zip's Box action space, from the text sb3 writes beside its pickle."""
+    kind = value.get(":type:") if isinstance(value, dict) else value
+    if kind != "<class 'gymnasium.spaces.box.Box'>":
+        raise bad(f"action_space: only a Box action space loads from weights, got {kind!r}")
+    return _box_bounds(_array_text(value.get("low"), bad), _array_text(value.get("high"), bad),
+                       lambda m: bad(f"action_space: {m}"))
+
+
+def _array_text(text: Any, bad) -> list[float]:
+    """The numbers of a 1-d numpy array's text (``"[-1. -1.  1.]"``)."""
+    if not (isinstance(text, str) and text.startswith("[") and text.endswith("]")) or "..." in text:
+        raise bad(f"action_space: expected the text of its bounds, got {text!r}")
+    try:
+        return [float(x) for x in text[1:-1].split()]
+    except ValueError:
+        raise bad(f"action_space: unreadable bounds {text!r}") from None
+
+
+def _box_bounds(low: Any, high: Any, bad) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Validated ``(low, high)``: equal-length lists of finite numbers, ``low < high``."""
+    for name, values in (("low", low), ("high", high)):
+        if not (isinstance(values, list) and values and all(type(v) in (int, float) and math.isfinite(v)
+                                                            for v in values)):
+            raise bad(f"{name}: expected a list of finite numbers, got {values!r}")
+    if len(low) != len(high) or not all(lo < hi for lo, hi in zip(low, high)):
+        raise bad(f"low {low} and high {high} must have one low < high per action")
+    return tuple(float(v) for v in low), tuple(float(v) for v in high)
+
+
+def _model_input_size(meta: ModelMeta, data: Mapping[str, Any], bad) -> int:
+    """The model's observation size: its meta layout's, else the zip's observation space shape (plain JSON)."""
+    space = data.get("observation_space")
+    shape = space.get("_shape") if isinstance(space, dict) else None
+    from_zip = shape[0] if isinstance(shape, list) and len(shape) == 1 and type(shape[0]) is int else None
+    if meta.observation_layout is None:
+        if from_zip is None or from_zip <= 0:
+            raise bad("no observation_layout in the .meta.json and no 1-d observation shape in the zip")
+        return from_zip
+    size = sum(n for _, n in meta.observation_layout)
+    if from_zip is not None and from_zip != size:
+        raise bad(f"the .meta.json's observation_layout has {size} values, the zip's observation space {from_zip}")
+    return size
+
+
+def _first_line(e: BaseException) -> str:
+    text = str(e).strip()
+    return text.splitlines()[0] if text else type(e).__name__
 
 
 def _fmt_layout(layout) -> str:
