@@ -224,7 +224,8 @@ def _register_run(sub) -> None:
     p.add_argument("template", metavar="TEMPLATE", type=non_empty_path, help="template .json file or builtin name")
     p.add_argument("--action", help="action name (default: the template's first action)")
     p.add_argument("--policy", default="agent", type=non_empty_path,
-                   help="'agent' (the shipped agent, default), 'servo' (scripted baseline) or a model path")
+                   help="'agent' (the shipped agent, default), 'servo' (scripted baseline) or a model path "
+                        "(weights and JSON only are read from it, nothing is unpickled)")
     _add_execution_args(p)
     p.set_defaults(func=cmd_run)
 
@@ -234,7 +235,8 @@ def _register_evaluate(sub) -> None:
                        description="Evaluate a saved model (the seed paper's protocol plus success rate, final "
                                    "errors, waypoints reached, steps, wall time).")
     p.add_argument("--model", required=True, type=non_empty_path,
-                   help="model .zip (or a run directory), 'agent' or 'servo'")
+                   help="model .zip (or a run directory), 'agent' or 'servo' (weights and JSON only are read "
+                        "from a model, nothing is unpickled)")
     p.add_argument("--env", required=True, help="registered environment name")
     p.add_argument("--template", type=non_empty_path, help="template .json file or builtin name (default: the env's)")
     p.add_argument("--action", help="action name (default: the template's first action)")
@@ -357,7 +359,8 @@ def _register_train(sub) -> None:
                    help="run directory (default runs/<config-stem>-<timestamp>; with --resume, the resumed run's "
                         "directory)")
     p.add_argument("--resume", metavar="DIR", type=non_empty_path,
-                   help="continue the run in DIR from its latest model and replay buffer")
+                   help="continue the run in DIR from its latest model and replay buffer (both are unpickled, "
+                        "which can run code: resume only runs you trust)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
 

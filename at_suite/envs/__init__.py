@@ -3,15 +3,18 @@
 Layout:
 
 - :mod:`.core`: what every env shares, with an arm or without (:class:`~.core.CoreMixin`: argument
-  checks, ``reset(seed=...)``, success latching, ``terminated`` / ``truncated``, ``info["is_success"]``,
-  rendering; :class:`EnvConfigError`).
+  checks, ``reset(seed=...)``, success latching, ``terminated`` / ``truncated``,
+  ``info["is_success"]``, rendering).
+- :mod:`.arguments`: one checker per kind of argument (a choice, a flag, a positive integer, a
+  tolerance, an interval, a range, a box), used by every env; :class:`EnvConfigError`.
 - :mod:`.observation`: the flat observation (:data:`OBS_KEY`, :class:`ObservationSpec`, bounds, scales)
   and the waypoint-following layout.
 - :mod:`.manipulation`: arm tasks at a table. :class:`~.manipulation.arm.ArmEnv` (scene, robot
   references, base/world frames, fast OSC control, null-space posture) and
   :class:`~.manipulation.waypoint.WaypointEnv` (template waypoints, sequencer, waypoint observation and
   reward) under the registered :class:`BallValve`, :class:`WaypointDoor` and :class:`WaypointReach`;
-  :mod:`.manipulation.template_action` (a template chosen for an env, the placement error).
+  :mod:`.manipulation.template_action` (a template chosen for an env, the placement error);
+  :mod:`.manipulation.robot_arguments` (the robot, controller and initial-noise checks).
 - :mod:`.gymnasium_env`: the gymnasium adapter.
 
 Where the coming tasks plug in, each in its own file:
@@ -51,9 +54,9 @@ ENVS: dict[str, type[CoreMixin]] = {
 }
 
 __all__ = ["ENVS", "env_class", "check_env_kwargs", "BallValve", "WaypointDoor", "WaypointReach", "ArmEnv",
-           "WaypointEnv", "CoreMixin", "EnvConfigError", "ObservationSpec", "gym_id", "register_gymnasium",
-           "NULLSPACE_POSTURES", "OBSERVATIONS", "ORIENTATION_REPRS", "POS_ERROR_SCALE", "OBS_KEY",
-           "check_observation_options"]
+           "WaypointEnv", "CoreMixin", "EnvConfigError", "ObservationSpec", "gym_id",
+           "register_gymnasium", "NULLSPACE_POSTURES", "OBSERVATIONS", "ORIENTATION_REPRS", "POS_ERROR_SCALE",
+           "OBS_KEY", "check_observation_options"]
 
 
 def env_class(name: str) -> type[CoreMixin]:

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from robosuite.environments.base import REGISTERED_ENVS
 
-from ..errors import ConfigError
+from .arguments import EnvConfigError, check_flag, check_positive, check_positive_int, check_range
 
 if TYPE_CHECKING:
     from .observation import ObservationSpec
@@ -25,21 +25,6 @@ __all__ = ["CoreMixin", "EnvConfigError", "check_range", "unregister", "ASSETS"]
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 """Folder of the environments' MJCF files (package data)."""
-
-
-class EnvConfigError(ConfigError):
-    """An environment argument is invalid (names the argument)."""
-
-
-def check_range(name: str, value: Any) -> tuple[float, float]:
-    """A finite ``(low, high)`` pair with ``low <= high``, else :class:`EnvConfigError` naming ``name``."""
-    try:
-        low, high = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise EnvConfigError(f"{name}: expected (low, high), got {value!r}") from None
-    if not (np.isfinite(low) and np.isfinite(high)) or low > high:
-        raise EnvConfigError(f"{name}: expected finite (low, high) with low <= high, got {value!r}")
-    return low, high
 
 
 def unregister(cls: type) -> type:
@@ -66,9 +51,11 @@ class CoreMixin:
 
     ``terminate_on_success``: the episode terminates when the task succeeds (else it runs to the
     horizon). Success latches: once reached in an episode, ``info["is_success"]`` stays True.
-    ``horizon``: the episode length in control steps (default :attr:`DEFAULT_HORIZON`); it only ever
-    truncates. ``use_camera_obs``: not supported (render with :meth:`render_frame`). The remaining
-    keyword arguments go to robosuite's constructor; a name it does not take is an error.
+    ``horizon``: the episode length in control steps, a positive integer (default
+    :attr:`DEFAULT_HORIZON`); it only ever truncates. ``use_camera_obs``: not supported (render with
+    :meth:`render_frame`). The remaining keyword arguments go to robosuite's constructor; a name it
+    does not take is an error, and its ``control_freq`` must be a finite number > 0. Each argument is
+    checked with :mod:`~at_suite.envs.arguments`.
     """
 
     DEFAULT_HORIZON: int = 500
@@ -85,14 +72,18 @@ class CoreMixin:
             raise EnvConfigError(f"{unknown[0]}: unknown argument of {type(self).__name__}")
         if use_camera_obs:
             raise EnvConfigError("use_camera_obs: camera observations are not supported; render with env.render_frame()")
-        self.terminate_on_success = terminate_on_success
+        self.terminate_on_success = check_flag("terminate_on_success", terminate_on_success)
+        horizon = check_positive_int("horizon", horizon if horizon is not None else self.DEFAULT_HORIZON,
+                                     "control steps")
+        if "control_freq" in robosuite_kwargs:
+            check_positive("control_freq", robosuite_kwargs["control_freq"], "Hz")
         self.terminated = False
         self._success = False
         if self._arguments_only:
             raise _ArgumentsChecked
         if "use_camera_obs" in accepted:  # robosuite's RobotEnv and below; its MujocoEnv has no cameras
             robosuite_kwargs["use_camera_obs"] = False
-        robosuite_init(horizon=horizon if horizon is not None else self.DEFAULT_HORIZON, **robosuite_kwargs)
+        robosuite_init(horizon=horizon, **robosuite_kwargs)
 
     @classmethod
     def check_arguments(cls, kwargs: Mapping[str, Any]) -> None:

@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import geometry as geo
 from ..templates import GRIPPER_OPEN, WaypointTarget
-from .core import EnvConfigError
+from .arguments import check_choice
 
 __all__ = ["OBS_KEY", "ObservationSpec", "OBS_BOUNDS", "POS_ERROR_SCALE", "GRIPPER_SCALE", "OBSERVATIONS",
            "ORIENTATION_REPRS", "check_observation_options", "waypoint_observation_spec", "waypoint_observation"]
@@ -86,12 +86,9 @@ only: nothing that moves with where the waypoint is)."""
 
 
 def check_observation_options(orientation_repr: str = "rot6d", observation: str = "full") -> None:
-    """Raise :class:`~at_suite.envs.core.EnvConfigError` naming the argument if either option is unknown."""
-    if orientation_repr not in ORIENTATION_REPRS:
-        raise EnvConfigError(f"orientation_repr: expected one of {', '.join(map(repr, ORIENTATION_REPRS))}, "
-                             f"got {orientation_repr!r}")
-    if observation not in OBSERVATIONS:
-        raise EnvConfigError(f"observation: expected one of {', '.join(map(repr, OBSERVATIONS))}, got {observation!r}")
+    """Raise :class:`~at_suite.envs.arguments.EnvConfigError` naming the argument if either option is unknown."""
+    check_choice("orientation_repr", orientation_repr, ORIENTATION_REPRS)
+    check_choice("observation", observation, OBSERVATIONS)
 
 
 def waypoint_observation_spec(n_arm: int, observation: str = "full", orientation_repr: str = "rot6d") -> ObservationSpec:

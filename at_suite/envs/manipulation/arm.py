@@ -10,13 +10,14 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from robosuite.controllers import load_composite_controller_config
 from robosuite.controllers.parts.arm.osc import OperationalSpaceController
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
 
 from ... import geometry as geo
 from ...controllers import FastArmControl, PostureSolver, supports_fast_control
+from ..arguments import check_flag
 from ..core import CoreMixin, EnvConfigError, unregister
+from .robot_arguments import check_initialization_noise, check_robot, controller_config
 
 __all__ = ["ArmEnv"]
 
@@ -36,6 +37,9 @@ class ArmEnv(CoreMixin, ManipulationEnv):
     :meth:`to_world` convert. Raw MuJoCo access for tools and tests: :attr:`mj_model`, :attr:`mj_data`,
     :attr:`eef_site_id`, :attr:`arm_qpos_indexes`, :attr:`arm_qvel_indexes`.
 
+    ``robots``: the name of a single-arm robot robosuite can build (or a list of one).
+    ``controller_configs``: None (the robot's default), a controller's name or robosuite's controller
+    configuration (:func:`~.robot_arguments.controller_config`). ``initialization_noise``: robosuite's.
     ``fast_control``: run OSC_POSE through :class:`~at_suite.controllers.FastArmControl`, robosuite's
     control law with less overhead per physics substep (same torques). Subclasses may set OSC's
     null-space target from a pose with :meth:`set_nullspace_posture`.
@@ -58,14 +62,13 @@ class ArmEnv(CoreMixin, ManipulationEnv):
         initialization_noise: str | dict | None = "default",
         **kwargs: Any,
     ) -> None:
-        if not isinstance(robots, str) and len(robots) != 1:
-            raise EnvConfigError(f"robots: one single-arm robot expected, got {robots!r}")
-        self.fast_control = fast_control
+        robot_name = check_robot(robots)
+        self.fast_control = check_flag("fast_control", fast_control)
         self._fast: FastArmControl | None = None
         self._posture_solver: PostureSolver | None = None
-        if controller_configs is None:
-            robot_name = robots if isinstance(robots, str) else robots[0]
-            controller_configs = load_composite_controller_config(controller=None, robot=robot_name)
+        controller_configs = controller_config(controller_configs, robot_name,
+                                               gripper=kwargs.get("gripper_types", "default") is not None)
+        check_initialization_noise(initialization_noise)
         super().__init__(robots=robots, controller_configs=controller_configs, hard_reset=hard_reset,
                          has_renderer=has_renderer, has_offscreen_renderer=has_offscreen_renderer,
                          initialization_noise=initialization_noise, **kwargs)

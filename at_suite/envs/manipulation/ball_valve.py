@@ -8,7 +8,8 @@ import numpy as np
 from robosuite.models.objects import MujocoXMLObject
 
 from ... import geometry as geo
-from ..core import ASSETS, EnvConfigError, check_range
+from ..arguments import check_interval, check_range
+from ..core import ASSETS
 from .waypoint import WaypointEnv
 
 __all__ = ["BallValve", "BallValveObject"]
@@ -64,12 +65,11 @@ class BallValve(WaypointEnv):
         success_angle: float = np.pi / 2,
         **kwargs: Any,
     ) -> None:
-        if not 0 < success_angle <= np.deg2rad(100):
-            raise EnvConfigError(f"success_angle: must be in (0, 100 deg], got {success_angle}")
+        self.success_angle = check_interval("success_angle", success_angle, 0.0, np.deg2rad(100), "rad",
+                                            low_open=True, bounds="(0, 100 deg]")
         self.valve_x_range = check_range("valve_x_range", valve_x_range)
         self.valve_y_range = check_range("valve_y_range", valve_y_range)
         self.valve_yaw_range = check_range("valve_yaw_range", valve_yaw_range)
-        self.success_angle = float(success_angle)
         super().__init__(robots, **kwargs)
 
     def _load_objects(self) -> list:

@@ -11,7 +11,7 @@ import numpy as np
 
 from ... import geometry as geo
 from ...templates import AffordanceTemplate, load
-from ..core import EnvConfigError
+from ..arguments import EnvConfigError, check_non_negative
 
 __all__ = ["load_template_action", "check_placement_noise", "sample_placement_error"]
 
@@ -31,9 +31,12 @@ def load_template_action(env_name: str, template: str | Path | Mapping | Afforda
 
 def check_placement_noise(placement_noise: Any) -> tuple[float, float]:
     """``(position m, yaw rad)`` standard deviations, finite and >= 0, else :class:`EnvConfigError`."""
-    if len(placement_noise) != 2 or not all(np.isfinite(v) and v >= 0 for v in placement_noise):
-        raise EnvConfigError(f"placement_noise: expected finite (position m >= 0, yaw rad >= 0), got {placement_noise!r}")
-    return float(placement_noise[0]), float(placement_noise[1])
+    expected = f"placement_noise: expected finite (position m >= 0, yaw rad >= 0), got {placement_noise!r}"
+    try:
+        pos_sigma, yaw_sigma = placement_noise
+        return check_non_negative("placement_noise", pos_sigma), check_non_negative("placement_noise", yaw_sigma)
+    except (TypeError, ValueError):  # not a pair, or an EnvConfigError (a ValueError) on either value
+        raise EnvConfigError(expected) from None
 
 
 def sample_placement_error(rng: np.random.Generator, placement_noise: tuple[float, float]) -> np.ndarray:

@@ -19,7 +19,8 @@ from ... import geometry as geo
 from ...rewards import RewardConfig, RewardTerms, gripper_error, waypoint_reward
 from ...sequencer import WaypointSequencer
 from ...templates import AffordanceTemplate, WaypointTarget
-from ..core import EnvConfigError, unregister
+from ..arguments import EnvConfigError, check_choice, check_positive
+from ..core import unregister
 from ..observation import ObservationSpec, check_observation_options, waypoint_observation, waypoint_observation_spec
 from .arm import ArmEnv
 from .template_action import check_placement_noise, load_template_action, sample_placement_error
@@ -47,7 +48,8 @@ class WaypointEnv(ArmEnv):
     ``reward_config`` (:class:`~at_suite.rewards.RewardConfig`), the observation options
     (``orientation_repr``, ``observation``: :mod:`at_suite.envs.observation`), ``placement_noise``
     (an operator's error in placing the template: position m, yaw rad, standard deviations) and the
-    sequencer's ``position_tolerance`` (overriding the template's) and ``settle_tolerance``; then
+    sequencer's ``position_tolerance`` (m, > 0, overriding the template's; None keeps them) and
+    ``settle_tolerance`` (> 0, the joint motion per step below which the arm counts as settled); then
     :class:`~at_suite.envs.manipulation.arm.ArmEnv`'s, :class:`~at_suite.envs.core.CoreMixin`'s and
     robosuite's.
     """
@@ -71,8 +73,10 @@ class WaypointEnv(ArmEnv):
         **kwargs: Any,
     ) -> None:
         check_observation_options(orientation_repr, observation)
-        if nullspace_posture not in NULLSPACE_POSTURES:
-            raise EnvConfigError(f"nullspace_posture: expected one of {list(NULLSPACE_POSTURES)}, got {nullspace_posture!r}")
+        check_choice("nullspace_posture", nullspace_posture, NULLSPACE_POSTURES)
+        self.position_tolerance = check_positive("position_tolerance", position_tolerance, "m",
+                                                 none="the template's")
+        self.settle_tolerance = check_positive("settle_tolerance", settle_tolerance, "joint motion per step")
         self.placement_noise = check_placement_noise(placement_noise)
         self.template, self.action_name = load_template_action(
             type(self).__name__, template if template is not None else self.DEFAULT_TEMPLATE, action)
@@ -85,8 +89,6 @@ class WaypointEnv(ArmEnv):
                 raise EnvConfigError(f"reward_config: {e}") from None
         self.orientation_repr = orientation_repr
         self.observation = observation
-        self.position_tolerance = position_tolerance
-        self.settle_tolerance = settle_tolerance
         self.nullspace_posture = nullspace_posture
         self._posture_for: int | None = None
         self._obs_spec: ObservationSpec | None = None

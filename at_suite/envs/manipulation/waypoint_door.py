@@ -8,7 +8,7 @@ import numpy as np
 from robosuite.models.objects import DoorObject
 
 from ... import geometry as geo
-from ..core import EnvConfigError, check_range
+from ..arguments import check_interval, check_range
 from .waypoint import WaypointEnv
 
 __all__ = ["WaypointDoor"]
@@ -54,12 +54,11 @@ class WaypointDoor(WaypointEnv):
         success_angle: float = 0.3,
         **kwargs: Any,
     ) -> None:
-        if not 0 < success_angle <= 0.4:
-            raise EnvConfigError(f"success_angle: must be in (0, 0.4] rad (the hinge's range), got {success_angle}")
+        self.success_angle = check_interval("success_angle", success_angle, 0.0, 0.4, "rad, the hinge's range",
+                                            low_open=True)
         self.door_x_range = check_range("door_x_range", door_x_range)
         self.door_y_range = check_range("door_y_range", door_y_range)
         self.door_yaw_range = check_range("door_yaw_range", door_yaw_range)
-        self.success_angle = float(success_angle)
         super().__init__(robots, **kwargs)
 
     def _load_objects(self) -> list:

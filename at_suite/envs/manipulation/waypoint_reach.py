@@ -8,7 +8,7 @@ import numpy as np
 
 from ... import geometry as geo
 from ...templates import GRIPPER_OPEN, Tolerance, WaypointTarget
-from ..core import EnvConfigError
+from ..arguments import EnvConfigError, check_box, check_interval, check_positive, check_positive_int
 from .waypoint import WaypointEnv
 
 __all__ = ["WaypointReach", "PAPER_WORKSPACE"]
@@ -63,20 +63,16 @@ class WaypointReach(WaypointEnv):
         horizon: int | None = None,
         **kwargs: Any,
     ) -> None:
-        if int(n_waypoints) != n_waypoints or n_waypoints < 1:
-            raise EnvConfigError(f"n_waypoints: expected a positive integer, got {n_waypoints!r}")
-        ws = np.asarray(workspace, dtype=float)
-        if ws.shape != (3, 2) or np.any(ws[:, 0] > ws[:, 1]):
-            raise EnvConfigError(f"workspace: expected ((x_lo, x_hi), (y_lo, y_hi), (z_lo, z_hi)), got {workspace!r}")
-        if not 0 <= orientation_cone <= np.pi:
-            raise EnvConfigError(f"orientation_cone: must be in [0, pi], got {orientation_cone}")
         if "template" in kwargs or "action" in kwargs:
             raise EnvConfigError("template: WaypointReach samples its own waypoints; it takes no template")
-        self.n_waypoints = int(n_waypoints)
-        self.workspace = ws
-        self.orientation_cone = float(orientation_cone)
-        self.tolerance = Tolerance(position=float(position_tolerance), orientation=orientation_tolerance,
-                                   gripper=gripper_tolerance)
+        self.n_waypoints = check_positive_int("n_waypoints", n_waypoints)
+        self.workspace = check_box("workspace", workspace, unit="world frame, m")
+        self.orientation_cone = check_interval("orientation_cone", orientation_cone, 0.0, np.pi, "rad",
+                                               bounds="[0, pi]")
+        self.tolerance = Tolerance(
+            position=check_positive("position_tolerance", position_tolerance, "m"),
+            orientation=check_positive("orientation_tolerance", orientation_tolerance, "rad", none="not checked"),
+            gripper=check_positive("gripper_tolerance", gripper_tolerance, "m", none="not checked"))
         super().__init__(robots, horizon=horizon if horizon is not None else 100 * self.n_waypoints, **kwargs)
 
     def _task_targets(self) -> tuple[WaypointTarget, ...]:
