@@ -71,7 +71,8 @@ def check_env_kwargs(name: str, kwargs: Mapping[str, Any]) -> None:
     """Run env ``name``'s own argument checks on ``kwargs`` without building a simulation.
 
     Raises what ``env_class(name)(**kwargs)`` would: :class:`EnvConfigError` whose message starts with
-    the argument's name, or the template loader's error for a bad ``template`` / ``action``.
+    the argument's name, or the template loader's error for a bad ``template`` / ``action``. Only what
+    needs the MuJoCo model is left to the constructor (a template's anchor must be a body of it).
     """
     env_class(name).check_arguments(kwargs)
 

@@ -188,3 +188,25 @@ def test_a_controller_by_name_is_robosuites_configuration():
     assert controller_config(None, "Panda") == load_composite_controller_config(controller=None, robot="Panda")
     arm = controller_config("JOINT_POSITION", "Panda")["body_parts"]["right"]
     assert arm["type"] == "JOINT_POSITION" and arm["gripper"] == {"type": "GRIP"}
+
+
+# -- a template's anchor is a body of its env: checked when the model is built, before the simulation -----
+@pytest.mark.parametrize("name,template,anchor,bodies", [
+    ("BallValve", "ball_valve", "valve_bogus", "valve_main"),
+    ("WaypointDoor", "door", "valve_main", "Door_main"),
+])
+def test_template_anchor_not_a_body_of_the_env(monkeypatch, name, template, anchor, bodies):
+    import json
+
+    from at_suite.templates import dumps, load
+
+    def no_simulation(self, *args, **kwargs):
+        raise AssertionError("the simulation was built")
+
+    monkeypatch.setattr(MujocoEnv, "_initialize_sim", no_simulation)
+    spec = json.loads(dumps(load(template)))
+    spec["anchor"] = anchor
+    check_env_kwargs(name, {"template": spec})  # the anchor needs the model: left to the constructor
+    with pytest.raises(EnvConfigError, match=rf"^template: anchor '{anchor}' of template '{template}' is not a body "
+                                             rf"of {name}; its objects' bodies: {bodies}$"):
+        env_class(name)(template=spec)

@@ -44,7 +44,8 @@ class WaypointEnv(ArmEnv):
     ``'start'``: robosuite's, the configuration at reset, which holds a joint on its limit for tilted
     goals far from the start (docs/results.md). The agent's action is OSC_POSE's either way.
 
-    The rest: ``template`` and ``action`` (default: :attr:`DEFAULT_TEMPLATE` and its first action),
+    The rest: ``template`` and ``action`` (default: :attr:`DEFAULT_TEMPLATE` and its first action; the
+    template's anchor must be a body of the env, checked when the model is built),
     ``reward_config`` (:class:`~at_suite.rewards.RewardConfig`), the observation options
     (``orientation_repr``, ``observation``: :mod:`at_suite.envs.observation`), ``placement_noise``
     (an operator's error in placing the template: position m, yaw rad, standard deviations) and the
@@ -113,6 +114,24 @@ class WaypointEnv(ArmEnv):
         placement_error = sample_placement_error(self.rng, self.placement_noise)
         base_T_root = geo.compose(self.base_T_world, self.body_pose(self.template.anchor), placement_error)
         return self.template.action(self.action_name).waypoints(base_T_root)
+
+    # -- model -----------------------------------------------------------------------------------
+    def _load_model(self) -> None:
+        super()._load_model()
+        self._check_anchor()
+
+    def _check_anchor(self) -> None:
+        """:class:`EnvConfigError` naming ``template`` unless the template's anchor is a body of the
+        model (checked when the model is built, before the simulation), listing the task objects'
+        bodies."""
+        if self.template is None:
+            return
+        bodies = {b.get("name") for b in self.model.worldbody.iter("body")}
+        if self.template.anchor in bodies:
+            return
+        roots = ", ".join(obj.root_body for obj in self.model.mujoco_objects) or "(none)"
+        raise EnvConfigError(f"template: anchor {self.template.anchor!r} of template '{self.template.name}' "
+                             f"is not a body of {type(self).__name__}; its objects' bodies: {roots}")
 
     # -- reset -----------------------------------------------------------------------------------
     def _reset_internal(self) -> None:
