@@ -257,12 +257,12 @@ def _load_network(path: Path, cls: type, meta: ModelMeta, device: str):
     try:
         with zipfile.ZipFile(path) as archive:
             names = set(archive.namelist())
-            if "policy.pth" not in names:
-                raise bad("no policy.pth (the network's weights) in the zip; not a stable-baselines3 model")
             data = json.loads(archive.read("data")) if "data" in names else {}
-            weights = archive.read("policy.pth")
+            weights = archive.read("policy.pth") if "policy.pth" in names else None
     except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError) as e:
         raise bad(f"not a readable model zip ({_first_line(e)})") from None
+    if weights is None:
+        raise bad("no policy.pth (the network's weights) in the zip; not a stable-baselines3 model")
     if not isinstance(data, dict):
         raise bad("its data entry is not a JSON object")
     try:
@@ -281,7 +281,7 @@ def _load_network(path: Path, cls: type, meta: ModelMeta, device: str):
         kwargs = dict(meta.policy_kwargs)
     else:
         kwargs = _plain_policy_kwargs(data.get("policy_kwargs", {}), lambda m: bad(f"policy_kwargs: {m}"))
-    if cls.__name__.upper() not in OFF_POLICY and "use_sde" not in kwargs:  # on-policy: an algorithm argument
+    if meta.algorithm not in OFF_POLICY and "use_sde" not in kwargs:  # on-policy: an algorithm argument
         use_sde = data.get("use_sde", False)
         if not isinstance(use_sde, bool):
             raise bad(f"use_sde: expected true or false, got {use_sde!r}")

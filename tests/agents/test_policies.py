@@ -167,6 +167,16 @@ def test_a_non_box_action_space_is_refused(tmp_path):
         load_policy(path, SPEC)
 
 
+def test_a_file_that_is_not_a_model_zip_is_refused(tmp_path):
+    (tmp_path / "text.zip").write_text("not a zip")
+    with pytest.raises(PolicyLoadError, match=r"text\.zip: not a readable model zip"):
+        load_policy(tmp_path / "text.zip", SPEC)
+    with zipfile.ZipFile(tmp_path / "empty.zip", "w") as z:
+        z.writestr("data", "{}")
+    with pytest.raises(PolicyLoadError, match=r"empty\.zip: no policy\.pth"):
+        load_policy(tmp_path / "empty.zip", SPEC)
+
+
 def test_weights_of_another_network_are_refused(tmp_path):
     path = _save_model(tmp_path / "m.zip")
     meta_path(path).write_text(json.dumps({**read_meta(path), "policy_kwargs": {"net_arch": [8]}}))
