@@ -3,8 +3,8 @@
 Layout:
 
 - :mod:`.core`: what every env shares, with an arm or without (:class:`~.core.CoreMixin`: argument
-  checks, ``reset(seed=...)``, success latching, ``terminated`` / ``truncated``,
-  ``info["is_success"]``, rendering).
+  checks, ``reset(seed=...)``, the action check, success latching, ``terminated`` / ``truncated``,
+  ``info["is_success"]``, rendering; :class:`ActionError`).
 - :mod:`.arguments`: one checker per kind of argument (a choice, a flag, a positive integer, a
   tolerance, an interval, a range, a box), used by every env; :class:`EnvConfigError`.
 - :mod:`.observation`: the flat observation (:data:`OBS_KEY`, :class:`ObservationSpec`, bounds, scales)
@@ -42,7 +42,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from .core import CoreMixin, EnvConfigError
+from .core import ActionError, CoreMixin, EnvConfigError
 from .manipulation import NULLSPACE_POSTURES, ArmEnv, BallValve, WaypointDoor, WaypointEnv, WaypointReach
 from .observation import (OBS_KEY, OBSERVATIONS, ORIENTATION_REPRS, POS_ERROR_SCALE, ObservationSpec,
                           check_observation_options)
@@ -54,7 +54,7 @@ ENVS: dict[str, type[CoreMixin]] = {
 }
 
 __all__ = ["ENVS", "env_class", "check_env_kwargs", "BallValve", "WaypointDoor", "WaypointReach", "ArmEnv",
-           "WaypointEnv", "CoreMixin", "EnvConfigError", "ObservationSpec", "gym_id",
+           "WaypointEnv", "CoreMixin", "EnvConfigError", "ActionError", "ObservationSpec", "gym_id",
            "register_gymnasium", "NULLSPACE_POSTURES", "OBSERVATIONS", "ORIENTATION_REPRS", "POS_ERROR_SCALE",
            "OBS_KEY", "check_observation_options"]
 

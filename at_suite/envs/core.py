@@ -16,15 +16,20 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from robosuite.environments.base import REGISTERED_ENVS
 
+from ..errors import ATSuiteError
 from .arguments import EnvConfigError, check_flag, check_positive, check_positive_int, check_range
 
 if TYPE_CHECKING:
     from .observation import ObservationSpec
 
-__all__ = ["CoreMixin", "EnvConfigError", "check_range", "unregister", "ASSETS"]
+__all__ = ["CoreMixin", "EnvConfigError", "ActionError", "check_range", "unregister", "ASSETS"]
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 """Folder of the environments' MJCF files (package data)."""
+
+
+class ActionError(ATSuiteError, ValueError):
+    """An action the env refuses before it touches the simulation (names ``action``)."""
 
 
 def unregister(cls: type) -> type:
@@ -56,6 +61,9 @@ class CoreMixin:
     :meth:`render_frame`). The remaining keyword arguments go to robosuite's constructor; a name it
     does not take is an error, and its ``control_freq`` must be a finite number > 0. Each argument is
     checked with :mod:`~at_suite.envs.arguments`.
+
+    :meth:`step` refuses an action of the wrong size or with a non-finite value (:class:`ActionError`)
+    before it touches the simulation; the episode goes on with the next valid action.
     """
 
     DEFAULT_HORIZON: int = 500
@@ -125,12 +133,34 @@ class CoreMixin:
         super()._reset_internal()
         self.terminated = False
         self._success = False
+        self._action_size = len(self.action_spec[0])
 
     def reset_info(self) -> dict[str, Any]:
         """``info`` of a fresh episode, as the gymnasium adapter's ``reset`` returns it."""
         return {"is_success": False, **self.task_state()}
 
     # -- step ------------------------------------------------------------------------------------
+    def step(self, action: np.ndarray) -> tuple[OrderedDict, float, bool, dict]:
+        """One control step (robosuite's), after :meth:`check_action`: an action with the wrong size or a
+        non-finite value raises :class:`ActionError` and leaves the episode as it was, to go on."""
+        self.check_action(action)
+        return super().step(action)
+
+    def check_action(self, action: np.ndarray) -> None:
+        """:class:`ActionError` unless ``action`` is a flat vector of the action size, every value finite."""
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            raise ActionError(f"action: expected {self._action_size} numbers, got {action!r}") from None
+        if a.shape != (self._action_size,):
+            raise ActionError(f"action: expected {self._action_size} values, got shape {a.shape}")
+        finite = np.isfinite(a)
+        if not finite.all():
+            bad = np.flatnonzero(~finite)
+            where = f"index {bad[0]}" if len(bad) == 1 else f"indices {', '.join(map(str, bad))}"
+            raise ActionError(f"action: non-finite value at {where} ({', '.join(str(v) for v in a[bad])}); "
+                              "the step was not taken")
+
     def _step_task(self, action: np.ndarray) -> tuple[float, dict[str, Any]]:
         """After the step's physics: the reward and the task's ``info`` entries, each computed once,
         and any task bookkeeping (the success check runs after it)."""

@@ -137,8 +137,6 @@ class ArmEnv(CoreMixin, ManipulationEnv):
     def _pre_action(self, action: np.ndarray, policy_step: bool = False) -> None:
         if self._fast is None or not self.fast_control:
             return super()._pre_action(action, policy_step)
-        if len(action) != self.action_dim:
-            raise EnvConfigError(f"action: expected {self.action_dim} values, got {len(action)}")
         self._fast.control(action, policy_step)
 
     @property
