@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from at_suite.agents.algorithms import algorithm_class
 from at_suite.agents.config import ConfigError, load_config
 from at_suite.agents.evaluation import evaluate
 from at_suite.agents.policies import PolicyLoadError, load_policy, read_meta, resolve_model_path
@@ -431,7 +432,8 @@ def test_tiny_td3_and_ppo_runs_train_save_and_load(tmp_path, algorithm, hyper):
     env = _env_for(out)
     try:
         policy, _ = load_policy(out, env.observation_spec)
-        assert type(policy).__name__ == algorithm
+        assert policy.algorithm == algorithm
+        assert isinstance(policy.policy, algorithm_class(algorithm).policy_aliases["MlpPolicy"])
         result = evaluate(env, policy, episodes=1, seed=10_000, policy_name=algorithm, progress=False)
     finally:
         env.close()
