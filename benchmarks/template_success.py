@@ -48,7 +48,12 @@ def main(argv: list[str] | None = None) -> int:
             continue
         for spec in args.policies:
             task = {"template": template, "action": action} if template else {"n_waypoints": args.reach_waypoints}
-            env = make_gymnasium_env(env_name, **task, **observation_kwargs(spec))
+            try:
+                obs_kwargs = observation_kwargs(spec)  # a missing model or a bad meta is skipped
+            except PolicyLoadError as e:
+                print(f"skipping {spec}: {e}", file=sys.stderr)
+                continue
+            env = make_gymnasium_env(env_name, **task, **obs_kwargs)
             try:
                 policy, name = load_policy(spec, env.observation_spec)
             except PolicyLoadError as e:
