@@ -360,7 +360,11 @@ def _register_train(sub) -> None:
                         "directory)")
     p.add_argument("--resume", metavar="DIR", type=non_empty_path,
                    help="continue the run in DIR from its latest model and replay buffer (both are unpickled, "
-                        "which can run code: resume only runs you trust)")
+                        "which can run code: resume only runs you trust); the config may change only total_steps, "
+                        "eval.every_steps, checkpoint_every_steps and overlap")
+    p.add_argument("--restart", action="store_true",
+                   help="discard the run already in --out DIR (records, models, checkpoints, logs) and start "
+                        "afresh; without --config, with that run's config.json")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
 
@@ -377,12 +381,16 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.resume is not None and not Path(args.resume).is_dir():
         what = "not a directory" if Path(args.resume).exists() else "no such directory"
         raise _UsageError(f"--resume: {args.resume}: {what}")
+    if args.restart and (args.resume is not None or args.out is None):
+        raise _UsageError("--restart: needs --out DIR and no --resume (it discards the run in DIR)")
     if args.config is None:
-        if args.resume is None:
+        if args.resume is None and not args.restart:
             raise _UsageError("--config: required (unless --resume DIR is given)")
-        cfg_file = Path(args.resume) / "config.json"
+        source = "--resume" if args.resume is not None else "--out"
+        base = Path(args.resume if args.resume is not None else args.out)
+        cfg_file = base / "config.json"
         if not cfg_file.is_file():
-            raise _UsageError(f"--resume: {args.resume} has no config.json; pass --config")
+            raise _UsageError(f"{source}: {base} has no config.json; pass --config")
         config = load_config(cfg_file)
     else:
         config = load_config(args.config)
@@ -395,7 +403,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         out = Path("runs") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
     check_dir_writable(out, "--out")
     print(f"training {config.algorithm} on {config.env} -> {out}", flush=True)
-    train(config, out, steps=args.steps, seed=args.seed, resume=args.resume, progress=not args.quiet)
+    train(config, out, steps=args.steps, seed=args.seed, resume=args.resume, progress=not args.quiet,
+          restart=args.restart)
     run = json.loads((out / "run.json").read_text())
     ev = run.get("final_evaluation") or run.get("last_evaluation")
     line = f"{run['steps_done']} steps in {run['wall_time']:.0f} s"

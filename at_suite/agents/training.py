@@ -2,23 +2,27 @@
 
 A run directory holds::
 
-    run.json                      command, resolved config, versions, seed, steps, wall time, final evaluation
-    config.json                   the resolved config (what --resume reads)
-    final_model.zip (+ .meta.json, + .replay_buffer.pkl for off-policy algorithms)
-    best_model.zip  (+ .meta.json) best periodic evaluation on held-out seeds
-    checkpoints/step_<N>.zip (+ .meta.json; the latest also has step_<N>.replay_buffer.pkl)
+    run.json                      command, resolved config, versions, seed, steps, wall time, resumes, final evaluation
+    config.json                   the resolved config (what --resume reads and compares against)
+    final_model.zip (+ .meta.json, + .manifest.json, + .replay_buffer.pkl for off-policy algorithms)
+    best_model.zip  (+ .meta.json, + .manifest.json) best periodic evaluation on held-out seeds
+    checkpoints/step_<N>.zip (+ .meta.json, + .manifest.json; the latest also has step_<N>.replay_buffer.pkl)
     evaluations.json              one entry per periodic evaluation (step, success rate, return, errors)
     monitor/<i>.monitor.csv       per-env training episodes (sb3 Monitor)
     tb/                           TensorBoard logs
+    .lock                         while a process trains in it (holds its PID; :mod:`.run_dir`)
 
-Every model file is written to a temporary name in its folder and renamed into place (the zip, then
-the replay buffer, then the sidecar meta: each is atomic, the three together are not, so resume reads
-the step count from the zip itself). A
-KeyboardInterrupt (Ctrl-C) stops training, saves a usable ``final_model.zip`` (and the replay
-buffer), records ``"interrupted": true`` in ``run.json`` and returns normally.
+Each model is saved as one unit (:func:`~.checkpoints.save_unit`): its manifest, written last, lists
+the zip's and the replay buffer's sizes and SHA-256. A resume continues from the newest complete
+unit, checked against its manifest first; a damaged file is reported by name with the newest intact
+checkpoint. A KeyboardInterrupt (Ctrl-C, SIGINT, SIGTERM) stops training, saves a usable
+``final_model.zip`` (and the replay buffer), records ``"interrupted": true`` in ``run.json`` and
+returns normally; a SIGKILL leaves the last checkpoint, from which ``--resume`` goes on (dropping the
+Monitor rows and evaluations past it).
 
 Training into a directory that already holds a run (``run.json`` or a model zip) is refused unless
-it is the directory being resumed.
+it is the directory being resumed, or ``restart`` clears it first. A resume may change only
+:data:`~.run_dir.RESUMABLE_FIELDS` of the config; each resume is recorded under ``resumes`` in ``run.json``.
 
 Seeds: evaluation uses ``eval.seed, eval.seed + 1, ...`` (kept below :data:`EVAL_SEED_LIMIT`); training
 env ``i`` of a run seeded ``s`` starts from ``TRAIN_SEED_STRIDE * (s + 1) + steps_before + i``, so the
@@ -42,14 +46,20 @@ from typing import Any
 from ..envs import OBSERVATIONS, ObservationSpec
 from ..errors import ConfigError
 from .algorithms import algorithm_class
-from .checkpoints import checkpoint_path, latest_model, model_num_timesteps, replay_buffer_path
+from .checkpoints import (CheckpointDamaged, Unit, checkpoint_path, complete_units, drop_replay_buffer,
+                          has_manifests, latest_model, manifest_path, model_num_timesteps,
+                          replay_buffer_path, save_unit)
 from .config import EVAL_SEED_LIMIT, TrainConfig, load_config
 from .evaluation import evaluate, write_json_atomic
 from .policies import meta_path
+from .run_dir import RESUMABLE_FIELDS, clear_run, config_changes, locked, remove_orphans, truncate_monitors
 from .servo import ServoPolicy
 
 __all__ = ["train", "learner_class", "RunState", "ResumePoint", "versions", "save_model_atomic", "train_seed",
-           "TRAIN_SEED_STRIDE"]
+           "TRAIN_SEED_STRIDE", "RUN_FORMAT"]
+
+RUN_FORMAT = 2
+"""``run.json``'s ``run_format``: 2, models saved as units with manifests (:mod:`.checkpoints`)."""
 
 TRAIN_SEED_STRIDE = EVAL_SEED_LIMIT
 """Env ``i`` of a run seeded ``s`` resumed at step ``n`` starts from seed ``TRAIN_SEED_STRIDE * (s + 1) + n + i``:
@@ -83,63 +93,143 @@ def versions() -> dict[str, str | None]:
 
 # ------------------------------------------------------------------------------------------ saving
 
-def _write_then_rename(write: Callable[[str], None], path: Path, tmp: Path) -> None:
-    """``write(tmp)`` then rename onto ``path``: readers see the old file or the new one, never half."""
-    try:
-        write(str(tmp))
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def save_model_atomic(model, path: Path, meta: dict[str, Any] | None = None, replay_buffer: bool = False) -> None:
-    """Save ``model`` to ``path`` (a ``.zip``) through a temporary file; optionally its sidecar and replay buffer.
-
-    The zip, the replay buffer and the meta are each replaced atomically, in that order, but not
-    together: after an interruption between them the meta (or buffer) may be one save behind the zip.
-    Readers that need the step count use :func:`~.checkpoints.model_num_timesteps` (the zip's own), not
-    the meta.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    stem = path.name[:-4] if path.name.endswith(".zip") else path.name
-    _write_then_rename(model.save, path, path.with_name(f".{stem}.tmp.zip"))
-    if replay_buffer and getattr(model, "replay_buffer", None) is not None:
-        _write_then_rename(model.save_replay_buffer, replay_buffer_path(path), path.with_name(f".{stem}.tmp.pkl"))
-    if meta is not None:
-        write_json_atomic(meta_path(path), meta)
+def save_model_atomic(model, path: Path, meta: dict[str, Any] | None = None, replay_buffer: bool = False,
+                      record: dict[str, Any] | None = None) -> Unit:
+    """Save ``model`` to ``path`` (a ``.zip``) as one unit with its sidecar meta and, optionally, its
+    replay buffer: :func:`~.checkpoints.save_unit` (the manifest, written last, marks it complete)."""
+    return save_unit(model, path, meta, replay_buffer=replay_buffer, record=record)
 
 
 # ------------------------------------------------------------------------------------------ the run
 
+def _read_json(path: Path, what: str) -> tuple[Any, str | None]:
+    """``(content, None)``, ``(None, None)`` for a missing file, or ``(None, why)`` for a damaged one."""
+    if not path.is_file():
+        return None, None
+    try:
+        return json.loads(path.read_text()), None
+    except json.JSONDecodeError as e:
+        return None, f"invalid JSON: {e.msg}, line {e.lineno} column {e.colno}"
+    except (OSError, UnicodeDecodeError) as e:
+        return None, f"unreadable: {e}"
+
+
+def _listing(fields: dict[str, list], limit: int = 4) -> str:
+    items = [f"{k} {json.dumps(old)} -> {json.dumps(new)}" for k, (old, new) in fields.items()]
+    more = f" and {len(items) - limit} more" if len(items) > limit else ""
+    return ", ".join(items[:limit]) + more
+
+
 @dataclass(frozen=True)
 class ResumePoint:
-    """Where a run starts: from scratch (the defaults), or from a resumed run's latest model."""
+    """Where a run starts: from scratch (the defaults), or from a resumed run's newest complete model."""
 
     model: Path | None = None
     """The model zip to continue (``None``: a new model)."""
     steps: int = 0
-    """The model zip's own step count (never its sidecar meta's, which may be one save behind)."""
+    """The model zip's own step count (its manifest's; never its sidecar meta's)."""
     wall_time: float = 0.0
-    """Training wall time before this run (the resumed ``run.json``'s)."""
+    """Training wall time before this run (when the model was saved)."""
     evaluations: tuple[dict[str, Any], ...] = ()
-    """The resumed run's periodic evaluations (``evaluations.json``)."""
+    """The resumed run's periodic evaluations up to ``steps`` (``evaluations.json``)."""
+    replay_buffer: Path | None = None
+    """The replay buffer to load (``None``: none; for an off-policy run, a warning says so)."""
+    resumes: tuple[dict[str, Any], ...] = ()
+    """The resumed run's earlier resumes (its ``run.json``'s ``resumes``)."""
+    changes: dict[str, list] = field(default_factory=dict)
+    """The config fields this resume changes (only :data:`~.run_dir.RESUMABLE_FIELDS`), as ``[old, new]``."""
+    warnings: tuple[str, ...] = ()
+    best: tuple[float, float] | None = None
+    """The score of the resumed run's ``best_model.zip`` (from its meta), if it has one."""
 
     @classmethod
-    def of_run(cls, run_dir: str | Path, total_steps: int) -> ResumePoint:
-        """The latest model of ``run_dir`` (final or checkpoint) and its records; :class:`ConfigError`
-        when there is none, or when it already has ``total_steps``."""
+    def of_run(cls, run_dir: str | Path, config: TrainConfig) -> ResumePoint:
+        """The newest complete model of ``run_dir`` (final or checkpoint), checked against its manifest,
+        and the run's records, checked before anything is written. :class:`ConfigError` when a file is
+        damaged (naming it and the newest intact checkpoint), when there is nothing to resume, when the
+        model already has ``config.total_steps``, or when ``config`` changes what defines the run."""
         run_dir = Path(run_dir)
-        model = latest_model(run_dir)
-        if model is None:
-            raise ConfigError(f"resume: no final_model.zip or checkpoints/step_*.zip in {run_dir}")
-        steps = model_num_timesteps(model)
-        if steps >= total_steps:
+        record, record_damage = _read_json(run_dir / "run.json", "run.json")
+        if record is not None and not isinstance(record, dict):
+            record, record_damage = None, "not a JSON object"
+        unit, model, steps, buffer = None, None, 0, None
+        if has_manifests(run_dir) or (record or {}).get("run_format", 0) >= RUN_FORMAT:
+            unit = _newest_intact_unit(run_dir)
+            model, steps, buffer = unit.model, unit.steps, unit.replay_buffer
+        else:  # a run directory written before manifests
+            model = latest_model(run_dir)
+            if model is None:
+                raise ConfigError(f"resume: nothing to resume in {run_dir} (no final_model.zip or "
+                                  f"checkpoints/step_*.zip); pass --restart to start it over")
+            steps = model_num_timesteps(model)
+            buffer = replay_buffer_path(model) if replay_buffer_path(model).is_file() else None
+        intact = f"the newest intact checkpoint is {model} ({steps} steps)"
+        evaluations, eval_damage = _read_json(run_dir / "evaluations.json", "evaluations.json")
+        if eval_damage is None and evaluations is not None and not isinstance(evaluations, list):
+            eval_damage = "not a JSON list"
+        for name, damage in (("run.json", record_damage), ("evaluations.json", eval_damage)):
+            if damage is not None:
+                raise ConfigError(f"resume: {run_dir / name} is damaged ({damage}); {intact}: "
+                                  f"move {name} aside to resume from it")
+        if steps >= config.total_steps:
             raise ConfigError(f"resume: {model} already has {steps} steps; pass a total --steps above it")
-        run_json, evaluations = run_dir / "run.json", run_dir / "evaluations.json"
-        wall_time = float(json.loads(run_json.read_text()).get("wall_time", 0.0)) if run_json.is_file() else 0.0
+        changes = _resume_changes(run_dir, config)
+        warnings = []
+        if config.off_policy and buffer is None:
+            warnings.append(f"{model} has no replay buffer: training goes on with an empty one")
+        wall_time = unit.wall_time if unit is not None else float((record or {}).get("wall_time", 0.0))
+        best_meta, _ = _read_json(meta_path(run_dir / "best_model.zip"), "best_model.meta.json")
+        best_eval = (best_meta or {}).get("evaluation") if isinstance(best_meta, dict) else None
+        best = _score(best_eval) if isinstance(best_eval, dict) and {"success_rate", "return_mean"} <= set(best_eval) \
+            else None
         return cls(model=model, steps=steps, wall_time=wall_time,
-                   evaluations=tuple(json.loads(evaluations.read_text())) if evaluations.is_file() else ())
+                   evaluations=tuple(e for e in (evaluations or ()) if isinstance(e, dict) and e.get("step", 0) <= steps),
+                   replay_buffer=buffer, resumes=tuple((record or {}).get("resumes", ())), changes=changes,
+                   warnings=tuple(warnings), best=best)
+
+
+def _newest_intact_unit(run_dir: Path) -> Unit:
+    """The newest complete unit of ``run_dir`` whose files match its manifest; :class:`ConfigError`
+    naming the damaged file (and the newest intact unit) when the newest is damaged, or when there is none."""
+    units = complete_units(run_dir)
+    if not units:
+        raise ConfigError(f"resume: nothing to resume in {run_dir} (no complete checkpoint: the run stopped "
+                          f"before its first); pass --restart to start it over")
+    damage: CheckpointDamaged | None = None
+    for path, unit in units:
+        try:
+            if isinstance(unit, CheckpointDamaged):
+                raise unit
+            unit.verify()
+        except CheckpointDamaged as e:
+            damage = damage or e
+            continue
+        if damage is None:
+            return unit
+        stem = damage.unit.name[:-4]
+        raise ConfigError(f"resume: {damage}; the newest intact checkpoint is {unit.model} ({unit.steps} steps): "
+                          f"move {damage.unit.parent / stem}.* aside to resume from it") from None
+    raise ConfigError(f"resume: {damage}; no intact checkpoint remains: pass --restart to start the run over") \
+        from None
+
+
+def _resume_changes(run_dir: Path, config: TrainConfig) -> dict[str, list]:
+    """The resumable fields ``config`` changes in ``run_dir``'s own config (``config.json``);
+    :class:`ConfigError` naming the others."""
+    saved_file = run_dir / "config.json"
+    saved, damage = _read_json(saved_file, "config.json")
+    if saved is None:
+        raise ConfigError(f"resume: {saved_file} is {'damaged (' + damage + ')' if damage else 'missing'}; "
+                          "it defines the run that --resume continues")
+    try:
+        saved = load_config(saved).to_dict()
+    except ConfigError as e:
+        raise ConfigError(f"resume: {saved_file}: {e}") from None
+    allowed, refused = config_changes(saved, config.to_dict())
+    if refused:
+        raise ConfigError(f"resume: the config changes what defines the run in {run_dir}: {_listing(refused)}; "
+                          f"a resume may change only {', '.join(RESUMABLE_FIELDS)} (train anew with another --out)")
+    return allowed
 
 
 def _score(summary: dict[str, Any]) -> tuple[float, float]:
@@ -169,8 +259,14 @@ class RunState:
     def start(cls, out_dir: Path, config: TrainConfig, layout: list, start: ResumePoint,
               command: Sequence[str] | None = None) -> RunState:
         """A run's state at its start; writes ``config.json`` and the first ``run.json``."""
+        command = list(command) if command is not None else list(sys.argv)
+        resumes = [dict(r) for r in start.resumes]
+        if start.model is not None:
+            resumes.append({"command": command, "from": str(start.model), "steps": start.steps,
+                            "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "changed": start.changes})
         record = {
-            "command": list(command) if command is not None else list(sys.argv),
+            "command": command,
+            "run_format": RUN_FORMAT,
             "config": config.to_dict(),
             "versions": versions(),
             "seed": config.seed,
@@ -184,10 +280,16 @@ class RunState:
             "finished": False,
             "interrupted": False,
             "final_evaluation": None,
+            "resumes": resumes,
         }
+        if start.model is not None and config.off_policy:
+            record["replay_buffer_loaded"] = start.replay_buffer is not None
+        if start.warnings:
+            record["warnings"] = list(start.warnings)
         evaluations = [dict(e) for e in start.evaluations]
+        scores = [_score(e) for e in evaluations] + ([start.best] if start.best is not None else [])
         run = cls(out_dir=out_dir, config=config, layout=layout, record=record, wall_before=start.wall_time,
-                  evaluations=evaluations, best=max((_score(e) for e in evaluations), default=None))
+                  evaluations=evaluations, best=max(scores, default=None))
         write_json_atomic(out_dir / "config.json", config.to_dict())
         run.write()
         return run
@@ -300,19 +402,23 @@ def _learner_options(config: TrainConfig, observation_spec: ObservationSpec, gui
     return options
 
 
-def _make_learner(run: RunState, venv, start: ResumePoint, options: dict[str, Any]):
-    """A new model, or the resumed one with its replay buffer (``run.json`` records whether it had one)."""
-    config = run.config
+def _make_learner(config: TrainConfig, out_dir: Path, venv, start: ResumePoint, options: dict[str, Any]):
+    """A new model, or the resumed one with its replay buffer (:class:`ConfigError` naming a file sb3
+    cannot load)."""
     cls = learner_class(config.algorithm)
-    common = {"device": "cpu", "tensorboard_log": str(run.out_dir / "tb"), **options}
+    common = {"device": "cpu", "tensorboard_log": str(out_dir / "tb"), **options}
     if start.model is None:
         return cls("MlpPolicy", venv, seed=config.seed, verbose=0, **common, **config.to_dict()["hyperparameters"])
-    model = cls.load(str(start.model), env=venv, **common)
-    if config.off_policy:
-        buffer = replay_buffer_path(start.model)
-        run.record["replay_buffer_loaded"] = buffer.is_file()
-        if buffer.is_file():
-            model.load_replay_buffer(str(buffer))
+    try:
+        model = cls.load(str(start.model), env=venv, **common)
+    except Exception as e:  # sb3 raises assorted errors for a corrupt zip
+        raise ConfigError(f"resume: cannot load {start.model} ({type(e).__name__}: {e})") from None
+    if config.off_policy and start.replay_buffer is not None:
+        try:
+            model.load_replay_buffer(str(start.replay_buffer))
+        except Exception as e:  # a truncated or foreign pickle
+            raise ConfigError(f"resume: cannot load {start.replay_buffer} ({type(e).__name__}: {e}); "
+                              f"move it aside to resume with an empty replay buffer") from None
     return model
 
 
@@ -330,15 +436,20 @@ def _evaluate(model, eval_env, run: RunState, logger=None) -> dict[str, Any]:
         for key in ("success_rate", "return_mean", "final_position_error_median", "final_orientation_error_median"):
             logger.record(f"eval/{key}", d[key])
     if run.add_evaluation(n, d):
-        save_model_atomic(model, run.out_dir / "best_model.zip", {**run.meta(n), "evaluation": d})
+        save_model_atomic(model, run.out_dir / "best_model.zip", {**run.meta(n), "evaluation": d},
+                          record={"wall_time": run.wall_time()})
     return d
 
 
 def _checkpoint(model, run: RunState) -> None:
     n = int(model.num_timesteps)
     path = checkpoint_path(run.out_dir, n)
-    save_model_atomic(model, path, run.meta(n), replay_buffer=run.config.off_policy)
+    save_model_atomic(model, path, run.meta(n), replay_buffer=run.config.off_policy,
+                      record={"wall_time": run.wall_time()})
     # keep only the latest checkpoint's replay buffer (each can be hundreds of MB)
+    for other, unit in complete_units(run.out_dir):
+        if isinstance(unit, Unit) and not unit.is_final and other != path:
+            drop_replay_buffer(unit)
     for old in path.parent.glob("step_*.replay_buffer.pkl"):
         if old != replay_buffer_path(path):
             old.unlink(missing_ok=True)
@@ -388,7 +499,7 @@ def _check_out_dir(out_dir: Path, resume: str | Path | None) -> None:
     if resume is not None and Path(resume).resolve() == out_dir.resolve():
         return
     if resume is None:
-        hint = f"pass --resume {out_dir} to continue it, or a new --out directory"
+        hint = f"pass --resume {out_dir} to continue it, --restart to discard it, or a new --out directory"
     else:
         hint = f"pass a new --out directory (or --out {resume} to continue the resumed run in place)"
     raise ConfigError(f"out: {out_dir} already holds a training run (run.json or model zips); {hint}")
@@ -445,51 +556,100 @@ def _close(*envs) -> None:
             pass
 
 
+def _repair_for_resume(out_dir: Path, start: ResumePoint, n_envs: int) -> None:
+    """Before a run continues in its own directory from ``start``: remove the temporaries and the
+    incomplete units an interrupted save left, and the Monitor rows past ``start.steps``."""
+    remove_orphans(out_dir)
+    if has_manifests(out_dir):
+        for zip_path in [*(out_dir / "checkpoints").glob("step_*.zip"), out_dir / "final_model.zip"]:
+            if zip_path.is_file() and not manifest_path(zip_path).is_file():  # an interrupted save
+                for p in (zip_path, meta_path(zip_path), replay_buffer_path(zip_path)):
+                    p.unlink(missing_ok=True)
+    truncate_monitors(out_dir, start.steps // max(1, n_envs))
+
+
+def _warn(message: str) -> None:
+    print(f"at-suite train: warning: {message}", file=sys.stderr, flush=True)
+
+
 def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: int | None = None,
           seed: int | None = None, resume: str | Path | None = None, progress: bool = True,
-          callbacks: Sequence[Any] = (), command: Sequence[str] | None = None) -> Path:
+          callbacks: Sequence[Any] = (), command: Sequence[str] | None = None, restart: bool = False) -> Path:
     """Train per ``config`` into ``out_dir``; returns ``out_dir``.
 
     ``steps`` overrides ``total_steps`` (the total, counting resumed steps); ``seed`` overrides the
-    config's seed. ``resume`` is a run directory: its latest model (final or checkpoint) and replay
-    buffer are loaded and training continues to the total. The resumed step count is the model
-    zip's own ``num_timesteps`` (sb3's ``model.num_timesteps`` after loading), never the sidecar meta,
-    which an interruption during :func:`save_model_atomic` can leave one save behind. ``callbacks``
-    are extra sb3 callbacks (tests use one to simulate Ctrl-C).
+    config's seed. ``resume`` is a run directory: its newest complete model (final or checkpoint,
+    checked against its manifest) and replay buffer are loaded and training continues to the total;
+    ``config`` may differ from the resumed run's ``config.json`` only in
+    :data:`~.run_dir.RESUMABLE_FIELDS`. The resumed step count is the model zip's own
+    ``num_timesteps``, never the sidecar meta's. ``restart`` clears a run directory ``out_dir``
+    (:func:`~.run_dir.clear_run`) and starts afresh. ``callbacks`` are extra sb3 callbacks (tests use
+    one to simulate Ctrl-C).
 
-    Raises :class:`ConfigError` when ``out_dir`` already holds a run (``run.json`` or a model zip)
-    and is not the directory being resumed: pass ``resume`` or a new ``out_dir``.
+    ``out_dir`` (and ``resume``) are locked for the run's lifetime (:func:`~.run_dir.locked`).
+    Everything a resume needs is checked before anything is written. Raises :class:`ConfigError` when
+    ``out_dir`` already holds a run and is not the directory being resumed (pass ``resume``,
+    ``restart`` or a new ``out_dir``), or when the resume is refused (the message says why).
     """
-    from ..envs.gymnasium_env import make_gymnasium_env
-
     config = load_config(config)
     if steps is not None:
         config = config.replace(total_steps=int(steps))
     if seed is not None:
         config = config.replace(seed=int(seed))
+    if restart and resume is not None:
+        raise ConfigError("restart: not with resume (restart discards the run, resume continues it)")
     out_dir = Path(out_dir)
-    _check_out_dir(out_dir, resume)
+    created = not out_dir.exists()
     out_dir.mkdir(parents=True, exist_ok=True)
-    start = ResumePoint.of_run(resume, config.total_steps) if resume is not None else ResumePoint()
-    base_seed = train_seed(config.seed, start.steps)  # a resumed run does not replay its episodes
+    try:
+        with contextlib.ExitStack() as locks:
+            locks.enter_context(locked(out_dir, "out"))
+            in_place = resume is not None and Path(resume).resolve() == out_dir.resolve()
+            if resume is not None and not in_place:
+                locks.enter_context(locked(Path(resume), "resume"))
+            if restart:
+                clear_run(out_dir)
+            _check_out_dir(out_dir, resume)
+            start = ResumePoint.of_run(resume, config) if resume is not None else ResumePoint()
+            created = False  # from here on the directory is the run's
+            _train(config, out_dir, start, in_place, progress, callbacks, command)
+    except BaseException:
+        if created:
+            with contextlib.suppress(OSError):
+                out_dir.rmdir()
+        raise
+    return out_dir
 
+
+def _train(config: TrainConfig, out_dir: Path, start: ResumePoint, in_place: bool, progress: bool,
+           callbacks: Sequence[Any], command: Sequence[str] | None) -> None:
+    from ..envs.gymnasium_env import make_gymnasium_env
+
+    for message in start.warnings:
+        _warn(message)
+    base_seed = train_seed(config.seed, start.steps)  # a resumed run does not replay its episodes
     _set_threads(config.n_envs)
     eval_env = make_gymnasium_env(config.env, **config.env_construction_kwargs())
-    run = RunState.start(out_dir, config, eval_env.observation_spec.to_list(), start, command)
-    venv = _make_vec_env(config, out_dir, base_seed, append=resume is not None and Path(resume) == out_dir)
-    model, interrupted = None, False
+    venv = run = model = None
+    interrupted = False
     try:
-        model = _make_learner(run, venv, start, _learner_options(config, eval_env.observation_spec, base_seed))
+        if in_place:
+            _repair_for_resume(out_dir, start, config.n_envs)
+        venv = _make_vec_env(config, out_dir, base_seed, append=in_place)
+        model = _make_learner(config, out_dir, venv, start,
+                              _learner_options(config, eval_env.observation_spec, base_seed))
+        run = RunState.start(out_dir, config, eval_env.observation_spec.to_list(), start, command)
         # sb3 seeds the VecEnv with the model's seed (seed + i) when it builds or loads a model: seed it
         # again so that training episodes use the seeds disjoint from evaluation's
         venv.seed(base_seed)
         interrupted = _learn(model, config.total_steps, [_periodic(run, eval_env), *callbacks], progress,
                              fresh=start.model is None)
         n = int(model.num_timesteps)
-        save_model_atomic(model, out_dir / "final_model.zip", run.meta(n), replay_buffer=config.off_policy)
+        save_model_atomic(model, out_dir / "final_model.zip", run.meta(n), replay_buffer=config.off_policy,
+                          record={"wall_time": run.wall_time()})
         if not interrupted:
             run.record["final_evaluation"] = run.evaluation_at(n) or _evaluate(model, eval_env, run)
     finally:
-        _close(venv, eval_env)
-        run.finish(model.num_timesteps if model is not None else start.steps, interrupted)
-    return out_dir
+        _close(*(e for e in (venv, eval_env) if e is not None))
+        if run is not None:
+            run.finish(model.num_timesteps if model is not None else start.steps, interrupted)
