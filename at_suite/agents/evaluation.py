@@ -153,14 +153,16 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, pol
     """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; optionally record the first ones to MP4.
 
     The result names the env, template and action as the env reports them (see the module docstring).
-    The video is written to a temporary file next to ``video`` and renamed onto it when the episodes
-    end (also after Ctrl-C, with the frames recorded so far); after any other error it is removed.
+    The video is written to a temporary file next to ``video`` and renamed onto it when its last
+    episode ends; a Ctrl-C or an error before then removes it (a video is complete or absent).
     Ctrl-C raises :class:`EvaluationInterrupted` with the finished episodes.
     """
     from tqdm.auto import tqdm
 
     if episodes < 1:
         raise EvaluationError(f"episodes: must be >= 1, got {episodes}")
+    if video is not None and video_episodes < 1:
+        raise EvaluationError(f"video_episodes: must be >= 1, got {video_episodes}")
     if video is not None and env.render_mode != "rgb_array":
         raise EvaluationError("video: the environment must be made with render_mode='rgb_array'")
     gym_env = env.unwrapped
@@ -169,6 +171,15 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, pol
     writer, video_tmp = None, None
     results: list[EpisodeResult] = []
     interrupted = False
+
+    def finish_video() -> None:
+        nonlocal writer, video_tmp
+        if writer is not None:
+            finished, writer = writer, None
+            finished.close()
+            os.replace(video_tmp, video)
+            video_tmp = None
+
     try:
         if video is not None:
             import imageio.v2 as imageio
@@ -185,6 +196,8 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, pol
             for i in bar:
                 record = writer is not None and i < video_episodes
                 ep = run_episode(env, policy, seed + i, on_frame=writer.append_data if record else None)
+                if record and i == video_episodes - 1:
+                    finish_video()  # complete now, whatever happens to the episodes after it
                 results.append(ep)
                 bar.set_postfix(success=f"{np.mean([r.success for r in results]):.0%}")
                 if on_episode is not None:
@@ -193,11 +206,8 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, pol
             interrupted = True
         finally:
             bar.close()
-        if writer is not None:
-            finished, writer = writer, None
-            finished.close()
-            os.replace(video_tmp, video)
-            video_tmp = None
+        if not interrupted:
+            finish_video()
     finally:
         if writer is not None:
             writer.close()

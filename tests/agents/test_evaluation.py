@@ -174,14 +174,25 @@ class _FakeRenderingEnv(_FakeEnv):
         return np.zeros((16, 16, 3), dtype=np.uint8)
 
 
-def test_video_is_renamed_into_place_after_ctrl_c_and_removed_after_an_error(tmp_path):
+def test_an_unfinished_video_is_removed_after_ctrl_c_or_an_error(tmp_path):
     video = tmp_path / "v.mp4"
     with pytest.raises(EvaluationInterrupted):
         evaluate(_FakeRenderingEnv(), _Interrupts(at=3), episodes=3, seed=0, policy_name="p", progress=False,
                  video=video, video_episodes=3)
-    assert video.stat().st_size > 0 and [p.name for p in tmp_path.iterdir()] == ["v.mp4"]
-    video.unlink()
+    assert list(tmp_path.iterdir()) == [], "no partial video"
     with pytest.raises(RuntimeError):
         evaluate(_FakeRenderingEnv(), _Interrupts(at=3, error=RuntimeError), episodes=3, seed=0, policy_name="p",
                  progress=False, video=video, video_episodes=3)
     assert list(tmp_path.iterdir()) == [], "no partial video"
+
+
+def test_video_is_complete_once_its_episodes_are_recorded(tmp_path):
+    video = tmp_path / "v.mp4"
+    with pytest.raises(RuntimeError):  # fails in episode 3; the video holds episodes 1 and 2
+        evaluate(_FakeRenderingEnv(), _Interrupts(at=5, error=RuntimeError), episodes=4, seed=0, policy_name="p",
+                 progress=False, video=video, video_episodes=2)
+    assert video.stat().st_size > 0 and [p.name for p in tmp_path.iterdir()] == ["v.mp4"]
+    with pytest.raises(EvaluationInterrupted):  # Ctrl-C after the recorded episodes keeps the video too
+        evaluate(_FakeRenderingEnv(), _Interrupts(at=5), episodes=4, seed=0, policy_name="p",
+                 progress=False, video=video, video_episodes=1)
+    assert video.stat().st_size > 0 and [p.name for p in tmp_path.iterdir()] == ["v.mp4"]
