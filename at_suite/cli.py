@@ -72,7 +72,8 @@ def _register_validate(sub) -> None:
     p = sub.add_parser("validate", help="check affordance template files",
                        description="Check affordance template files. Prints 'FILE: OK' or one "
                                    "'FILE: path: problem' line per problem; exit status 2 if any is invalid.")
-    p.add_argument("files", nargs="+", metavar="FILE", type=non_empty_path, help="template .json file (or builtin template name)")
+    p.add_argument("files", nargs="+", metavar="FILE", type=non_empty_path,
+                   help="template .json file (or builtin template name)")
     p.set_defaults(func=cmd_validate)
 
 
