@@ -109,6 +109,8 @@ BAD_ARGUMENT_MESSAGES = [
      r"valve_x_range: expected finite \(low, high\) with low <= high, got \(0.0, '1'\)"),
     ("BallValve", {"nullspace_posture": "ik"}, r"nullspace_posture: expected one of 'waypoint', 'start', got 'ik'"),
     ("BallValve", {"orientation_repr": "euler"}, r"orientation_repr: expected one of 'rot6d', .*got 'euler'"),
+    ("BallValve", {"reward_config": [1]},
+     r"reward_config: expected a RewardConfig, a mapping of its fields or None, got \[1\]"),
     ("BallValve", {"terminate_on_success": "false"}, r"terminate_on_success: expected True or False, got 'false'"),
     ("BallValve", {"fast_control": 0}, r"fast_control: expected True or False, got 0"),
     ("BallValve", {"control_freq": 0}, r"control_freq: expected a finite number > 0 \(Hz\), got 0"),

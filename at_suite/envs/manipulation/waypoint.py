@@ -83,11 +83,14 @@ class WaypointEnv(ArmEnv):
             type(self).__name__, template if template is not None else self.DEFAULT_TEMPLATE, action)
         if isinstance(reward_config, RewardConfig):
             self.reward_config = reward_config
-        else:
+        elif reward_config is None or isinstance(reward_config, Mapping):
             try:
                 self.reward_config = RewardConfig.from_dict(reward_config)
             except ValueError as e:
                 raise EnvConfigError(f"reward_config: {e}") from None
+        else:
+            raise EnvConfigError(f"reward_config: expected a RewardConfig, a mapping of its fields or None, "
+                                 f"got {reward_config!r}")
         self.orientation_repr = orientation_repr
         self.observation = observation
         self.nullspace_posture = nullspace_posture
