@@ -12,7 +12,6 @@ and each configuration's ratio to stock ``Door``.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import sys
@@ -124,8 +123,10 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"{row['env']:{w}s}  {row['steps_per_s_median']:9.1f}  {row['steps_per_s_min']:8.1f}  "
               f"{row['steps_per_s_max']:8.1f}  {row['ratio_to_stock_door']:6.2f}x")
     if args.json is not None:
+        from at_suite.outputs import write_json_atomic
+
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2) + "\n")
+        write_json_atomic(args.json, results)
         print(f"wrote {args.json}")
     for env in envs:
         env.close()

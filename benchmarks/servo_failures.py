@@ -12,7 +12,6 @@ squares from the start configuration and from fixed random ones; self-collisions
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import numpy as np
@@ -21,6 +20,7 @@ import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.servo import ServoPolicy
 from at_suite.envs import NULLSPACE_POSTURES
 from at_suite.envs.gymnasium_env import make_gymnasium_env
+from at_suite.outputs import write_json_atomic
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -69,9 +69,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nservo success {successes}/{args.episodes}; of {len(failures)} failures, {at_limit} end with a joint "
           f"at its limit (margin < 0.01 rad) and {reachable} stall on a pose with an IK solution inside the limits")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump({"episodes": args.episodes, "seed": args.seed, "posture": args.posture, "successes": successes,
-                       "failures": failures}, f, indent=1)
+        write_json_atomic(args.json, {"episodes": args.episodes, "seed": args.seed, "posture": args.posture,
+                                      "successes": successes, "failures": failures})
     return 0
 
 
