@@ -5,7 +5,8 @@
 * :mod:`.training`: ``train`` (``at-suite train``) on a :class:`~.config.TrainConfig` (:mod:`.config`,
   :mod:`.algorithms`); its learners are :mod:`.guidance`'s ``GuidedSAC``/``GuidedTD3`` (servo-guided
   first steps and cloning) with :mod:`.overlap`'s gradient steps overlapped with env steps;
-  :mod:`.checkpoints`: the model files of a run directory.
+  :mod:`.checkpoints`: the model files of a run directory (units with manifests); :mod:`.run_dir`: its
+  lock, the config fields a resume may change, and the repairs a resume makes.
 """
 
 from .evaluation import EpisodeResult, EvaluationResult, evaluate, run_episode

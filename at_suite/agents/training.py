@@ -458,7 +458,7 @@ def _checkpoint(model, run: RunState) -> None:
 
 def _periodic(run: RunState, eval_env):
     """The sb3 callback that evaluates (``eval.every_steps``) and checkpoints (``checkpoint_every_steps``)
-    on step-count crossings."""
+    on step-count crossings (an off-policy checkpoint at the end of the rollout that crosses)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     every_eval, every_ckpt = run.config.eval.every_steps, run.config.checkpoint_every_steps
@@ -466,7 +466,13 @@ def _periodic(run: RunState, eval_env):
     def next_crossing(n: int, every: int) -> int | None:
         return (n // every + 1) * every if every > 0 else None
 
+    # sb3's off-policy loop calls on_step before it stores the step's transition: an off-policy
+    # checkpoint waits for the rollout's end, when the replay buffer holds every counted step
+    off_policy = run.config.off_policy
+
     class Periodic(BaseCallback):
+        checkpoint_due = False
+
         def _init_callback(self) -> None:
             self.next_eval = next_crossing(self.model.num_timesteps, every_eval)
             self.next_ckpt = next_crossing(self.model.num_timesteps, every_ckpt)
@@ -478,8 +484,16 @@ def _periodic(run: RunState, eval_env):
                 _evaluate(self.model, eval_env, run, logger=self.logger)
             if self.next_ckpt is not None and n >= self.next_ckpt:
                 self.next_ckpt = next_crossing(n, every_ckpt)
-                _checkpoint(self.model, run)
+                if off_policy:
+                    self.checkpoint_due = True
+                else:
+                    _checkpoint(self.model, run)
             return True
+
+        def _on_rollout_end(self) -> None:
+            if self.checkpoint_due:
+                self.checkpoint_due = False
+                _checkpoint(self.model, run)
 
     return Periodic()
 

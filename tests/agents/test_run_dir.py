@@ -78,6 +78,28 @@ def test_every_model_is_a_unit_with_a_manifest(base_run):
 
 
 @pytest.mark.slow
+def test_a_checkpoint_buffer_holds_every_counted_step(base_run):
+    from stable_baselines3 import SAC
+
+    model = SAC.load(base_run / "checkpoints" / "step_100.zip", device="cpu")
+    model.load_replay_buffer(str(base_run / "checkpoints" / "step_100.replay_buffer.pkl"))
+    assert model.num_timesteps == model.replay_buffer.pos == 100
+
+
+@pytest.mark.slow
+def test_a_run_dir_without_manifests_still_resumes(run_dir):
+    for p in run_dir.rglob("*.manifest.json"):
+        p.unlink()
+    record = json.loads((run_dir / "run.json").read_text())
+    del record["run_format"]
+    (run_dir / "run.json").write_text(json.dumps(record))
+    train(run_dir / "config.json", run_dir, steps=110, resume=run_dir, progress=False)
+    run = json.loads((run_dir / "run.json").read_text())
+    assert run["resumed_from"].endswith("final_model.zip") and run["replay_buffer_loaded"] is True
+    assert run["steps_done"] == 110
+
+
+@pytest.mark.slow
 def test_an_incomplete_unit_is_skipped_cleaned_and_a_missing_buffer_is_loud(run_dir, capsys):
     ckpts = run_dir / "checkpoints"
     for name in ("final_model.zip", "final_model.manifest.json", "final_model.meta.json",
