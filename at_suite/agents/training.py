@@ -102,7 +102,7 @@ def save_model_atomic(model, path: Path, meta: dict[str, Any] | None = None, rep
 
 # ------------------------------------------------------------------------------------------ the run
 
-def _read_json(path: Path, what: str) -> tuple[Any, str | None]:
+def _read_json(path: Path) -> tuple[Any, str | None]:
     """``(content, None)``, ``(None, None)`` for a missing file, or ``(None, why)`` for a damaged one."""
     if not path.is_file():
         return None, None
@@ -147,9 +147,10 @@ class ResumePoint:
         """The newest complete model of ``run_dir`` (final or checkpoint), checked against its manifest,
         and the run's records, checked before anything is written. :class:`ConfigError` when a file is
         damaged (naming it and the newest intact checkpoint), when there is nothing to resume, when the
-        model already has ``config.total_steps``, or when ``config`` changes what defines the run."""
+        model already has ``config.total_steps`` (unless ``run.json`` says the run did not finish: the
+        resume then only finishes it), or when ``config`` changes what defines the run."""
         run_dir = Path(run_dir)
-        record, record_damage = _read_json(run_dir / "run.json", "run.json")
+        record, record_damage = _read_json(run_dir / "run.json")
         if record is not None and not isinstance(record, dict):
             record, record_damage = None, "not a JSON object"
         unit, model, steps, buffer = None, None, 0, None
@@ -164,21 +165,22 @@ class ResumePoint:
             steps = model_num_timesteps(model)
             buffer = replay_buffer_path(model) if replay_buffer_path(model).is_file() else None
         intact = f"the newest intact checkpoint is {model} ({steps} steps)"
-        evaluations, eval_damage = _read_json(run_dir / "evaluations.json", "evaluations.json")
+        evaluations, eval_damage = _read_json(run_dir / "evaluations.json")
         if eval_damage is None and evaluations is not None and not isinstance(evaluations, list):
             eval_damage = "not a JSON list"
         for name, damage in (("run.json", record_damage), ("evaluations.json", eval_damage)):
             if damage is not None:
                 raise ConfigError(f"resume: {run_dir / name} is damaged ({damage}); {intact}: "
                                   f"move {name} aside to resume from it")
-        if steps >= config.total_steps:
+        unfinished = record is not None and record.get("finished") is False
+        if steps > config.total_steps or (steps == config.total_steps and not unfinished):
             raise ConfigError(f"resume: {model} already has {steps} steps; pass a total --steps above it")
         changes = _resume_changes(run_dir, config)
         warnings = []
         if config.off_policy and buffer is None:
             warnings.append(f"{model} has no replay buffer: training goes on with an empty one")
         wall_time = unit.wall_time if unit is not None else float((record or {}).get("wall_time", 0.0))
-        best_meta, _ = _read_json(meta_path(run_dir / "best_model.zip"), "best_model.meta.json")
+        best_meta, _ = _read_json(meta_path(run_dir / "best_model.zip"))
         best_eval = (best_meta or {}).get("evaluation") if isinstance(best_meta, dict) else None
         best = _score(best_eval) if isinstance(best_eval, dict) and {"success_rate", "return_mean"} <= set(best_eval) \
             else None
@@ -217,7 +219,7 @@ def _resume_changes(run_dir: Path, config: TrainConfig) -> dict[str, list]:
     """The resumable fields ``config`` changes in ``run_dir``'s own config (``config.json``);
     :class:`ConfigError` naming the others."""
     saved_file = run_dir / "config.json"
-    saved, damage = _read_json(saved_file, "config.json")
+    saved, damage = _read_json(saved_file)
     if saved is None:
         raise ConfigError(f"resume: {saved_file} is {'damaged (' + damage + ')' if damage else 'missing'}; "
                           "it defines the run that --resume continues")
@@ -287,7 +289,9 @@ class RunState:
         if start.warnings:
             record["warnings"] = list(start.warnings)
         evaluations = [dict(e) for e in start.evaluations]
-        scores = [_score(e) for e in evaluations] + ([start.best] if start.best is not None else [])
+        scores = [_score(e) for e in evaluations]
+        if start.best is not None and (out_dir / "best_model.zip").is_file():  # resumed in place
+            scores.append(start.best)
         run = cls(out_dir=out_dir, config=config, layout=layout, record=record, wall_before=start.wall_time,
                   evaluations=evaluations, best=max(scores, default=None))
         write_json_atomic(out_dir / "config.json", config.to_dict())
@@ -656,8 +660,9 @@ def _train(config: TrainConfig, out_dir: Path, start: ResumePoint, in_place: boo
         # sb3 seeds the VecEnv with the model's seed (seed + i) when it builds or loads a model: seed it
         # again so that training episodes use the seeds disjoint from evaluation's
         venv.seed(base_seed)
-        interrupted = _learn(model, config.total_steps, [_periodic(run, eval_env), *callbacks], progress,
-                             fresh=start.model is None)
+        if model.num_timesteps < config.total_steps:  # else a run stopped after its last step: finish it
+            interrupted = _learn(model, config.total_steps, [_periodic(run, eval_env), *callbacks], progress,
+                                 fresh=start.model is None)
         n = int(model.num_timesteps)
         save_model_atomic(model, out_dir / "final_model.zip", run.meta(n), replay_buffer=config.off_policy,
                           record={"wall_time": run.wall_time()})

@@ -58,6 +58,8 @@ def test_sigkill_loop_resumes_from_complete_checkpoints(tmp_path):
     base = [sys.executable, "-m", "at_suite.cli", "train", "--quiet"]
     resumes_seen = 0
     for attempt in range(KILLS + 1):
+        if _run_json(out).get("finished"):  # a fast machine finished before a kill
+            break
         newest = _newest(out)
         if newest is None:  # killed before its first checkpoint (or the first start): begin afresh
             args = ["--config", str(config), "--out", str(out)] + (["--restart"] if out.exists() else [])

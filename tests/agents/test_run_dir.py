@@ -87,6 +87,18 @@ def test_a_checkpoint_buffer_holds_every_counted_step(base_run):
 
 
 @pytest.mark.slow
+def test_a_run_killed_after_its_last_step_is_finished_by_resume(run_dir):
+    record = json.loads((run_dir / "run.json").read_text())
+    record.update(finished=False, final_evaluation=None)  # killed during the final evaluation
+    (run_dir / "run.json").write_text(json.dumps(record))
+    train(run_dir / "config.json", run_dir, resume=run_dir, progress=False)
+    run = json.loads((run_dir / "run.json").read_text())
+    assert run["finished"] and run["steps_done"] == 100 and run["final_evaluation"]["episodes"] == 1
+    with pytest.raises(ConfigError, match="already has 100 steps"):
+        train(run_dir / "config.json", run_dir, resume=run_dir, progress=False)
+
+
+@pytest.mark.slow
 def test_a_run_dir_without_manifests_still_resumes(run_dir):
     for p in run_dir.rglob("*.manifest.json"):
         p.unlink()
