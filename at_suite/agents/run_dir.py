@@ -35,6 +35,9 @@ RUN_FOLDERS = ("checkpoints", "monitor", "tb", "plots")
 MODEL_NAMES = ("final_model", "best_model")
 
 
+_NO_LOCKS = {getattr(errno, name) for name in ("ENOLCK", "EOPNOTSUPP", "ENOSYS") if hasattr(errno, name)}
+
+
 class RunDirLocked(ATSuiteError):
     """Another process trains in (or resumes from) the run directory."""
 
@@ -51,7 +54,8 @@ def locked(run_dir: Path, name: str = "out") -> Iterator[None]:
     """Hold the exclusive lock of ``run_dir`` (which must exist); :class:`RunDirLocked` names the holder's PID.
 
     The lock file is removed on release. A process that opened the file just before it was removed
-    finds, after locking, that the path no longer leads to its file, and tries again.
+    finds, after locking, that the path no longer leads to its file, and tries again. Without
+    ``fcntl`` (Windows) or on a file system that refuses ``flock``, the run goes on unlocked.
     """
     try:
         import fcntl
@@ -65,6 +69,9 @@ def locked(run_dir: Path, name: str = "out") -> Iterator[None]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as e:
             os.close(fd)
+            if e.errno in _NO_LOCKS:  # a file system without flock: run unlocked
+                fd = None
+                break
             if e.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
                 raise
             raise RunDirLocked(f"{name}: {run_dir} is in use by another training run (PID {_lock_pid(path)}, "
@@ -76,6 +83,11 @@ def locked(run_dir: Path, name: str = "out") -> Iterator[None]:
         if same:
             break
         os.close(fd)
+    if fd is None:
+        with contextlib.suppress(OSError):
+            path.unlink()
+        yield
+        return
     try:
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
