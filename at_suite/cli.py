@@ -482,8 +482,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)
         return EXIT_INVALID
+    from at_suite.interrupts import stop_signals_interrupt
+
     try:
-        return int(args.func(args) or 0)
+        with stop_signals_interrupt():  # SIGTERM stops a command as Ctrl-C does
+            return int(args.func(args) or 0)
     except (_UsageError, ATSuiteError, OSError) as e:
         lines = _error_lines(e)
         print(f"at-suite {args.command}: {lines[0]}", file=sys.stderr)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -210,13 +212,15 @@ class _FakeEnv:
 class _Policy:
     """Acts; raises KeyboardInterrupt (Ctrl-C) at its ``interrupt_at``-th call."""
 
-    def __init__(self, interrupt_at=None):
-        self.calls, self.interrupt_at = 0, interrupt_at
+    def __init__(self, interrupt_at=None, signal_at=None):
+        self.calls, self.interrupt_at, self.signal_at = 0, interrupt_at, signal_at
 
     def predict(self, obs, deterministic=True):
         self.calls += 1
         if self.calls == self.interrupt_at:
             raise KeyboardInterrupt
+        if self.calls == self.signal_at:  # as a scheduler stops a job
+            os.kill(os.getpid(), signal.SIGTERM)
         return 0.0, None
 
 
@@ -311,6 +315,18 @@ def test_ctrl_c_writes_the_finished_episodes_marked_interrupted(command, tmp_pat
     assert captured.err.strip().splitlines() == [f"at-suite {command[0]}: interrupted after 2/5 episodes"]
     assert f"wrote {out}" in captured.out
     assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
+
+
+@pytest.mark.parametrize("command", [_RUN, _EVALUATE], ids=["run", "evaluate"])
+def test_sigterm_writes_the_finished_episodes_marked_interrupted(command, tmp_path, monkeypatch, capsys):
+    _fake_run(monkeypatch, policy=_Policy(signal_at=3))
+    out = tmp_path / "r.json"
+    argv = [a for a in command if a not in ("--episodes", "1")]
+    assert main([*argv, "--episodes", "5", "--json", str(out)]) == 130
+    data = json.loads(out.read_text())
+    assert data["interrupted"] is True and data["episodes"] == 2
+    assert capsys.readouterr().err.strip().splitlines() == [f"at-suite {command[0]}: interrupted after 2/5 episodes"]
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is restored
 
 
 def test_results_json_has_null_and_a_reason_for_non_finite_numbers(tmp_path, monkeypatch):

@@ -45,6 +45,7 @@ from typing import Any
 
 from ..envs import OBSERVATIONS, ObservationSpec
 from ..errors import ConfigError
+from ..interrupts import stop_signals_interrupt
 from .algorithms import algorithm_class
 from .checkpoints import (CheckpointDamaged, Unit, checkpoint_path, complete_units, drop_replay_buffer,
                           has_manifests, latest_model, manifest_path, model_num_timesteps,
@@ -523,30 +524,6 @@ def _check_out_dir(out_dir: Path, resume: str | Path | None) -> None:
     raise ConfigError(f"out: {out_dir} already holds a training run (run.json or model zips); {hint}")
 
 
-@contextlib.contextmanager
-def _stop_signals_interrupt():
-    """SIGINT and SIGTERM stop training like Ctrl-C (final model saved), also for background jobs.
-
-    A shell starts background jobs with SIGINT ignored, and Python then never raises
-    KeyboardInterrupt; schedulers stop jobs with SIGTERM. Only in the main thread (signals need it).
-    """
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def stop(signum, frame):
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-
-
 def _set_threads(n_envs: int) -> None:
     import torch
 
@@ -558,7 +535,7 @@ def _set_threads(n_envs: int) -> None:
 def _learn(model, total_steps: int, callbacks: list, progress: bool, fresh: bool) -> bool:
     """``model.learn`` up to ``total_steps``; whether it was interrupted (Ctrl-C, SIGINT, SIGTERM)."""
     try:
-        with _stop_signals_interrupt():
+        with stop_signals_interrupt():
             model.learn(total_timesteps=total_steps - model.num_timesteps, callback=callbacks,
                         reset_num_timesteps=fresh, progress_bar=progress, tb_log_name="run")
     except KeyboardInterrupt:
