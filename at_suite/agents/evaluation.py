@@ -2,7 +2,9 @@
 
 The env says what task it is: :func:`evaluate` reads the env name (``GymnasiumEnv.env_name``) and the
 template and action names (``template_name``, ``action_name`` of the inner robosuite env) from it, and
-each :class:`EpisodeResult` carries the labels of its waypoints.
+each :class:`EpisodeResult` carries the labels of its waypoints. A task without waypoints (its ``info``
+has no ``waypoints_reached`` or error keys) gets 0 waypoints and non-finite final errors, which the JSON
+writes as ``null`` with a note.
 
 A KeyboardInterrupt (Ctrl-C) during :func:`evaluate` ends it with :class:`EvaluationInterrupted`, a
 KeyboardInterrupt that carries the episodes that finished (``result``, marked ``interrupted``), so that
@@ -132,16 +134,18 @@ def run_episode(env: GymnasiumEnv, policy: Policy, seed: int, deterministic: boo
         obs, reward, terminated, truncated, info = env.step(action)
         total += reward
         steps += 1
-        reached_at += [steps] * sum(1 for kind, *_ in info["events"] if kind in ("reached", "loop"))
+        reached_at += [steps] * sum(1 for kind, *_ in info.get("events", ()) if kind in ("reached", "loop"))
         if on_frame is not None and steps % frame_every == 0:
             on_frame(env.render())
         if terminated or truncated:
             break
     return EpisodeResult(
         seed=seed, success=bool(info["is_success"]), steps=steps, episode_return=float(total),
-        waypoints_reached=int(info["waypoints_reached"]), n_waypoints=int(info["n_waypoints"]),
-        final_position_error=float(info["position_error"]), final_orientation_error=float(info["orientation_error"]),
-        final_gripper_error=float(info["gripper_error"]), wall_time=time.perf_counter() - t0, reached_at=reached_at,
+        waypoints_reached=int(info.get("waypoints_reached", 0)), n_waypoints=int(info.get("n_waypoints", 0)),
+        final_position_error=float(info.get("position_error", np.nan)),
+        final_orientation_error=float(info.get("orientation_error", np.nan)),
+        final_gripper_error=float(info.get("gripper_error", np.nan)), wall_time=time.perf_counter() - t0,
+        reached_at=reached_at,
         waypoint_labels=list(inner.waypoint_labels()),
         task_state={k: float(v) for k, v in inner.task_state().items()},
     )

@@ -170,6 +170,16 @@ class CoreMixin:
         """Task-object state for ``info`` and evaluation (never part of the observation)."""
         return {}
 
+    # -- task identity (what an evaluation record names) -----------------------------------------
+    template_name: str | None = None
+    """Name of the template the task executes (None: the task has none)."""
+    action_name: str | None = None
+    """Name of the template action the task executes (None: the task has none)."""
+
+    def waypoint_labels(self) -> tuple[str, ...]:
+        """Labels of this episode's waypoints (none for a task without waypoints)."""
+        return ()
+
     def _post_action(self, action: np.ndarray) -> tuple[float, bool, dict]:
         reward, info = self._step_task(action)
         horizon_done = self.timestep >= self.horizon and not self.ignore_done

@@ -9,15 +9,17 @@ its observation space. The waypoint layout (:func:`waypoint_observation_spec`,
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
 import numpy as np
 
 from .. import geometry as geo
+from ..frozen import FrozenDict
 from ..templates import GRIPPER_OPEN, WaypointTarget
-from .arguments import check_choice
+from .arguments import EnvConfigError, check_choice
 
 __all__ = ["OBS_KEY", "ObservationSpec", "OBS_BOUNDS", "POS_ERROR_SCALE", "GRIPPER_SCALE", "OBSERVATIONS",
            "ORIENTATION_REPRS", "check_observation_options", "waypoint_observation_spec", "waypoint_observation"]
@@ -26,11 +28,39 @@ OBS_KEY = "at-state"
 """Key of the flat observation in an at_suite env's observation dict."""
 
 
+OBS_BOUNDS: dict[str, tuple[float, float]] = {
+    "joint_pos": (-2 * np.pi, 2 * np.pi), "joint_vel": (-50.0, 50.0), "eef_pos": (-5.0, 5.0),
+    "eef_rot6d": (-1.0, 1.0), "gripper_qpos": (-2.0, 2.0), "target_pos": (-5.0, 5.0), "target_rot": (-1.0, 1.0),
+    "target_gripper": (-1.0, 1.0), "pos_error": (-50.0, 50.0), "rot_error": (-np.pi, np.pi),
+    "gripper_error": (-2.0, 2.0), "progress": (0.0, 1.0),
+}
+"""Bounds of the waypoint observation's components (``target_<repr>`` under ``target_rot``); the
+gymnasium adapter clips into a spec's bounds."""
+
+
+def _bound_key(name: str) -> str:
+    return "target_rot" if name.startswith("target_") and name not in ("target_pos", "target_gripper") else name
+
+
 @dataclass(frozen=True)
 class ObservationSpec:
-    """Names and sizes of the flat observation's components, in order."""
+    """Names and sizes of the flat observation's components, in order, and each one's bounds.
+
+    ``bounds_of`` maps a component name to its ``(low, high)``; a component it does not name takes its
+    bounds from :data:`OBS_BOUNDS` (the waypoint components). A task with components of its own (lidar
+    ranges, say) passes their bounds here. Only names and sizes make the layout a policy is trained on
+    (:meth:`to_list`, and equality).
+    """
 
     components: tuple[tuple[str, int], ...]
+    bounds_of: Mapping[str, tuple[float, float]] = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        missing = [name for name, _ in self.components
+                   if name not in self.bounds_of and _bound_key(name) not in OBS_BOUNDS]
+        if missing:
+            raise EnvConfigError(f"bounds_of: no bounds for the observation component(s) {', '.join(missing)}")
+        object.__setattr__(self, "bounds_of", FrozenDict({k: tuple(map(float, v)) for k, v in self.bounds_of.items()}))
 
     @property
     def size(self) -> int:
@@ -51,24 +81,15 @@ class ObservationSpec:
     def to_list(self) -> list[list[Any]]:
         return [[name, n] for name, n in self.components]
 
+    def component_bounds(self, name: str) -> tuple[float, float]:
+        """``(low, high)`` of one component."""
+        return self.bounds_of[name] if name in self.bounds_of else OBS_BOUNDS[_bound_key(name)]
+
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Low and high bounds of the flat observation (see :data:`OBS_BOUNDS`)."""
-        low = np.concatenate([np.full(n, OBS_BOUNDS[_bound_key(name)][0]) for name, n in self.components])
-        high = np.concatenate([np.full(n, OBS_BOUNDS[_bound_key(name)][1]) for name, n in self.components])
+        """Low and high bounds of the flat observation."""
+        low = np.concatenate([np.full(n, self.component_bounds(name)[0]) for name, n in self.components])
+        high = np.concatenate([np.full(n, self.component_bounds(name)[1]) for name, n in self.components])
         return low, high
-
-
-def _bound_key(name: str) -> str:
-    return "target_rot" if name.startswith("target_") and name not in ("target_pos", "target_gripper") else name
-
-
-OBS_BOUNDS: dict[str, tuple[float, float]] = {
-    "joint_pos": (-2 * np.pi, 2 * np.pi), "joint_vel": (-50.0, 50.0), "eef_pos": (-5.0, 5.0),
-    "eef_rot6d": (-1.0, 1.0), "gripper_qpos": (-2.0, 2.0), "target_pos": (-5.0, 5.0), "target_rot": (-1.0, 1.0),
-    "target_gripper": (-1.0, 1.0), "pos_error": (-50.0, 50.0), "rot_error": (-np.pi, np.pi),
-    "gripper_error": (-2.0, 2.0), "progress": (0.0, 1.0),
-}
-"""Bounds of each observation component; the gymnasium adapter clips into them."""
 
 
 # Observation scaling: errors are small in SI units, so they are given in decimetres / per-unit

@@ -111,3 +111,19 @@ def test_gymnasium_adapter_on_an_env_without_an_arm():
     obs, info = gym_env.reset(seed=1)
     assert info == {"is_success": False} and obs.dtype == np.float32
     gym_env.close()
+
+
+def test_evaluate_runs_on_an_env_without_waypoints():
+    from at_suite.agents.evaluation import evaluate
+
+    class ZeroPolicy:
+        def predict(self, obs, deterministic=True):
+            return np.zeros(1, dtype=np.float32), None
+
+    gym_env = GymnasiumEnv(_NoArmProbe(terminate_on_success=True))
+    result = evaluate(gym_env, ZeroPolicy(), episodes=2, seed=0, policy_name="zero", progress=False)
+    d = result.to_dict()
+    assert (d["env"], d["template"], d["action"]) == ("_NoArmProbe", None, None)
+    assert d["success_rate"] == 1.0 and [e["waypoint_labels"] for e in d["per_episode"]] == [[], []]
+    assert all(e["n_waypoints"] == 0 and np.isnan(e["final_position_error"]) for e in d["per_episode"])
+    gym_env.close()

@@ -43,3 +43,14 @@ def test_moving_the_target_changes_only_the_error_components():
     changed = {name for name, sl in spec.items() if not np.allclose(before[sl], after[sl])}
     assert changed == {"pos_error"}
     np.testing.assert_allclose(after[spec["pos_error"]] - before[spec["pos_error"]], [0.5, 0.0, 0.0], atol=1e-9)
+
+
+def test_a_spec_carries_the_bounds_of_its_own_components():
+    from at_suite.envs import EnvConfigError, ObservationSpec
+
+    spec = ObservationSpec((("lidar", 3), ("progress", 1)), bounds_of={"lidar": (0.0, 10.0)})
+    low, high = spec.bounds()
+    assert low.tolist() == [0.0, 0.0, 0.0, 0.0] and high.tolist() == [10.0, 10.0, 10.0, 1.0]
+    assert spec == ObservationSpec((("lidar", 3), ("progress", 1)), bounds_of={"lidar": (-1.0, 1.0)})
+    with pytest.raises(EnvConfigError, match=r"^bounds_of: no bounds for the observation component\(s\) lidar$"):
+        ObservationSpec((("lidar", 3),))
