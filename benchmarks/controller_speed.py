@@ -97,7 +97,7 @@ def main(argv=None):
     env_f = make_env(args.env, args.robot)
     env_s.reset()
     env_f.reset()
-    ctl = FastArmControl.install(env_f)
+    FastArmControl.install(env_f)
     nsub = int(round(env_s.control_timestep / env_s.model_timestep))
     low, high = env_s.action_spec
     rng = np.random.default_rng(0)

@@ -12,7 +12,6 @@ and prints success, waypoints reached and the failing seeds. The servo's default
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
 

@@ -16,7 +16,6 @@ from the start pose, 100 steps).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import at_suite  # noqa: F401  (registers the envs)

@@ -2,7 +2,7 @@
 
 robosuite's OSC pulls its null space towards the configuration at reset. Far from it (a tilted goal
 low in the box) that pull holds a joint on its limit and stalls the arm; the configuration that
-reaches the goal inside the limits can be a different one (docs/results.md, "Why the servo fails").
+reaches the goal inside the limits can be a different one (docs/experiments.md, the servo-failure analysis).
 :class:`PostureSolver` finds that configuration by damped least squares, so the environment can hand
 it to OSC as its null-space target when a waypoint becomes current.
 """

@@ -1,5 +1,5 @@
 """The shipped waypoint agent: present with its run record, and it completes every template action and
-WaypointReach on fixed seeds (the held-out seeds of docs/results.md, 100-119, where it succeeds)."""
+WaypointReach on fixed seeds (the template seeds 100-119 of docs/results.md, where it succeeds)."""
 
 import json
 
@@ -55,7 +55,7 @@ def test_shipped_agent_completes_each_template_action(template, action, tmp_path
 
 
 def test_shipped_agent_completes_waypoint_reach(tmp_path):
-    # seeds 110-112 of the held-out 100-119 (it fails 101 and 103 there: 90%, docs/results.md)
+    # seeds 110-112 of the template seeds 100-119 (it fails 101 and 103 there: 90%, docs/results.md)
     data = run_json(["evaluate", "--model", "agent", "--env", "WaypointReach", "--episodes", "3", "--seed", "110"],
                     tmp_path / "r.json")
     assert data["env"] == "WaypointReach"

@@ -10,8 +10,8 @@ from at_suite.envs import EnvConfigError
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 
 # WaypointReach episodes (its defaults) where the servo stalls under robosuite's start posture, at rest
-# short of the goal with a wrist joint on its limit (joint 6: the bias stalls of docs/results.md, "Why
-# the servo fails"; or joint 7), and completes with the waypoint posture. (seed, joint on its limit,
+# short of the goal with a wrist joint on its limit (joint 6: the bias stalls of docs/experiments.md,
+# "Why it failed on WaypointReach"; or joint 7), and completes with the waypoint posture. (seed, joint on its limit,
 # 1-based); found with benchmarks/servo_failures.py --posture start on seeds 1000-1099 and 2000-2099.
 JOINT_LIMIT_STALLS = [(1052, 6), (1083, 6), (1090, 7), (2006, 7)]
 

@@ -19,7 +19,7 @@ PAPER_WORKSPACE = ((-0.14, 0.03), (-0.25, 0.10), (0.88, 1.16))
 DEFAULT_WORKSPACE = ((-0.20, 0.12), (-0.30, 0.20), (0.88, 1.12))
 """Default goal box (world frame, m): the valve and door waypoints with margin, and the paper's box up to
 z 1.12 m, without the unreachable corners of a box reaching z 1.20 m and x -0.25 m (servo success
-with 45 deg orientation goals: docs/results.md)."""
+with 45 deg orientation goals: docs/experiments.md)."""
 
 
 class WaypointReach(WaypointEnv):
