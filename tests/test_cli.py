@@ -303,9 +303,11 @@ def test_a_write_that_fails_late_is_one_line_naming_the_file(tmp_path, monkeypat
     assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
 
 
+@pytest.mark.parametrize("stop", [{"interrupt_at": 3}, {"signal_at": 3}], ids=["ctrl-c", "sigterm"])
 @pytest.mark.parametrize("command", [_RUN, _EVALUATE], ids=["run", "evaluate"])
-def test_ctrl_c_writes_the_finished_episodes_marked_interrupted(command, tmp_path, monkeypatch, capsys):
-    _fake_run(monkeypatch, policy=_Policy(interrupt_at=3))
+def test_a_stop_writes_the_finished_episodes_marked_interrupted(command, stop, tmp_path, monkeypatch, capsys):
+    """Ctrl-C, or SIGTERM as a scheduler sends it, at the third step: the two finished episodes are written."""
+    _fake_run(monkeypatch, policy=_Policy(**stop))
     out = tmp_path / "r.json"
     argv = [a for a in command if a not in ("--episodes", "1")]
     assert main([*argv, "--episodes", "5", "--json", str(out)]) == 130
@@ -315,17 +317,6 @@ def test_ctrl_c_writes_the_finished_episodes_marked_interrupted(command, tmp_pat
     assert captured.err.strip().splitlines() == [f"at-suite {command[0]}: interrupted after 2/5 episodes"]
     assert f"wrote {out}" in captured.out
     assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
-
-
-@pytest.mark.parametrize("command", [_RUN, _EVALUATE], ids=["run", "evaluate"])
-def test_sigterm_writes_the_finished_episodes_marked_interrupted(command, tmp_path, monkeypatch, capsys):
-    _fake_run(monkeypatch, policy=_Policy(signal_at=3))
-    out = tmp_path / "r.json"
-    argv = [a for a in command if a not in ("--episodes", "1")]
-    assert main([*argv, "--episodes", "5", "--json", str(out)]) == 130
-    data = json.loads(out.read_text())
-    assert data["interrupted"] is True and data["episodes"] == 2
-    assert capsys.readouterr().err.strip().splitlines() == [f"at-suite {command[0]}: interrupted after 2/5 episodes"]
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is restored
 
 
