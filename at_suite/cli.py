@@ -267,6 +267,8 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
         check_writable(args.json, "--json")
     if args.video is not None:
         check_writable(args.video, "--video", suffixes=VIDEO_SUFFIXES)
+        if args.json is not None and Path(args.json).resolve() == Path(args.video).resolve():
+            raise _UsageError(f"--video: {args.video} is also the --json file; give each its own path")
     kwargs = {}
     if template is not None:
         kwargs.update(template=template, action=action)
@@ -306,7 +308,11 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
         write_json_atomic(args.json, result.to_dict())
         print(f"wrote {args.json}")
     if args.video:
-        print(f"wrote {args.video}")
+        if len(result.episodes) >= min(args.video_episodes, args.episodes):
+            print(f"wrote {args.video}")
+        else:  # evaluate() keeps a video only once its last episode has ended
+            print(f"at-suite {args.command}: no video written (interrupted before its "
+                  f"{min(args.video_episodes, args.episodes)} episode(s) ended)", file=sys.stderr)
     return rc
 
 

@@ -402,3 +402,33 @@ def test_train_out_or_resume_on_a_regular_file_is_one_line(tmp_path, capsys):
     assert main(["train", "--resume", str(f)]) == 2
     assert _one_error_line(capsys) == f"at-suite train: --resume: {f}: not a directory"
     assert f.read_text() == "x"
+
+
+def test_json_and_video_on_one_path_are_refused_before_any_work(tmp_path, monkeypatch, capsys):
+    _no_env(monkeypatch)
+    same = str(tmp_path / "r.mp4")
+    assert main([*_RUN, "--json", same, "--video", same]) == 2
+    assert _one_error_line(capsys) == f"at-suite run: --video: {same} is also the --json file; give each its own path"
+    assert list(tmp_path.iterdir()) == []
+
+
+class _RenderingEnv(_FakeEnv):
+    render_mode = "rgb_array"
+
+    def render(self):
+        import numpy as np
+
+        return np.zeros((16, 16, 3), dtype=np.uint8)
+
+
+def test_a_stop_before_the_videos_last_episode_says_no_video_was_written(tmp_path, monkeypatch, capsys):
+    _fake_run(monkeypatch, env=_RenderingEnv(), policy=_Policy(interrupt_at=2))
+    out, video = tmp_path / "r.json", tmp_path / "r.mp4"
+    argv = [a for a in _RUN if a not in ("--episodes", "1")]
+    assert main([*argv, "--episodes", "5", "--json", str(out), "--video", str(video), "--video-episodes", "3"]) == 130
+    captured = capsys.readouterr()
+    assert captured.err.strip().splitlines() == [
+        "at-suite run: interrupted after 1/5 episodes",
+        "at-suite run: no video written (interrupted before its 3 episode(s) ended)"]
+    assert f"wrote {video}" not in captured.out and not video.exists()
+    assert json.loads(out.read_text())["episodes"] == 1

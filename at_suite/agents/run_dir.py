@@ -22,7 +22,7 @@ from typing import Any
 from ..errors import ATSuiteError
 
 __all__ = ["RunDirLocked", "LOCK_NAME", "RESUMABLE_FIELDS", "locked", "config_changes", "remove_orphans",
-           "truncate_monitors", "clear_run", "RUN_FILES"]
+           "truncate_monitors", "clear_run", "RUN_FILES", "RUN_WRITES"]
 
 LOCK_NAME = ".lock"
 
@@ -172,22 +172,38 @@ def truncate_monitors(run_dir: Path, steps_per_env: int) -> int:
     return dropped
 
 
+RUN_WRITES = ("checkpoints", "monitor/*.monitor.csv", "tb/run_*", "plots/training_return.png",
+              "plots/evaluation.png")
+"""What a training run (and ``at-suite plot``) writes below its directory, besides :data:`RUN_FILES` and
+the model units: :func:`clear_run` removes these and nothing else."""
+
+
 def clear_run(run_dir: Path) -> list[str]:
-    """Remove what a training run writes into ``run_dir`` (records, models, checkpoints, Monitor CSVs,
-    TensorBoard logs, plots); other files stay. The names removed."""
+    """Remove what a training run writes into ``run_dir`` (records, models, checkpoints, its Monitor
+    CSVs, its TensorBoard logs, its plots); other files stay, and so do the folders that then hold them.
+    The names removed, relative to ``run_dir``."""
     removed = []
-    for name in RUN_FILES + RUN_FOLDERS:
-        p = run_dir / name
+
+    def remove(p: Path) -> None:
         if p.is_dir():
             shutil.rmtree(p)
-            removed.append(name)
         elif p.exists():
             p.unlink()
-            removed.append(name)
+        else:
+            return
+        removed.append(str(p.relative_to(run_dir)))
+
+    for name in RUN_FILES:
+        remove(run_dir / name)
+    for pattern in RUN_WRITES:
+        for p in sorted(run_dir.glob(pattern)):
+            remove(p)
     for stem in MODEL_NAMES:
-        for p in run_dir.glob(f"{stem}.*"):
+        for p in sorted(run_dir.glob(f"{stem}.*")):
             if p.is_file():
-                p.unlink()
-                removed.append(p.name)
+                remove(p)
+    for folder in ("monitor", "tb", "plots"):
+        with contextlib.suppress(OSError):  # only when now empty
+            (run_dir / folder).rmdir()
     remove_orphans(run_dir)
     return removed

@@ -53,7 +53,7 @@ from .checkpoints import (CheckpointDamaged, Unit, checkpoint_path, complete_uni
 from .config import EVAL_SEED_LIMIT, TrainConfig, load_config
 from .evaluation import evaluate, write_json_atomic
 from .policies import meta_path
-from .run_dir import RESUMABLE_FIELDS, clear_run, config_changes, locked, remove_orphans, truncate_monitors
+from .run_dir import RESUMABLE_FIELDS, RUN_FILES, clear_run, config_changes, locked, remove_orphans, truncate_monitors
 from .servo import ServoPolicy
 
 __all__ = ["train", "learner_class", "RunState", "ResumePoint", "versions", "save_model_atomic", "train_seed",
@@ -506,9 +506,11 @@ def _periodic(run: RunState, eval_env):
 # ------------------------------------------------------------------------------------------ train
 
 def _holds_run(d: Path) -> bool:
+    """Whether ``d`` holds a training run's records or models (not merely any zip a user left there)."""
     if not d.is_dir():
         return False
-    return (d / "run.json").exists() or any(d.glob("*.zip")) or any((d / "checkpoints").glob("*.zip"))
+    return any((d / name).exists() for name in (*RUN_FILES, "final_model.zip", "best_model.zip")) \
+        or any((d / "checkpoints").glob("step_*.zip"))
 
 
 def _check_out_dir(out_dir: Path, resume: str | Path | None) -> None:
@@ -517,11 +519,13 @@ def _check_out_dir(out_dir: Path, resume: str | Path | None) -> None:
         return
     if resume is not None and Path(resume).resolve() == out_dir.resolve():
         return
-    if resume is None:
+    if resume is None and not complete_units(out_dir) and latest_model(out_dir) is None:
+        hint = "it has no checkpoint to continue from: pass --restart to discard it, or a new --out directory"
+    elif resume is None:
         hint = f"pass --resume {out_dir} to continue it, --restart to discard it, or a new --out directory"
     else:
         hint = f"pass a new --out directory (or --out {resume} to continue the resumed run in place)"
-    raise ConfigError(f"out: {out_dir} already holds a training run (run.json or model zips); {hint}")
+    raise ConfigError(f"out: {out_dir} already holds a training run (its records or model zips); {hint}")
 
 
 def _set_threads(n_envs: int) -> None:
@@ -602,7 +606,7 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
             in_place = resume is not None and Path(resume).resolve() == out_dir.resolve()
             if resume is not None and not in_place:
                 locks.enter_context(locked(Path(resume), "resume"))
-            if restart:
+            if restart and _holds_run(out_dir):  # decided before anything is removed
                 clear_run(out_dir)
             _check_out_dir(out_dir, resume)
             start = ResumePoint.of_run(resume, config) if resume is not None else ResumePoint()

@@ -285,6 +285,8 @@ def _killed_before_first_checkpoint(d: Path) -> None:
     (d / "monitor").mkdir()
     (d / "monitor" / "0.monitor.csv").write_text('#{"t_start": 0.0}\nr,l,t,is_success\n')
     (d / "notes.txt").write_text("mine")
+    (d / "plots").mkdir()
+    (d / "plots" / "mine.png").write_text("mine")
 
 
 @pytest.mark.slow
@@ -294,10 +296,33 @@ def test_a_run_killed_before_its_first_checkpoint_points_at_restart(tmp_path, ca
     err = _refused_resume(d, capsys)
     assert f"nothing to resume in {d}" in err and "pass --restart" in err
     assert main(["train", "--config", str(d / "config.json"), "--out", str(d), "--quiet"]) == 2
-    assert "--restart to discard it" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "it has no checkpoint to continue from: pass --restart to discard it" in err and "--resume" not in err
     assert main(["train", "--restart", "--resume", str(d), "--quiet"]) == 2
     assert "--restart: needs --out DIR and no --resume" in capsys.readouterr().err
     assert main(["train", "--restart", "--out", str(d), "--quiet"]) == 0  # with the run's own config.json
     run = json.loads((d / "run.json").read_text())
     assert run["finished"] and run["steps_done"] == 60 and run["resumes"] == []
     assert (d / "notes.txt").read_text() == "mine"  # only the run's own files are cleared
+    assert (d / "plots" / "mine.png").read_text() == "mine"
+    assert not (d / "monitor" / "0.monitor.csv").read_text().endswith("is_success\n")  # the new run's
+
+
+@pytest.mark.slow
+def test_restart_on_a_directory_without_a_run_removes_nothing(tmp_path):
+    """Files a user keeps in the --out directory (a zip, the folders a run would write) are not a run:
+    --restart decides that before removing anything, then trains there."""
+    from at_suite.agents.run_dir import clear_run
+
+    d = tmp_path / "mine"
+    for name in ("vacation.zip", "plots/mine.png", "tb/notes.txt", "monitor/readme.txt", "README"):
+        (d / name).parent.mkdir(parents=True, exist_ok=True)
+        (d / name).write_text(name)
+    before = sorted(str(p.relative_to(d)) for p in d.rglob("*"))
+    assert clear_run(d) == []  # nothing in it is what a run writes
+    assert sorted(str(p.relative_to(d)) for p in d.rglob("*")) == before
+    config = tmp_path / "c.json"
+    config.write_text(json.dumps(_config(total_steps=20, checkpoint_every_steps=0)))
+    assert main(["train", "--config", str(config), "--out", str(d), "--restart", "--quiet"]) == 0
+    assert set(before) <= {str(p.relative_to(d)) for p in d.rglob("*")}
+    assert all((d / name).read_text() == name for name in before if (d / name).is_file())
