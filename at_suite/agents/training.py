@@ -602,8 +602,8 @@ def train(config: TrainConfig | str | Path | dict, out_dir: str | Path, steps: i
     out_dir.mkdir(parents=True, exist_ok=True)
     try:
         with contextlib.ExitStack() as locks:
-            locks.enter_context(locked(out_dir, "out"))
             in_place = resume is not None and Path(resume).resolve() == out_dir.resolve()
+            locks.enter_context(locked(out_dir, "resume" if in_place else "out"))  # named as the user gave it
             if resume is not None and not in_place:
                 locks.enter_context(locked(Path(resume), "resume"))
             if restart and _holds_run(out_dir):  # decided before anything is removed

@@ -252,6 +252,8 @@ def test_a_locked_run_dir_is_refused_naming_the_pid(tmp_path, capsys):
             train(_config(), d, progress=False)
         with pytest.raises(RunDirLocked, match=r"^resume: .* in use .*PID"):
             train(_config(), tmp_path / "elsewhere", resume=d, progress=False)
+        with pytest.raises(RunDirLocked, match=rf"^resume: {d} is in use by another training run"):  # in place
+            train(_config(), d, resume=d, progress=False)
         assert not (tmp_path / "elsewhere").exists()
         capsys.readouterr()
         assert main(["train", "--config", str(TINY), "--out", str(d), "--quiet"]) == 2
