@@ -97,8 +97,22 @@ def versions() -> dict[str, str | None]:
 def save_model_atomic(model, path: Path, meta: dict[str, Any] | None = None, replay_buffer: bool = False,
                       record: dict[str, Any] | None = None) -> Unit:
     """Save ``model`` to ``path`` (a ``.zip``) as one unit with its sidecar meta and, optionally, its
-    replay buffer: :func:`~.checkpoints.save_unit` (the manifest, written last, marks it complete)."""
+    replay buffer: :func:`~.checkpoints.save_unit` (the manifest, written last, marks it complete).
+    The meta gains the network's description (:func:`network_meta`), so that
+    :func:`~.policies.load_policy` rebuilds the network from the meta alone."""
+    meta = {**network_meta(model), **meta} if meta is not None else None
     return save_unit(model, path, meta, replay_buffer=replay_buffer, record=record)
+
+
+def network_meta(model) -> dict[str, Any]:
+    """The action space's bounds and, when they are plain JSON, the policy's ``policy_kwargs``."""
+    space = model.action_space
+    out: dict[str, Any] = {"action_space": {"low": space.low.tolist(), "high": space.high.tolist()}}
+    try:
+        kwargs = json.loads(json.dumps(model.policy_kwargs, allow_nan=False))
+    except (TypeError, ValueError):  # e.g. an activation class: the zip's own JSON is read instead
+        return out
+    return {**out, "policy_kwargs": kwargs}
 
 
 # ------------------------------------------------------------------------------------------ the run

@@ -41,6 +41,8 @@ def test_tiny_run_writes_models_meta_and_run_json(tiny_run):
         assert meta["observation_kwargs"] == {"orientation_repr": "rot6d", "observation": "full"}
         assert meta["observation_layout"] and all(len(c) == 2 for c in meta["observation_layout"])
         assert meta["num_timesteps"] > 0
+        assert meta["action_space"] == {"low": [-1.0] * 7, "high": [1.0] * 7}
+        assert meta["policy_kwargs"]["net_arch"] == [32, 32]  # from tiny.yaml: the meta alone rebuilds the network
     assert (tiny_run / "final_model.replay_buffer.pkl").is_file()
     assert (tiny_run / "checkpoints" / "step_200.zip").is_file()
     assert (tiny_run / "checkpoints" / "step_200.replay_buffer.pkl").is_file()
