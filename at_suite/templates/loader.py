@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from at_suite.templates.errors import TemplateError, TemplateValidationError, format_path
-from at_suite.templates.model import (FORMAT_VERSION, GRIPPER_MAX, Action, AffordanceTemplate, Pose,
+from at_suite.templates.model import (FORMAT_VERSION, GRIPPER_MAX, RUNTIME, Action, AffordanceTemplate, Pose,
                                       TemplateObject, ToleranceSpec, Waypoint)
 
 __all__ = [
@@ -366,6 +366,8 @@ def _describe(e, path: list) -> list[tuple[str, str]]:
     if v == "required" and isinstance(inst, dict):
         missing = [k for k in e.validator_value if k not in inst]
         return [(format_path(path + [k]), "missing required key") for k in missing]
+    if v == "type" and last == "origin" and len(path) == 3 and path[0] == "objects":
+        return [(where, f"expected a pose or {_short(RUNTIME)}, got {_json_type(inst)} {_short(inst)}")]
     if v == "type":
         want = e.validator_value
         want = " or ".join(want) if isinstance(want, list) else want
@@ -374,6 +376,8 @@ def _describe(e, path: list) -> list[tuple[str, str]]:
     if v == "const" and last == "format_version" and len(path) == 1:
         return [(where, f"unsupported format_version {_short(inst)} (this at_suite reads format_version "
                         f"{FORMAT_VERSION})")]
+    if v == "const" and e.validator_value == RUNTIME and last == "origin":
+        return [(where, f"expected a pose or {_short(RUNTIME)}, got {_short(inst)}")]
     if v == "const":
         return [(where, f"expected {_short(e.validator_value)}, got {_short(inst)}")]
     if v == "enum":
@@ -441,7 +445,8 @@ def _semantic_problems(d: dict) -> list[TemplateError]:
                                      f"duplicate object name {name!r} (also objects[{first_index[name]}])"))
         else:
             first_index[name] = i
-        _pose_problems(obj["origin"], ["objects", i, "origin"], out)
+        if obj["origin"] != RUNTIME:
+            _pose_problems(obj["origin"], ["objects", i, "origin"], out)
         shape = obj.get("shape")
         if shape is not None and shape.get("type") == "mesh" and "mesh" not in shape:
             out.append(TemplateError(format_path(["objects", i, "shape", "mesh"]),
@@ -511,6 +516,8 @@ def _defaults_tol(d: dict | None) -> ToleranceSpec | None:
 
 def _build(d: dict, source: str | None) -> AffordanceTemplate:
     objects = tuple(
+        TemplateObject(name=o["name"], parent=o.get("parent"), shape=o.get("shape"), runtime=True)
+        if o["origin"] == RUNTIME else
         TemplateObject(name=o["name"], parent=o.get("parent"), origin=_pose(o["origin"]), shape=o.get("shape"))
         for o in d["objects"])
     actions = []
@@ -560,7 +567,7 @@ def dump(template: AffordanceTemplate) -> dict:
         od: dict[str, Any] = {"name": o.name}
         if o.parent is not None:
             od["parent"] = o.parent
-        od["origin"] = _dump_pose(o.origin)
+        od["origin"] = RUNTIME if o.runtime else _dump_pose(o.origin)
         if o.shape is not None:
             od["shape"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in o.shape.items()}
         objs.append(od)

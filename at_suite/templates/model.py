@@ -25,6 +25,7 @@ __all__ = [
     "GRIPPER_CLOSED",
     "GRIPPER_MAX",
     "DEFAULT_POSITION_TOLERANCE",
+    "RUNTIME",
     "Pose",
     "ToleranceSpec",
     "Tolerance",
@@ -44,6 +45,8 @@ GRIPPER_CLOSED = 0.0
 GRIPPER_MAX = 0.2
 #: Built-in position tolerance (metres) when neither waypoint, action nor template sets one.
 DEFAULT_POSITION_TOLERANCE = 0.05
+#: What an object's ``origin`` says when the environment gives its pose at run time.
+RUNTIME = "runtime"
 
 
 def _floats(values: Iterable[Any], name: str, n: int | None = None) -> tuple[float, ...]:
@@ -148,14 +151,22 @@ class TemplateObject:
 
     ``shape`` (display only) is a read-only :class:`~at_suite.frozen.FrozenDict` such as
     ``{"type": "box", "size": (0.1, 0.1, 0.1)}``.
+
+    ``runtime``: the object's ``parent_T_object`` is given by the environment each time an action is
+    resolved (``"origin": "runtime"`` in the file; ``runtime_poses`` of :meth:`Action.waypoints`);
+    ``origin`` is then the identity, the pose it takes when none is given.
     """
 
     name: str
     parent: str | None = None
     origin: Pose = field(default_factory=Pose.identity)
     shape: Mapping[str, Any] | None = None
+    runtime: bool = False
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "runtime", bool(self.runtime))
+        if self.runtime and not np.allclose(self.origin.matrix, np.eye(4)):
+            raise ValueError(f"object {self.name!r}: a runtime object's origin is the identity")
         if self.shape is not None and not isinstance(self.shape, FrozenDict):
             shape = {k: (tuple(float(x) for x in v) if k == "size" else v) for k, v in dict(self.shape).items()}
             object.__setattr__(self, "shape", FrozenDict(shape))
@@ -252,7 +263,28 @@ class WaypointTarget:
         return np.concatenate([self.position, self.quat, [self.gripper]])
 
 
-def _object_pose(objects: tuple[TemplateObject, ...], name: str, template: str | None = None) -> np.ndarray:
+def _check_runtime_poses(objects: tuple[TemplateObject, ...],
+                         runtime_poses: Mapping[str, Any] | None) -> dict[str, np.ndarray]:
+    """``runtime_poses`` as 4x4 float arrays; :class:`TemplateError` for a name that is not a runtime
+    object, ValueError for a value that is not a finite 4x4 transform."""
+    if not runtime_poses:
+        return {}
+    runtime = [o.name for o in objects if o.runtime]
+    out = {}
+    for name, T in runtime_poses.items():
+        if name not in runtime:
+            raise TemplateError("runtime_poses", f"{name!r} is not a runtime object (runtime objects: "
+                                                 f"{', '.join(runtime) or '(none)'})")
+        T = np.asarray(T, dtype=float)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise ValueError(f"runtime_poses[{name!r}] must be a finite 4x4 transform, got shape {T.shape}")
+        out[name] = T
+    return out
+
+
+def _object_pose(objects: tuple[TemplateObject, ...], name: str, template: str | None = None,
+                 runtime_poses: Mapping[str, np.ndarray] | None = None) -> np.ndarray:
+    runtime_poses = runtime_poses or {}
     by_name = {o.name: o for o in objects}
     if name not in by_name:
         raise UnknownObjectError(name, [o.name for o in objects], template)
@@ -266,7 +298,7 @@ def _object_pose(objects: tuple[TemplateObject, ...], name: str, template: str |
         obj = by_name.get(current)
         if obj is None:
             raise TemplateError("objects", f"unknown parent {current!r}")
-        chain.append(obj.origin.matrix)
+        chain.append(runtime_poses[current] if current in runtime_poses else obj.origin.matrix)
         current = obj.parent
     return compose(*reversed(chain))
 
@@ -299,12 +331,17 @@ class Action:
         wp = self.waypoints_spec[index]
         return Tolerance.resolve(wp.tolerance, self.default_tolerance, self.template_tolerance)
 
-    def waypoints(self, base_T_root: np.ndarray | None = None) -> tuple[WaypointTarget, ...]:
+    def waypoints(self, base_T_root: np.ndarray | None = None,
+                  runtime_poses: Mapping[str, Any] | None = None) -> tuple[WaypointTarget, ...]:
         """End-effector targets in the base frame, given the template root pose ``base_T_root``.
 
         Target = ``base_T_root @ root_T_frame @ frame_T_waypoint @ inv(ee_T_tool)``, so with a
         ``tool_offset`` the tool point (not the end-effector origin) reaches the waypoint.
+        ``runtime_poses`` maps runtime objects (``"origin": "runtime"``) to their ``parent_T_object``
+        (4x4); one not given sits at its parent's frame (the identity). A name that is not a runtime
+        object raises :class:`TemplateError`.
         """
+        runtime = _check_runtime_poses(self.objects, runtime_poses)
         if base_T_root is None:
             base_T_root = np.eye(4)
         base_T_root = np.asarray(base_T_root, dtype=float)
@@ -314,7 +351,7 @@ class Action:
         out = []
         for i, wp in enumerate(self.waypoints_spec):
             if wp.frame not in frames:
-                frames[wp.frame] = _object_pose(self.objects, wp.frame)
+                frames[wp.frame] = _object_pose(self.objects, wp.frame, runtime_poses=runtime)
             T = base_T_root @ frames[wp.frame] @ wp.origin.matrix
             if wp.tool_offset is not None:
                 T = T @ invert(wp.tool_offset.matrix)
@@ -365,9 +402,15 @@ class AffordanceTemplate:
                 return o
         raise UnknownObjectError(name, self.object_names, self.name, self.source)
 
-    def object_pose(self, name: str) -> np.ndarray:
-        """``root_T_object`` (4x4), composed through the object's parents."""
-        return _object_pose(self.objects, name, self.name)
+    def object_pose(self, name: str, runtime_poses: Mapping[str, Any] | None = None) -> np.ndarray:
+        """``root_T_object`` (4x4), composed through the object's parents (``runtime_poses``: as in
+        :meth:`Action.waypoints`)."""
+        return _object_pose(self.objects, name, self.name, _check_runtime_poses(self.objects, runtime_poses))
+
+    @property
+    def runtime_objects(self) -> tuple[str, ...]:
+        """Names of the objects whose pose the environment gives at run time, in file order."""
+        return tuple(o.name for o in self.objects if o.runtime)
 
     def children(self, name: str | None) -> tuple[TemplateObject, ...]:
         """Objects whose parent is ``name`` (``None``: attached to the root), in file order."""

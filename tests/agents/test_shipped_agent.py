@@ -16,7 +16,9 @@ pytestmark = pytest.mark.slow
 RUN_KEYS = {"env", "template", "action", "policy", "episodes", "success_rate", "return_mean", "return_std",
             "per_episode"}
 EPISODE_KEYS = {"success", "return", "steps", "waypoints_reached", "n_waypoints"}
-TEMPLATE_ACTIONS = [(name, action) for name in list_templates() for action in load(name).action_names]
+# Push's template is one (theta, l) primitive its env carries out itself inside a step: no waypoint agent acts there
+TEMPLATE_ACTIONS = [(name, action) for name in list_templates() if load(name).env != "Push"
+                    for action in load(name).action_names]
 
 
 def test_shipped_agent_has_its_run_record_and_layout():
