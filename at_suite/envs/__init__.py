@@ -13,16 +13,14 @@ Layout:
   references, base/world frames, fast OSC control, null-space posture) and
   :class:`~.manipulation.waypoint.WaypointEnv` (template waypoints, sequencer, waypoint observation and
   reward) under the registered :class:`BallValve`, :class:`WaypointDoor` and :class:`WaypointReach`;
+  the registered :class:`Push` (``manipulation/push.py``, on :class:`~.manipulation.arm.ArmEnv`: a whole
+  push primitive, the waypoints of its template action, inside one ``step``);
   :mod:`.manipulation.template_action` (a template chosen for an env, the placement error);
   :mod:`.manipulation.robot_arguments` (the robot, controller and initial-noise checks).
 - :mod:`.gymnasium_env`: the gymnasium adapter.
 
 Where the coming tasks plug in, each in its own file:
 
-- Push (a whole template action inside one step, a (theta, l) push primitive):
-  ``manipulation/push.py``, on :class:`~.manipulation.arm.ArmEnv` (no sequencer in the observation);
-  it loads and places its template with :mod:`.manipulation.template_action`, runs the action's
-  waypoints through the arm's controller inside one ``step`` and rewards the outcome in ``_step_task``.
 - SequentialReach (no template, joint-position actions, touch detection):
   ``manipulation/sequential_reach.py``, on :class:`~.manipulation.arm.ArmEnv` with a joint-position
   controller (``fast_control=False``: the fast path is OSC only) and its own observation spec.
@@ -43,17 +41,18 @@ from collections.abc import Mapping
 from typing import Any
 
 from .core import ActionError, CoreMixin, EnvConfigError
-from .manipulation import NULLSPACE_POSTURES, ArmEnv, BallValve, WaypointDoor, WaypointEnv, WaypointReach
+from .manipulation import NULLSPACE_POSTURES, ArmEnv, BallValve, Push, WaypointDoor, WaypointEnv, WaypointReach
 from .observation import (OBS_KEY, OBSERVATIONS, ORIENTATION_REPRS, POS_ERROR_SCALE, ObservationSpec,
                           check_observation_options)
 
 ENVS: dict[str, type[CoreMixin]] = {
     "BallValve": BallValve,
+    "Push": Push,
     "WaypointDoor": WaypointDoor,
     "WaypointReach": WaypointReach,
 }
 
-__all__ = ["ENVS", "env_class", "check_env_kwargs", "BallValve", "WaypointDoor", "WaypointReach", "ArmEnv",
+__all__ = ["ENVS", "env_class", "check_env_kwargs", "BallValve", "Push", "WaypointDoor", "WaypointReach", "ArmEnv",
            "WaypointEnv", "CoreMixin", "EnvConfigError", "ActionError", "ObservationSpec", "gym_id",
            "register_gymnasium", "NULLSPACE_POSTURES", "OBSERVATIONS", "ORIENTATION_REPRS", "POS_ERROR_SCALE",
            "OBS_KEY", "check_observation_options"]

@@ -28,6 +28,11 @@ FORBIDDEN_OBS_WORDS = ("handle", "door", "hinge", "valve")
 # warning (in particular every gymnasium / stable-baselines3 checker warning) fails the test. The list is
 # empty: with gymnasium 1.4 and stable-baselines3 2.9 the checkers raise no warning for these envs.
 ALLOWED_WARNINGS: tuple[tuple[type[Warning], str], ...] = ()
+# Per env: Push's action is (angle, length) in [0, 1]^2, as its task defines it; stable-baselines3's checker
+# recommends [-1, 1] (its algorithms rescale into any Box action space, so that is a recommendation only).
+ENV_ALLOWED_WARNINGS: dict[str, tuple[tuple[type[Warning], str], ...]] = {
+    "Push": ((UserWarning, "We recommend you to use a symmetric and normalized Box action space"),),
+}
 
 parametrize_envs = pytest.mark.parametrize("name", NAMES, ids=IDS)
 
@@ -59,6 +64,17 @@ def task_joints(env: GymnasiumEnv) -> list[str]:
     return names
 
 
+def has_free_joint(env: GymnasiumEnv) -> bool:
+    """Whether the task object's root body moves on a free joint (placed through its qpos, not its body pose)."""
+    u = env.robosuite_env
+    body = task_object_body(env)
+    if body is None:
+        return False
+    bid = u.sim.model.body_name2id(body)
+    m = u.mj_model
+    return any(int(m.jnt_bodyid[j]) == bid and int(m.jnt_type[j]) == mujoco.mjtJoint.mjJNT_FREE for j in range(m.njnt))
+
+
 def snapshot(env: GymnasiumEnv) -> dict[str, np.ndarray]:
     """Sim state, task-object placement and waypoint targets after a reset."""
     u = env.robosuite_env
@@ -84,10 +100,11 @@ def assert_same(a: dict, b: dict) -> None:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
-def _unexpected(caught) -> list[str]:
+def _unexpected(caught, name: str | None = None) -> list[str]:
+    allowed = ALLOWED_WARNINGS + ENV_ALLOWED_WARNINGS.get(name, ())
     out = []
     for w in caught:
-        if any(issubclass(w.category, cat) and text in str(w.message) for cat, text in ALLOWED_WARNINGS):
+        if any(issubclass(w.category, cat) and text in str(w.message) for cat, text in allowed):
             continue
         out.append(f"{w.category.__name__}: {w.message} ({w.filename}:{w.lineno})")
     return out
@@ -125,7 +142,7 @@ def test_sb3_check_env(name):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         sb3_checker.check_env(env, warn=True, skip_render_check=True)
-    assert not _unexpected(caught), _unexpected(caught)
+    assert not _unexpected(caught, name), _unexpected(caught, name)
     env.close()
 
 
@@ -152,12 +169,17 @@ def test_seeding_reproducible_and_random(name):
     assert_same(snap, snapshot(a))
     np.testing.assert_array_equal(obs_a, obs_again)
 
-    # other seeds: a different episode (targets always; object placement where there is an object)
+    # other seeds: a different episode (targets always where an episode has them at reset; object placement
+    # where there is an object: its body pose, or where the object moves on a free joint, its position)
+    free = has_free_joint(a)
     for other in (12, 1234):
         a.reset(seed=other)
         s = snapshot(a)
-        assert not np.allclose(s["target_pos"], snap["target_pos"]), other
-        if "body_pos" in snap:
+        if len(snap["target_pos"]) or not free:  # Push: no targets before its first push
+            assert not np.allclose(s["target_pos"], snap["target_pos"]), other
+        if "body_pos" in snap and free:
+            assert not np.allclose(s["body_xpos"], snap["body_xpos"]), other
+        elif "body_pos" in snap:
             assert not np.allclose(s["body_pos"], snap["body_pos"]), other
             assert not np.allclose(s["body_quat"], snap["body_quat"]), other
     a.close()
@@ -184,7 +206,8 @@ def test_seeding_robot_initial_joints(name):
 
 @parametrize_envs
 def test_random_rollout(name):
-    env = make(name, horizon=HORIZON)
+    # the whole horizon: no env terminates here (Push terminates on success unless told not to)
+    env = make(name, horizon=HORIZON, terminate_on_success=False)
     space = env.observation_space
     assert space.dtype == np.float32
     env.action_space.seed(123)
@@ -227,6 +250,8 @@ def test_observation_has_no_task_object_state(name):
         assert set(u.door.joints) <= set(joints) and len(u.door.joints) == 2  # hinge and latch
     if not joints and body is None:
         pytest.skip(f"{name} has no task object")
+    if name == "Push":
+        pytest.skip("Push observes its task object: the disc's position is its observation")
 
     m, d = u.mj_model, u.mj_data
     env.action_space.seed(0)

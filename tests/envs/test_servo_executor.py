@@ -8,7 +8,7 @@ import pytest
 from at_suite import geometry as geo
 from at_suite.agents.evaluation import evaluate
 from at_suite.agents.servo import ServoPolicy
-from at_suite.envs import ENVS
+from at_suite.envs import ENVS, WaypointEnv
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 from at_suite.templates import load
 
@@ -16,10 +16,11 @@ SEEDS = 3
 
 
 def shipped_actions() -> list[tuple[str, str]]:
-    """(env name, action) for every action of every env's default template."""
+    """(env name, action) for every action of every waypoint env's default template (Push runs its
+    template action itself, inside a step)."""
     out = []
     for name, cls in ENVS.items():
-        if cls.DEFAULT_TEMPLATE is not None:
+        if cls.DEFAULT_TEMPLATE is not None and issubclass(cls, WaypointEnv):
             out += [(name, a) for a in load(cls.DEFAULT_TEMPLATE).action_names]
     return out
 

@@ -5,8 +5,9 @@ registered tasks built on them."""
 
 from .arm import ArmEnv
 from .ball_valve import BallValve
+from .push import Push
 from .waypoint import NULLSPACE_POSTURES, WaypointEnv
 from .waypoint_door import WaypointDoor
 from .waypoint_reach import WaypointReach
 
-__all__ = ["ArmEnv", "WaypointEnv", "NULLSPACE_POSTURES", "BallValve", "WaypointDoor", "WaypointReach"]
+__all__ = ["ArmEnv", "WaypointEnv", "NULLSPACE_POSTURES", "BallValve", "Push", "WaypointDoor", "WaypointReach"]
