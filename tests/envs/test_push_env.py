@@ -93,7 +93,7 @@ def test_invalid_start_and_penalty():
 def test_budget_ends_a_push():
     e = Push(robots="Panda", control_budget=5)
     try:
-        obs = e.reset(seed=3)
+        e.reset(seed=3)
         _, _, done, info = e.step(encode_action(0.0, 0.05, e.geometry))
         assert info["budget_exhausted"] and not info["push_completed"] and info["control_steps"] == 5
         assert info["waypoints_reached"] < 5 and not done
