@@ -50,7 +50,8 @@ class Push(ArmEnv):
     the template action ``push`` (``templates/push.json``, anchored to the disc body): its root sits at
     the disc's centre with axes parallel to the robot base, and the env gives the poses of its runtime
     frames ``push_start``, ``push_end`` (from theta and l, :func:`~at_suite.tasks.push.push_points`) and
-    ``home`` at every step. A :class:`~at_suite.sequencer.WaypointSequencer` and the
+    ``home`` at every step (the approach and retreat height above push height, 5 cm, and the tool's
+    orientation, vertical, are the template's waypoints). A :class:`~at_suite.sequencer.WaypointSequencer` and the
     :class:`~at_suite.agents.servo.ServoPolicy` law carry them out through OSC, one robosuite control
     step (``control_freq``) at a time, at most ``control_budget`` control steps per push.
 
