@@ -25,13 +25,16 @@ COMMON = dict(has_renderer=False, has_offscreen_renderer=False, use_camera_obs=F
 
 
 def build_configs(horizon: int, seed: int) -> list[tuple[str, object]]:
-    """(label, robosuite env) for stock Door and each at_suite env with fast_control False and True."""
+    """(label, robosuite env) for stock Door and each waypoint env with fast_control False and True (an env
+    step there is one control step, as in Door; a Push step runs a whole primitive)."""
     import robosuite as suite
 
-    from at_suite.envs import ENVS
+    from at_suite.envs import ENVS, WaypointEnv
 
     configs = [("Door (stock robosuite)", suite.make("Door", robots="Panda", horizon=horizon, seed=seed, **COMMON))]
     for name, cls in ENVS.items():
+        if not issubclass(cls, WaypointEnv):
+            continue
         for fast in (False, True):
             label = f"{name} fast_control={fast}"
             configs.append((label, cls(robots="Panda", fast_control=fast, horizon=horizon, seed=seed, **COMMON)))
