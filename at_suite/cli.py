@@ -226,8 +226,9 @@ def _register_run(sub) -> None:
     p.add_argument("template", metavar="TEMPLATE", type=non_empty_path, help="template .json file or builtin name")
     p.add_argument("--action", help="action name (default: the template's first action)")
     p.add_argument("--policy", default="agent", type=non_empty_path,
-                   help="'agent' (the shipped agent, default), 'servo' (scripted baseline) or a model path "
-                        "(weights and JSON only are read from it, nothing is unpickled)")
+                   help="'agent' (the shipped agent, default), a named policy of the template's env ('servo', "
+                        "the scripted baseline, for the waypoint envs; 'scripted' or 'random' for Push) or a model "
+                        "path (weights and JSON only are read from it, nothing is unpickled)")
     _add_execution_args(p)
     p.set_defaults(func=cmd_run)
 
@@ -235,10 +236,12 @@ def _register_run(sub) -> None:
 def _register_evaluate(sub) -> None:
     p = sub.add_parser("evaluate", help="evaluate a trained model on an environment",
                        description="Evaluate a saved model (the seed paper's protocol plus success rate, final "
-                                   "errors, waypoints reached, steps, wall time).")
+                                   "errors, waypoints reached, steps, wall time; for Push: pushes to success, "
+                                   "invalid-action rate, final distance, control steps per push).")
     p.add_argument("--model", required=True, type=non_empty_path,
-                   help="model .zip (or a run directory), 'agent' or 'servo' (weights and JSON only are read "
-                        "from a model, nothing is unpickled)")
+                   help="model .zip (or a run directory), 'agent', or a named policy of the env: 'servo' for the "
+                        "waypoint envs, 'scripted' or 'random' (seeded by --seed) for Push (weights and JSON only "
+                        "are read from a model, nothing is unpickled)")
     p.add_argument("--env", required=True, help="registered environment name")
     p.add_argument("--template", type=non_empty_path, help="template .json file or builtin name (default: the env's)")
     p.add_argument("--action", help="action name (default: the template's first action)")
@@ -251,9 +254,15 @@ def _summary_line(result, policy_name: str) -> str:
 
     d = result.to_dict()
     n_success = sum(e.success for e in result.episodes)
-    return (f"{result.env} {result.template or ''}:{result.action or ''} policy={policy_name}: "
+    head = (f"{result.env} {result.template or ''}:{result.action or ''} policy={policy_name}: "
             f"success {d['success_rate']:.0%} ({n_success}/{d['episodes']}), return {d['return_mean']:.1f} "
-            f"+- {d['return_std']:.1f}, waypoints {d['waypoints_reached_mean']:.1f}, "
+            f"+- {d['return_std']:.1f}, ")
+    if "invalid_action_rate" in d:  # Push's task metrics (see summarise_task_metrics)
+        return (head + f"pushes to success {_fmt_number(d['pushes_to_success_mean'], '.1f')}, invalid actions "
+                f"{d['invalid_action_rate']:.0%}, final distance {100 * d['final_distance_median']:.1f} cm median "
+                f"({100 * d['final_distance_mean']:.1f} mean), "
+                f"control steps per push {_fmt_number(d['control_steps_mean'], '.0f')}")
+    return (head + f"waypoints {d['waypoints_reached_mean']:.1f}, "
             f"final position error {1000 * d['final_position_error_median']:.1f} mm, "
             f"orientation {np.degrees(d['final_orientation_error_median']):.1f} deg")
 
@@ -275,19 +284,24 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
         kwargs.update(template=template, action=action)
     if args.horizon is not None:
         kwargs["horizon"] = args.horizon
-    kwargs.update(observation_kwargs(policy_spec))  # a model decides the observation layout it needs
+    # a model decides the observation layout it needs; a named policy must be one of env_name's
+    kwargs.update(observation_kwargs(policy_spec, env_name))
     env = make_gymnasium_env(env_name, render_mode="rgb_array" if args.video else None, **kwargs)
     rc = EXIT_OK
     try:
-        policy, policy_name = load_policy(policy_spec, env.observation_spec)
+        policy, policy_name = load_policy(policy_spec, env.observation_spec, env=env, seed=args.seed)
         from tqdm.auto import tqdm
 
         def report(i: int, ep) -> None:
             if args.quiet:
                 return
             status = "success" if ep.success else "FAIL"
+            m = ep.task_metrics
+            progress = (f"{m['pushes']:.0f} pushes ({m['invalid_actions']:.0f} invalid), final distance "
+                        f"{100 * m['final_distance']:.1f} cm" if "pushes" in m else
+                        f"{ep.waypoints_reached}/{ep.n_waypoints} waypoints, {ep.steps} steps")
             tqdm.write(f"episode {i + 1}/{args.episodes} (seed {ep.seed}): {status}, return {ep.episode_return:.1f}, "
-                       f"{ep.waypoints_reached}/{ep.n_waypoints} waypoints, {ep.steps} steps")
+                       f"{progress}")
             for k, step in enumerate(ep.reached_at):
                 label = ep.waypoint_labels[k] if k < len(ep.waypoint_labels) else f"#{k}"
                 tqdm.write(f"    waypoint {k} {label!r} reached at step {step}")
@@ -429,8 +443,8 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def _fmt_number(value, spec: str, scale: float = 1.0) -> str:
-    """``value * scale`` formatted, or ``n/a`` for the ``null`` a non-finite number is written as."""
-    return "n/a" if value is None else format(scale * value, spec)
+    """``value * scale`` formatted, or ``n/a`` for a non-finite number (or the ``null`` it is written as)."""
+    return "n/a" if value is None or not math.isfinite(value) else format(scale * value, spec)
 
 
 def _register_plot(sub) -> None:

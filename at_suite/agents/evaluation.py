@@ -6,6 +6,14 @@ each :class:`EpisodeResult` carries the labels of its waypoints. A task without 
 has no ``waypoints_reached`` or error keys) gets 0 waypoints and non-finite final errors, which the JSON
 writes as ``null`` with a note.
 
+Task metrics come from the step ``info`` too (:func:`episode_task_metrics`, keyed by what it contains):
+a Push episode (``invalid_action`` and ``control_steps`` in its info) records ``pushes``,
+``invalid_actions``, ``control_steps`` (summed over the episode) and ``final_distance`` (m) in
+:attr:`EpisodeResult.task_metrics`, and :meth:`EvaluationResult.to_dict` adds their summary
+(:func:`summarise_task_metrics`: mean pushes to success, invalid-action rate over all pushes, median and
+mean final distance, mean control steps per executed push). A waypoint episode has no task metrics and
+its JSON has neither.
+
 A KeyboardInterrupt (Ctrl-C) during :func:`evaluate` ends it with :class:`EvaluationInterrupted`, a
 KeyboardInterrupt that carries the episodes that finished (``result``, marked ``interrupted``), so that
 callers that only know KeyboardInterrupt stop as before and those that want the partial result have it.
@@ -28,7 +36,7 @@ from ..errors import ATSuiteError
 from ..outputs import temporary_sibling, write_json_atomic
 
 __all__ = ["Policy", "EpisodeResult", "EvaluationResult", "EvaluationError", "EvaluationInterrupted", "run_episode",
-           "evaluate", "write_json_atomic"]
+           "evaluate", "episode_task_metrics", "summarise_task_metrics", "write_json_atomic"]
 
 
 class EvaluationError(ATSuiteError, ValueError):
@@ -58,6 +66,7 @@ class EpisodeResult:
     the last waypoint after a success, but the not-yet-reached one when the episode ended early
     (truncated), not necessarily the sequence's final waypoint. ``waypoint_labels`` are the episode's
     waypoints' labels (``"#i"`` for an unlabelled one); ``reached_at`` the step at which each was reached.
+    ``task_metrics``: :func:`episode_task_metrics` of its steps (written only when there are some).
     """
 
     seed: int
@@ -74,10 +83,13 @@ class EpisodeResult:
     task_state: dict[str, float] = field(default_factory=dict)
     # "return" is a keyword: stored as episode_return, written as "return"
     episode_return: float = 0.0
+    task_metrics: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["return"] = d.pop("episode_return")
+        if not d["task_metrics"]:
+            del d["task_metrics"]
         return d
 
 
@@ -110,6 +122,7 @@ class EvaluationResult:
             "final_position_error_median": _median(e.final_position_error for e in self.episodes),
             "final_orientation_error_median": _median(e.final_orientation_error for e in self.episodes),
             "final_gripper_error_median": _median(e.final_gripper_error for e in self.episodes),
+            **summarise_task_metrics(self.episodes),
             "wall_time": float(sum(e.wall_time for e in self.episodes)),
             "per_episode": per,
         }
@@ -120,13 +133,49 @@ def _median(values) -> float:
     return float(np.median(v)) if v else 0.0
 
 
+def episode_task_metrics(infos: list[dict[str, Any]]) -> dict[str, float]:
+    """An episode's task metrics from its steps' ``info`` ({} for a task that reports none).
+
+    Push (``invalid_action`` and ``control_steps`` in the info): ``pushes`` (steps), ``invalid_actions``
+    (steps whose ``invalid_action`` is not None), ``control_steps`` (their sum) and ``final_distance`` (the
+    last step's ``distance``, m).
+    """
+    if not infos or not all("invalid_action" in i and "control_steps" in i for i in infos):
+        return {}
+    return {"pushes": float(len(infos)),
+            "invalid_actions": float(sum(i["invalid_action"] is not None for i in infos)),
+            "control_steps": float(sum(i["control_steps"] for i in infos)),
+            "final_distance": float(infos[-1].get("distance", np.nan))}
+
+
+def summarise_task_metrics(episodes: list[EpisodeResult]) -> dict[str, float]:
+    """The summary of the episodes' task metrics ({} when none has any).
+
+    Push: ``pushes_to_success_mean`` (over the successful episodes; NaN when none succeeded),
+    ``invalid_action_rate`` (over all pushes), ``final_distance_median`` / ``final_distance_mean`` (m) and
+    ``control_steps_mean`` (control steps per executed push; NaN when none was executed).
+    """
+    eps = [e for e in episodes if "pushes" in e.task_metrics]
+    if not eps:
+        return {}
+    m = {k: np.array([e.task_metrics[k] for e in eps]) for k in ("pushes", "invalid_actions", "control_steps",
+                                                                  "final_distance")}
+    successes = [e.task_metrics["pushes"] for e in eps if e.success]
+    executed = m["pushes"].sum() - m["invalid_actions"].sum()
+    return {"pushes_to_success_mean": float(np.mean(successes)) if successes else float("nan"),
+            "invalid_action_rate": float(m["invalid_actions"].sum() / m["pushes"].sum()),
+            "final_distance_median": float(np.median(m["final_distance"])),
+            "final_distance_mean": float(np.mean(m["final_distance"])),
+            "control_steps_mean": float(m["control_steps"].sum() / executed) if executed else float("nan")}
+
+
 def run_episode(env: GymnasiumEnv, policy: Policy, seed: int, deterministic: bool = True,
                 on_frame: Callable[[np.ndarray], None] | None = None, frame_every: int = 2) -> EpisodeResult:
     """One episode from ``reset(seed=seed)`` until terminated or truncated."""
     inner = env.unwrapped.robosuite_env
     t0 = time.perf_counter()
     obs, info = env.reset(seed=seed)
-    total, steps, reached_at = 0.0, 0, []
+    total, steps, reached_at, infos = 0.0, 0, [], []
     if on_frame is not None:
         on_frame(env.render())
     while True:
@@ -134,6 +183,7 @@ def run_episode(env: GymnasiumEnv, policy: Policy, seed: int, deterministic: boo
         obs, reward, terminated, truncated, info = env.step(action)
         total += reward
         steps += 1
+        infos.append(info)
         reached_at += [steps] * sum(1 for kind, *_ in info.get("events", ()) if kind in ("reached", "loop"))
         if on_frame is not None and steps % frame_every == 0:
             on_frame(env.render())
@@ -148,6 +198,7 @@ def run_episode(env: GymnasiumEnv, policy: Policy, seed: int, deterministic: boo
         reached_at=reached_at,
         waypoint_labels=list(inner.waypoint_labels()),
         task_state={k: float(v) for k, v in inner.task_state().items()},
+        task_metrics=episode_task_metrics(infos),
     )
 
 

@@ -1,4 +1,9 @@
-"""Load the policy that executes a template: the scripted servo, the shipped agent, or a saved model.
+"""Load the policy that executes a template: a named policy of the env, the shipped agent, or a saved model.
+
+The named policies (words, not model files) depend on the env, in one place, :func:`named_policies`:
+``"servo"`` (the scripted servo) for the waypoint envs, ``"scripted"`` (optimal) and ``"random"`` for
+``Push``. A name that belongs to another env is refused with :class:`PolicyLoadError` naming the env's
+choices. Anything else is a model (``"agent"``, a file or a run directory).
 
 A saved model is a stable-baselines3 zip with a sidecar ``<name>.meta.json`` beside it recording
 the algorithm and the observation layout it was trained on; loading it for an environment with a
@@ -31,7 +36,8 @@ from .checkpoints import latest_checkpoint
 from .servo import ServoPolicy
 
 __all__ = ["PolicyLoadError", "SHIPPED_AGENT", "ModelMeta", "TrainedPolicy", "load_policy", "meta_path",
-           "read_meta", "model_meta", "resolve_model_path", "observation_kwargs"]
+           "read_meta", "model_meta", "resolve_model_path", "observation_kwargs", "named_policies",
+           "POLICY_NAMES"]
 
 SHIPPED_AGENT = Path(__file__).resolve().parent / "shipped" / "waypoint_agent.zip"
 """The waypoint agent shipped with the package (trained on WaypointReach)."""
@@ -42,6 +48,72 @@ OBSERVATION_KWARGS = ("orientation_repr", "observation")
 
 class PolicyLoadError(ATSuiteError, ValueError):
     """A policy cannot be loaded or does not fit the environment."""
+
+
+# ------------------------------------------------------------------------------------------ named policies
+
+def _servo(observation_spec: ObservationSpec, env: Any, seed: int | None) -> Any:
+    return ServoPolicy(observation_spec)
+
+
+def _scripted_push(observation_spec: ObservationSpec, env: Any, seed: int | None) -> Any:
+    from .push_policies import ScriptedPushPolicy
+
+    return ScriptedPushPolicy(_push_geometry(env))
+
+
+def _random_push(observation_spec: ObservationSpec, env: Any, seed: int | None) -> Any:
+    from .push_policies import RandomPushPolicy
+
+    return RandomPushPolicy(seed)
+
+
+def _push_geometry(env: Any):
+    """The :class:`~at_suite.tasks.push.PushGeometry` of a built Push env (None: the defaults)."""
+    inner = getattr(getattr(env, "unwrapped", None), "robosuite_env", None)
+    return getattr(inner, "geometry", None)
+
+
+_WAYPOINT_POLICIES = {"servo": _servo}
+_PUSH_POLICIES = {"scripted": _scripted_push, "random": _random_push}
+
+POLICY_NAMES = frozenset(_WAYPOINT_POLICIES) | frozenset(_PUSH_POLICIES)
+"""Every word that names a policy of some env rather than a model file."""
+
+
+def _env_name(env: Any) -> str | None:
+    return env if env is None or isinstance(env, str) else getattr(env.unwrapped, "env_name", None)
+
+
+def named_policies(env: Any = None) -> dict[str, Any]:
+    """The named policies of ``env`` (a registered env name, a built gymnasium env, or None for a waypoint
+    env): name -> ``factory(observation_spec, env, seed)``. ``Push`` (and its subclasses) has
+    ``scripted`` and ``random``; every other env ``servo``."""
+    from ..envs import env_class
+    from ..envs.manipulation.push import Push
+
+    name = _env_name(env)
+    if name is not None:
+        try:
+            cls = env_class(name)
+        except EnvConfigError:
+            cls = None
+        if cls is not None and issubclass(cls, Push):
+            return dict(_PUSH_POLICIES)
+    return dict(_WAYPOINT_POLICIES)
+
+
+def _named(spec: Any, env: Any) -> Any:
+    """The factory of ``spec`` when it names a policy of ``env``; None for a model spec;
+    :class:`PolicyLoadError` for a name that belongs to another env."""
+    if not isinstance(spec, str) or spec not in POLICY_NAMES:
+        return None
+    choices = named_policies(env)
+    if spec not in choices:
+        where = _env_name(env) or "this environment"
+        raise PolicyLoadError(f"policy: '{spec}' is not a policy of {where}; choose "
+                              f"{' or '.join(repr(c) for c in choices)}, or a model path")
+    return choices[spec]
 
 
 def meta_path(model_path: str | Path) -> Path:
@@ -151,8 +223,8 @@ def resolve_model_path(spec: str | Path | None) -> Path:
     ``checkpoints/step_<N>.zip``; a file gives itself; ``"agent"``/``None`` the shipped agent.
     Raises :class:`PolicyLoadError` when there is no such model.
     """
-    if spec == "servo":
-        raise PolicyLoadError("policy: 'servo' is the scripted policy, not a model file")
+    if isinstance(spec, str) and spec in POLICY_NAMES:
+        raise PolicyLoadError(f"policy: '{spec}' is a named policy (see named_policies), not a model file")
     if spec in (None, "agent"):
         if not SHIPPED_AGENT.is_file():
             raise PolicyLoadError(f"policy: no shipped agent at {SHIPPED_AGENT}; pass --policy servo or a model path")
@@ -171,16 +243,27 @@ def resolve_model_path(spec: str | Path | None) -> Path:
     return path
 
 
-def observation_kwargs(spec: str | Path | None) -> dict[str, Any]:
-    """Env arguments that give the observation layout a policy needs ({} for the servo or without meta).
+def observation_kwargs(spec: str | Path | None, env: str | None = None) -> dict[str, Any]:
+    """Env arguments that give the observation layout a policy needs ({} for a named policy or without meta).
 
-    ``make_gymnasium_env(name, **observation_kwargs(spec))`` builds an env that ``load_policy(spec, ...)`` fits.
-    The arguments are validated by the env's own checker first: a missing model, or a meta that is not
-    valid, raises :class:`PolicyLoadError` (naming the file and the field) before any env is built.
+    ``make_gymnasium_env(env, **observation_kwargs(spec, env))`` builds an env that ``load_policy(spec, ...,
+    env=env)`` fits. The arguments are validated by the env's own checker first: a missing model, a meta
+    that is not valid, a name that is not a policy of ``env`` (see :func:`named_policies`) or a model whose
+    observation arguments ``env`` does not take raises :class:`PolicyLoadError` before any env is built.
     """
-    if spec == "servo":
+    if _named(spec, env) is not None:
         return {}
-    return dict(model_meta(resolve_model_path(spec)).observation_kwargs)
+    path = resolve_model_path(spec)
+    meta = model_meta(path)
+    kwargs = dict(meta.observation_kwargs)
+    if env is not None and kwargs:
+        try:
+            check_env_kwargs(env, kwargs)
+        except EnvConfigError as e:
+            raise PolicyLoadError(f"policy: {path.name} was trained on {meta.env or 'another env'}, whose "
+                                  f"observation {env} does not give ({e}); {env}'s named policies: "
+                                  f"{', '.join(named_policies(env))}") from None
+    return kwargs
 
 
 @dataclass(frozen=True, eq=False)
@@ -211,15 +294,21 @@ class TrainedPolicy:
         return self.policy.predict(observation, state, episode_start, deterministic)
 
 
-def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, device: str = "cpu") -> tuple[Any, str]:
-    """``(policy, name)`` for ``spec``: ``"servo"``, ``"agent"``/``None`` (the shipped agent) or a model path
-    (a file, or a run directory resolved by :func:`resolve_model_path`).
+def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, device: str = "cpu", *,
+                env: Any = None, seed: int | None = None) -> tuple[Any, str]:
+    """``(policy, name)`` for ``spec``: a named policy of ``env`` (:func:`named_policies`: ``"servo"``;
+    ``"scripted"``, ``"random"`` for Push), ``"agent"``/``None`` (the shipped agent) or a model path (a
+    file, or a run directory resolved by :func:`resolve_model_path`).
 
-    A model is a :class:`TrainedPolicy` built from the meta and the zip's weights, never unpickled (see the
-    module docstring); :class:`PolicyLoadError` names the file and the field for anything it cannot use.
+    ``env`` is the env name or the built gymnasium env (None: a waypoint env); Push's scripted policy
+    takes the geometry of a built env, its random policy is seeded by ``seed``. A name that is not one of
+    ``env``'s policies raises :class:`PolicyLoadError` naming its choices. A model is a
+    :class:`TrainedPolicy` built from the meta and the zip's weights, never unpickled (see the module
+    docstring); :class:`PolicyLoadError` names the file and the field for anything it cannot use.
     """
-    if spec == "servo":
-        return ServoPolicy(observation_spec), "servo"
+    factory = _named(spec, env)
+    if factory is not None:
+        return factory(observation_spec, env, seed), str(spec)
     path = resolve_model_path(spec)
     name = "agent" if spec in (None, "agent") else str(spec)
     meta = model_meta(path)

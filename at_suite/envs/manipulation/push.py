@@ -211,6 +211,12 @@ class Push(ArmEnv):
                       "push_completed": False, "budget_exhausted": False, "waypoints_reached": 0}
         self._observe()
 
+    # -- task identity --------------------------------------------------------------------------
+    @property
+    def template_name(self) -> str:
+        """Name of the template whose action the pushes carry out (``push`` by default)."""
+        return self.template.name
+
     # -- state ----------------------------------------------------------------------------------
     def disc_position(self) -> np.ndarray:
         """The disc's true centre (x, y) in the robot base frame (m)."""
