@@ -114,6 +114,7 @@ def test_a_crafted_model_zip_runs_no_code_on_load(tmp_path):
     assert marker.exists()
 
 
+@pytest.mark.slow
 def test_evaluate_of_a_crafted_model_runs_no_code(tmp_path):
     from at_suite.envs.gymnasium_env import make_gymnasium_env
 

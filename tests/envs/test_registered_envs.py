@@ -204,7 +204,8 @@ def test_seeding_robot_initial_joints(name):
 
 # -- rollout --------------------------------------------------------------------------------------
 
-@parametrize_envs
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "Push" else n for n in NAMES],
+                         ids=IDS)  # a Push step runs a whole primitive
 def test_random_rollout(name):
     # the whole horizon: no env terminates here (Push terminates on success unless told not to)
     env = make(name, horizon=HORIZON, terminate_on_success=False)
