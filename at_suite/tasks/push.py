@@ -126,16 +126,17 @@ def _rect(name: str, value: Any) -> Rect:
     return ((x_lo, x_hi), (y_lo, y_hi))
 
 
-def _points(name: str, value: Any) -> np.ndarray:
-    """``value`` as a float array of shape (..., 2) with finite entries."""
+def _points(name: str, value: Any, what: str = "an (x, y) point or an array of them",
+            error: type[PushConfigError] = PushConfigError) -> np.ndarray:
+    """``value`` as a float array of shape (..., 2) with finite entries, else ``error`` naming ``name``."""
     try:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise PushConfigError(f"{name} must be an (x, y) point or an array of them, got {value!r}") from None
+        raise error(f"{name} must be {what}, got {value!r}") from None
     if a.ndim == 0 or a.shape[-1] != 2:
-        raise PushConfigError(f"{name} must have shape (..., 2), got shape {a.shape}")
+        raise error(f"{name} must have shape (..., 2), got shape {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise PushConfigError(f"{name} must be finite, got {value!r}")
+        raise error(f"{name} must be finite, got {value!r}")
     return a
 
 
@@ -272,14 +273,7 @@ def decode_action(action01: Any, geometry: PushGeometry | None = None) -> tuple[
     or one outside [0, 1] raises :class:`PushActionError`; nothing is clipped.
     """
     g = _geometry(geometry)
-    try:
-        a = np.asarray(action01, dtype=float)
-    except (TypeError, ValueError):
-        raise PushActionError(f"action must be (angle, length) in [0, 1]², got {action01!r}") from None
-    if a.ndim == 0 or a.shape[-1] != 2:
-        raise PushActionError(f"action must have shape (..., 2) (angle, length), got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise PushActionError(f"action must be finite, got {action01!r}")
+    a = _points("action", action01, "(angle, length) in [0, 1]²", PushActionError)
     if np.any(a < 0.0) or np.any(a > 1.0):
         raise PushActionError(f"action must lie in [0, 1]², got {action01!r}")
     return _out(a[..., 0] * TWO_PI), _out(a[..., 1] * g.max_push_distance)
