@@ -160,7 +160,7 @@ def render_template(t) -> list[str]:
                 size = "x".join(f"{s:g}" for s in o.shape.get("size", ()))
                 shape = f"  {o.shape.get('type')}" + (f" {size}" if size else "") + (
                     f" {o.shape['mesh']}" if o.shape.get("mesh") else "")
-            pose = (f"runtime (posed by the env; shown at its parent)" if o.runtime else
+            pose = ("runtime (posed by the env; shown at its parent)" if o.runtime else
                     f"xyz {_fmt_vec(o.origin.xyz)}  rpy {_fmt_vec(rpy, 1)} deg")
             lines.append(f"{'  ' * (depth + 1)}{o.name}  {pose}{shape}")
             walk(o.name, depth + 1)

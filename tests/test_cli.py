@@ -308,6 +308,7 @@ def test_a_write_that_fails_late_is_one_line_naming_the_file(tmp_path, monkeypat
 def test_a_stop_writes_the_finished_episodes_marked_interrupted(command, stop, tmp_path, monkeypatch, capsys):
     """Ctrl-C, or SIGTERM as a scheduler sends it, at the third step: the two finished episodes are written."""
     _fake_run(monkeypatch, policy=_Policy(**stop))
+    sigterm_handler = signal.getsignal(signal.SIGTERM)
     out = tmp_path / "r.json"
     argv = [a for a in command if a not in ("--episodes", "1")]
     assert main([*argv, "--episodes", "5", "--json", str(out)]) == 130
@@ -317,7 +318,7 @@ def test_a_stop_writes_the_finished_episodes_marked_interrupted(command, stop, t
     assert captured.err.strip().splitlines() == [f"at-suite {command[0]}: interrupted after 2/5 episodes"]
     assert f"wrote {out}" in captured.out
     assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is restored
+    assert signal.getsignal(signal.SIGTERM) is sigterm_handler  # the handler is restored
 
 
 def test_results_json_has_null_and_a_reason_for_non_finite_numbers(tmp_path, monkeypatch):

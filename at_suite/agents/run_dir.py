@@ -32,6 +32,7 @@ and whether gradient steps overlap env steps. Everything else defines the run (t
 
 RUN_FILES = ("run.json", "config.json", "evaluations.json")
 RUN_FOLDERS = ("checkpoints", "monitor", "tb", "plots")
+"""The folders a training run writes into; :func:`clear_run` removes them once they are empty."""
 MODEL_NAMES = ("final_model", "best_model")
 
 
@@ -202,7 +203,7 @@ def clear_run(run_dir: Path) -> list[str]:
         for p in sorted(run_dir.glob(f"{stem}.*")):
             if p.is_file():
                 remove(p)
-    for folder in ("monitor", "tb", "plots"):
+    for folder in RUN_FOLDERS:
         with contextlib.suppress(OSError):  # only when now empty
             (run_dir / folder).rmdir()
     remove_orphans(run_dir)

@@ -27,7 +27,7 @@ from ..arguments import EnvConfigError, check_flag, check_non_negative, check_po
 from ..core import ActionError
 from ..observation import OBS_KEY, ObservationSpec, waypoint_observation, waypoint_observation_spec
 from .arm import ArmEnv
-from .template_action import load_template_action
+from .template_action import check_anchor, load_template_action
 
 __all__ = ["Push", "DISC_HALF_HEIGHT", "OBSERVATION_BOUNDS"]
 
@@ -159,6 +159,7 @@ class Push(ArmEnv):
                                          bounds_of={"disc_pos": OBSERVATION_BOUNDS, "goal_pos": OBSERVATION_BOUNDS})
         self.targets: tuple[WaypointTarget, ...] = ()
         self._last: dict[str, Any] = {}
+        self._servo: tuple[ObservationSpec, Any] | None = None  # (spec, ServoPolicy), built at the first push
         super().__init__(robots, terminate_on_success=terminate_on_success, **kwargs)
 
     @staticmethod
@@ -180,10 +181,7 @@ class Push(ArmEnv):
 
     def _load_model(self) -> None:
         super()._load_model()
-        bodies = {b.get("name") for b in self.model.worldbody.iter("body")}
-        if self.template.anchor not in bodies:
-            raise EnvConfigError(f"template: anchor {self.template.anchor!r} of template '{self.template.name}' "
-                                 f"is not a body of Push; its objects' bodies: {self.disc.root_body}")
+        check_anchor(self.template, self.model, type(self).__name__)
 
     def _setup_references(self) -> None:
         super()._setup_references()
@@ -306,19 +304,23 @@ class Push(ArmEnv):
 
         self.targets = self.push_targets(plan)
         sequencer = WaypointSequencer(self.targets)
-        spec = waypoint_observation_spec(len(self._arm_qpos_idx), "relative")
-        servo = ServoPolicy(spec)
+        if self._servo is None:  # the arm's size is known once the robot is loaded
+            spec = waypoint_observation_spec(len(self._arm_qpos_idx), "relative")
+            self._servo = (spec, ServoPolicy(spec))
+        spec, servo = self._servo
         steps = 0
+        pos, rot = self.eef_pose()
+        fingers = self.finger_qpos()
         while not sequencer.done and steps < self.control_budget:
-            pos, rot = self.eef_pose()
             obs = waypoint_observation(spec, joint_pos=self.sim.data.qpos[self._arm_qpos_idx].copy(),
                                        joint_vel=self.sim.data.qvel[self._arm_qvel_idx].copy(), eef_pos=pos,
-                                       eef_rot=rot, fingers=self.finger_qpos(), target=sequencer.current,
+                                       eef_rot=rot, fingers=fingers, target=sequencer.current,
                                        progress=sequencer.progress)
             self._control_step(servo.action(obs[OBS_KEY]))
             steps += 1
-            pos, rot = self.eef_pose()
-            sequencer.update(pos, geo.mat_to_quat(rot), self.finger_qpos(), self._joint_state())
+            pos, rot = self.eef_pose()  # the next step's observation too: the state does not change between
+            fingers = self.finger_qpos()
+            sequencer.update(pos, geo.mat_to_quat(rot), fingers, self._joint_state())
         self._last.update(control_steps=steps, push_completed=sequencer.done,
                           budget_exhausted=not sequencer.done, waypoints_reached=sequencer.reached)
 

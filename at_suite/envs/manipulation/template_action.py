@@ -13,7 +13,7 @@ from ... import geometry as geo
 from ...templates import AffordanceTemplate, load
 from ..arguments import EnvConfigError, check_non_negative
 
-__all__ = ["load_template_action", "check_placement_noise", "sample_placement_error"]
+__all__ = ["load_template_action", "check_anchor", "check_placement_noise", "sample_placement_error"]
 
 
 def load_template_action(env_name: str, template: str | Path | Mapping | AffordanceTemplate | None,
@@ -27,6 +27,19 @@ def load_template_action(env_name: str, template: str | Path | Mapping | Afforda
     if loaded.env != env_name:
         raise EnvConfigError(f"template: '{loaded.name}' is written for env '{loaded.env}', not '{env_name}'")
     return loaded, loaded.action(action if action is not None else loaded.action_names[0]).name
+
+
+def check_anchor(template: AffordanceTemplate | None, model: Any, env_name: str) -> None:
+    """:class:`EnvConfigError` naming ``template`` unless the template's anchor is a body of ``model``
+    (robosuite's task model; called when the model is built, before the simulation), listing the task
+    objects' bodies."""
+    if template is None:
+        return
+    if template.anchor in {b.get("name") for b in model.worldbody.iter("body")}:
+        return
+    roots = ", ".join(obj.root_body for obj in model.mujoco_objects) or "(none)"
+    raise EnvConfigError(f"template: anchor {template.anchor!r} of template '{template.name}' "
+                         f"is not a body of {env_name}; its objects' bodies: {roots}")
 
 
 def check_placement_noise(placement_noise: Any) -> tuple[float, float]:

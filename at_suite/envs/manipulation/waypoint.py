@@ -23,7 +23,7 @@ from ..arguments import EnvConfigError, check_choice, check_positive
 from ..core import unregister
 from ..observation import ObservationSpec, check_observation_options, waypoint_observation, waypoint_observation_spec
 from .arm import ArmEnv
-from .template_action import check_placement_noise, load_template_action, sample_placement_error
+from .template_action import check_anchor, check_placement_noise, load_template_action, sample_placement_error
 
 __all__ = ["WaypointEnv", "NULLSPACE_POSTURES"]
 
@@ -121,20 +121,7 @@ class WaypointEnv(ArmEnv):
     # -- model -----------------------------------------------------------------------------------
     def _load_model(self) -> None:
         super()._load_model()
-        self._check_anchor()
-
-    def _check_anchor(self) -> None:
-        """:class:`EnvConfigError` naming ``template`` unless the template's anchor is a body of the
-        model (checked when the model is built, before the simulation), listing the task objects'
-        bodies."""
-        if self.template is None:
-            return
-        bodies = {b.get("name") for b in self.model.worldbody.iter("body")}
-        if self.template.anchor in bodies:
-            return
-        roots = ", ".join(obj.root_body for obj in self.model.mujoco_objects) or "(none)"
-        raise EnvConfigError(f"template: anchor {self.template.anchor!r} of template '{self.template.name}' "
-                             f"is not a body of {type(self).__name__}; its objects' bodies: {roots}")
+        check_anchor(self.template, self.model, type(self).__name__)
 
     # -- reset -----------------------------------------------------------------------------------
     def _reset_internal(self) -> None:
@@ -162,14 +149,17 @@ class WaypointEnv(ArmEnv):
         self.set_nullspace_posture(wp.position, wp.rotation)
 
     # -- state --------------------------------------------------------------------------------
-    def waypoint_errors(self) -> dict[str, float]:
-        """Position (m), orientation (rad) and gripper (m, both fingers) errors to the current target."""
-        pos, rot = self.eef_pose()
+    def waypoint_errors(self, pose: tuple[np.ndarray, np.ndarray] | None = None,
+                        fingers: np.ndarray | None = None) -> dict[str, float]:
+        """Position (m), orientation (rad) and gripper (m, both fingers) errors to the current target
+        (``pose``: :meth:`eef_pose`, ``fingers``: :meth:`finger_qpos`, read when not given)."""
+        pos, rot = self.eef_pose() if pose is None else pose
+        fingers = self.finger_qpos() if fingers is None else fingers
         wp = self.sequencer.current
         return {
             "position_error": float(np.linalg.norm(wp.position - pos)),
             "orientation_error": float(geo.angle_between(rot, wp.rotation)),
-            "gripper_error": float(gripper_error(self.finger_qpos(), wp.gripper)),
+            "gripper_error": float(gripper_error(fingers, wp.gripper)),
         }
 
     # -- observation ----------------------------------------------------------------------------
@@ -200,11 +190,12 @@ class WaypointEnv(ArmEnv):
 
     def _step_task(self, action: np.ndarray) -> tuple[float, dict[str, Any]]:
         """The reward against the waypoint current during the step, then the sequencer's advance."""
-        errors = self.waypoint_errors()
+        pos, rot = self.eef_pose()  # once: the errors, the reward and the sequencer read the same state
+        fingers = self.finger_qpos()
+        errors = self.waypoint_errors((pos, rot), fingers)
         terms = self.reward_terms(errors)
-        pos, rot = self.eef_pose()
         index_before = self.sequencer.index
-        self.sequencer.update(pos, geo.mat_to_quat(rot), self.finger_qpos(), self._joint_state())
+        self.sequencer.update(pos, geo.mat_to_quat(rot), fingers, self._joint_state())
         self._update_posture()
         new_events = self.sequencer.events[self._events_seen:]
         self._events_seen = len(self.sequencer.events)
