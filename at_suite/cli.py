@@ -250,25 +250,27 @@ def _register_evaluate(sub) -> None:
 
 
 def _summary_line(result, policy_name: str) -> str:
+    """Success and return, then the env's summary metrics when it has some (each as its
+    ``metric_formats`` says), else the waypoint errors."""
     import numpy as np
+
+    from at_suite.agents.evaluation import format_metrics
 
     d = result.to_dict()
     n_success = sum(e.success for e in result.episodes)
     head = (f"{result.env} {result.template or ''}:{result.action or ''} policy={policy_name}: "
             f"success {d['success_rate']:.0%} ({n_success}/{d['episodes']}), return {d['return_mean']:.1f} "
             f"+- {d['return_std']:.1f}, ")
-    if "invalid_action_rate" in d:  # Push's task metrics (see summarise_task_metrics)
-        return (head + f"pushes to success {_fmt_number(d['pushes_to_success_mean'], '.1f')}, invalid actions "
-                f"{d['invalid_action_rate']:.0%}, final distance {100 * d['final_distance_median']:.1f} cm median "
-                f"({100 * d['final_distance_mean']:.1f} mean), "
-                f"control steps per push {_fmt_number(d['control_steps_mean'], '.0f')}")
+    metrics = result.metric_summary()
+    if metrics:
+        return head + format_metrics(metrics, result.metric_formats)
     return (head + f"waypoints {d['waypoints_reached_mean']:.1f}, "
             f"final position error {1000 * d['final_position_error_median']:.1f} mm, "
             f"orientation {np.degrees(d['final_orientation_error_median']):.1f} deg")
 
 
 def _execute(env_name: str, template, action: str | None, policy_spec: str, args: argparse.Namespace) -> int:
-    from at_suite.agents.evaluation import EvaluationInterrupted, evaluate
+    from at_suite.agents.evaluation import EvaluationInterrupted, evaluate, format_metrics
     from at_suite.agents.policies import load_policy, observation_kwargs
     from at_suite.envs.gymnasium_env import make_gymnasium_env
     from at_suite.outputs import check_writable, write_json_atomic
@@ -290,6 +292,7 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
     rc = EXIT_OK
     try:
         policy, policy_name = load_policy(policy_spec, env.observation_spec, env=env, seed=args.seed)
+        formats = getattr(env.unwrapped.robosuite_env, "metric_formats", {})
         from tqdm.auto import tqdm
 
         def report(i: int, ep) -> None:
@@ -297,9 +300,7 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
                 return
             status = "success" if ep.success else "FAIL"
             m = ep.task_metrics
-            progress = (f"{m['pushes']:.0f} pushes ({m['invalid_actions']:.0f} invalid), final distance "
-                        f"{100 * m['final_distance']:.1f} cm" if "pushes" in m else
-                        f"{ep.waypoints_reached}/{ep.n_waypoints} waypoints, {ep.steps} steps")
+            progress = (f"{ep.steps} steps, {format_metrics(m, formats)}" if m else f"{ep.waypoints_reached}/{ep.n_waypoints} waypoints, {ep.steps} steps")
             tqdm.write(f"episode {i + 1}/{args.episodes} (seed {ep.seed}): {status}, return {ep.episode_return:.1f}, "
                        f"{progress}")
             for k, step in enumerate(ep.reached_at):
@@ -397,7 +398,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     import time
 
     from at_suite.agents.config import load_config
+    from at_suite.agents.evaluation import format_metrics, task_summary
     from at_suite.agents.training import train
+    from at_suite.envs import env_class
     from at_suite.outputs import check_dir_writable
 
     if args.resume is not None and not Path(args.resume).is_dir():
@@ -432,7 +435,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     line = f"{run['steps_done']} steps in {run['wall_time']:.0f} s"
     if ev:
         line += (f"; evaluation: success {_fmt_number(ev['success_rate'], '.0%')}, "
-                 f"return {_fmt_number(ev['return_mean'], '.1f')}, "
+                 f"return {_fmt_number(ev['return_mean'], '.1f')}, ")
+        metrics = task_summary(ev)  # the env's summary metrics, if it has some
+        line += (format_metrics(metrics, env_class(config.env).metric_formats) if metrics else
                  f"final position error {_fmt_number(ev['final_position_error_median'], '.1f', 1000)} mm")
     print(line)
     if run.get("interrupted"):

@@ -1,7 +1,7 @@
 """``at-suite evaluate --env Push`` / ``run push``: the Push policies by name and the Push metrics.
 
 Also the pieces underneath, without a simulation: which names are whose policies (``named_policies``,
-``load_policy``, ``observation_kwargs``) and the task-metric aggregation of :mod:`at_suite.agents.evaluation`.
+``load_policy``, ``observation_kwargs``) and the Push metrics of :mod:`at_suite.tasks.push` (the env's metrics hook).
 """
 
 from __future__ import annotations
@@ -12,12 +12,18 @@ import math
 import numpy as np
 import pytest
 
-from at_suite.agents.evaluation import EpisodeResult, EvaluationResult, episode_task_metrics, summarise_task_metrics
+from at_suite.agents.evaluation import EpisodeResult, EvaluationResult
 from at_suite.agents.policies import PolicyLoadError, load_policy, named_policies, observation_kwargs
 from at_suite.agents.push_policies import RandomPushPolicy, ScriptedPushPolicy
 from at_suite.agents.servo import ServoPolicy
 from at_suite.cli import main
 from at_suite.envs.observation import waypoint_observation_spec
+from at_suite.tasks.push import push_episode_metrics as episode_task_metrics
+from at_suite.tasks.push import summarise_push_metrics
+
+
+def summarise_task_metrics(episodes):
+    return summarise_push_metrics([e.task_metrics for e in episodes], [e.success for e in episodes])
 
 PUSH_KEYS = {"pushes_to_success_mean", "invalid_action_rate", "final_distance_median", "final_distance_mean",
              "control_steps_mean"}

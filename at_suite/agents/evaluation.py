@@ -6,13 +6,13 @@ each :class:`EpisodeResult` carries the labels of its waypoints. A task without 
 has no ``waypoints_reached`` or error keys) gets 0 waypoints and non-finite final errors, which the JSON
 writes as ``null`` with a note.
 
-Task metrics come from the step ``info`` too (:func:`episode_task_metrics`, keyed by what it contains):
-a Push episode (``invalid_action`` and ``control_steps`` in its info) records ``pushes``,
-``invalid_actions``, ``control_steps`` (summed over the episode) and ``final_distance`` (m) in
-:attr:`EpisodeResult.task_metrics`, and :meth:`EvaluationResult.to_dict` adds their summary
-(:func:`summarise_task_metrics`: mean pushes to success, invalid-action rate over all pushes, median and
-mean final distance, mean control steps per executed push). A waypoint episode has no task metrics and
-its JSON has neither.
+Task metrics are the env's (the metrics hook of :class:`~at_suite.envs.core.CoreMixin`): the inner
+robosuite env's ``episode_metrics(infos)`` turns an episode's step ``info`` into
+:attr:`EpisodeResult.task_metrics`, its ``summarise_metrics(per_episode, successes)`` turns those into
+the summary that :meth:`EvaluationResult.to_dict` adds to the top level, and its ``metric_formats`` say
+how :func:`format_metrics` prints them. Push records pushes, invalid actions, control steps and the final
+distance (:func:`at_suite.tasks.push.push_episode_metrics`); Navigation collisions, timeouts and path
+length. A task without metrics (the waypoint envs) has neither in its JSON.
 
 A KeyboardInterrupt (Ctrl-C) during :func:`evaluate` ends it with :class:`EvaluationInterrupted`, a
 KeyboardInterrupt that carries the episodes that finished (``result``, marked ``interrupted``), so that
@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -36,7 +36,11 @@ from ..errors import ATSuiteError
 from ..outputs import temporary_sibling, write_json_atomic
 
 __all__ = ["Policy", "EpisodeResult", "EvaluationResult", "EvaluationError", "EvaluationInterrupted", "run_episode",
-           "evaluate", "episode_task_metrics", "summarise_task_metrics", "write_json_atomic"]
+           "evaluate", "format_metrics", "task_summary", "COMMON_SUMMARY_KEYS", "write_json_atomic"]
+
+
+def _no_summary(per_episode: list[dict[str, float]], successes: list[bool]) -> dict[str, float]:
+    return {}
 
 
 class EvaluationError(ATSuiteError, ValueError):
@@ -66,7 +70,7 @@ class EpisodeResult:
     the last waypoint after a success, but the not-yet-reached one when the episode ended early
     (truncated), not necessarily the sequence's final waypoint. ``waypoint_labels`` are the episode's
     waypoints' labels (``"#i"`` for an unlabelled one); ``reached_at`` the step at which each was reached.
-    ``task_metrics``: :func:`episode_task_metrics` of its steps (written only when there are some).
+    ``task_metrics``: the env's ``episode_metrics`` of its steps (written only when there are some).
     """
 
     seed: int
@@ -96,7 +100,8 @@ class EpisodeResult:
 @dataclass
 class EvaluationResult:
     """Summary over episodes, in the documented JSON shape; ``interrupted``: stopped by Ctrl-C, so
-    ``episodes`` holds fewer than were asked for."""
+    ``episodes`` holds fewer than were asked for. ``summarise_metrics`` and ``metric_formats`` are the
+    env's (:func:`evaluate` passes them; by default none)."""
 
     env: str
     template: str | None
@@ -104,6 +109,16 @@ class EvaluationResult:
     policy: str
     episodes: list[EpisodeResult]
     interrupted: bool = False
+    summarise_metrics: Callable[[list[dict[str, float]], list[bool]], dict[str, float]] = \
+        field(default=_no_summary, repr=False, compare=False)
+    metric_formats: Mapping[str, tuple] = field(default_factory=dict, repr=False, compare=False)
+
+    def metric_summary(self) -> dict[str, float]:
+        """The env's summary of the episodes' task metrics ({} without episodes)."""
+        if not self.episodes:
+            return {}
+        return dict(self.summarise_metrics([e.task_metrics for e in self.episodes],
+                                           [e.success for e in self.episodes]))
 
     @property
     def success_rate(self) -> float:
@@ -122,7 +137,7 @@ class EvaluationResult:
             "final_position_error_median": _median(e.final_position_error for e in self.episodes),
             "final_orientation_error_median": _median(e.final_orientation_error for e in self.episodes),
             "final_gripper_error_median": _median(e.final_gripper_error for e in self.episodes),
-            **summarise_task_metrics(self.episodes),
+            **self.metric_summary(),
             "wall_time": float(sum(e.wall_time for e in self.episodes)),
             "per_episode": per,
         }
@@ -133,40 +148,35 @@ def _median(values) -> float:
     return float(np.median(v)) if v else 0.0
 
 
-def episode_task_metrics(infos: list[dict[str, Any]]) -> dict[str, float]:
-    """An episode's task metrics from its steps' ``info`` ({} for a task that reports none).
+def format_metrics(metrics: Mapping[str, float], formats: Mapping[str, tuple] | None = None) -> str:
+    """``"label value, ..."`` of ``metrics`` in their order. ``formats`` maps a key to ``(label, format spec[,
+    scale[, unit]])``; a key it does not name prints as its name with spaces, a ``*_rate`` as a
+    percentage, anything else with 3 significant digits. A non-finite value (or ``None``) prints ``n/a``."""
+    parts = []
+    for key, value in metrics.items():
+        fmt = tuple((formats or {}).get(key, ()))
+        label = fmt[0] if fmt else key.replace("_", " ")
+        spec = fmt[1] if len(fmt) > 1 else (".0%" if key.endswith("_rate") else ".3g")
+        scale = float(fmt[2]) if len(fmt) > 2 else 1.0
+        unit = fmt[3] if len(fmt) > 3 else ""
+        finite = value is not None and np.isfinite(value)
+        parts.append(f"{label} {format(scale * float(value), spec) + unit if finite else 'n/a'}")
+    return ", ".join(parts)
 
-    Push (``invalid_action`` and ``control_steps`` in the info): ``pushes`` (steps), ``invalid_actions``
-    (steps whose ``invalid_action`` is not None), ``control_steps`` (their sum) and ``final_distance`` (the
-    last step's ``distance``, m).
-    """
-    if not infos or not all("invalid_action" in i and "control_steps" in i for i in infos):
-        return {}
-    return {"pushes": float(len(infos)),
-            "invalid_actions": float(sum(i["invalid_action"] is not None for i in infos)),
-            "control_steps": float(sum(i["control_steps"] for i in infos)),
-            "final_distance": float(infos[-1].get("distance", np.nan))}
+
+COMMON_SUMMARY_KEYS = frozenset(EvaluationResult(env="", template=None, action=None, policy="", episodes=[])
+                                .to_dict()) | {"step", "eval_wall_time", "non_finite"}
+"""The keys of every evaluation summary (and of an ``evaluations.json`` entry), whatever its env."""
 
 
-def summarise_task_metrics(episodes: list[EpisodeResult]) -> dict[str, float]:
-    """The summary of the episodes' task metrics ({} when none has any).
+def task_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """The env's summary metrics in an evaluation summary (:meth:`EvaluationResult.to_dict`, or an
+    ``evaluations.json`` / ``run.json`` entry): every key but :data:`COMMON_SUMMARY_KEYS`."""
+    return {k: v for k, v in summary.items() if k not in COMMON_SUMMARY_KEYS}
 
-    Push: ``pushes_to_success_mean`` (over the successful episodes; NaN when none succeeded),
-    ``invalid_action_rate`` (over all pushes), ``final_distance_median`` / ``final_distance_mean`` (m) and
-    ``control_steps_mean`` (control steps per executed push; NaN when none was executed).
-    """
-    eps = [e for e in episodes if "pushes" in e.task_metrics]
-    if not eps:
-        return {}
-    m = {k: np.array([e.task_metrics[k] for e in eps]) for k in ("pushes", "invalid_actions", "control_steps",
-                                                                  "final_distance")}
-    successes = [e.task_metrics["pushes"] for e in eps if e.success]
-    executed = m["pushes"].sum() - m["invalid_actions"].sum()
-    return {"pushes_to_success_mean": float(np.mean(successes)) if successes else float("nan"),
-            "invalid_action_rate": float(m["invalid_actions"].sum() / m["pushes"].sum()),
-            "final_distance_median": float(np.median(m["final_distance"])),
-            "final_distance_mean": float(np.mean(m["final_distance"])),
-            "control_steps_mean": float(m["control_steps"].sum() / executed) if executed else float("nan")}
+
+def _no_metrics(infos: list[dict[str, Any]]) -> dict[str, float]:
+    return {}
 
 
 def run_episode(env: GymnasiumEnv, policy: Policy, seed: int, deterministic: bool = True,
@@ -198,7 +208,7 @@ def run_episode(env: GymnasiumEnv, policy: Policy, seed: int, deterministic: boo
         reached_at=reached_at,
         waypoint_labels=list(inner.waypoint_labels()),
         task_state={k: float(v) for k, v in inner.task_state().items()},
-        task_metrics=episode_task_metrics(infos),
+        task_metrics=dict(getattr(inner, "episode_metrics", _no_metrics)(infos)),
     )
 
 
@@ -268,8 +278,11 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, pol
             writer.close()
         if video_tmp is not None:
             video_tmp.unlink(missing_ok=True)
+    inner = gym_env.robosuite_env
     result = EvaluationResult(env=env_name, template=template, action=action, policy=policy_name,
-                              episodes=results, interrupted=interrupted)
+                              episodes=results, interrupted=interrupted,
+                              summarise_metrics=getattr(inner, "summarise_metrics", _no_summary),
+                              metric_formats=dict(getattr(inner, "metric_formats", {})))
     if interrupted:
         raise EvaluationInterrupted(result)
     return result

@@ -180,6 +180,21 @@ class CoreMixin:
         """Labels of this episode's waypoints (none for a task without waypoints)."""
         return ()
 
+    # -- episode metrics (what an evaluation records beyond success and return) ------------------
+    @staticmethod
+    def episode_metrics(infos: list[dict[str, Any]]) -> dict[str, float]:
+        """An episode's task metrics from its steps' ``info``, in order (pure; none by default)."""
+        return {}
+
+    @staticmethod
+    def summarise_metrics(per_episode: list[dict[str, float]], successes: list[bool]) -> dict[str, float]:
+        """The summary over episodes of their :meth:`episode_metrics` and successes (pure; none by default)."""
+        return {}
+
+    metric_formats: Mapping[str, tuple] = {}
+    """How a metric prints (``at-suite evaluate``): key -> ``(label, format spec[, scale[, unit]])``; a key
+    not named here prints as its name (a ``*_rate`` as a percentage)."""
+
     def _post_action(self, action: np.ndarray) -> tuple[float, bool, dict]:
         reward, info = self._step_task(action)
         horizon_done = self.timestep >= self.horizon and not self.ignore_done

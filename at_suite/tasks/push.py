@@ -54,10 +54,13 @@ __all__ = [
     "invalid_reason",
     "optimal_action",
     "plan_push",
+    "PUSH_METRIC_FORMATS",
+    "push_episode_metrics",
     "push_points",
     "push_reward",
     "reached",
     "sample_disc",
+    "summarise_push_metrics",
 ]
 
 START_OUTSIDE = "start outside the workspace"
@@ -489,3 +492,51 @@ def sample_disc(rng: np.random.Generator, geometry: PushGeometry | None = None, 
     raise PushSamplingError(
         f"no reset position in {max_tries} tries: object space {g.object_space}, {m:.4g} m inside the "
         f"workspace {g.workspace}" + (f", {md} m from {avoid.tolist()}" if avoid is not None else ""))
+
+
+# ------------------------------------------------------------------------------------------ episode metrics
+
+def push_episode_metrics(infos: list[dict[str, Any]]) -> dict[str, float]:
+    """An episode's Push metrics from its steps' ``info`` (``Push.episode_metrics``): ``pushes`` (steps),
+    ``invalid_actions`` (steps whose ``invalid_action`` is not None), ``control_steps`` (their sum) and
+    ``final_distance`` (the last step's ``distance``, m). {} unless every step's info has
+    ``invalid_action`` and ``control_steps``."""
+    if not infos or not all("invalid_action" in i and "control_steps" in i for i in infos):
+        return {}
+    return {"pushes": float(len(infos)),
+            "invalid_actions": float(sum(i["invalid_action"] is not None for i in infos)),
+            "control_steps": float(sum(i["control_steps"] for i in infos)),
+            "final_distance": float(infos[-1].get("distance", np.nan))}
+
+
+def summarise_push_metrics(per_episode: list[dict[str, float]], successes: list[bool]) -> dict[str, float]:
+    """The summary of episodes' :func:`push_episode_metrics` (``Push.summarise_metrics``; {} when none has
+    any): ``pushes_to_success_mean`` (over the successful episodes; NaN when none succeeded),
+    ``invalid_action_rate`` (over all pushes), ``final_distance_median`` / ``final_distance_mean`` (m) and
+    ``control_steps_mean`` (control steps per executed push; NaN when none was executed)."""
+    eps = [(m, bool(s)) for m, s in zip(per_episode, successes) if "pushes" in m]
+    if not eps:
+        return {}
+    m = {k: np.array([e[k] for e, _ in eps]) for k in ("pushes", "invalid_actions", "control_steps",
+                                                         "final_distance")}
+    to_success = [e["pushes"] for e, success in eps if success]
+    executed = m["pushes"].sum() - m["invalid_actions"].sum()
+    return {"pushes_to_success_mean": float(np.mean(to_success)) if to_success else float("nan"),
+            "invalid_action_rate": float(m["invalid_actions"].sum() / m["pushes"].sum()),
+            "final_distance_median": float(np.median(m["final_distance"])),
+            "final_distance_mean": float(np.mean(m["final_distance"])),
+            "control_steps_mean": float(m["control_steps"].sum() / executed) if executed else float("nan")}
+
+
+PUSH_METRIC_FORMATS: dict[str, tuple] = {
+    "pushes": ("pushes", ".0f"),
+    "invalid_actions": ("invalid", ".0f"),
+    "control_steps": ("control steps", ".0f"),
+    "final_distance": ("final distance", ".1f", 100.0, " cm"),
+    "pushes_to_success_mean": ("pushes to success", ".1f"),
+    "invalid_action_rate": ("invalid actions", ".0%"),
+    "final_distance_median": ("final distance median", ".1f", 100.0, " cm"),
+    "final_distance_mean": ("final distance mean", ".1f", 100.0, " cm"),
+    "control_steps_mean": ("control steps per push", ".0f"),
+}
+"""How the Push metrics print (``Push.metric_formats``): key -> ``(label, format spec[, scale[, unit]])``."""

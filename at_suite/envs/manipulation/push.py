@@ -22,6 +22,7 @@ from ... import geometry as geo
 from ...sequencer import WaypointSequencer
 from ...tasks.push import (PushConfigError, PushGeometry, PushPlan, in_rect, plan_push, push_reward, reached,
                            sample_disc)
+from ...tasks.push import PUSH_METRIC_FORMATS, push_episode_metrics, summarise_push_metrics
 from ...templates import AffordanceTemplate, WaypointTarget
 from ..arguments import EnvConfigError, check_flag, check_non_negative, check_positive, check_positive_int
 from ..core import ActionError
@@ -210,6 +211,10 @@ class Push(ArmEnv):
         self._observe()
 
     # -- task identity --------------------------------------------------------------------------
+    episode_metrics = staticmethod(push_episode_metrics)
+    summarise_metrics = staticmethod(summarise_push_metrics)
+    metric_formats = PUSH_METRIC_FORMATS
+
     @property
     def template_name(self) -> str:
         """Name of the template whose action the pushes carry out (``push`` by default)."""
