@@ -53,6 +53,7 @@ import torch as th
 from stable_baselines3 import SAC, TD3
 
 from .config import GuideConfig
+from .exploration import ExplorationMixin
 from .overlap import OverlapMixin
 
 __all__ = ["BehaviourPolicy", "Guidance", "GuidedMixin", "GuidedSAC", "GuidedTD3"]
@@ -300,12 +301,15 @@ class GuidedMixin:
         return [*super()._excluded_save_params(), "guide", "behaviour_policy", "guide_seed", "guidance"]
 
 
-class GuidedSAC(OverlapMixin, GuidedMixin, SAC):
+class GuidedSAC(OverlapMixin, ExplorationMixin, GuidedMixin, SAC):
     """SAC with guided first steps (:class:`GuidedMixin`: ``guide``, ``behaviour_policy``,
-    ``guide_seed``) and overlapped gradient steps (:class:`~at_suite.agents.overlap.OverlapMixin`:
-    ``overlap``); every other argument is SAC's. Its zips are plain SAC zips."""
+    ``guide_seed``), the exploration options (:class:`~at_suite.agents.exploration.ExplorationMixin`:
+    ``exploration``, ``exploration_seed``, ``observation_spec``) and overlapped gradient steps
+    (:class:`~at_suite.agents.overlap.OverlapMixin`: ``overlap``); every other argument is SAC's. Its
+    zips are plain SAC zips."""
 
 
-class GuidedTD3(OverlapMixin, GuidedMixin, TD3):
-    """TD3 with guided first steps (:class:`GuidedMixin`) and overlapped gradient steps
+class GuidedTD3(OverlapMixin, ExplorationMixin, GuidedMixin, TD3):
+    """TD3 with guided first steps (:class:`GuidedMixin`), the exploration options
+    (:class:`~at_suite.agents.exploration.ExplorationMixin`) and overlapped gradient steps
     (:class:`~at_suite.agents.overlap.OverlapMixin`); every other argument is TD3's. Its zips are plain TD3 zips."""
