@@ -455,7 +455,8 @@ def _fmt_number(value, spec: str, scale: float = 1.0) -> str:
 def _register_plot(sub) -> None:
     p = sub.add_parser("plot", help="plot a training run's learning curves",
                        description="Write learning-curve PNGs of a run directory (training episode return from "
-                                   "the Monitor CSVs; evaluation success rate and return) to RUN_DIR/plots/.")
+                                   "the Monitor CSVs; evaluation success rate and return; success and collision rate "
+                                   "over training for a task that records collisions) to RUN_DIR/plots/.")
     p.add_argument("run_dir", metavar="RUN_DIR", type=non_empty_path, help="run directory written by at-suite train")
     p.set_defaults(func=cmd_plot)
 

@@ -1,4 +1,10 @@
-"""Learning-curve PNGs of a training run directory (``at-suite plot RUN_DIR``)."""
+"""Learning-curve PNGs of a training run directory (``at-suite plot RUN_DIR``).
+
+``training_return.png``: the training episodes' returns (Monitor CSVs); ``evaluation.png``: the periodic
+held-out evaluations' success rate, return and (for a task with waypoints) median final errors;
+``outcomes.png``, for a run whose evaluations carry ``collision_rate`` (Navigation): the success,
+collision and timeout rates over training.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +15,7 @@ import numpy as np
 
 from ..errors import ATSuiteError
 
-__all__ = ["plot_run", "load_monitor", "load_evaluations", "smooth"]
+__all__ = ["plot_run", "load_monitor", "load_evaluations", "evaluation_series", "smooth"]
 
 
 def smooth(values: np.ndarray, window: int) -> np.ndarray:
@@ -63,8 +69,35 @@ def load_evaluations(run_dir: str | Path) -> list[dict]:
         raise ATSuiteError(f"{path}: invalid JSON ({e.msg})") from None
 
 
+def evaluation_series(evals: list[dict], key: str, scale: float = 1.0) -> np.ndarray:
+    """``key`` of every evaluation times ``scale``, NaN where one lacks it (or has ``null``, a non-finite value)."""
+    values = [e.get(key) for e in evals]
+    return np.array([np.nan if v is None else scale * float(v) for v in values], dtype=float)
+
+
+def _plot_outcomes(evals: list[dict], name: str, path: Path) -> None:
+    """Success, collision and (when recorded) timeout rates of the evaluations against training steps."""
+    import matplotlib.pyplot as plt
+
+    x = [e["step"] for e in evals]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for key, label, style in (("success_rate", "success", "o-"), ("collision_rate", "collision", "s-"),
+                              ("timeout_rate", "timeout", "^-")):
+        y = evaluation_series(evals, key)
+        if np.isfinite(y).any():
+            ax.plot(x, y, style, label=label)
+    ax.set(xlabel="training steps", ylabel="fraction of evaluation episodes", ylim=(-0.05, 1.05),
+           title=f"{name}: evaluation outcomes")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
-    """Write ``training_return.png`` and ``evaluation.png`` (when there is data) to ``RUN_DIR/plots``."""
+    """Write ``training_return.png``, ``evaluation.png`` and, for evaluations with ``collision_rate``,
+    ``outcomes.png`` (when there is data) to ``RUN_DIR/plots`` (or ``out_dir``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -96,21 +129,26 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
         written.append(p)
     if evals:
         x = [e["step"] for e in evals]
-        fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(15, 4))
-        a1.plot(x, [e["success_rate"] for e in evals], "o-")
+        position = evaluation_series(evals, "final_position_error_median", 100)
+        orientation = np.degrees(evaluation_series(evals, "final_orientation_error_median")) / 10
+        errors = np.isfinite(position).any() or np.isfinite(orientation).any()  # a task with waypoints
+        fig, axes = plt.subplots(1, 3 if errors else 2, figsize=(15 if errors else 10, 4))
+        a1, a2 = axes[0], axes[1]
+        a1.plot(x, evaluation_series(evals, "success_rate"), "o-")
         a1.set(xlabel="training steps", ylabel="success rate", ylim=(-0.05, 1.05), title="evaluation: success")
-        ret = np.array([e["return_mean"] for e in evals])
-        std = np.array([e.get("return_std", 0.0) for e in evals])
+        ret = evaluation_series(evals, "return_mean")
+        std = np.nan_to_num(evaluation_series(evals, "return_std"))
         a2.plot(x, ret, "o-")
         a2.fill_between(x, ret - std, ret + std, alpha=0.2)
         a2.set(xlabel="training steps", ylabel="return (mean +- std)", title="evaluation: return")
-        a3.plot(x, [100 * e.get("final_position_error_median", np.nan) for e in evals], "o-", label="position (cm)")
-        a3.plot(x, [np.degrees(e.get("final_orientation_error_median", np.nan)) / 10 for e in evals], "s-",
-                label="orientation (10 deg)")
-        a3.set(xlabel="training steps", ylabel="median final error", title="evaluation: final errors")
-        a3.set_ylim(bottom=0)
-        a3.legend()
-        for a in (a1, a2, a3):
+        if errors:
+            a3 = axes[2]
+            a3.plot(x, position, "o-", label="position (cm)")
+            a3.plot(x, orientation, "s-", label="orientation (10 deg)")
+            a3.set(xlabel="training steps", ylabel="median final error", title="evaluation: final errors")
+            a3.set_ylim(bottom=0)
+            a3.legend()
+        for a in axes:
             a.grid(alpha=0.3)
         fig.suptitle(f"{name}: held-out evaluation")
         fig.tight_layout()
@@ -118,4 +156,8 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
         fig.savefig(p, dpi=100)
         plt.close(fig)
         written.append(p)
+        if any(e.get("collision_rate") is not None for e in evals):
+            p = out / "outcomes.png"
+            _plot_outcomes(evals, name, p)
+            written.append(p)
     return written
