@@ -1,4 +1,5 @@
-"""evaluation.py: JSON writing, the summary's keys, and its errors (no simulation needed)."""
+"""evaluation.py: JSON writing, the summary's keys, the env's metrics hook, and its errors (no simulation
+needed)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 
 from at_suite.agents.evaluation import (EpisodeResult, EvaluationError, EvaluationInterrupted, EvaluationResult,
-                                        evaluate, write_json_atomic)
+                                        evaluate, format_metrics, task_summary, write_json_atomic)
 from at_suite.errors import ATSuiteError
 from at_suite.outputs import json_ready
 
@@ -196,3 +197,75 @@ def test_video_is_complete_once_its_episodes_are_recorded(tmp_path):
         evaluate(_FakeRenderingEnv(), _Interrupts(at=5), episodes=4, seed=0, policy_name="p",
                  progress=False, video=video, video_episodes=1)
     assert video.stat().st_size > 0 and [p.name for p in tmp_path.iterdir()] == ["v.mp4"]
+
+
+# ------------------------------------------------------------------------------------------ the metrics hook
+
+class _MeteredTask(_Task):
+    """A task with the metrics hook: steps and collisions per episode, a collision rate over them."""
+
+    @staticmethod
+    def episode_metrics(infos):
+        return {"collision": float(infos[-1].get("collision", False)), "steps": float(len(infos))}
+
+    @staticmethod
+    def summarise_metrics(per_episode, successes):
+        return {"collision_rate": float(np.mean([m["collision"] for m in per_episode])),
+                "mean_steps_to_goal": float(np.mean([m["steps"] for m, s in zip(per_episode, successes) if s]))}
+
+    metric_formats = {"mean_steps_to_goal": ("steps to goal", ".1f")}
+
+
+class _MeteredEnv(_FakeEnv):
+    def __init__(self):
+        self.robosuite_env = _MeteredTask()
+
+    def step(self, action):
+        obs, reward, done, truncated, info = super().step(action)
+        return obs, reward, done, truncated, {**info, "collision": False}
+
+
+def test_evaluate_records_the_env_s_episode_metrics_and_their_summary():
+    result = evaluate(_MeteredEnv(), _Still(), episodes=2, seed=0, policy_name="p", progress=False)
+    d = result.to_dict()
+    assert [e["task_metrics"] for e in d["per_episode"]] == [{"collision": 0.0, "steps": 2.0}] * 2
+    assert d["collision_rate"] == 0.0 and d["mean_steps_to_goal"] == 2.0
+    assert result.metric_summary() == {"collision_rate": 0.0, "mean_steps_to_goal": 2.0}
+    assert result.metric_formats == {"mean_steps_to_goal": ("steps to goal", ".1f")}
+
+
+def test_a_task_without_the_hook_records_no_metrics():
+    d = evaluate(_FakeEnv(), _Still(), episodes=1, seed=0, policy_name="p", progress=False).to_dict()
+    assert "task_metrics" not in d["per_episode"][0] and task_summary(d) == {}
+    interrupted = EvaluationResult(env="E", template=None, action=None, policy="p", episodes=[],
+                                   summarise_metrics=_MeteredTask.summarise_metrics)
+    assert interrupted.metric_summary() == {}, "no episodes: no summary (the env's function is not asked)"
+
+
+def test_core_mixin_defaults_have_no_metrics():
+    from at_suite.envs.core import CoreMixin
+
+    assert CoreMixin.episode_metrics([{"is_success": True}]) == {}
+    assert CoreMixin.summarise_metrics([{}], [True]) == {} and CoreMixin.metric_formats == {}
+
+
+def test_push_points_its_hook_at_the_pure_functions():
+    from at_suite.envs.manipulation.push import Push
+    from at_suite.tasks.push import push_episode_metrics, summarise_push_metrics
+
+    assert Push.episode_metrics is push_episode_metrics and Push.summarise_metrics is summarise_push_metrics
+
+
+def test_task_summary_is_what_an_evaluation_adds_to_the_common_keys():
+    result = evaluate(_MeteredEnv(), _Still(), episodes=1, seed=0, policy_name="p", progress=False)
+    entry = {"step": 100, **result.to_dict(), "eval_wall_time": 0.1}  # as in evaluations.json
+    assert task_summary(entry) == {"collision_rate": 0.0, "mean_steps_to_goal": 2.0}
+
+
+def test_format_metrics_labels_rates_units_and_non_finite_values():
+    formats = {"final_distance": ("final distance", ".1f", 100.0, " cm"), "invalid_action_rate": ("invalid", ".0%")}
+    text = format_metrics({"collision_rate": 0.05, "final_distance": 0.012, "invalid_action_rate": 0.25,
+                           "mean_path_ratio": 1.23456, "mean_steps_to_goal": float("nan"), "x": None}, formats)
+    assert text == ("collision rate 5%, final distance 1.2 cm, invalid 25%, mean path ratio 1.23, "
+                    "mean steps to goal n/a, x n/a")
+    assert format_metrics({}) == ""
