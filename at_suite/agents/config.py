@@ -96,7 +96,9 @@ class TrainConfig:
 
     env: str = "WaypointReach"
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
-    reward: RewardConfig = field(default_factory=RewardConfig)
+    reward: RewardConfig | None = field(default_factory=RewardConfig)
+    """The waypoint reward (:class:`~at_suite.rewards.RewardConfig`); None for an env whose reward has no
+    such options (``Push``, ``Navigation``: their env_kwargs set what they have)."""
     algorithm: str = "SAC"
     hyperparameters: Mapping[str, Any] = field(default_factory=dict)
     total_steps: int = 300_000
@@ -124,6 +126,8 @@ class TrainConfig:
 
     def env_construction_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of :func:`~at_suite.envs.gymnasium_env.make_gymnasium_env` (reward included)."""
+        if self.reward is None:
+            return thaw(self.env_kwargs)
         return {**thaw(self.env_kwargs), "reward_config": self.reward.to_dict()}
 
     def to_dict(self) -> dict[str, Any]:
@@ -131,7 +135,7 @@ class TrainConfig:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
         d["env_kwargs"] = thaw(self.env_kwargs)
         d["hyperparameters"] = thaw(self.hyperparameters)
-        d["reward"] = self.reward.to_dict()
+        d["reward"] = None if self.reward is None else self.reward.to_dict()
         d["eval"] = asdict(self.eval)
         d["guide"] = asdict(self.guide)
         return d
@@ -224,6 +228,13 @@ def _init_params(cls: type) -> set[str]:
         if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
             break
     return names
+
+
+def _has_reward_config(env: str) -> bool:
+    """Whether env ``env`` (a checked name) takes the top-level ``reward``: the waypoint envs do."""
+    from ..envs import WaypointEnv, env_class
+
+    return issubclass(env_class(env), WaypointEnv)
 
 
 def _check_env(env: Any, kwargs: dict[str, Any]) -> None:
@@ -342,7 +353,12 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     _check_env(env, env_kwargs)
 
     reward_src = data.get("reward")
-    if isinstance(reward_src, RewardConfig):
+    if not _has_reward_config(env):
+        if reward_src is not None:
+            raise ConfigError(f"reward: {env} has no reward options (the waypoint envs' reward mapping); "
+                              f"set its reward through env_kwargs, or leave reward out")
+        reward = None
+    elif isinstance(reward_src, RewardConfig):
         reward = reward_src
     else:
         try:

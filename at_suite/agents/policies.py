@@ -29,21 +29,27 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
+
 from ..envs import EnvConfigError, ObservationSpec, check_env_kwargs, check_observation_options
 from ..errors import ATSuiteError, ConfigError
 from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
 from .checkpoints import latest_checkpoint
 from .servo import ServoPolicy
 
-__all__ = ["PolicyLoadError", "SHIPPED_AGENT", "ModelMeta", "TrainedPolicy", "load_policy", "meta_path",
+__all__ = ["PolicyLoadError", "SHIPPED_AGENT", "SHIPPED_AGENTS", "shipped_agent", "ModelMeta", "TrainedPolicy", "load_policy", "meta_path",
            "read_meta", "model_meta", "resolve_model_path", "observation_kwargs", "named_policies",
            "POLICY_NAMES"]
 
 SHIPPED_AGENT = Path(__file__).resolve().parent / "shipped" / "waypoint_agent.zip"
-"""The waypoint agent shipped with the package (trained on WaypointReach)."""
+"""The waypoint agent shipped with the package (trained on WaypointReach): ``"agent"`` of the waypoint envs."""
 
-OBSERVATION_KWARGS = ("orientation_repr", "observation")
-"""The env arguments a model's meta may set (``observation_kwargs``): the ones that decide the layout."""
+SHIPPED_AGENTS: Mapping[str, Path] = {"Push": SHIPPED_AGENT.parent / "push" / "push_agent.zip"}
+"""The shipped agent of each env that has its own (``"agent"`` elsewhere is :data:`SHIPPED_AGENT`)."""
+
+OBSERVATION_KWARGS = ("orientation_repr", "observation", "action_repr")
+"""The env arguments a model's meta may set (``observation_kwargs``): the ones that decide the observation
+layout or the action space (an env's ``POLICY_ARGUMENTS``)."""
 
 
 class PolicyLoadError(ATSuiteError, ValueError):
@@ -59,25 +65,54 @@ def _servo(observation_spec: ObservationSpec, env: Any, seed: int | None) -> Any
 def _scripted_push(observation_spec: ObservationSpec, env: Any, seed: int | None) -> Any:
     from .push_policies import ScriptedPushPolicy
 
-    return ScriptedPushPolicy(_push_geometry(env))
+    return ScriptedPushPolicy(getattr(_inner(env), "geometry", None), _push_action_repr(env))
 
 
 def _random_push(observation_spec: ObservationSpec, env: Any, seed: int | None) -> Any:
     from .push_policies import RandomPushPolicy
 
-    return RandomPushPolicy(seed)
+    return RandomPushPolicy(seed, _push_action_repr(env))
 
 
-def _push_geometry(env: Any):
-    """The :class:`~at_suite.tasks.push.PushGeometry` of a built Push env (None: the defaults)."""
-    inner = getattr(getattr(env, "unwrapped", None), "robosuite_env", None)
-    return getattr(inner, "geometry", None)
+def _inner(env: Any):
+    """The robosuite env of a built gymnasium env (None for a name or None)."""
+    return getattr(getattr(env, "unwrapped", None), "robosuite_env", None)
+
+
+def _push_action_repr(env: Any) -> str:
+    """The ``action_repr`` of a built Push env (``"angle"``, the default, for a name or None)."""
+    return getattr(_inner(env), "action_repr", "angle")
+
+
+class RandomPolicy:
+    """Uniform random actions in a Box action space, from its own generator seeded by ``seed``
+    (sb3's ``predict`` interface; ``deterministic`` is ignored: it is random either way)."""
+
+    def __init__(self, action_space: Any, seed: int | None = None) -> None:
+        self.low = np.asarray(action_space.low, dtype=np.float32)
+        self.high = np.asarray(action_space.high, dtype=np.float32)
+        self.rng = np.random.default_rng(seed)
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, None]:
+        """``(action, None)``: one action, or a batch of them for a batch of observations."""
+        batch = np.ndim(observation) > 1
+        shape = (len(observation), *self.low.shape) if batch else self.low.shape
+        return self.rng.uniform(self.low, self.high, size=shape).astype(np.float32), None
+
+
+def _random(observation_spec: ObservationSpec, env: Any, seed: int | None) -> Any:
+    space = getattr(env, "action_space", None)
+    if space is None:
+        raise PolicyLoadError("policy: 'random' needs the built env (its action space), not only its name")
+    return RandomPolicy(space, seed)
 
 
 _WAYPOINT_POLICIES = {"servo": _servo}
 _PUSH_POLICIES = {"scripted": _scripted_push, "random": _random_push}
+_OTHER_POLICIES = {"random": _random}
 
-POLICY_NAMES = frozenset(_WAYPOINT_POLICIES) | frozenset(_PUSH_POLICIES)
+POLICY_NAMES = frozenset(_WAYPOINT_POLICIES) | frozenset(_PUSH_POLICIES) | frozenset(_OTHER_POLICIES)
 """Every word that names a policy of some env rather than a model file."""
 
 
@@ -88,8 +123,9 @@ def _env_name(env: Any) -> str | None:
 def named_policies(env: Any = None) -> dict[str, Any]:
     """The named policies of ``env`` (a registered env name, a built gymnasium env, or None for a waypoint
     env): name -> ``factory(observation_spec, env, seed)``. ``Push`` (and its subclasses) has
-    ``scripted`` and ``random``; every other env ``servo``."""
-    from ..envs import env_class
+    ``scripted`` and ``random``; the waypoint envs ``servo``; any other env (``Navigation``) ``random``
+    (uniform in its action space, seeded)."""
+    from ..envs import WaypointEnv, env_class
     from ..envs.manipulation.push import Push
 
     name = _env_name(env)
@@ -100,6 +136,8 @@ def named_policies(env: Any = None) -> dict[str, Any]:
             cls = None
         if cls is not None and issubclass(cls, Push):
             return dict(_PUSH_POLICIES)
+        if cls is not None and not issubclass(cls, WaypointEnv):
+            return dict(_OTHER_POLICIES)
     return dict(_WAYPOINT_POLICIES)
 
 
@@ -191,7 +229,7 @@ class ModelMeta:
             if not isinstance(value, str):
                 raise bad(f"observation_kwargs.{key}", f"expected a string, got {value!r}")
         try:
-            check_observation_options(**kwargs)
+            check_observation_options(**{k: v for k, v in kwargs.items() if k != "action_repr"})
             if env is not None:
                 check_env_kwargs(env, kwargs)
         except EnvConfigError as e:  # its message starts with the argument's name
@@ -216,19 +254,26 @@ def model_meta(model_path: str | Path) -> ModelMeta:
     return ModelMeta.parse(read_meta(model_path), meta_path(model_path))
 
 
-def resolve_model_path(spec: str | Path | None) -> Path:
+def shipped_agent(env: Any = None) -> Path:
+    """The shipped agent of ``env`` (a registered name, a built gymnasium env or None: a waypoint env)."""
+    return SHIPPED_AGENTS.get(_env_name(env), SHIPPED_AGENT)
+
+
+def resolve_model_path(spec: str | Path | None, env: Any = None) -> Path:
     """The model zip a policy spec names (its sidecar meta is :func:`read_meta` of the result).
 
     A run directory gives its ``best_model.zip``, else ``final_model.zip``, else its latest
-    ``checkpoints/step_<N>.zip``; a file gives itself; ``"agent"``/``None`` the shipped agent.
-    Raises :class:`PolicyLoadError` when there is no such model.
+    ``checkpoints/step_<N>.zip``; a file gives itself; ``"agent"``/``None`` the shipped agent of ``env``
+    (:func:`shipped_agent`). Raises :class:`PolicyLoadError` when there is no such model.
     """
     if isinstance(spec, str) and spec in POLICY_NAMES:
         raise PolicyLoadError(f"policy: '{spec}' is a named policy (see named_policies), not a model file")
     if spec in (None, "agent"):
-        if not SHIPPED_AGENT.is_file():
-            raise PolicyLoadError(f"policy: no shipped agent at {SHIPPED_AGENT}; pass --policy servo or a model path")
-        return SHIPPED_AGENT
+        path = shipped_agent(env)
+        if not path.is_file():
+            choices = " or ".join(repr(c) for c in named_policies(env))
+            raise PolicyLoadError(f"policy: no shipped agent at {path}; pass {choices} or a model path")
+        return path
     path = Path(spec)
     if path.is_dir():
         for name in ("best_model.zip", "final_model.zip"):
@@ -253,7 +298,7 @@ def observation_kwargs(spec: str | Path | None, env: str | None = None) -> dict[
     """
     if _named(spec, env) is not None:
         return {}
-    path = resolve_model_path(spec)
+    path = resolve_model_path(spec, env)
     meta = model_meta(path)
     kwargs = dict(meta.observation_kwargs)
     if env is not None and kwargs:
@@ -309,7 +354,7 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
     factory = _named(spec, env)
     if factory is not None:
         return factory(observation_spec, env, seed), str(spec)
-    path = resolve_model_path(spec)
+    path = resolve_model_path(spec, env)
     name = "agent" if spec in (None, "agent") else str(spec)
     meta = model_meta(path)
     layout = meta.observation_layout

@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..envs import OBSERVATIONS, ObservationSpec
+from ..envs import ObservationSpec, env_class
 from ..errors import ConfigError
 from ..interrupts import stop_signals_interrupt
 from .algorithms import algorithm_class
@@ -327,11 +327,11 @@ class RunState:
             "algorithm": config.algorithm,
             "env": config.env,
             "observation_layout": self.layout,
-            "observation_kwargs": {"orientation_repr": config.env_kwargs.get("orientation_repr", "rot6d"),
-                                   "observation": config.env_kwargs.get("observation", OBSERVATIONS[0])},
+            "observation_kwargs": {k: config.env_kwargs.get(k, default)
+                                   for k, default in env_class(config.env).POLICY_ARGUMENTS.items()},
             "num_timesteps": int(num_timesteps),
             "env_kwargs": config.to_dict()["env_kwargs"],
-            "reward": config.reward.to_dict(),
+            "reward": None if config.reward is None else config.reward.to_dict(),
         }
 
     def record_progress(self, steps: int) -> None:

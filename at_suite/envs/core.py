@@ -69,6 +69,11 @@ class CoreMixin:
     DEFAULT_HORIZON: int = 500
     """Episode length (control steps) when ``horizon`` is not given."""
 
+    POLICY_ARGUMENTS: Mapping[str, str] = {}
+    """The constructor arguments, with their defaults, that decide the observation layout and the action
+    space a policy reads and writes: a trained model records their values (its meta's
+    ``observation_kwargs``), and an env built for it is given them."""
+
     _arguments_only = False  # set on the throwaway instance of check_arguments()
 
     def __init__(self, *, terminate_on_success: bool = False, horizon: int | None = None,

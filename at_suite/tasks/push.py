@@ -16,7 +16,15 @@ direction ``d = (cos θ, sin θ)`` and the disc centre ``c`` (:func:`push_points
 An action is invalid (:func:`invalid_reason`) when the pusher's start point lies outside the
 workspace (:data:`START_OUTSIDE`) or the disc's end point lies outside the object space
 (:data:`DISC_END_OUTSIDE`); an invalid action is not executed. :func:`plan_push` does all of it at
-once. The reward is ``-distance / max_distance`` (:func:`push_reward`), the goal is reached below
+once.
+
+The action has a second form, the push **vector** (:data:`ACTION_REPRS`): ``(dx, dy) /
+max_push_distance`` in [-1, 1]², its norm clipped to 1 (:func:`vector_to_action`,
+:func:`action_to_vector`). It names the same pushes; unlike the angle, which jumps from 1 back to 0
+as the direction turns past +x, it changes continuously with the direction, so a policy network can
+follow the optimal push (linear in the disc-goal vector) everywhere.
+
+The reward is ``-distance / max_distance`` (:func:`push_reward`), the goal is reached below
 ``goal_margin`` (:func:`reached`), the disc is reset by rejection sampling (:func:`sample_disc`),
 and the optimal action points the disc straight at the goal (:func:`optimal_action`).
 
@@ -40,8 +48,10 @@ import numpy as np
 from ..errors import ATSuiteError, ConfigError
 
 __all__ = [
+    "ACTION_REPRS",
     "DISC_END_OUTSIDE",
     "START_OUTSIDE",
+    "action_to_vector",
     "PushActionError",
     "PushConfigError",
     "PushGeometry",
@@ -61,6 +71,7 @@ __all__ = [
     "reached",
     "sample_disc",
     "summarise_push_metrics",
+    "vector_to_action",
 ]
 
 START_OUTSIDE = "start outside the workspace"
@@ -73,6 +84,10 @@ RESET_MARGIN_FACTOR = 1.1
 """Reset samples keep ``1.1 * (disc_radius + flange_radius + margin)`` from the workspace border."""
 
 TWO_PI = 2.0 * math.pi
+
+ACTION_REPRS = ("angle", "vector")
+"""The forms of a Push action: ``angle``, ``(angle, length)`` in [0, 1]² (the task's own); ``vector``,
+the push vector over ``max_push_distance`` in [-1, 1]² (:func:`vector_to_action`)."""
 
 Rect = tuple[tuple[float, float], tuple[float, float]]
 
@@ -297,6 +312,31 @@ def encode_action(angle: Any, length: Any, geometry: PushGeometry | None = None)
     frac = np.where(frac >= 1.0, 0.0, frac)  # np.mod of a tiny negative angle can round to 2π
     th_b, ln_b = np.broadcast_arrays(frac, ln / g.max_push_distance)
     return np.stack([th_b, ln_b], axis=-1)
+
+
+def vector_to_action(vector: Any) -> np.ndarray:
+    """The normalised ``(angle, length)`` of a push vector ``(dx, dy) / max_push_distance`` in [-1, 1]²:
+    angle ``atan2(dy, dx)`` in [0, 2π) over 2π, length its norm clipped to 1. ``(0, 0)`` gives ``(0, 0)``.
+
+    Shapes (2,) or (..., 2). A non-finite entry or one outside [-1, 1] raises :class:`PushActionError`.
+    """
+    v = _points("action", vector, "a push vector (dx, dy) in [-1, 1]²", PushActionError)
+    if np.any(np.abs(v) > 1.0):
+        raise PushActionError(f"action must lie in [-1, 1]², got {vector!r}")
+    frac = np.mod(np.arctan2(v[..., 1], v[..., 0]), TWO_PI) / TWO_PI
+    frac = np.where(frac >= 1.0, 0.0, frac)
+    return np.stack([frac, np.minimum(np.hypot(v[..., 0], v[..., 1]), 1.0)], axis=-1)
+
+
+def action_to_vector(action01: Any) -> np.ndarray:
+    """The push vector ``length * (cos 2π angle, sin 2π angle)`` of a normalised ``(angle, length)``:
+    the inverse of :func:`vector_to_action` (up to the clipping of a norm above 1). Shapes (..., 2);
+    an entry outside [0, 1] raises :class:`PushActionError`."""
+    a = _points("action", action01, "(angle, length) in [0, 1]²", PushActionError)
+    if np.any(a < 0.0) or np.any(a > 1.0):
+        raise PushActionError(f"action must lie in [0, 1]², got {action01!r}")
+    th = a[..., 0] * TWO_PI
+    return np.stack([a[..., 1] * np.cos(th), a[..., 1] * np.sin(th)], axis=-1)
 
 
 def _direction(angle: Any) -> np.ndarray:

@@ -245,3 +245,35 @@ def test_the_shipped_agent_acts_as_sb3_load_makes_it_act():
                                    reference.predict(batch, deterministic=True)[0], atol=1e-6)
     finally:
         env.close()
+
+
+def test_each_env_has_its_shipped_agent_and_named_policies():
+    import gymnasium
+
+    from at_suite.agents.policies import (SHIPPED_AGENTS, RandomPolicy, named_policies, resolve_model_path,
+                                          shipped_agent)
+
+    assert shipped_agent("Push") == SHIPPED_AGENTS["Push"] != SHIPPED_AGENT
+    assert shipped_agent("WaypointReach") == shipped_agent(None) == SHIPPED_AGENT
+    assert resolve_model_path("agent") == SHIPPED_AGENT
+    assert set(named_policies("Push")) == {"scripted", "random"}
+    assert set(named_policies("BallValve")) == {"servo"}
+    space = gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    a = RandomPolicy(space, seed=3).predict(np.zeros(24))[0]
+    np.testing.assert_array_equal(a, RandomPolicy(space, seed=3).predict(np.zeros(24))[0])
+    assert a.shape == (2,) and a.dtype == np.float32 and np.all(np.abs(a) <= 1)
+    assert RandomPolicy(space, seed=3).predict(np.zeros((5, 24)))[0].shape == (5, 2)
+
+
+def test_a_push_model_records_and_gets_its_action_form(tmp_path):
+    from at_suite.agents.policies import observation_kwargs
+
+    model = tmp_path / "m.zip"
+    model.write_bytes(b"")
+    meta_path(model).write_text(json.dumps({"algorithm": "SAC", "env": "Push",
+                                            "observation_kwargs": {"action_repr": "vector"}}))
+    assert observation_kwargs(model, "Push") == {"action_repr": "vector"}
+    meta_path(model).write_text(json.dumps({"algorithm": "SAC", "env": "Push",
+                                            "observation_kwargs": {"action_repr": "polar"}}))
+    with pytest.raises(PolicyLoadError, match="observation_kwargs.action_repr"):
+        observation_kwargs(model, "Push")

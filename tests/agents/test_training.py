@@ -511,3 +511,31 @@ def test_resumed_guided_run_keeps_acting_with_the_servo_until_guide_steps(tmp_pa
     env.close()
     np.testing.assert_allclose(actions[:200], servo.predict(obs[:200])[0], atol=1e-6)  # the resumed part too
     assert not np.allclose(actions[200:], servo.predict(obs[200:])[0], atol=1e-3)
+
+
+def test_push_configs_have_no_waypoint_reward():
+    cfg = load_config({"env": "Push", "env_kwargs": {"action_repr": "vector"}})
+    assert cfg.reward is None and cfg.to_dict()["reward"] is None
+    assert "reward_config" not in cfg.env_construction_kwargs()
+    assert cfg.replace(total_steps=5).reward is None
+    with pytest.raises(ConfigError, match=r"^reward: Push has no reward options"):
+        load_config({"env": "Push", "reward": {"position_scale": 10.0}})
+    assert load_config({"env": "WaypointReach"}).reward is not None
+
+
+@pytest.mark.slow
+def test_a_push_run_records_its_action_form_and_evaluates(tmp_path):
+    out = tmp_path / "push"
+    train({"env": "Push", "env_kwargs": {"action_repr": "vector"}, "n_envs": 1, "total_steps": 30,
+           "hyperparameters": {"learning_starts": 10, "batch_size": 8, "policy_kwargs": {"net_arch": [8]}},
+           "eval": {"every_steps": 0, "episodes": 1}, "checkpoint_every_steps": 0}, out, progress=False)
+    meta = read_meta(out / "final_model.zip")
+    assert meta["observation_kwargs"] == {"action_repr": "vector"} and meta["reward"] is None
+    assert meta["action_space"] == {"low": [-1.0, -1.0], "high": [1.0, 1.0]}
+    env = make_gymnasium_env("Push", action_repr="vector")
+    try:
+        policy, _ = load_policy(out, env.observation_spec, env=env)
+        result = evaluate(env, policy, episodes=1, seed=3, policy_name="model")
+        assert len(result.episodes) == 1 and "invalid_action_rate" in result.to_dict()
+    finally:
+        env.close()

@@ -151,3 +151,28 @@ def test_scripted_policy_reaches_the_goal(robot):
         assert info["distance"] < e.goal_margin
     finally:
         e.close()
+
+
+def test_vector_actions_name_the_same_pushes():
+    e = Push(robots="Panda", action_repr="vector")
+    try:
+        low, high = e.action_spec
+        np.testing.assert_array_equal(low, [-1, -1]) and np.testing.assert_array_equal(high, [1, 1])
+        obs = e.reset(seed=3)[OBS_KEY]
+        angle_action = encode_action(0.0, 0.05, e.geometry)
+        vector = np.array([0.05 / e.geometry.max_push_distance, 0.0])
+        np.testing.assert_allclose(e.normalised_action(vector), angle_action, atol=1e-12)
+        _, _, _, info = e.step(vector)
+        assert info["invalid_action"] is None and info["angle"] == pytest.approx(0.0)
+        assert info["length"] == pytest.approx(0.05)
+        with pytest.raises(ActionError, match=r"\(dx, dy\) in \[-1, 1\]"):
+            e.step(np.array([1.5, 0.0]))
+        # the scripted policy answers in the env's form
+        policy = ScriptedPushPolicy(e.geometry, action_repr="vector")
+        a, _ = policy.predict(obs)
+        np.testing.assert_allclose(e.normalised_action(a), ScriptedPushPolicy(e.geometry).predict(obs)[0],
+                                   atol=1e-6)
+    finally:
+        e.close()
+    with pytest.raises(EnvConfigError, match="action_repr"):
+        Push.check_arguments({"action_repr": "polar"})

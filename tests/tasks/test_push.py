@@ -407,3 +407,21 @@ class TestOptimalAction:
         for _ in range(500):
             disc, goal = sample_disc(rng, G), sample_disc(rng, G)
             assert plan_push(disc, optimal_action(disc, goal, G), G).valid
+
+
+def test_vector_and_angle_forms_are_inverse():
+    from at_suite.tasks.push import action_to_vector, vector_to_action
+
+    rng = np.random.default_rng(0)
+    actions = np.stack([rng.uniform(0, 1, 200), rng.uniform(0, 1, 200)], axis=-1)
+    np.testing.assert_allclose(vector_to_action(action_to_vector(actions)), actions, atol=1e-12)
+    np.testing.assert_allclose(vector_to_action([0.0, 0.0]), [0.0, 0.0])
+    np.testing.assert_allclose(vector_to_action([1.0, 1.0]), [0.125, 1.0])  # norm clipped to 1
+    np.testing.assert_allclose(vector_to_action([0.0, -0.5]), [0.75, 0.5])
+    # the direction just below +x is angle ~1, just above ~0: the vector form is continuous there
+    below, above = vector_to_action([[0.5, -1e-9], [0.5, 1e-9]])
+    assert below[0] > 0.999 and above[0] < 1e-6
+    with pytest.raises(PushActionError, match="action"):
+        vector_to_action([1.2, 0.0])
+    with pytest.raises(PushActionError, match="action"):
+        action_to_vector([0.5, 1.2])

@@ -20,11 +20,11 @@ from robosuite.models.objects import CylinderObject
 
 from ... import geometry as geo
 from ...sequencer import WaypointSequencer
-from ...tasks.push import (PushConfigError, PushGeometry, PushPlan, in_rect, plan_push, push_reward, reached,
-                           sample_disc)
+from ...tasks.push import (ACTION_REPRS, PushConfigError, PushGeometry, PushPlan, in_rect, plan_push, push_reward,
+                           reached, sample_disc, vector_to_action)
 from ...tasks.push import PUSH_METRIC_FORMATS, push_episode_metrics, summarise_push_metrics
 from ...templates import AffordanceTemplate, WaypointTarget
-from ..arguments import EnvConfigError, check_flag, check_non_negative, check_positive, check_positive_int
+from ..arguments import EnvConfigError, check_choice, check_flag, check_non_negative, check_positive, check_positive_int
 from ..core import ActionError
 from ..observation import OBS_KEY, ObservationSpec, waypoint_observation, waypoint_observation_spec
 from .arm import ArmEnv
@@ -57,10 +57,14 @@ class Push(ArmEnv):
     step (``control_freq``) at a time, at most ``control_budget`` control steps per push.
 
     **Action.** ``(angle, length)`` in [0, 1]^2: theta = angle * 2 pi (base frame, from +x), l = length *
-    ``max_push_distance``. An action whose pusher start point lies outside ``workspace`` or whose disc
+    ``max_push_distance``. With ``action_repr="vector"`` the action is the push vector ``(dx, dy) /
+    max_push_distance`` in [-1, 1]^2 instead (its norm, clipped to 1, is the length;
+    :func:`~at_suite.tasks.push.vector_to_action`): the same pushes, written so that the action changes
+    continuously with the direction, which a policy network can follow (the angle jumps from 1 to 0 at
+    +x). An action whose pusher start point lies outside ``workspace`` or whose disc
     end point lies outside ``object_space`` is not executed (the arm does not move); the episode goes on
     and ``info["invalid_action"]`` names the reason (None for an executed push). A value outside
-    [0, 1], a non-finite value or a wrong size raises :class:`~at_suite.envs.core.ActionError`.
+    the action space, a non-finite value or a wrong size raises :class:`~at_suite.envs.core.ActionError`.
 
     **Observation.** ``obs["at-state"]`` = ``[disc_x, disc_y, goal_x, goal_y]`` (m, robot base frame),
     the disc's position with Gaussian noise of standard deviation ``obs_noise`` per axis (drawn from the
@@ -92,7 +96,7 @@ class Push(ArmEnv):
     or UR5e reaches all of it with a vertical tool). ``home_position``: base-frame (x, y, z) of the home
     pose (default 0.25 m in front of the base, 0.35 m above the table). ``goal_margin`` (m),
     ``max_episode_steps`` (pushes), ``control_budget`` (control steps per push, default 400),
-    ``obs_noise`` (m), ``invalid_penalty``; ``template`` / ``action``: another template for ``Push``
+    ``obs_noise`` (m), ``invalid_penalty``, ``action_repr`` (``"angle"``, default, or ``"vector"``); ``template`` / ``action``: another template for ``Push``
     with the same runtime frames; the rest as :class:`~at_suite.envs.manipulation.arm.ArmEnv` and
     robosuite. Reset places the disc uniformly in the object space by rejection sampling
     (:func:`~at_suite.tasks.push.sample_disc`, ``1.1 * (disc_radius + flange_radius + margin)`` from the
@@ -100,6 +104,7 @@ class Push(ArmEnv):
     """
 
     DEFAULT_TEMPLATE = "push"
+    POLICY_ARGUMENTS = {"action_repr": "angle"}
     DEFAULT_HORIZON = 10
     DEFAULT_HOME = (0.25, 0.0, 0.24)
     """Home pose position (base frame, m): clear of the object space, 35 cm above the table top."""
@@ -123,6 +128,7 @@ class Push(ArmEnv):
         control_budget: int = 400,
         obs_noise: float = 0.0,
         invalid_penalty: float = 0.0,
+        action_repr: str = "angle",
         template: str | Path | AffordanceTemplate | None = None,
         action: str | None = None,
         terminate_on_success: bool = True,
@@ -144,6 +150,7 @@ class Push(ArmEnv):
         self.control_budget = check_positive_int("control_budget", control_budget, "control steps")
         self.obs_noise = check_non_negative("obs_noise", obs_noise, "m")
         self.invalid_penalty = check_non_negative("invalid_penalty", invalid_penalty)
+        self.action_repr = check_choice("action_repr", action_repr, ACTION_REPRS)
         if max_episode_steps is not None:
             if "horizon" in kwargs:
                 raise EnvConfigError("max_episode_steps: give max_episode_steps or horizon, not both")
@@ -263,15 +270,24 @@ class Push(ArmEnv):
     # -- action ---------------------------------------------------------------------------------
     @property
     def action_spec(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(angle, length)``, each in [0, 1]."""
+        """``(angle, length)``, each in [0, 1]; ``(dx, dy)`` in [-1, 1] with ``action_repr="vector"``."""
+        if self.action_repr == "vector":
+            return -np.ones(2), np.ones(2)
         return np.zeros(2), np.ones(2)
 
     def check_action(self, action: np.ndarray) -> None:
-        """:class:`ActionError` unless ``action`` is two finite values in [0, 1]."""
+        """:class:`ActionError` unless ``action`` is two finite values in the action space."""
         super().check_action(action)
         a = np.asarray(action, dtype=float)
-        if np.any(a < 0.0) or np.any(a > 1.0):
-            raise ActionError(f"action: expected (angle, length) in [0, 1], got {a.tolist()}; the step was not taken")
+        low, high = self.action_spec
+        if np.any(a < low) or np.any(a > high):
+            what = "(dx, dy) in [-1, 1]" if self.action_repr == "vector" else "(angle, length) in [0, 1]"
+            raise ActionError(f"action: expected {what}, got {a.tolist()}; the step was not taken")
+
+    def normalised_action(self, action: Any) -> np.ndarray:
+        """The ``(angle, length)`` in [0, 1]^2 of a (checked) action of this env's ``action_repr``."""
+        a = np.array(action, dtype=float).reshape(-1)
+        return vector_to_action(a) if self.action_repr == "vector" else a
 
     def step(self, action: np.ndarray) -> tuple[OrderedDict, float, bool, dict]:
         """One push: plan it from the observed disc position, execute it when valid, observe."""
@@ -280,7 +296,7 @@ class Push(ArmEnv):
             raise ValueError("executing action in terminated episode")
         self.timestep += 1
         a = np.array(action, dtype=float).reshape(-1)
-        plan = plan_push(self._disc_seen, a, self.geometry)
+        plan = plan_push(self._disc_seen, self.normalised_action(a), self.geometry)
         self._last = {"invalid_action": plan.invalid_reason, "angle": plan.angle, "length": plan.length,
                       "control_steps": 0, "push_completed": False, "budget_exhausted": False,
                       "waypoints_reached": 0}

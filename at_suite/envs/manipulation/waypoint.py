@@ -58,6 +58,8 @@ class WaypointEnv(ArmEnv):
     DEFAULT_TEMPLATE: str | None = None
     """Builtin template used when ``template`` is not given."""
 
+    POLICY_ARGUMENTS = {"orientation_repr": "rot6d", "observation": "full"}
+
     def __init__(
         self,
         robots: str | list[str] = "Panda",
@@ -65,8 +67,8 @@ class WaypointEnv(ArmEnv):
         template: str | Path | Mapping | AffordanceTemplate | None = None,
         action: str | None = None,
         reward_config: RewardConfig | Mapping[str, float] | None = None,
-        orientation_repr: str = "rot6d",
-        observation: str = "full",
+        orientation_repr: str = POLICY_ARGUMENTS["orientation_repr"],
+        observation: str = POLICY_ARGUMENTS["observation"],
         placement_noise: tuple[float, float] = (0.0, 0.0),
         position_tolerance: float | None = None,
         settle_tolerance: float = 0.005,
