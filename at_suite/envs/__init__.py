@@ -17,6 +17,10 @@ Layout:
   push primitive, the waypoints of its template action, inside one ``step``);
   :mod:`.manipulation.template_action` (a template chosen for an env, the placement error);
   :mod:`.manipulation.robot_arguments` (the robot, controller and initial-noise checks).
+- :mod:`.navigation`: the registered :class:`Navigation` (no arm, on ``(CoreMixin, MujocoEnv)``,
+  robosuite's base env): a differential-drive base of our own (:mod:`.navigation.robot`) drives to a goal
+  in a walled arena with box obstacles (:mod:`.navigation.arena`), from a 20-ray lidar
+  (``mj_multiRay``); its pure task logic is :mod:`at_suite.tasks.navigation`.
 - :mod:`.gymnasium_env`: the gymnasium adapter.
 
 Where the coming tasks plug in, each in its own file:
@@ -24,8 +28,6 @@ Where the coming tasks plug in, each in its own file:
 - SequentialReach (no template, joint-position actions, touch detection):
   ``manipulation/sequential_reach.py``, on :class:`~.manipulation.arm.ArmEnv` with a joint-position
   controller (``fast_control=False``: the fast path is OSC only) and its own observation spec.
-- Navigation (a wheeled base, no arm, lidar): ``navigation/``, on ``(CoreMixin, MujocoEnv)``
-  (robosuite's base env) with its own scene and observation spec.
 
 A new env is listed in :data:`ENVS`; a base class that is not a task calls :func:`~.core.unregister`
 (robosuite's metaclass registers every subclass by its bare class name, so no class may share a stock
@@ -42,17 +44,19 @@ from typing import Any
 
 from .core import ActionError, CoreMixin, EnvConfigError
 from .manipulation import NULLSPACE_POSTURES, ArmEnv, BallValve, Push, WaypointDoor, WaypointEnv, WaypointReach
+from .navigation import Navigation
 from .observation import (OBS_KEY, OBSERVATIONS, ORIENTATION_REPRS, POS_ERROR_SCALE, ObservationSpec,
                           check_observation_options)
 
 ENVS: dict[str, type[CoreMixin]] = {
     "BallValve": BallValve,
+    "Navigation": Navigation,
     "Push": Push,
     "WaypointDoor": WaypointDoor,
     "WaypointReach": WaypointReach,
 }
 
-__all__ = ["ENVS", "env_class", "check_env_kwargs", "BallValve", "Push", "WaypointDoor", "WaypointReach", "ArmEnv",
+__all__ = ["ENVS", "env_class", "check_env_kwargs", "BallValve", "Navigation", "Push", "WaypointDoor", "WaypointReach", "ArmEnv",
            "WaypointEnv", "CoreMixin", "EnvConfigError", "ActionError", "ObservationSpec", "gym_id",
            "register_gymnasium", "NULLSPACE_POSTURES", "OBSERVATIONS", "ORIENTATION_REPRS", "POS_ERROR_SCALE",
            "OBS_KEY", "check_observation_options"]

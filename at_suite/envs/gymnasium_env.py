@@ -7,6 +7,7 @@ observation is float32 inside the declared space, and ``metadata``/``render_mode
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import gymnasium
@@ -76,7 +77,8 @@ def make_gymnasium_env(env_name: str, render_mode: str | None = None, width: int
     from . import env_class
 
     cls = env_class(env_name)
-    env_kwargs.setdefault("robots", "Panda")
+    if "robots" in inspect.signature(cls.__init__).parameters:  # an env with an arm (Navigation has none)
+        env_kwargs.setdefault("robots", "Panda")
     if render_mode == "rgb_array":
         env_kwargs["has_offscreen_renderer"] = True
     env = cls(**env_kwargs)
