@@ -16,11 +16,12 @@ import robosuite as suite
 from stable_baselines3.common import env_checker as sb3_checker
 
 import at_suite
-from at_suite.envs import ENVS, OBS_KEY, gym_id
+from at_suite.envs import ENVS, OBS_KEY, ArmEnv, gym_id
 from at_suite.envs.gymnasium_env import GymnasiumEnv
 
 NAMES = list(ENVS)
 IDS = [gym_id(n) for n in NAMES]
+ARM_NAMES = [n for n in NAMES if issubclass(ENVS[n], ArmEnv)]  # Navigation drives a wheeled base, no arm
 HORIZON = 30
 FORBIDDEN_OBS_WORDS = ("handle", "door", "hinge", "valve")
 
@@ -33,6 +34,10 @@ ALLOWED_WARNINGS: tuple[tuple[type[Warning], str], ...] = ()
 ENV_ALLOWED_WARNINGS: dict[str, tuple[tuple[type[Warning], str], ...]] = {
     "Push": ((UserWarning, "We recommend you to use a symmetric and normalized Box action space"),),
 }
+
+# Per env: keyword arguments of the random rollout, which must run its whole horizon. Navigation terminates
+# on a collision as well as on success.
+ROLLOUT_KWARGS: dict[str, dict] = {"Navigation": {"terminate_on_collision": False}}
 
 parametrize_envs = pytest.mark.parametrize("name", NAMES, ids=IDS)
 
@@ -76,15 +81,20 @@ def has_free_joint(env: GymnasiumEnv) -> bool:
 
 
 def snapshot(env: GymnasiumEnv) -> dict[str, np.ndarray]:
-    """Sim state, task-object placement and waypoint targets after a reset."""
+    """Sim state, task-object placement and waypoint targets after a reset (an env without waypoint
+    targets, Navigation: the pose of every body in the model, where its layout moves obstacles and goal)."""
     u = env.robosuite_env
     s = {
         "qpos": u.sim.data.qpos.copy(),
         "qvel": u.sim.data.qvel.copy(),
-        "target_pos": np.array([t.position for t in u.targets]),
-        "target_quat": np.array([t.quat for t in u.targets]),
-        "target_gripper": np.array([t.gripper for t in u.targets]),
     }
+    if hasattr(u, "targets"):
+        s["target_pos"] = np.array([t.position for t in u.targets])
+        s["target_quat"] = np.array([t.quat for t in u.targets])
+        s["target_gripper"] = np.array([t.gripper for t in u.targets])
+    else:
+        s["layout_pos"] = u.sim.model.body_pos.copy()
+        s["layout_quat"] = u.sim.model.body_quat.copy()
     body = task_object_body(env)
     if body is not None:
         bid = u.sim.model.body_name2id(body)
@@ -175,7 +185,11 @@ def test_seeding_reproducible_and_random(name):
     for other in (12, 1234):
         a.reset(seed=other)
         s = snapshot(a)
-        if len(snap["target_pos"]) or not free:  # Push: no targets before its first push
+        if "layout_pos" in snap:  # the robot's start, the goal and the obstacles
+            assert not np.allclose(s["qpos"], snap["qpos"]), other
+            assert not np.allclose(s["layout_pos"], snap["layout_pos"]), other
+            assert not np.allclose(s["layout_quat"], snap["layout_quat"]), other
+        elif len(snap["target_pos"]) or not free:  # Push: no targets before its first push
             assert not np.allclose(s["target_pos"], snap["target_pos"]), other
         if "body_pos" in snap and free:
             assert not np.allclose(s["body_xpos"], snap["body_xpos"]), other
@@ -187,7 +201,7 @@ def test_seeding_reproducible_and_random(name):
 
 
 @pytest.mark.slow
-@parametrize_envs
+@pytest.mark.parametrize("name", ARM_NAMES, ids=[gym_id(n) for n in ARM_NAMES])
 def test_seeding_robot_initial_joints(name):
     """With robosuite's initialisation noise on, the seed also draws the robot's initial joints."""
     a, b = make(name, initialization_noise="default"), make(name, initialization_noise="default")
@@ -208,7 +222,7 @@ def test_seeding_robot_initial_joints(name):
                          ids=IDS)  # a Push step runs a whole primitive
 def test_random_rollout(name):
     # the whole horizon: no env terminates here (Push terminates on success unless told not to)
-    env = make(name, horizon=HORIZON, terminate_on_success=False)
+    env = make(name, horizon=HORIZON, terminate_on_success=False, **ROLLOUT_KWARGS.get(name, {}))
     space = env.observation_space
     assert space.dtype == np.float32
     env.action_space.seed(123)
@@ -241,6 +255,8 @@ def test_random_rollout(name):
 
 @parametrize_envs
 def test_observation_has_no_task_object_state(name):
+    if name == "Navigation":
+        pytest.skip("Navigation has no task object: its lidar observes the walls and obstacles by design")
     env = make(name)
     u = env.robosuite_env
     joints = task_joints(env)
@@ -294,7 +310,7 @@ def test_observation_keys_name_no_task_object(name):
 
 @parametrize_envs
 def test_robosuite_make_alone(name):
-    env = suite.make(name, robots="Panda")
+    env = suite.make(name, **({"robots": "Panda"} if name in ARM_NAMES else {}))
     assert type(env) is ENVS[name]
     cls = ENVS[name]
     if cls.DEFAULT_TEMPLATE is None:

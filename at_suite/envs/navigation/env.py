@@ -100,6 +100,9 @@ class Navigation(CoreMixin, MujocoEnv):
     """
 
     DEFAULT_HORIZON = 500
+    DEFAULT_TEMPLATE = None
+    """No affordance template: the task has no waypoints."""
+    template = None
     N_RAYS = 20
     """Lidar rays (the observation's ``ranges``; the original's 20)."""
 
