@@ -185,9 +185,17 @@ def run_episode(env: GymnasiumEnv, policy: Policy, seed: int, deterministic: boo
     inner = env.unwrapped.robosuite_env
     t0 = time.perf_counter()
     obs, info = env.reset(seed=seed)
-    total, steps, reached_at, infos = 0.0, 0, [], []
     if on_frame is not None:
         on_frame(env.render())
+        inner.frame_hook = lambda: on_frame(env.render())  # frames inside a long step (Push's push)
+    try:
+        return _run_steps(env, inner, policy, seed, obs, deterministic, on_frame, frame_every, t0)
+    finally:
+        inner.frame_hook = None
+
+
+def _run_steps(env, inner, policy, seed, obs, deterministic, on_frame, frame_every, t0) -> EpisodeResult:
+    total, steps, reached_at, infos = 0.0, 0, [], []
     while True:
         action, _ = policy.predict(obs, deterministic=deterministic)
         obs, reward, terminated, truncated, info = env.step(action)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import inspect
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -73,6 +73,12 @@ class CoreMixin:
     """The constructor arguments, with their defaults, that decide the observation layout and the action
     space a policy reads and writes: a trained model records their values (its meta's
     ``observation_kwargs``), and an env built for it is given them."""
+
+    frame_hook: Callable[[], None] | None = None
+    """Set by a video recorder: an env whose one step spans many control steps (``Push``'s whole push)
+    calls it every :attr:`frame_hook_every` control steps inside the step, so that the video shows the
+    motion. Other envs leave it alone (the recorder renders after each step)."""
+    frame_hook_every: int = 4
 
     _arguments_only = False  # set on the throwaway instance of check_arguments()
 

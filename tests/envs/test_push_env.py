@@ -176,3 +176,15 @@ def test_vector_actions_name_the_same_pushes():
         e.close()
     with pytest.raises(EnvConfigError, match="action_repr"):
         Push.check_arguments({"action_repr": "polar"})
+
+
+def test_a_video_recorder_sees_frames_inside_a_push(env):
+    calls = []
+    env.reset(seed=3)
+    env.frame_hook = lambda: calls.append(env.sim.data.time)
+    try:
+        _, _, _, info = env.step(encode_action(0.0, 0.05, env.geometry))
+    finally:
+        env.frame_hook = None
+    assert len(calls) == info["control_steps"] // env.frame_hook_every > 5
+    assert calls == sorted(calls) and calls[0] < calls[-1]  # during the motion, not after it

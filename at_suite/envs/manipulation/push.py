@@ -339,6 +339,8 @@ class Push(ArmEnv):
                                        progress=sequencer.progress)
             self._control_step(servo.action(obs[OBS_KEY]))
             steps += 1
+            if self.frame_hook is not None and steps % self.frame_hook_every == 0:
+                self.frame_hook()
             pos, rot = self.eef_pose()  # the next step's observation too: the state does not change between
             fingers = self.finger_qpos()
             sequencer.update(pos, geo.mat_to_quat(rot), fingers, self._joint_state())
