@@ -375,7 +375,7 @@ class NavigationConfig:
         set_(self, "random_yaw", bool(self.random_yaw))
         set_(self, "obstacle_sizes", _sizes(self.obstacle_sizes))
         half = min(self.arena_size) / 2.0
-        for i, (sx, sy) in enumerate(self.obstacle_sizes):
+        for i, (sx, sy) in enumerate(self.obstacle_sizes[:self.n_obstacles]):  # the sizes in use
             if math.hypot(sx, sy) / 2.0 + self.obstacle_gap > half:
                 raise NavigationConfigError(
                     f"obstacle_sizes[{i}] ({sx:g} x {sy:g} m) with obstacle_gap {self.obstacle_gap:g} m does not "

@@ -327,6 +327,17 @@ class Navigation(CoreMixin, MujocoEnv):
         return reward, self.done, info
 
     # -- sensing ---------------------------------------------------------------------------------
+    def set_robot_pose(self, x: float, y: float, yaw: float) -> OrderedDict:
+        """Put the robot, at rest, at ``(x, y)`` heading ``yaw`` (world frame; for tests and demos) and
+        return the observation there; the episode's counters (steps, path length) are left as they are."""
+        d = self.mj_data
+        a = self._qpos_adr
+        d.qpos[a:a + 7] = [x, y, 0.0, math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(self.mj_model, d)
+        self._prev_xy = np.array([x, y], dtype=float)
+        return self._get_observations(force_update=True)
+
     def robot_pose(self) -> tuple[float, float, float]:
         """The robot's ``(x, y, yaw)`` (m, rad; world frame) from its free joint."""
         q = self.mj_data.qpos[self._qpos_adr:self._qpos_adr + 7]
