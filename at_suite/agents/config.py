@@ -21,6 +21,7 @@ from ..errors import ConfigError
 from ..frozen import freeze, thaw
 from ..rewards import RewardConfig
 from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
+from .exploration import ExplorationConfig, check_exploration, exploration_config
 
 __all__ = ["ConfigError", "EvalConfig", "GuideConfig", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS",
            "EVAL_SEED_LIMIT"]
@@ -109,6 +110,8 @@ class TrainConfig:
     her: bool = False
     guide: GuideConfig = field(default_factory=GuideConfig)
     """Off-policy only: servo-guided first steps instead of uniform random ones."""
+    exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
+    """Off-policy only: decaying action noise and random actions held near obstacles (:mod:`.exploration`)."""
     overlap: bool = True
     """Off-policy, ``n_envs > 1``: gradient steps run while the env workers step (:mod:`.overlap`)."""
     given_hyperparameters: InitVar[Mapping[str, Any] | None] = None
@@ -138,6 +141,10 @@ class TrainConfig:
         d["reward"] = None if self.reward is None else self.reward.to_dict()
         d["eval"] = asdict(self.eval)
         d["guide"] = asdict(self.guide)
+        if self.exploration.active:  # else left out: a config without the section reads as before it existed
+            d["exploration"] = self.exploration.to_dict()
+        else:
+            del d["exploration"]
         return d
 
     def replace(self, **changes: Any) -> "TrainConfig":
@@ -392,6 +399,9 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     guide = _section(data, "guide", GuideConfig, _guide_config)
     _check_guide(guide, algorithm, hyper)
 
+    exploration = exploration_config(data.get("exploration"))
+    check_exploration(exploration, algorithm, algorithm in OFF_POLICY)
+
     overlap = data.get("overlap", True)
     if not isinstance(overlap, bool):
         raise ConfigError(f"overlap: expected true or false, got {overlap!r}")
@@ -401,5 +411,5 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         total_steps=_int(data.get("total_steps", 300_000), "total_steps", 1),
         seed=_int(data.get("seed", 0), "seed", 0), n_envs=n_envs, eval=ev,
         checkpoint_every_steps=_int(data.get("checkpoint_every_steps", 50_000), "checkpoint_every_steps", 0),
-        her=her, guide=guide, overlap=overlap, given_hyperparameters=given,
+        her=her, guide=guide, exploration=exploration, overlap=overlap, given_hyperparameters=given,
     )

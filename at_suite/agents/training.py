@@ -51,7 +51,7 @@ from .checkpoints import (CheckpointDamaged, Unit, checkpoint_path, complete_uni
                           has_manifests, latest_model, manifest_path, model_num_timesteps,
                           replay_buffer_path, save_unit)
 from .config import EVAL_SEED_LIMIT, TrainConfig, load_config
-from .evaluation import evaluate, write_json_atomic
+from .evaluation import evaluate, task_summary, write_json_atomic
 from .policies import meta_path
 from .run_dir import RESUMABLE_FIELDS, RUN_FILES, clear_run, config_changes, locked, remove_orphans, truncate_monitors
 from .servo import ServoPolicy
@@ -418,6 +418,8 @@ def _learner_options(config: TrainConfig, observation_spec: ObservationSpec, gui
     if config.guide.steps:
         servo = ServoPolicy(observation_spec)
         options.update(guide=config.guide, behaviour_policy=lambda obs: servo.predict(obs)[0], guide_seed=guide_seed)
+    if config.exploration.active:  # seeded like the guide: a resumed run draws afresh
+        options.update(exploration=config.exploration, exploration_seed=guide_seed, observation_spec=observation_spec)
     return options
 
 
@@ -454,6 +456,8 @@ def _evaluate(model, eval_env, run: RunState, logger=None) -> dict[str, Any]:
     if logger is not None:
         for key in ("success_rate", "return_mean", "final_position_error_median", "final_orientation_error_median"):
             logger.record(f"eval/{key}", d[key])
+        for key, value in task_summary(d).items():  # the env's summary metrics (collision rate, ...)
+            logger.record(f"eval/{key}", value)
     if run.add_evaluation(n, d):
         save_model_atomic(model, run.out_dir / "best_model.zip", {**run.meta(n), "evaluation": d},
                           record={"wall_time": run.wall_time()})

@@ -240,3 +240,52 @@ def test_a_saved_learner_is_a_plain_td3_zip_and_loads_with_the_options_again(tmp
     again = GuidedTD3.load(tmp_path / "m.zip", env=model.get_env(), device="cpu", exploration=config,
                            exploration_seed=1, observation_spec=SPEC)
     assert again.explorer is not None and again.explorer.hold.started == 0 and again.num_timesteps == 60
+
+
+# ------------------------------------------------------------------------------------------ in a training config
+
+def _config(**changes):
+    from at_suite.agents.config import load_config
+
+    return load_config({"env": "Navigation", "algorithm": "TD3", **changes})
+
+
+def test_a_training_config_carries_the_section_and_names_a_bad_field():
+    from pathlib import Path
+
+    from at_suite.agents.config import load_config
+
+    nav = load_config(Path(__file__).resolve().parents[2] / "configs" / "navigation.yaml")
+    assert nav.exploration.noise == NoiseSchedule(1.0, 0.1, 500_000)
+    assert nav.exploration.random_near_obstacle == NearObstacleConfig(probability=0.15, distance=0.6, hold_steps=(8, 15))
+    assert nav.to_dict()["exploration"]["random_near_obstacle"]["hold_steps"] == [8, 15]
+    assert nav.replace(total_steps=10).exploration == nav.exploration
+    assert "exploration" not in _config().to_dict(), "left out when off: older configs read the same"
+    with pytest.raises(ConfigError, match=r"exploration.random_near_obstacle.hold_steps\[1\]: must be >= 8"):
+        _config(exploration={"random_near_obstacle": {"hold_steps": [8, 2]}})
+    with pytest.raises(ConfigError, match="exploration: the exploration options need an off-policy algorithm"):
+        _config(algorithm="PPO", exploration={"noise": {}})
+
+
+@pytest.mark.slow
+def test_td3_trains_on_navigation_with_both_features_and_resumes(tmp_path):
+    import json
+
+    from at_suite.agents.training import train
+
+    config = {"env": "Navigation", "env_kwargs": {"horizon": 40}, "algorithm": "TD3", "total_steps": 200,
+              "n_envs": 1, "seed": 0, "checkpoint_every_steps": 100, "eval": {"every_steps": 100, "episodes": 2},
+              "hyperparameters": {"learning_starts": 50, "batch_size": 16, "buffer_size": 1000,
+                                  "policy_kwargs": {"net_arch": [16, 16]}},
+              "exploration": {"noise": {"start": 1.0, "end": 0.1, "decay_steps": 200},
+                              "random_near_obstacle": {"probability": 0.5}}}
+    out = tmp_path / "run"
+    train(config, out, progress=False)
+    train(config, out, steps=300, resume=out, progress=False)
+    run = json.loads((out / "run.json").read_text())
+    evals = json.loads((out / "evaluations.json").read_text())
+    assert run["finished"] and run["steps_done"] == 300 and run["resumes"][-1]["steps"] == 200
+    assert run["config"]["exploration"]["noise"]["decay_steps"] == 200
+    assert [e["step"] for e in evals] == [100, 200, 300]
+    for summary in (*evals, run["final_evaluation"]):  # average return and collision rate at every evaluation
+        assert {"return_mean", "collision_rate", "timeout_rate", "success_rate"} <= set(summary)
