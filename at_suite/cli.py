@@ -216,6 +216,7 @@ def _add_execution_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--video-episodes", type=positive_int, default=1, metavar="N",
                    help="episodes recorded with --video (default 1)")
     p.add_argument("--horizon", type=positive_int, help="episode length in steps (default: the env's)")
+    p.add_argument("--robot", help="robot arm of an arm env, e.g. Panda, UR5e (default: the env's)")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no per-episode lines")
 
 
@@ -286,6 +287,8 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
         kwargs.update(template=template, action=action)
     if args.horizon is not None:
         kwargs["horizon"] = args.horizon
+    if args.robot is not None:
+        kwargs["robots"] = args.robot
     # a model decides the observation layout it needs; a named policy must be one of env_name's
     kwargs.update(observation_kwargs(policy_spec, env_name))
     env = make_gymnasium_env(env_name, render_mode="rgb_array" if args.video else None, **kwargs)

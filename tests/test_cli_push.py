@@ -152,3 +152,9 @@ def test_evaluate_push_video_writes_an_mp4(tmp_path):
     w, h = next(reader)["size"]
     frames = [np.frombuffer(f, dtype=np.uint8).reshape(h, w, 3) for f in reader]
     assert (w, h) == (256, 256) and frames and frames[0].std() > 10
+
+
+def test_evaluate_builds_the_robot_asked_for(capsys):
+    assert main(["evaluate", "--env", "Push", "--model", "scripted", "--robot", "NoSuchArm", "--episodes", "1",
+                 "--quiet"]) == 2
+    assert "robots: unknown robot 'NoSuchArm'" in capsys.readouterr().err
