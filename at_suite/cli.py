@@ -259,7 +259,8 @@ def _summary_line(result, policy_name: str) -> str:
 
     d = result.to_dict()
     n_success = sum(e.success for e in result.episodes)
-    head = (f"{result.env} {result.template or ''}:{result.action or ''} policy={policy_name}: "
+    task = f" {result.template or ''}:{result.action or ''}" if result.template or result.action else ""
+    head = (f"{result.env}{task} policy={policy_name}: "
             f"success {d['success_rate']:.0%} ({n_success}/{d['episodes']}), return {d['return_mean']:.1f} "
             f"+- {d['return_std']:.1f}, ")
     metrics = result.metric_summary()
@@ -303,7 +304,8 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
                 return
             status = "success" if ep.success else "FAIL"
             m = ep.task_metrics
-            progress = (f"{ep.steps} steps, {format_metrics(m, formats)}" if m else f"{ep.waypoints_reached}/{ep.n_waypoints} waypoints, {ep.steps} steps")
+            progress = (format_metrics(m, formats) if m else
+                        f"{ep.waypoints_reached}/{ep.n_waypoints} waypoints, {ep.steps} steps")
             tqdm.write(f"episode {i + 1}/{args.episodes} (seed {ep.seed}): {status}, return {ep.episode_return:.1f}, "
                        f"{progress}")
             for k, step in enumerate(ep.reached_at):
