@@ -8,6 +8,7 @@ of :mod:`.arena`, the lidar (``mujoco.mj_multiRay``) and the contacts.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import OrderedDict
 from collections.abc import Sequence
@@ -153,9 +154,10 @@ class Navigation(CoreMixin, MujocoEnv):
                 min_goal_distance=min_goal_distance, max_tries=max_tries)
         except NavigationConfigError as e:
             raise EnvConfigError(str(e)) from None
-        if min(self.config.wall_height, self.config.obstacle_height) <= robot.lidar_height:
-            raise EnvConfigError(f"wall_height: walls and obstacles must be higher than the lidar "
-                                 f"({robot.lidar_height:g} m), got {wall_height!r} and {obstacle_height!r}")
+        for name in ("wall_height", "obstacle_height"):
+            if getattr(self.config, name) <= robot.lidar_height:
+                raise EnvConfigError(f"{name}: expected more than the lidar's height ({robot.lidar_height:g} m; the "
+                                     f"rays must see walls and obstacles), got {getattr(self.config, name)!r}")
         self.goal_reward = check_non_negative("goal_reward", goal_reward)
         self.collision_penalty = check_non_negative("collision_penalty", collision_penalty)
         self.terminate_on_collision = check_flag("terminate_on_collision", terminate_on_collision)
@@ -336,6 +338,17 @@ class Navigation(CoreMixin, MujocoEnv):
         d.qvel[:] = 0.0
         mujoco.mj_forward(self.mj_model, d)
         self._prev_xy = np.array([x, y], dtype=float)
+        return self._get_observations(force_update=True)
+
+    def set_goal(self, x: float, y: float) -> OrderedDict:
+        """Move this episode's goal (and its marker) to ``(x, y)`` (world frame; for tests and demos) and
+        return the observation; ``start_distance`` is measured from the robot's position now."""
+        goal = np.array([x, y], dtype=float)
+        self.layout = dataclasses.replace(self.layout, goal=goal)
+        self.mj_model.body_pos[self._goal_id, :2] = goal
+        mujoco.mj_forward(self.mj_model, self.mj_data)
+        rx, ry, _ = self.robot_pose()
+        self._start_distance = float(math.hypot(x - rx, y - ry))
         return self._get_observations(force_update=True)
 
     def robot_pose(self) -> tuple[float, float, float]:
