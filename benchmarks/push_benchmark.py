@@ -35,7 +35,7 @@ from typing import Any
 
 import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.evaluation import evaluate
-from at_suite.agents.policies import load_policy, observation_kwargs
+from at_suite.agents.policies import load_policy, observation_kwargs, shipped_agent
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 from at_suite.errors import ATSuiteError
 from at_suite.outputs import check_writable, temporary_sibling, write_json_atomic
@@ -43,8 +43,6 @@ from at_suite.outputs import check_writable, temporary_sibling, write_json_atomi
 ENV = "Push"
 DEFAULT_SEED = 20_000
 DEFAULT_NOISE = (0.0, 0.01)
-SHIPPED_PUSH_AGENT = Path(at_suite.__file__).resolve().parent / "agents" / "shipped" / "push_agent.zip"
-"""The shipped learned Push policy; ``agent`` joins the default models when it exists."""
 
 SCRIPTED_SUCCESS_TARGET = 0.95
 """The scripted policy's success rate without observation noise must reach this."""
@@ -63,7 +61,7 @@ EXIT_INTERRUPTED = 130
 
 def default_models() -> list[str]:
     """``scripted``, ``random``, and ``agent`` when the shipped Push agent exists."""
-    return ["scripted", "random"] + (["agent"] if SHIPPED_PUSH_AGENT.is_file() else [])
+    return ["scripted", "random"] + (["agent"] if shipped_agent(ENV).is_file() else [])
 
 
 def model_list(specs: list[str]) -> list[str]:
