@@ -97,6 +97,8 @@ class NavigationSamplingError(ATSuiteError, ValueError):
 
 
 def _real(name: str, value: Any) -> float:
+    if type(value) is float and math.isfinite(value):  # the common case, without the ABC checks below
+        return value
     if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)):
         raise NavigationConfigError(f"{name} must be a real number, got {value!r}")
     v = float(value)
@@ -106,7 +108,7 @@ def _real(name: str, value: Any) -> float:
 
 
 def _is_real(value: Any) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+    return type(value) is float or isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
 def _positive(name: str, value: Any) -> float:
@@ -169,6 +171,11 @@ def decode_action(action: Any, v_max: float, w_max: float) -> tuple[Any, Any]:
     raises :class:`NavigationConfigError`.
     """
     vm, wm = _positive("v_max", v_max), _positive("w_max", w_max)
+    if isinstance(action, np.ndarray) and action.shape == (2,) and action.dtype.kind == "f":  # one step's action
+        a0, a1 = float(action[0]), float(action[1])
+        if math.isfinite(a0) and math.isfinite(a1):
+            a0, a1 = min(max(a0, -1.0), 1.0), min(max(a1, -1.0), 1.0)
+            return (a0 + 1.0) / 2.0 * vm, a1 * wm
     a = np.clip(_array("action", action, 2), -1.0, 1.0)
     if a.shape == (2,):
         return (float(a[0]) + 1.0) / 2.0 * vm, float(a[1]) * wm

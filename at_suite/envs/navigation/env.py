@@ -184,6 +184,7 @@ class Navigation(CoreMixin, MujocoEnv):
         self._ray_group[SENSED_GROUP] = 1
         self._ray_geom = np.zeros(c.n_rays, dtype=np.int32)
         self._ray_dist = np.zeros(c.n_rays)
+        self._ray_dirs = np.zeros((c.n_rays, 3))
         self.layout: NavigationLayout | None = None
         self._command = np.zeros(2)
         self._ranges = np.full(c.n_rays, c.max_range)
@@ -367,12 +368,14 @@ class Navigation(CoreMixin, MujocoEnv):
 
     def _scan(self) -> np.ndarray:
         """One lidar scan of the current kinematics: ``n_rays`` ranges (m), clipped at ``max_range``."""
-        m, d, c = self.mj_model, self.mj_data, self.config
-        directions = self._ray_local @ d.site_xmat[self._lidar_id].reshape(3, 3).T
-        mujoco.mj_multiRay(m, d, d.site_xpos[self._lidar_id], directions.reshape(-1), self._ray_group, 1, -1,
-                           self._ray_geom, self._ray_dist, c.n_rays, c.max_range)
+        d, c, i = self.mj_data, self.config, self._lidar_id
+        np.dot(self._ray_local, d.site_xmat[i].reshape(3, 3).T, out=self._ray_dirs)  # robot frame -> world
         dist = self._ray_dist
-        return np.where((dist < 0.0) | (dist > c.max_range), c.max_range, dist)
+        mujoco.mj_multiRay(self.mj_model, d, d.site_xpos[i], self._ray_dirs.reshape(-1), self._ray_group, 1, -1,
+                           self._ray_geom, dist, c.n_rays, c.max_range)
+        out = np.minimum(dist, c.max_range)
+        out[dist < 0.0] = c.max_range  # no hit within max_range
+        return out
 
     def _touching(self) -> bool:
         """Whether a robot geom is in contact with a wall or an obstacle."""
@@ -380,7 +383,10 @@ class Navigation(CoreMixin, MujocoEnv):
         if not d.ncon:
             return False
         g = d.contact.geom
-        robot, sensed = self._robot_geoms, self._sensed_geoms
+        sensed = self._sensed_geoms
+        if not sensed[g].any():  # the usual case: the wheels and casters on the floor only
+            return False
+        robot = self._robot_geoms
         return bool(np.any((robot[g[:, 0]] & sensed[g[:, 1]]) | (robot[g[:, 1]] & sensed[g[:, 0]])))
 
     def _sense(self) -> None:
