@@ -19,10 +19,12 @@ hyperparameters:
   policy_delay: 2            # actor and target updates every 2nd critic update
   target_policy_noise: 0.2   # target policy smoothing: noise on the target action ...
   target_noise_clip: 0.5     # ... clipped to +-0.5
+  # actor and critic hidden layers: a gradient step of this size (batch 40) costs ~5 ms on this 2-core
+  # machine, so 500k of them fit in about an hour (800-600 layers cost ~4x as much)
   policy_kwargs:
     net_arch:
-      pi: [800, 600]
-      qf: [800, 600]
+      pi: [400, 300]
+      qf: [400, 300]
 total_steps: 500000
 seed: 0
 n_envs: 2
