@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import math
 
+import gymnasium
 import mujoco
 import numpy as np
 import pytest
 
-from at_suite.envs import OBS_KEY, EnvConfigError, Navigation
+from at_suite.envs import OBS_KEY, EnvConfigError, Navigation, gym_id
 from at_suite.envs.navigation import SENSED_GROUP
 from at_suite.envs.navigation.arena import WALL_NAMES, obstacle_body
 from at_suite.tasks.navigation import NavigationSamplingError, goal_polar, ray_angles
@@ -351,3 +352,25 @@ def test_same_seed_same_episode():
 def test_arguments_are_checked_by_name(kwargs, name):
     with pytest.raises(EnvConfigError, match=rf"^{name}(?!\w)"):
         Navigation.check_arguments(kwargs)
+
+
+# -- rendering --------------------------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_top_view_frames_draw_the_rays_and_the_path():
+    env = gymnasium.make(gym_id("Navigation"), render_mode="rgb_array", width=120, height=120, camera="topview",
+                         terminate_on_collision=False, terminate_on_success=False)
+    inner = env.unwrapped.robosuite_env
+    env.reset(seed=0)
+    for _ in range(8):
+        env.step(np.array([0.0, 0.3], dtype=np.float32))
+    drawn = env.render()
+    plain = inner.render_frame(120, 120, "topview", rays=False, path=False)
+    assert drawn.shape == plain.shape == (120, 120, 3) and drawn.dtype == np.uint8
+    assert plain.std() > 10  # not a blank frame
+    changed = np.abs(drawn.astype(int) - plain.astype(int)).sum(axis=-1) > 60
+    assert changed.mean() > 0.005  # the rays and the path
+    red = (drawn[..., 0].astype(int) - drawn[..., 2]) > 60
+    assert (red & changed).sum() > 20
+    assert inner.render_frame(64, 48, "frontview").shape == (48, 64, 3)
+    env.close()

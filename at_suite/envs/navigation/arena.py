@@ -78,7 +78,7 @@ class NavigationArena(Arena):
         top = reach / math.tan(math.radians(_CAMERA_FOVY / 2))
         ET.SubElement(self.worldbody, "camera", name="topview", mode="fixed", pos=_f(0, 0, top),
                       quat="1 0 0 0", fovy=_f(_CAMERA_FOVY))
-        ET.SubElement(self.worldbody, "camera", name="frontview", mode="fixed", pos=_f(0, -1.6 * reach, 1.3 * reach),
-                      xyaxes=_f(1, 0, 0, 0, 1.3, 1.6), fovy=_f(_CAMERA_FOVY))
+        ET.SubElement(self.worldbody, "camera", name="frontview", mode="fixed", pos=_f(0, -2.0 * reach, 1.7 * reach),
+                      xyaxes=_f(1, 0, 0, 0, 1.7, 2.0), fovy=_f(_CAMERA_FOVY))
         ET.SubElement(self.worldbody, "light", name="top_light", pos=_f(0, 0, 6.0), dir="0 0 -1", directional="true",
                       diffuse="0.5 0.5 0.5", specular="0.1 0.1 0.1", castshadow="false")

@@ -268,6 +268,7 @@ class Navigation(CoreMixin, MujocoEnv):
         d.ctrl[:] = 0.0
         self._command = np.zeros(2)
         self._prev_xy = layout.start.copy()
+        self._path = [tuple(layout.start)]
         self._path_length = 0.0
         self._start_distance = float(np.hypot(*(layout.goal - layout.start)))
         self._reached = False
@@ -313,6 +314,7 @@ class Navigation(CoreMixin, MujocoEnv):
         xy = self.mj_data.qpos[self._qpos_adr:self._qpos_adr + 2]
         self._path_length += float(math.hypot(xy[0] - self._prev_xy[0], xy[1] - self._prev_xy[1]))
         self._prev_xy = xy.copy()
+        self._path.append((float(xy[0]), float(xy[1])))
         self._state["path_length"] = self._path_length
         v, w = self._command
         reward = navigation_reward(v, w, self._state["min_range"], reached=self._reached, collided=self._collided,
@@ -421,3 +423,44 @@ class Navigation(CoreMixin, MujocoEnv):
 
     def task_state(self) -> dict[str, Any]:
         return dict(self._state)
+
+    # -- rendering -------------------------------------------------------------------------------
+    def render_frame(self, width: int = 256, height: int = 256, camera: str = "topview", *, rays: bool = True,
+                     path: bool = True) -> np.ndarray:
+        """RGB frame (H, W, 3, uint8) from ``camera`` (``topview``: straight down on the arena; or
+        ``frontview``), with the last scan's rays (red, :meth:`ray_segments`) and this episode's path
+        (the robot's position after every control step, blue) drawn in; needs
+        ``has_offscreen_renderer=True``."""
+        if not (rays or path):
+            return super().render_frame(width, height, camera)
+        if not self.has_offscreen_renderer:
+            raise EnvConfigError("has_offscreen_renderer: pass has_offscreen_renderer=True to render frames")
+        from robosuite.utils.binding_utils import _MjSim_render_lock
+
+        segments = []
+        if rays:
+            origin, ends = self.ray_segments()
+            segments += [(origin, end, 0.03, (0.9, 0.1, 0.1, 0.8)) for end in ends]
+        if path and len(self._path) > 1:
+            z = 0.01
+            points = [np.array([x, y, z]) for x, y in self._path]
+            segments += [(a, b, 0.05, (0.1, 0.3, 0.9, 0.9)) for a, b in zip(points[:-1], points[1:])]
+        ctx = self.sim._render_context_offscreen
+        with _MjSim_render_lock:  # as robosuite's MjRenderContext.render, the segments added to its scene
+            if width > ctx.con.offWidth or height > ctx.con.offHeight:
+                ctx.update_offscreen_size(max(width, self.mj_model.vis.global_.offwidth),
+                                          max(height, self.mj_model.vis.global_.offheight))
+            ctx.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            ctx.cam.fixedcamid = self.sim.model.camera_name2id(camera)
+            scn = ctx.scn
+            mujoco.mjv_updateScene(self.mj_model, self.mj_data, ctx.vopt, ctx.pert, ctx.cam,
+                                   mujoco.mjtCatBit.mjCAT_ALL, scn)
+            for a, b, w, rgba in segments[:max(0, scn.maxgeom - scn.ngeom)]:
+                g = scn.geoms[scn.ngeom]
+                mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.zeros(9),
+                                    np.array(rgba, dtype=np.float32))
+                mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, w / 2, a, b)
+                scn.ngeom += 1
+            mujoco.mjr_render(mujoco.MjrRect(0, 0, width, height), scn, ctx.con)
+            img = ctx.read_pixels(width, height)
+        return np.ascontiguousarray(img[::-1])
