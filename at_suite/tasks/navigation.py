@@ -568,7 +568,8 @@ def episode_metrics(infos: Sequence[Mapping[str, Any]]) -> dict[str, float]:
     reaching the goal; a collision in the step that reaches the goal counts as success, as in the
     reward), ``timeout`` (1.0 when it did neither), ``steps`` (steps taken), ``path_length`` (m
     driven), ``start_distance`` (m, the start-goal straight line) and ``path_ratio`` (``path_length /
-    start_distance``). An episode with no step gives zeros and a NaN ratio.
+    start_distance``; an episode that succeeds ends within ``goal_radius`` of the goal, so a straight
+    drive has a ratio a little below 1). An episode with no step gives zeros and a NaN ratio.
     """
     if not infos:
         return {"success": 0.0, "collision": 0.0, "timeout": 0.0, "steps": 0.0, "path_length": 0.0,

@@ -89,7 +89,9 @@ class Navigation(CoreMixin, MujocoEnv):
     ``goal_clearance``, ``min_goal_distance``, ``max_tries``; ``robot``: a
     :class:`~.robot.DiffDriveBase` (default: the one described above; its ``radius`` is the task's
     robot radius); ``goal_reward``, ``collision_penalty``; ``physics_timestep`` (s, default 0.01: ten
-    physics steps a control step; the control period must be a whole number of them);
+    physics steps a control step, the control period must be a whole number of them; MuJoCo's default
+    contact time constant, 0.02 s, spans two of them, and the wheels follow a command as closely as at
+    0.005 s, which halves the throughput);
     ``terminate_on_success``, ``terminate_on_collision``, ``max_episode_steps``; the rest go to
     robosuite's ``MujocoEnv`` (``control_freq``, ``has_offscreen_renderer`` for :meth:`render_frame` with
     the cameras ``frontview`` and ``topview``, ``seed``, ...). The number of rays is fixed at 20, the
