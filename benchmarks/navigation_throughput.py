@@ -24,6 +24,7 @@ and the reset.
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import statistics
 import sys
@@ -129,6 +130,7 @@ def main(argv: list[str] | None = None) -> dict:
                      "physics_steps_per_control_step": n_sub, "n_rays": env.N_RAYS,
                      "arena_size": list(env.config.arena_size), "n_obstacles": env.config.n_obstacles},
         "python": sys.version.split()[0], "machine": platform.machine(), "processor": platform.processor(),
+        "cpu_count": os.cpu_count(), "load_average_1min_at_end": os.getloadavg()[0],
         "versions": {"robosuite": robosuite.__version__, "mujoco": mujoco.__version__},
         "results": [{"config": label, "steps_per_s_median": mv, "steps_per_s_min": min(x), "steps_per_s_max": max(x),
                      "steps_per_s_all": x} for (label, *_), mv, x in zip(configs, med, rates)],
@@ -141,6 +143,7 @@ def main(argv: list[str] | None = None) -> dict:
     for row in results["results"]:
         print(f"{row['config']:{w}s}  {row['steps_per_s_median']:9.0f}  {row['steps_per_s_min']:8.0f}  "
               f"{row['steps_per_s_max']:8.0f}")
+    print(f"({os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the end: other processes share them)")
     print(f"one step's parts: mj_step x{n_sub} {parts['mj_step_per_control_step_us']:.1f} us, mj_forward "
           f"{parts['mj_forward_us']:.1f} us, mj_multiRay (20 rays, one call) {parts['mj_multiRay_per_call_us']:.2f} us "
           f"(the env's scan with its Python: {parts['scan_with_python_us']:.1f} us); reset {parts['reset_ms']:.2f} ms")
