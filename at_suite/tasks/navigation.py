@@ -274,7 +274,8 @@ def navigation_reward(v: Any, w: Any, min_range: Any, *, reached: Any = False, c
     ks, kt, kp = (_non_negative("speed_weight", speed_weight), _non_negative("turn_weight", turn_weight),
                   _non_negative("proximity_weight", proximity_weight))
     near = _positive("proximity_range", proximity_range)
-    if all(_is_real(x) for x in (v, w, min_range)) and all(isinstance(x, (bool, np.bool_)) for x in (reached, collided)):
+    flags = all(isinstance(x, (bool, np.bool_)) for x in (reached, collided))
+    if flags and all(_is_real(x) for x in (v, w, min_range)):
         v, w, x = _real("v", v), _real("w", w), _real("min_range", min_range)  # one step: plain floats
         if reached:
             return goal

@@ -161,7 +161,6 @@ def test_without_collision_termination_the_episode_goes_on():
 
 # -- reset -----------------------------------------------------------------------------------------------
 
-@pytest.mark.slow
 def test_reset_never_inside_or_near_an_obstacle():
     env = Navigation()
     m, c = env.mj_model, env.config

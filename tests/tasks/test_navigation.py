@@ -306,7 +306,8 @@ class TestSampleLayout:
 
     def test_a_crowded_arena_raises_a_clear_error(self):
         c = NavigationConfig(arena_size=(5.0, 5.0), n_obstacles=30, max_tries=200)
-        with pytest.raises(NavigationSamplingError, match=r"^no place for obstacle \d+ .*in 200 tries.*too crowded") as info:
+        pattern = r"^no place for obstacle \d+ .*in 200 tries.*too crowded"
+        with pytest.raises(NavigationSamplingError, match=pattern) as info:
             sample_layout(np.random.default_rng(0), c)
         assert isinstance(info.value, ATSuiteError) and isinstance(info.value, ValueError)
         assert "5 x 5 m" in str(info.value) and "30 obstacles" in str(info.value)

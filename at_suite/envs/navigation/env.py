@@ -167,8 +167,8 @@ class Navigation(CoreMixin, MujocoEnv):
         control_freq = check_positive("control_freq", control_freq, "Hz")
         substeps = 1.0 / (control_freq * self.physics_timestep)
         if abs(substeps - round(substeps)) > 1e-6 or round(substeps) < 1:
-            raise EnvConfigError(f"physics_timestep: the control period 1/control_freq ({1 / control_freq:g} s) must be "
-                                 f"a whole number of physics steps, got {physics_timestep!r} s")
+            raise EnvConfigError(f"physics_timestep: the control period 1/control_freq ({1 / control_freq:g} s) "
+                                 f"must be a whole number of physics steps, got {physics_timestep!r} s")
         self._substeps = int(round(substeps))
         if max_episode_steps is not None:
             if "horizon" in kwargs:

@@ -117,7 +117,8 @@ class DiffDriveBase:
             ET.SubElement(base, "geom", name=f"{p}caster_{side}", type="sphere", size=_f(self.caster_radius),
                           pos=_f(x, 0, self.caster_radius), mass=_f(self.caster_mass), condim="1", priority="1",
                           group="0", rgba="0.3 0.3 0.3 1")
-        for side, joint, y in (("left", self.left_joint, self.track / 2.0), ("right", self.right_joint, -self.track / 2.0)):
+        half = self.track / 2.0
+        for side, joint, y in (("left", self.left_joint, half), ("right", self.right_joint, -half)):
             wheel = ET.SubElement(base, "body", name=f"{p}{side}_wheel_body", pos=_f(0, y, self.wheel_radius))
             ET.SubElement(wheel, "joint", name=joint, type="hinge", axis="0 1 0", armature="0.001", damping="0")
             ET.SubElement(wheel, "geom", name=f"{p}{side}_wheel", type="sphere", size=_f(self.wheel_radius),
