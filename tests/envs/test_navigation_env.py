@@ -373,3 +373,26 @@ def test_top_view_frames_draw_the_rays_and_the_path():
     assert (red & changed).sum() > 20
     assert inner.render_frame(64, 48, "frontview").shape == (48, 64, 3)
     env.close()
+
+
+def test_the_robot_is_configurable_and_checked():
+    from at_suite.envs.navigation import DiffDriveBase
+    from at_suite.tasks.navigation import NavigationConfigError
+
+    with pytest.raises(NavigationConfigError, match=r"^track\b"):
+        DiffDriveBase(track=0.5)
+    with pytest.raises(NavigationConfigError, match=r"^lidar_height\b"):
+        DiffDriveBase(lidar_height=0.1)
+    with pytest.raises(NavigationConfigError, match=r"^motor_torque\b"):
+        DiffDriveBase(motor_torque=0.0)
+    big = DiffDriveBase(radius=0.25, track=0.36)
+    env = Navigation(n_obstacles=0, robot=big, start_clearance=0.7)
+    assert env.config.robot_radius == 0.25
+    assert env.mj_model.geom("robot_chassis").size[0] == pytest.approx(0.25)
+    env.reset(seed=0)
+    env.set_goal(-4.0, -4.0)
+    env.set_robot_pose(0.0, 0.0, 0.0)
+    for _ in range(10):
+        env.step(TURN_LEFT)
+    assert 0.8 < env.robot_pose()[2] < 1.0  # the kinematics use its track and wheel radius
+    env.close()
