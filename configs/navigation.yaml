@@ -8,38 +8,38 @@ env: Navigation
 env_kwargs: {}
 algorithm: TD3
 hyperparameters:
-  gamma: 0.99999             # the goal (+100) and a collision (-100) end an episode: almost no discounting
+  gamma: 0.99                # a horizon of ~100 steps (10 s, up to 10 m at full speed): the goal's +100
+                             # and a collision's -100 are seen from well before they happen
   learning_rate: 0.001       # actor and critic (Adam)
   buffer_size: 500000        # holds every transition of the run
   learning_starts: 2000      # uniformly random actions first, then the actor's plus the decaying noise
-  batch_size: 40
-  train_freq: 1              # per vector step (2 transitions with n_envs 2)
-  gradient_steps: 2          # one gradient step per transition
+  batch_size: 100
+  train_freq: 2              # one gradient step per 2 transitions: a step of the env costs ~0.3 ms,
+  gradient_steps: 1          # a gradient step several ms, so updates set the run's wall time
   tau: 0.005                 # target networks' soft-update rate
   policy_delay: 2            # actor and target updates every 2nd critic update
   target_policy_noise: 0.2   # target policy smoothing: noise on the target action ...
   target_noise_clip: 0.5     # ... clipped to +-0.5
-  # actor and critic hidden layers: a gradient step of this size (batch 40) costs ~5 ms on this 2-core
-  # machine, so 500k of them fit in about an hour (800-600 layers cost ~4x as much)
+  # actor and critic hidden layers (the recipe's 800-600 cost ~4x as much per gradient step)
   policy_kwargs:
     net_arch:
-      pi: [400, 300]
-      qf: [400, 300]
+      pi: [256, 256]
+      qf: [256, 256]
 total_steps: 500000
 seed: 0
-n_envs: 2
+n_envs: 1                    # the env steps in the trainer's process: a worker's messages would cost more than its step
 eval:
-  every_steps: 5000          # average return, success, collision and timeout rate on held-out seeds
-  episodes: 10
+  every_steps: 10000         # average return, success, collision and timeout rate on held-out seeds
+  episodes: 20
   seed: 10000
-checkpoint_every_steps: 50000
+checkpoint_every_steps: 25000
 exploration:
   # Gaussian noise on the actor's action (normalised [-1, 1] units), its standard deviation falling
   # linearly from start to end over decay_steps training steps, then staying at end
   noise:
     start: 1.0
     end: 0.1
-    decay_steps: 500000
+    decay_steps: 150000
   # with this probability per step, while the nearest of the 12 middle (front) rays reads below
   # distance (m), hold one random turn-on-the-spot action for 8 to 15 steps
   random_near_obstacle:

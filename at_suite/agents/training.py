@@ -549,9 +549,10 @@ def _check_out_dir(out_dir: Path, resume: str | Path | None) -> None:
 def _set_threads(n_envs: int) -> None:
     import torch
 
+    # one core per env (each env is a process, or the trainer's own with one env): torch's threads
+    # spin-waiting on a core an env needs cost far more than they save on small networks
     cores = os.cpu_count() or 1
-    if n_envs > 1:
-        torch.set_num_threads(max(1, cores - n_envs))
+    torch.set_num_threads(max(1, cores - n_envs))
 
 
 def _learn(model, total_steps: int, callbacks: list, progress: bool, fresh: bool) -> bool:
