@@ -27,7 +27,7 @@ class GymnasiumEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(self, env: CoreMixin, render_mode: str | None = None, width: int = 256, height: int = 256,
-                 camera: str = "frontview", env_name: str | None = None) -> None:
+                 camera: str | None = None, env_name: str | None = None) -> None:
         if render_mode not in (None, "rgb_array"):
             raise EnvConfigError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
         self._env = env
@@ -65,6 +65,8 @@ class GymnasiumEnv(gymnasium.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
+        if self.camera is None:  # the env's own view (the arm envs' frontview, Navigation's topview)
+            return self._env.render_frame(self.width, self.height)
         return self._env.render_frame(self.width, self.height, self.camera)
 
     def close(self) -> None:
@@ -72,7 +74,7 @@ class GymnasiumEnv(gymnasium.Env):
 
 
 def make_gymnasium_env(env_name: str, render_mode: str | None = None, width: int = 256, height: int = 256,
-                       camera: str = "frontview", **env_kwargs: Any) -> GymnasiumEnv:
+                       camera: str | None = None, **env_kwargs: Any) -> GymnasiumEnv:
     """Build a registered at_suite env by name and wrap it (gymnasium's entry point)."""
     from . import env_class
 
