@@ -141,7 +141,7 @@ class TrainConfig:
         d["reward"] = None if self.reward is None else self.reward.to_dict()
         d["eval"] = asdict(self.eval)
         d["guide"] = asdict(self.guide)
-        if self.exploration.active:  # else left out: a config without the section reads as before it existed
+        if self.exploration.active:  # else left out: a config without the section has no exploration key
             d["exploration"] = self.exploration.to_dict()
         else:
             del d["exploration"]

@@ -256,11 +256,11 @@ def test_a_training_config_carries_the_section_and_names_a_bad_field():
     from at_suite.agents.config import load_config
 
     nav = load_config(Path(__file__).resolve().parents[2] / "configs" / "navigation.yaml")
-    assert nav.exploration.noise == NoiseSchedule(1.0, 0.1, 500_000)
+    assert nav.exploration.noise == NoiseSchedule(1.0, 0.1, 150_000)
     assert nav.exploration.random_near_obstacle == NearObstacleConfig(probability=0.15, distance=0.6, hold_steps=(8, 15))
     assert nav.to_dict()["exploration"]["random_near_obstacle"]["hold_steps"] == [8, 15]
     assert nav.replace(total_steps=10).exploration == nav.exploration
-    assert "exploration" not in _config().to_dict(), "left out when off: older configs read the same"
+    assert "exploration" not in _config().to_dict(), "left out when off"
     with pytest.raises(ConfigError, match=r"exploration.random_near_obstacle.hold_steps\[1\]: must be >= 8"):
         _config(exploration={"random_near_obstacle": {"hold_steps": [8, 2]}})
     with pytest.raises(ConfigError, match="exploration: the exploration options need an off-policy algorithm"):

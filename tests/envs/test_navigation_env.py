@@ -396,3 +396,52 @@ def test_the_robot_is_configurable_and_checked():
         env.step(TURN_LEFT)
     assert 0.8 < env.robot_pose()[2] < 1.0  # the kinematics use its track and wheel radius
     env.close()
+
+
+def box_ray_ranges(origin: np.ndarray, angles: np.ndarray, centres, yaws, half_sizes, half_arena,
+                   max_range: float) -> np.ndarray:
+    """Independent 2-D ranges: each ray (world angle) against every oriented box (slab method in the box's
+    frame) and the walls' inner faces, clipped at ``max_range``."""
+    out = np.full(len(angles), max_range)
+    for k, a in enumerate(angles):
+        d = np.array([math.cos(a), math.sin(a)])
+        for c, yaw, h in zip(centres, yaws, half_sizes):
+            rot = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])  # world -> box
+            o, v = rot @ (origin - c), rot @ d
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t1, t2 = (-h - o) / v, (h - o) / v
+            near = np.nanmax(np.minimum(t1, t2))
+            far = np.nanmin(np.maximum(t1, t2))
+            if near <= far and near > 0:
+                out[k] = min(out[k], near)
+        for axis in (0, 1):  # the walls' inner faces
+            if abs(d[axis]) > 1e-12:
+                t = (math.copysign(half_arena[axis], d[axis]) - origin[axis]) / d[axis]
+                out[k] = min(out[k], t)
+    return out
+
+
+def test_the_scan_sees_every_obstacle_a_ray_crosses():
+    env = Navigation()
+    try:
+        rng = np.random.default_rng(0)
+        angles = ray_angles(env.config.n_rays, env.config.fov)
+        scans = 0
+        for seed in range(6):
+            env.reset(seed=seed)
+            lay = env.layout
+            for _ in range(5):
+                while True:
+                    xy = rng.uniform(-4.0, 4.0, 2)
+                    if lay.clearance(xy) > 0.5:
+                        break
+                yaw = float(rng.uniform(-math.pi, math.pi))
+                ranges = env.set_robot_pose(xy[0], xy[1], yaw)[OBS_KEY][:env.config.n_rays]
+                origin = env.ray_segments()[0][:2]
+                expected = box_ray_ranges(origin, yaw + angles, lay.obstacle_centres, lay.obstacle_yaws,
+                                          lay.obstacle_half_sizes, env.config.half_extents, env.config.max_range)
+                np.testing.assert_allclose(ranges, expected, atol=2e-3, err_msg=f"seed {seed}, pose {xy}, {yaw}")
+                scans += int(np.any(expected < env.config.max_range - 1e-6))
+        assert scans == 30
+    finally:
+        env.close()

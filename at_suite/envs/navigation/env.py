@@ -3,7 +3,13 @@
 The port of a TD3 navigation tutorial (a Pioneer P3DX in Gazebo with a laser scanner). The task's pure
 logic (command mapping, polar goal, reward, collision by range, layout sampling, metrics) is
 :mod:`at_suite.tasks.navigation`; this module is its simulation: the robot of :mod:`.robot` in the arena
-of :mod:`.arena`, the lidar (``mujoco.mj_multiRay``) and the contacts.
+of :mod:`.arena`, the lidar and the contacts.
+
+The lidar casts one ``mujoco.mj_ray`` per ray, restricted to the sensed geom group (walls and
+obstacles, not the robot). It does not use ``mujoco.mj_multiRay``: in the MuJoCo releases robosuite
+1.5 runs on (< 3.4), that call misses boxes its rays cross (about a third of the rays read too long
+among the arena's obstacles; ``tests/envs/test_navigation_env.py`` checks the scan against an
+independent 2-D ray-box computation of the layout).
 """
 
 from __future__ import annotations
@@ -21,7 +27,8 @@ from robosuite.models.tasks import Task
 from robosuite.utils.mjcf_utils import find_elements
 
 from ...tasks.navigation import (COLLISION_PENALTY, GOAL_REWARD, NavigationConfig, NavigationConfigError,
-                                 NavigationLayout, decode_action, episode_metrics, navigation_reward, ray_angles,
+                                 NavigationLayout, decode_action, episode_metrics, goal_polar, navigation_reward,
+                                 range_collision, ray_angles,
                                  sample_layout, summarise_metrics, wheel_speeds)
 from ..arguments import EnvConfigError, check_flag, check_non_negative, check_positive, check_positive_int
 from ..core import CoreMixin
@@ -91,14 +98,14 @@ class Navigation(CoreMixin, MujocoEnv):
     robot radius); ``goal_reward``, ``collision_penalty``; ``physics_timestep`` (s, default 0.01: ten
     physics steps a control step, the control period must be a whole number of them; MuJoCo's default
     contact time constant, 0.02 s, spans two of them, and the wheels follow a command as closely as at
-    0.005 s, which halves the throughput);
+    0.005 s, which costs throughput: ``benchmarks/navigation_throughput.py`` prints both);
     ``terminate_on_success``, ``terminate_on_collision``, ``max_episode_steps``; the rest go to
     robosuite's ``MujocoEnv`` (``control_freq``, ``has_offscreen_renderer`` for :meth:`render_frame` with
     the cameras ``frontview`` and ``topview``, ``seed``, ...). The number of rays is fixed at 20, the
     observation's layout.
 
     Speed: one :meth:`step` is one ``mujoco.mj_step`` call of all the control step's physics steps (the
-    command is constant over them), one ``mj_forward`` and one ``mj_multiRay`` call, without robosuite's
+    command is constant over them), one ``mj_forward`` and 20 ``mj_ray`` calls, without robosuite's
     per-physics-step Python loop (``benchmarks/navigation_throughput.py`` measures it).
     """
 
@@ -184,7 +191,7 @@ class Navigation(CoreMixin, MujocoEnv):
         self._ray_local = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=-1)
         self._ray_group = np.zeros(6, dtype=np.uint8)
         self._ray_group[SENSED_GROUP] = 1
-        self._ray_geom = np.zeros(c.n_rays, dtype=np.int32)
+        self._ray_geom = np.zeros(1, dtype=np.int32)
         self._ray_dist = np.zeros(c.n_rays)
         self._ray_dirs = np.zeros((c.n_rays, 3))
         self.layout: NavigationLayout | None = None
@@ -374,9 +381,9 @@ class Navigation(CoreMixin, MujocoEnv):
         """One lidar scan of the current kinematics: ``n_rays`` ranges (m), clipped at ``max_range``."""
         d, c, i = self.mj_data, self.config, self._lidar_id
         np.dot(self._ray_local, d.site_xmat[i].reshape(3, 3).T, out=self._ray_dirs)  # robot frame -> world
-        dist = self._ray_dist
-        mujoco.mj_multiRay(self.mj_model, d, d.site_xpos[i], self._ray_dirs.reshape(-1), self._ray_group, 1, -1,
-                           self._ray_geom, dist, c.n_rays, c.max_range)
+        dist, m, origin, group, geom = self._ray_dist, self.mj_model, d.site_xpos[i], self._ray_group, self._ray_geom
+        for k, direction in enumerate(self._ray_dirs):  # mj_ray, not mj_multiRay: see the module docstring
+            dist[k] = mujoco.mj_ray(m, d, origin, direction, group, 1, -1, geom)
         out = np.minimum(dist, c.max_range)
         out[dist < 0.0] = c.max_range  # no hit within max_range
         return out
@@ -399,12 +406,10 @@ class Navigation(CoreMixin, MujocoEnv):
         self._ranges = self._scan()
         min_range = float(self._ranges.min())
         x, y, yaw = self.robot_pose()
-        gx, gy = self.layout.goal
-        distance = math.hypot(gx - x, gy - y)
-        heading = (math.atan2(gy - y, gx - x) - yaw + math.pi) % (2.0 * math.pi) - math.pi
+        distance, heading = goal_polar((x, y), yaw, self.layout.goal)
         self._polar = np.array([distance, heading])
         self._reached = distance < c.goal_radius
-        self._collided = min_range < c.collision_distance or self._touching()
+        self._collided = bool(range_collision(self._ranges, c.collision_distance)) or self._touching()
         self._state = {"collision": self._collided, "min_range": min_range, "distance": distance,
                        "path_length": self._path_length, "start_distance": self._start_distance}
 
