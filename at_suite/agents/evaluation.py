@@ -33,10 +33,11 @@ import numpy as np
 
 from ..envs.gymnasium_env import GymnasiumEnv
 from ..errors import ATSuiteError
-from ..outputs import temporary_sibling, write_json_atomic
+from ..outputs import NON_FINITE_KEY, temporary_sibling, write_json_atomic
 
 __all__ = ["Policy", "EpisodeResult", "EvaluationResult", "EvaluationError", "EvaluationInterrupted", "run_episode",
-           "evaluate", "format_metrics", "task_summary", "COMMON_SUMMARY_KEYS", "write_json_atomic"]
+           "evaluate", "format_metrics", "task_summary", "COMMON_SUMMARY_KEYS", "STEP_KEY", "EVAL_WALL_TIME_KEY",
+           "write_json_atomic"]
 
 
 def _no_summary(per_episode: list[dict[str, float]], successes: list[bool]) -> dict[str, float]:
@@ -151,7 +152,9 @@ def _median(values) -> float:
 def format_metrics(metrics: Mapping[str, float], formats: Mapping[str, tuple] | None = None) -> str:
     """``"label value, ..."`` of ``metrics`` in their order. ``formats`` maps a key to ``(label, format spec[,
     scale[, unit]])``; a key it does not name prints as its name with spaces, a ``*_rate`` as a
-    percentage, anything else with 3 significant digits. A non-finite value (or ``None``) prints ``n/a``."""
+    percentage, anything else with 3 significant digits. A non-finite value (or ``None``) prints ``n/a``.
+    The format spec ``"flag"`` (a 0/1 outcome) prints the label alone when the value is non-zero and
+    nothing when it is 0."""
     parts = []
     for key, value in metrics.items():
         fmt = tuple((formats or {}).get(key, ()))
@@ -160,12 +163,23 @@ def format_metrics(metrics: Mapping[str, float], formats: Mapping[str, tuple] | 
         scale = float(fmt[2]) if len(fmt) > 2 else 1.0
         unit = fmt[3] if len(fmt) > 3 else ""
         finite = value is not None and np.isfinite(value)
+        if spec == "flag":
+            if finite and value:
+                parts.append(label)
+            continue
         parts.append(f"{label} {format(scale * float(value), spec) + unit if finite else 'n/a'}")
     return ", ".join(parts)
 
 
+STEP_KEY = "step"
+"""The training step of an ``evaluations.json`` entry (an evaluation summary plus this key and
+:data:`EVAL_WALL_TIME_KEY`; its ``wall_time`` is the training time so far)."""
+
+EVAL_WALL_TIME_KEY = "eval_wall_time"
+"""The evaluation's own duration (s) in an ``evaluations.json`` entry."""
+
 COMMON_SUMMARY_KEYS = frozenset(EvaluationResult(env="", template=None, action=None, policy="", episodes=[])
-                                .to_dict()) | {"step", "eval_wall_time", "non_finite"}
+                                .to_dict()) | {STEP_KEY, EVAL_WALL_TIME_KEY, NON_FINITE_KEY}
 """The keys of every evaluation summary (and of an ``evaluations.json`` entry), whatever its env."""
 
 

@@ -204,7 +204,8 @@ class CoreMixin:
 
     metric_formats: Mapping[str, tuple] = {}
     """How a metric prints (``at-suite evaluate``): key -> ``(label, format spec[, scale[, unit]])``; a key
-    not named here prints as its name (a ``*_rate`` as a percentage)."""
+    not named here prints as its name (a ``*_rate`` as a percentage); the spec ``"flag"`` prints a 0/1
+    outcome as its label when 1 and leaves it out when 0."""
 
     def _post_action(self, action: np.ndarray) -> tuple[float, bool, dict]:
         reward, info = self._step_task(action)

@@ -43,9 +43,13 @@ __all__ = [
     "GOAL_RADIUS",
     "GOAL_REWARD",
     "PROXIMITY_RANGE",
+    "PROXIMITY_WEIGHT",
+    "SPEED_WEIGHT",
+    "TURN_WEIGHT",
     "NavigationConfig",
     "NavigationConfigError",
     "NavigationLayout",
+    "NAVIGATION_METRIC_FORMATS",
     "NavigationSamplingError",
     "box_distance",
     "decode_action",
@@ -88,8 +92,10 @@ class NavigationConfigError(ConfigError):
     """An invalid Navigation configuration field or function argument (the message starts with its name)."""
 
 
-class NavigationSamplingError(ATSuiteError, ValueError):
-    """Rejection sampling found no episode layout (the arena is too crowded for its clearances)."""
+class NavigationSamplingError(ATSuiteError, RuntimeError):
+    """Rejection sampling found no episode layout (the arena is too crowded for its clearances); a
+    :class:`RuntimeError`, as :class:`~at_suite.tasks.push.PushSamplingError`: the arguments are valid, the
+    draws all failed."""
 
 
 # --------------------------------------------------------------------------------------------------
@@ -317,8 +323,10 @@ class NavigationConfig:
             ``obstacle_sizes[i % len]``).
         obstacle_height: the obstacles' height (above the lidar, so the rays see them).
         obstacle_gap: the smallest distance between two obstacles' bounding circles and between an
-            obstacle's bounding box and a wall, so that there is always a passage (default 0.8 m: the
-            robot's width plus its collision distance on each side).
+            obstacle's bounding box and a wall, so that there is always a passage (default 0.8 m: more
+            than twice ``collision_distance``, 0.6 m: the lidar sits at the robot's centre, so the robot
+            in the middle of the narrowest passage reads 0.4 m to each side, no collision, with its rim
+            0.22 m from each side).
         random_yaw: obstacles turned by a uniform yaw (else aligned with the walls).
         robot_radius: radius of the robot's round footprint.
         n_rays: lidar rays over the front ``fov`` (:func:`ray_angles`; the original's 20 over 180°).
@@ -615,3 +623,22 @@ def summarise_metrics(per_episode: Sequence[Mapping[str, float]], successes: Seq
         "mean_steps_to_goal": _mean([m["steps"] for m in won]),
         "mean_path_ratio": _mean([m["path_ratio"] for m in won]),
     }
+
+
+NAVIGATION_METRIC_FORMATS: dict[str, tuple] = {
+    "success": ("goal reached", "flag"),
+    "collision": ("collision", "flag"),
+    "timeout": ("timeout", "flag"),
+    "steps": ("steps", ".0f"),
+    "path_length": ("path", ".2f", 1.0, " m"),
+    "start_distance": ("straight line", ".2f", 1.0, " m"),
+    "path_ratio": ("path ratio", ".2f"),
+    "collision_rate": ("collision rate", ".0%"),
+    "timeout_rate": ("timeout rate", ".0%"),
+    "mean_steps_to_goal": ("steps to goal", ".1f"),
+    "mean_path_ratio": ("path ratio", ".2f"),
+}
+"""How the metrics of :func:`episode_metrics` and :func:`summarise_metrics` print (``Navigation.metric_formats``,
+:func:`~at_suite.agents.evaluation.format_metrics`): key -> ``(label, format spec[, scale[, unit]])``; an
+episode's outcome (``success``, ``collision``, ``timeout``: 0 or 1) is a ``"flag"``, printed as its label
+when it is 1 and left out when 0."""

@@ -13,7 +13,9 @@ import pytest
 from at_suite.envs import OBS_KEY, EnvConfigError, Navigation, gym_id
 from at_suite.envs.navigation import SENSED_GROUP
 from at_suite.envs.navigation.arena import WALL_NAMES, obstacle_body
-from at_suite.tasks.navigation import NavigationSamplingError, goal_polar, ray_angles
+from at_suite.tasks import navigation as task
+from at_suite.tasks.navigation import (NavigationConfig, NavigationSamplingError, goal_polar, navigation_reward,
+                                       ray_angles)
 
 STEP_INFO_KEYS = {"is_success", "collision", "min_range", "distance", "path_length", "start_distance",
                   "terminated", "truncated"}
@@ -28,10 +30,11 @@ def empty():
     env.close()
 
 
-def wall_ranges(x: float, y: float, yaw: float, half: float = 5.0, max_range: float = 10.0) -> np.ndarray:
+def wall_ranges(x: float, y: float, yaw: float, half: float = 5.0, max_range: float = 10.0,
+                fov: float = math.pi) -> np.ndarray:
     """Expected readings from (x, y) heading yaw inside an empty square room with walls at +-half."""
     out = []
-    for a in ray_angles(20) + yaw:
+    for a in ray_angles(20, fov) + yaw:
         c, s = math.cos(a), math.sin(a)
         hits = [t for t in ((half - x) / c if c > 1e-12 else math.inf, (-half - x) / c if c < -1e-12 else math.inf,
                             (half - y) / s if s > 1e-12 else math.inf, (-half - y) / s if s < -1e-12 else math.inf)]
@@ -311,6 +314,29 @@ def test_step_reward_is_the_task_reward(empty):
     assert reward == pytest.approx(0.0 - 0.25 - (1.0 - info["min_range"]) / 2 if info["min_range"] < 1 else -0.25)
 
 
+def test_the_reward_weights_are_arguments():
+    weights = {"speed_weight": 1.0, "turn_weight": 0.2, "proximity_weight": 2.0, "proximity_range": 1.5}
+    env = Navigation(n_obstacles=0, **weights)
+    env.reset(seed=2)
+    env.set_goal(-4.0, -4.0)
+    env.set_robot_pose(3.8, 0.0, 0.0)  # 1.2 m from the east wall, facing it: inside proximity_range
+    _, reward, _, info = env.step(np.array([0.0, 0.5]))  # v = 0.5 m/s, w = 0.5 rad/s
+    assert not info["collision"] and info["min_range"] < 1.5
+    assert reward == pytest.approx(navigation_reward(0.5, 0.5, info["min_range"], **weights))
+    assert reward == pytest.approx(0.5 - 0.1 - 2.0 * (1.5 - info["min_range"]))
+    env.close()
+
+
+def test_the_field_of_view_is_an_argument():
+    env = Navigation(n_obstacles=0, fov=math.pi / 2)
+    env.reset(seed=0)
+    assert env.config.fov == math.pi / 2
+    obs = env.set_robot_pose(-2.0, 1.5, 2.0)
+    np.testing.assert_allclose(obs["ranges"], wall_ranges(-2.0, 1.5, 2.0, fov=math.pi / 2), atol=1e-6)
+    assert env.observation_spec_flat.size == 24  # the same layout: 20 rays
+    env.close()
+
+
 # -- determinism and arguments --------------------------------------------------------------------------
 
 def test_same_seed_same_episode():
@@ -347,6 +373,13 @@ def test_same_seed_same_episode():
     ({"max_episode_steps": 5, "horizon": 5}, "max_episode_steps"),
     ({"robot": "round"}, "robot"),
     ({"robots": "Panda"}, "robots"),
+    ({"fov": 0.0}, "fov"),
+    ({"fov": 7.0}, "fov"),
+    ({"goal_reward": -1.0}, "goal_reward"),
+    ({"speed_weight": -0.5}, "speed_weight"),
+    ({"turn_weight": "half"}, "turn_weight"),
+    ({"proximity_weight": math.nan}, "proximity_weight"),
+    ({"proximity_range": 0.0}, "proximity_range"),
 ])
 def test_arguments_are_checked_by_name(kwargs, name):
     with pytest.raises(EnvConfigError, match=rf"^{name}(?!\w)"):
@@ -385,10 +418,15 @@ def test_the_robot_is_configurable_and_checked():
         DiffDriveBase(lidar_height=0.1)
     with pytest.raises(NavigationConfigError, match=r"^motor_torque\b"):
         DiffDriveBase(motor_torque=0.0)
-    big = DiffDriveBase(radius=0.25, track=0.36)
+    with pytest.raises(NavigationConfigError, match=r"^caster_radius\b"):
+        DiffDriveBase(caster_radius=0.06, caster_inset=0.07)
+    assert DiffDriveBase().radius == NavigationConfig().robot_radius == 0.18  # one default, the task's
+    big = DiffDriveBase(radius=0.25, track=0.36, caster_inset=0.05)
     env = Navigation(n_obstacles=0, robot=big, start_clearance=0.7)
     assert env.config.robot_radius == 0.25
     assert env.mj_model.geom("robot_chassis").size[0] == pytest.approx(0.25)
+    assert env.mj_model.geom("robot_caster_front").pos[0] == pytest.approx(0.25 - 0.02 - 0.05)
+    assert env.mj_model.geom("robot_caster_back").pos[0] == pytest.approx(-(0.25 - 0.02 - 0.05))
     env.reset(seed=0)
     env.set_goal(-4.0, -4.0)
     env.set_robot_pose(0.0, 0.0, 0.0)
@@ -445,3 +483,30 @@ def test_the_scan_sees_every_obstacle_a_ray_crosses():
         assert scans == 30
     finally:
         env.close()
+
+
+# -- evaluation ------------------------------------------------------------------------------------------
+
+def test_the_evaluation_hooks_are_the_task_modules():
+    assert Navigation.episode_metrics is task.episode_metrics
+    assert Navigation.summarise_metrics is task.summarise_metrics
+    assert Navigation.metric_formats is task.NAVIGATION_METRIC_FORMATS
+
+
+def test_an_evaluation_of_the_random_policy_reports_collision_and_timeout_rates():
+    from at_suite.agents.evaluation import evaluate
+    from at_suite.agents.policies import load_policy
+    from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+    env = make_gymnasium_env("Navigation")
+    policy, name = load_policy("random", env.observation_spec, env=env, seed=0)
+    result = evaluate(env, policy, episodes=1, seed=0, policy_name=name, progress=False)
+    env.close()
+    d = result.to_dict()
+    assert d["episodes"] == 1
+    assert {"collision_rate", "timeout_rate", "mean_steps_to_goal", "mean_path_ratio"} <= set(d)
+    assert d["collision_rate"] + d["timeout_rate"] + d["success_rate"] == 1.0
+    (episode,) = result.episodes
+    assert set(episode.task_metrics) == {"success", "collision", "timeout", "steps", "path_length",
+                                         "start_distance", "path_ratio"}
+    assert episode.task_metrics["steps"] == episode.steps

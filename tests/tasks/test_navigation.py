@@ -14,6 +14,7 @@ from at_suite.tasks.navigation import (
     COLLISION_PENALTY,
     GOAL_RADIUS,
     GOAL_REWARD,
+    NAVIGATION_METRIC_FORMATS,
     NavigationConfig,
     NavigationConfigError,
     NavigationSamplingError,
@@ -309,7 +310,7 @@ class TestSampleLayout:
         pattern = r"^no place for obstacle \d+ .*in 200 tries.*too crowded"
         with pytest.raises(NavigationSamplingError, match=pattern) as info:
             sample_layout(np.random.default_rng(0), c)
-        assert isinstance(info.value, ATSuiteError) and isinstance(info.value, ValueError)
+        assert isinstance(info.value, ATSuiteError) and isinstance(info.value, RuntimeError)
         assert "5 x 5 m" in str(info.value) and "30 obstacles" in str(info.value)
 
     def test_an_unreachable_goal_distance_raises(self):
@@ -371,3 +372,25 @@ class TestMetrics:
         assert all(math.isnan(v) for v in summarise_metrics([], []).values())
         with pytest.raises(NavigationConfigError, match=r"^successes"):
             summarise_metrics([episode_metrics(infos(2))], [])
+
+
+class TestMetricFormats:
+    def test_every_metric_has_a_format(self):
+        keys = set(episode_metrics(infos(3))) | set(summarise_metrics([episode_metrics(infos(3))], [False]))
+        assert set(NAVIGATION_METRIC_FORMATS) == keys
+
+    def test_an_episode_line_names_its_outcome(self):
+        from at_suite.agents.evaluation import format_metrics
+
+        line = format_metrics(episode_metrics(infos(5, collision_at=4)), NAVIGATION_METRIC_FORMATS)
+        assert line == "collision, steps 5, path 4.00 m, straight line 2.00 m, path ratio 2.00"
+        line = format_metrics(episode_metrics(infos(10, success_at=9, path=3.0)), NAVIGATION_METRIC_FORMATS)
+        assert line.startswith("goal reached, steps 10, path 3.00 m")
+        assert format_metrics(episode_metrics(infos(500)), NAVIGATION_METRIC_FORMATS).startswith("timeout, steps 500")
+
+    def test_a_summary_line(self):
+        from at_suite.agents.evaluation import format_metrics
+
+        per = [episode_metrics(infos(10, success_at=9, path=3.0)), episode_metrics(infos(4, collision_at=3))]
+        line = format_metrics(summarise_metrics(per, [True, False]), NAVIGATION_METRIC_FORMATS)
+        assert line == "collision rate 50%, timeout rate 0%, steps to goal 10.0, path ratio 1.50"

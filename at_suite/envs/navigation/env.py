@@ -26,10 +26,10 @@ from robosuite.environments.base import MujocoEnv
 from robosuite.models.tasks import Task
 from robosuite.utils.mjcf_utils import find_elements
 
-from ...tasks.navigation import (COLLISION_PENALTY, GOAL_REWARD, NavigationConfig, NavigationConfigError,
+from ...tasks.navigation import (COLLISION_PENALTY, GOAL_REWARD, NAVIGATION_METRIC_FORMATS, PROXIMITY_RANGE,
+                                 PROXIMITY_WEIGHT, SPEED_WEIGHT, TURN_WEIGHT, NavigationConfig, NavigationConfigError,
                                  NavigationLayout, decode_action, episode_metrics, goal_polar, navigation_reward,
-                                 range_collision, ray_angles,
-                                 sample_layout, summarise_metrics, wheel_speeds)
+                                 range_collision, ray_angles, sample_layout, summarise_metrics, wheel_speeds)
 from ..arguments import EnvConfigError, check_flag, check_non_negative, check_positive, check_positive_int
 from ..core import CoreMixin
 from ..observation import OBS_KEY, ObservationSpec
@@ -67,15 +67,18 @@ class Navigation(CoreMixin, MujocoEnv):
     :class:`~at_suite.envs.core.ActionError`.
 
     **Observation.** ``obs["at-state"]`` (24 values with the defaults), laid out by
-    :attr:`observation_spec_flat`: ``ranges`` (``n_rays`` = 20 lidar readings in m over the front 180°,
-    index 0 rightmost, the last leftmost, clipped at ``max_range``; the rays start at the lidar on top of
-    the robot and see walls and obstacles only, never the robot itself), ``goal_polar`` (distance to
+    :attr:`observation_spec_flat`: ``ranges`` (``n_rays`` = 20 lidar readings in m over the front
+    ``fov``, default 180°, index 0 rightmost, the last leftmost, clipped at ``max_range``; the rays start
+    at the lidar on top of the robot and see walls and obstacles only, never the robot itself),
+    ``goal_polar`` (distance to
     the goal, m, and heading difference, rad in [-pi, pi], positive: goal to the left) and
     ``last_action`` (the previous step's command ``(v, w)`` in m/s and rad/s; zeros after a reset).
 
     **Reward.** :func:`~at_suite.tasks.navigation.navigation_reward`: ``goal_reward`` (+100) when the goal
-    is reached, else ``-collision_penalty`` (-100) on a collision, else ``v/2 - |w|/2 - r3(min_range)/2``
-    with ``r3(x) = 1 - x`` below 1 m, else 0 (``min_range``: the smallest reading after the step).
+    is reached, else ``-collision_penalty`` (-100) on a collision, else ``speed_weight * v - turn_weight *
+    |w| - proximity_weight * r3(min_range)`` with ``r3(x) = proximity_range - x`` below
+    ``proximity_range``, else 0 (``min_range``: the smallest reading after the step); the defaults are
+    the original's ``v/2 - |w|/2 - r3(min_range)/2`` with ``r3(x) = 1 - x`` below 1 m.
 
     **Success.** The robot's centre is closer than ``goal_radius`` (0.3 m) to the goal. A collision is
     any contact of a robot geom with a wall or an obstacle, or a reading below ``collision_distance``
@@ -87,16 +90,20 @@ class Navigation(CoreMixin, MujocoEnv):
     the reset, from :meth:`reset_info`): ``is_success``, ``collision`` (bool, this step), ``min_range``
     (m), ``distance`` (m, centre to goal), ``path_length`` (m driven this episode, summed per control
     step), ``start_distance`` (m, the start-goal straight line); a step's also ``terminated`` and
-    ``truncated``. Evaluation metrics: :meth:`episode_metrics` and :meth:`summarise_metrics`.
+    ``truncated``. Evaluation metrics: :meth:`episode_metrics` and :meth:`summarise_metrics`, printed as
+    :attr:`metric_formats` says.
 
     **Arguments.** The arena and its sampling (:class:`~at_suite.tasks.navigation.NavigationConfig`, every
     field documented there): ``arena_size``, ``wall_thickness``, ``wall_height``, ``n_obstacles``,
-    ``obstacle_sizes``, ``obstacle_height``, ``obstacle_gap``, ``random_yaw``, ``max_range``,
-    ``collision_distance``, ``goal_radius``, ``v_max``, ``w_max``, ``start_clearance``,
-    ``goal_clearance``, ``min_goal_distance``, ``max_tries``; ``robot``: a
+    ``obstacle_sizes``, ``obstacle_height``, ``obstacle_gap``, ``random_yaw``, ``fov`` (rad, default π:
+    the lidar's field of view, its rays spread over it as :func:`~at_suite.tasks.navigation.ray_angles`
+    says), ``max_range``, ``collision_distance``, ``goal_radius``, ``v_max``, ``w_max``,
+    ``start_clearance``, ``goal_clearance``, ``min_goal_distance``, ``max_tries``; ``robot``: a
     :class:`~.robot.DiffDriveBase` (default: the one described above; its ``radius`` is the task's
-    robot radius); ``goal_reward``, ``collision_penalty``; ``physics_timestep`` (s, default 0.01: ten
-    physics steps a control step, the control period must be a whole number of them; MuJoCo's default
+    robot radius); the reward's (see **Reward**, each >= 0): ``goal_reward`` (default 100),
+    ``collision_penalty`` (100), ``speed_weight`` (0.5, per m/s), ``turn_weight`` (0.5, per rad/s),
+    ``proximity_weight`` (0.5) and ``proximity_range`` (m, > 0, default 1); ``physics_timestep`` (s,
+    default 0.01: ten physics steps a control step, the control period must be a whole number of them; MuJoCo's default
     contact time constant, 0.02 s, spans two of them, and the wheels follow a command as closely as at
     0.005 s, which costs throughput: ``benchmarks/navigation_throughput.py`` prints both);
     ``terminate_on_success``, ``terminate_on_collision``, ``max_episode_steps``; the rest go to
@@ -127,6 +134,7 @@ class Navigation(CoreMixin, MujocoEnv):
         obstacle_height: float = _DEFAULTS.obstacle_height,
         obstacle_gap: float = _DEFAULTS.obstacle_gap,
         random_yaw: bool = _DEFAULTS.random_yaw,
+        fov: float = _DEFAULTS.fov,
         max_range: float = _DEFAULTS.max_range,
         collision_distance: float = _DEFAULTS.collision_distance,
         goal_radius: float = _DEFAULTS.goal_radius,
@@ -139,6 +147,10 @@ class Navigation(CoreMixin, MujocoEnv):
         robot: DiffDriveBase | None = None,
         goal_reward: float = GOAL_REWARD,
         collision_penalty: float = COLLISION_PENALTY,
+        speed_weight: float = SPEED_WEIGHT,
+        turn_weight: float = TURN_WEIGHT,
+        proximity_weight: float = PROXIMITY_WEIGHT,
+        proximity_range: float = PROXIMITY_RANGE,
         physics_timestep: float = 0.01,
         control_freq: float = 10.0,
         max_episode_steps: int | None = None,
@@ -158,8 +170,8 @@ class Navigation(CoreMixin, MujocoEnv):
                 arena_size=arena_size, wall_thickness=wall_thickness, wall_height=wall_height,
                 n_obstacles=n_obstacles, obstacle_sizes=obstacle_sizes, obstacle_height=obstacle_height,
                 obstacle_gap=obstacle_gap, random_yaw=random_yaw, robot_radius=robot.radius, n_rays=self.N_RAYS,
-                max_range=max_range, collision_distance=collision_distance, goal_radius=goal_radius, v_max=v_max,
-                w_max=w_max, start_clearance=start_clearance, goal_clearance=goal_clearance,
+                fov=fov, max_range=max_range, collision_distance=collision_distance, goal_radius=goal_radius,
+                v_max=v_max, w_max=w_max, start_clearance=start_clearance, goal_clearance=goal_clearance,
                 min_goal_distance=min_goal_distance, max_tries=max_tries)
         except NavigationConfigError as e:
             raise EnvConfigError(str(e)) from None
@@ -169,6 +181,10 @@ class Navigation(CoreMixin, MujocoEnv):
                                      f"rays must see walls and obstacles), got {getattr(self.config, name)!r}")
         self.goal_reward = check_non_negative("goal_reward", goal_reward)
         self.collision_penalty = check_non_negative("collision_penalty", collision_penalty)
+        self.speed_weight = check_non_negative("speed_weight", speed_weight)
+        self.turn_weight = check_non_negative("turn_weight", turn_weight)
+        self.proximity_weight = check_non_negative("proximity_weight", proximity_weight)
+        self.proximity_range = check_positive("proximity_range", proximity_range, "m")
         self.terminate_on_collision = check_flag("terminate_on_collision", terminate_on_collision)
         self.physics_timestep = check_positive("physics_timestep", physics_timestep, "s")
         control_freq = check_positive("control_freq", control_freq, "Hz")
@@ -206,6 +222,7 @@ class Navigation(CoreMixin, MujocoEnv):
     # -- evaluation hooks (pure) ----------------------------------------------------------------
     episode_metrics = staticmethod(episode_metrics)
     summarise_metrics = staticmethod(summarise_metrics)
+    metric_formats = NAVIGATION_METRIC_FORMATS
 
     # -- scene ----------------------------------------------------------------------------------
     def _load_model(self) -> None:
@@ -327,7 +344,9 @@ class Navigation(CoreMixin, MujocoEnv):
         self._state["path_length"] = self._path_length
         v, w = self._command
         reward = navigation_reward(v, w, self._state["min_range"], reached=self._reached, collided=self._collided,
-                                   goal_reward=self.goal_reward, collision_penalty=self.collision_penalty)
+                                   goal_reward=self.goal_reward, collision_penalty=self.collision_penalty,
+                                   speed_weight=self.speed_weight, turn_weight=self.turn_weight,
+                                   proximity_weight=self.proximity_weight, proximity_range=self.proximity_range)
         return float(reward), {}
 
     def _check_success(self) -> bool:

@@ -16,6 +16,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 from ...tasks.navigation import NavigationConfigError, _positive
+from ...tasks.navigation import NavigationConfig
 
 __all__ = ["DiffDriveBase", "ROBOT_PREFIX"]
 
@@ -34,13 +35,16 @@ class DiffDriveBase:
     """Sizes, masses and motors of the differential-drive base (m, kg, N·m).
 
     Attributes:
-        radius: the chassis' radius (its round footprint; the task's ``robot_radius``).
+        radius: the chassis' radius (its round footprint; the task's ``robot_radius``, whose default,
+            :attr:`NavigationConfig.robot_radius <at_suite.tasks.navigation.NavigationConfig>`, is this
+            field's).
         chassis_height: the chassis cylinder's height; its bottom is ``wheel_radius * 2/3`` above the
             floor.
         wheel_radius: the drive wheels' radius (collision spheres, drawn as cylinders).
         track: distance between the two wheels' centres (the axle length of the kinematics).
-        caster_radius: the two ball casters' radius, at ``radius - caster_radius - 0.03`` in front of and
-            behind the centre.
+        caster_radius: the two ball casters' radius.
+        caster_inset: the gap between each caster and the chassis' rim: the casters' centres are
+            ``radius - caster_radius - caster_inset`` in front of and behind the centre.
         lidar_height: height of the lidar (the rays' origin) above the floor: above the chassis, below
             the walls and obstacles.
         chassis_mass, wheel_mass, caster_mass: masses (the chassis' centre of mass over the axle).
@@ -52,11 +56,12 @@ class DiffDriveBase:
     the chassis) and raises :class:`~at_suite.tasks.navigation.NavigationConfigError`.
     """
 
-    radius: float = 0.18
+    radius: float = NavigationConfig.robot_radius
     chassis_height: float = 0.12
     wheel_radius: float = 0.06
     track: float = 0.24
     caster_radius: float = 0.02
+    caster_inset: float = 0.03
     lidar_height: float = 0.22
     chassis_mass: float = 6.0
     wheel_mass: float = 0.3
@@ -70,8 +75,9 @@ class DiffDriveBase:
         if self.track / 2.0 + self.wheel_radius > self.radius + 1e-9:
             raise NavigationConfigError(f"track must keep the wheels inside the footprint (track / 2 + wheel_radius "
                                         f"<= radius {self.radius:g} m), got {self.track!r}")
-        if self.caster_radius * 2.0 + 0.03 >= self.radius:
-            raise NavigationConfigError(f"caster_radius must be < (radius - 0.03) / 2, got {self.caster_radius!r}")
+        if self.caster_radius * 2.0 + self.caster_inset >= self.radius:
+            raise NavigationConfigError(f"caster_radius must be < (radius - caster_inset) / 2 "
+                                        f"({(self.radius - self.caster_inset) / 2:g} m), got {self.caster_radius!r}")
         if self.lidar_height <= self.chassis_bottom + self.chassis_height:
             raise NavigationConfigError(f"lidar_height must be above the chassis "
                                         f"({self.chassis_bottom + self.chassis_height:g} m), got {self.lidar_height!r}")
@@ -111,7 +117,7 @@ class DiffDriveBase:
                       rgba="0.1 0.1 0.1 1")
         ET.SubElement(base, "site", name=self.lidar_site, pos=_f(0, 0, self.lidar_height), size="0.01",
                       rgba="1 0 0 1", group="3")
-        cx = self.radius - self.caster_radius - 0.03
+        cx = self.radius - self.caster_radius - self.caster_inset
         for side, x in (("front", cx), ("back", -cx)):
             # frictionless: condim 1 and a priority over the floor's friction
             ET.SubElement(base, "geom", name=f"{p}caster_{side}", type="sphere", size=_f(self.caster_radius),
