@@ -19,7 +19,7 @@ centre is the origin, x and y along its walls); nothing imports a simulator. The
   ``numpy.random.Generator`` with a bounded number of tries), with :func:`box_distance` (point to
   oriented box).
 - Evaluation: :func:`episode_metrics` (one episode's step infos) and :func:`summarise_metrics` (over
-  episodes), the Navigation env's evaluation hooks.
+  episodes), the Navigation env's evaluation hooks, and how they print (:data:`NAVIGATION_METRIC_FORMATS`).
 
 Argument errors raise :class:`NavigationConfigError` (a :class:`~at_suite.errors.ConfigError`: the
 message starts with the argument's name); a layout rejection sampling cannot find raises
