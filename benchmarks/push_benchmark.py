@@ -36,6 +36,7 @@ from typing import Any
 import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.evaluation import evaluate
 from at_suite.agents.policies import load_policy, observation_kwargs, shipped_agent
+from at_suite.cli import non_negative_int, positive_int
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 from at_suite.errors import ATSuiteError
 from at_suite.outputs import check_writable, temporary_sibling, write_json_atomic
@@ -83,33 +84,13 @@ def _non_negative_float(text: str) -> float:
     return value
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="push_benchmark", description=__doc__.splitlines()[0])
     p.add_argument("--models", nargs="+", metavar="MODEL",
                    help="policies: scripted, random, agent or model paths (default: scripted random, plus agent "
                         "when the shipped Push agent exists); scripted always runs, as the baseline")
-    p.add_argument("--episodes", type=_positive_int, default=100, help="episodes per row (default 100)")
-    p.add_argument("--seed", type=_non_negative_int, default=DEFAULT_SEED,
+    p.add_argument("--episodes", type=positive_int, default=100, help="episodes per row (default 100)")
+    p.add_argument("--seed", type=non_negative_int, default=DEFAULT_SEED,
                    help=f"seed of the first episode, episode i uses seed + i (default {DEFAULT_SEED})")
     p.add_argument("--obs-noise", type=_non_negative_float, nargs="+", default=list(DEFAULT_NOISE), metavar="M",
                    help="observation-noise standard deviations (m), one set of rows each (default 0 0.01)")

@@ -17,6 +17,7 @@ from dataclasses import InitVar, asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from ..checks import in_interval, integer, known_keys, mapping
 from ..errors import ConfigError
 from ..frozen import freeze, thaw
 from ..rewards import RewardConfig
@@ -191,37 +192,20 @@ def _read(path: Path) -> Any:
 
 
 def _int(value: Any, key: str, minimum: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        if isinstance(value, float) and value.is_integer():
-            value = int(value)
-        else:
-            raise ConfigError(f"{key}: expected an integer, got {value!r}")
-    if minimum is not None and value < minimum:
-        raise ConfigError(f"{key}: must be >= {minimum}, got {value}")
-    return value
+    return integer(key, value, ConfigError, minimum)
 
 
 def _number(value: Any, key: str, low: float, high: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
-        raise ConfigError(f"{key}: expected a number from {low:g} to {high:g}, got {value!r}")
-    return float(value)
+    return in_interval(key, value, ConfigError, low, high)
 
 
 def _mapping(value: Any, key: str) -> dict[str, Any]:
-    if value is None:
-        return {}
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{key}: expected a mapping, got {type(value).__name__}")
-    for k in value:
-        if not isinstance(k, str):
-            raise ConfigError(f"{key}.{k}: keys must be strings")
-    return dict(value)
+    """``value`` as a dict (``None``: empty)."""
+    return {} if value is None else mapping(key, value, ConfigError)
 
 
 def _check_keys(data: Mapping, known, prefix: str) -> None:
-    for k in data:
-        if k not in known:
-            raise ConfigError(f"{prefix}{k}: unknown key (known: {', '.join(sorted(known))})")
+    known_keys(prefix, data, known, ConfigError)
 
 
 def _init_params(cls: type) -> set[str]:

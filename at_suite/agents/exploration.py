@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import in_interval, integer, known_keys, mapping
 from ..errors import ConfigError
 
 __all__ = ["NoiseSchedule", "NearObstacleConfig", "ExplorationConfig", "exploration_config", "check_exploration",
@@ -105,57 +106,30 @@ class ExplorationConfig:
 
 # ------------------------------------------------------------------------------------------ parsing
 
-def _mapping(value: Any, key: str) -> dict[str, Any]:
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{key}: expected a mapping, got {type(value).__name__}")
-    return dict(value)
-
-
 def _known(d: Mapping[str, Any], cls: type, key: str) -> None:
-    names = [f.name for f in fields(cls)]
-    for k in d:
-        if k not in names:
-            raise ConfigError(f"{key}.{k}: unknown key (known: {', '.join(sorted(names))})")
-
-
-def _int(value: Any, key: str, minimum: int) -> int:
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigError(f"{key}: expected an integer, got {value!r}")
-    if value < minimum:
-        raise ConfigError(f"{key}: must be >= {minimum}, got {value}")
-    return value
-
-
-def _number(value: Any, key: str, low: float, high: float, low_open: bool = False) -> float:
-    ok = (not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
-          and (low < value if low_open else low <= value) and value <= high)
-    if not ok:
-        raise ConfigError(f"{key}: expected a number {'above' if low_open else 'from'} {low:g} "
-                          f"{'and up' if high == math.inf else f'to {high:g}'}, got {value!r}")
-    return float(value)
+    known_keys(f"{key}.", d, (f.name for f in fields(cls)), ConfigError)
 
 
 def _noise(src: Any, key: str) -> NoiseSchedule:
-    d = _mapping(src, key)
+    d = mapping(key, src, ConfigError)
     _known(d, NoiseSchedule, key)
-    start = _number(d.get("start", NoiseSchedule.start), f"{key}.start", 0.0, math.inf)
-    end = _number(d.get("end", NoiseSchedule.end), f"{key}.end", 0.0, math.inf)
+    start = in_interval(f"{key}.start", d.get("start", NoiseSchedule.start), ConfigError, 0.0, math.inf)
+    end = in_interval(f"{key}.end", d.get("end", NoiseSchedule.end), ConfigError, 0.0, math.inf)
     if end > start:
         raise ConfigError(f"{key}.end: must be <= {key}.start ({start:g}), got {end:g}")
     return NoiseSchedule(start=start, end=end,
-                         decay_steps=_int(d.get("decay_steps", NoiseSchedule.decay_steps), f"{key}.decay_steps", 0))
+                         decay_steps=integer(f"{key}.decay_steps", d.get("decay_steps", NoiseSchedule.decay_steps),
+                                             ConfigError, 0))
 
 
 def _near_obstacle(src: Any, key: str) -> NearObstacleConfig:
-    d = _mapping(src, key)
+    d = mapping(key, src, ConfigError)
     _known(d, NearObstacleConfig, key)
     hold = d.get("hold_steps", NearObstacleConfig.hold_steps)
     if isinstance(hold, (str, bytes)) or not hasattr(hold, "__len__") or len(hold) != 2:
         raise ConfigError(f"{key}.hold_steps: expected [smallest, largest] step counts, got {hold!r}")
-    lo = _int(hold[0], f"{key}.hold_steps[0]", 1)
-    hi = _int(hold[1], f"{key}.hold_steps[1]", lo)
+    lo = integer(f"{key}.hold_steps[0]", hold[0], ConfigError, 1)
+    hi = integer(f"{key}.hold_steps[1]", hold[1], ConfigError, lo)
     rotate_only = d.get("rotate_only", NearObstacleConfig.rotate_only)
     if not isinstance(rotate_only, bool):
         raise ConfigError(f"{key}.rotate_only: expected true or false, got {rotate_only!r}")
@@ -163,11 +137,12 @@ def _near_obstacle(src: Any, key: str) -> NearObstacleConfig:
     if not isinstance(component, str) or not component:
         raise ConfigError(f"{key}.component: expected an observation component's name, got {component!r}")
     return NearObstacleConfig(
-        probability=_number(d.get("probability", NearObstacleConfig.probability), f"{key}.probability", 0.0, 1.0),
-        distance=_number(d.get("distance", NearObstacleConfig.distance), f"{key}.distance", 0.0, math.inf,
-                         low_open=True),
+        probability=in_interval(f"{key}.probability", d.get("probability", NearObstacleConfig.probability),
+                                ConfigError, 0.0, 1.0),
+        distance=in_interval(f"{key}.distance", d.get("distance", NearObstacleConfig.distance), ConfigError,
+                             0.0, math.inf, low_open=True),
         hold_steps=(lo, hi),
-        front_rays=_int(d.get("front_rays", NearObstacleConfig.front_rays), f"{key}.front_rays", 1),
+        front_rays=integer(f"{key}.front_rays", d.get("front_rays", NearObstacleConfig.front_rays), ConfigError, 1),
         rotate_only=rotate_only, component=component)
 
 
@@ -179,7 +154,7 @@ def exploration_config(source: Any, key: str = "exploration") -> ExplorationConf
         source = source.to_dict()
     if source is None:
         return ExplorationConfig()
-    d = _mapping(source, key)
+    d = mapping(key, source, ConfigError)
     _known(d, ExplorationConfig, key)
     noise, near = d.get("noise"), d.get("random_near_obstacle")
     return ExplorationConfig(noise=None if noise is None else _noise(noise, f"{key}.noise"),

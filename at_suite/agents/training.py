@@ -51,7 +51,7 @@ from .checkpoints import (CheckpointDamaged, Unit, checkpoint_path, complete_uni
                           has_manifests, latest_model, manifest_path, model_num_timesteps,
                           replay_buffer_path, save_unit)
 from .config import EVAL_SEED_LIMIT, TrainConfig, load_config
-from .evaluation import evaluate, task_summary, write_json_atomic
+from .evaluation import EVAL_WALL_TIME_KEY, STEP_KEY, evaluate, task_summary, write_json_atomic
 from .policies import meta_path
 from .run_dir import RESUMABLE_FIELDS, RUN_FILES, clear_run, config_changes, locked, remove_orphans, truncate_monitors
 from .servo import ServoPolicy
@@ -200,7 +200,8 @@ class ResumePoint:
         best = _score(best_eval) if isinstance(best_eval, dict) and {"success_rate", "return_mean"} <= set(best_eval) \
             else None
         return cls(model=model, steps=steps, wall_time=wall_time,
-                   evaluations=tuple(e for e in (evaluations or ()) if isinstance(e, dict) and e.get("step", 0) <= steps),
+                   evaluations=tuple(e for e in (evaluations or ())
+                                     if isinstance(e, dict) and e.get(STEP_KEY, 0) <= steps),
                    replay_buffer=buffer, resumes=tuple((record or {}).get("resumes", ())), changes=changes,
                    warnings=tuple(warnings), best=best)
 
@@ -345,7 +346,8 @@ class RunState:
 
         Its ``wall_time`` is the training time so far; the evaluation's own duration is ``eval_wall_time``.
         """
-        entry = {"step": int(step), **summary, "eval_wall_time": summary["wall_time"], "wall_time": self.wall_time()}
+        entry = {STEP_KEY: int(step), **summary, EVAL_WALL_TIME_KEY: summary["wall_time"],
+                 "wall_time": self.wall_time()}
         self.evaluations.append(entry)
         write_json_atomic(self.out_dir / "evaluations.json", self.evaluations)
         if self.best is not None and _score(summary) <= self.best:
@@ -355,9 +357,9 @@ class RunState:
 
     def evaluation_at(self, step: int) -> dict[str, Any] | None:
         """The summary of the latest evaluation if it was at ``step`` (without its step and training time)."""
-        if not self.evaluations or self.evaluations[-1]["step"] != step:
+        if not self.evaluations or self.evaluations[-1][STEP_KEY] != step:
             return None
-        return {k: v for k, v in self.evaluations[-1].items() if k not in ("step", "wall_time")}
+        return {k: v for k, v in self.evaluations[-1].items() if k not in (STEP_KEY, "wall_time")}
 
     def finish(self, steps: int, interrupted: bool) -> None:
         """The final ``run.json``: steps, wall time, whether the run finished or was interrupted."""

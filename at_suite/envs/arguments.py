@@ -8,12 +8,12 @@ shows what was given. Numbers must be real numbers (not ``bool``, not strings) a
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
 
+from ..checks import in_interval, integer, is_real, non_negative, positive
 from ..errors import ConfigError
 
 __all__ = ["EnvConfigError", "check_choice", "check_flag", "check_positive_int", "check_positive",
@@ -28,11 +28,14 @@ def _unit(unit: str) -> str:
     return f" ({unit})" if unit else ""
 
 
+def _expected(what: str) -> str:
+    """The :mod:`at_suite.checks` message template ``{name}: expected <what>, got {value!r}``."""
+    return "{name}: expected " + what.replace("{", "{{").replace("}", "}}") + ", got {value!r}"
+
+
 def _real(value: Any) -> float | None:
     """``value`` as a float when it is a real number (``bool`` is not), else None."""
-    if isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)):
-        return float(value)
-    return None
+    return float(value) if is_real(value) else None
 
 
 def check_choice(name: str, value: Any, choices: Iterable[Any]) -> Any:
@@ -55,41 +58,29 @@ def check_flag(name: str, value: Any) -> bool:
 
 def check_positive_int(name: str, value: Any, unit: str = "") -> int:
     """A whole number >= 1 (an integral float such as ``3.0`` counts), else an error."""
-    v = _real(value)
-    if v is None or not math.isfinite(v) or v != int(v) or v < 1:
-        raise EnvConfigError(f"{name}: expected a positive integer{_unit(unit)}, got {value!r}")
-    return int(v)
+    return integer(name, value, EnvConfigError, 1, message=_expected(f"a positive integer{_unit(unit)}"))
 
 
 def check_positive(name: str, value: Any, unit: str = "", *, none: str | None = None) -> float | None:
     """A finite number > 0, else an error; ``none``: what ``None`` means, when it is allowed."""
     if value is None and none is not None:
         return None
-    v = _real(value)
-    if v is None or not math.isfinite(v) or v <= 0:
-        also = f" or None ({none})" if none is not None else ""
-        raise EnvConfigError(f"{name}: expected a finite number > 0{_unit(unit)}{also}, got {value!r}")
-    return v
+    also = f" or None ({none})" if none is not None else ""
+    return positive(name, value, EnvConfigError, _expected(f"a finite number > 0{_unit(unit)}{also}"))
 
 
 def check_non_negative(name: str, value: Any, unit: str = "") -> float:
     """A finite number >= 0, else an error."""
-    v = _real(value)
-    if v is None or not math.isfinite(v) or v < 0:
-        raise EnvConfigError(f"{name}: expected a finite number >= 0{_unit(unit)}, got {value!r}")
-    return v
+    return non_negative(name, value, EnvConfigError, _expected(f"a finite number >= 0{_unit(unit)}"))
 
 
 def check_interval(name: str, value: Any, low: float, high: float, unit: str = "", *,
                    low_open: bool = False, bounds: str | None = None) -> float:
     """A finite number in ``[low, high]`` (``(low, high]`` with ``low_open``), else an error;
     ``bounds``: how the message writes the interval (default: from ``low`` and ``high``)."""
-    v = _real(value)
-    inside = v is not None and math.isfinite(v) and (low < v if low_open else low <= v) and v <= high
-    if not inside:
-        written = bounds if bounds is not None else f"{'(' if low_open else '['}{low:g}, {high:g}]"
-        raise EnvConfigError(f"{name}: expected a number in {written}{_unit(unit)}, got {value!r}")
-    return v
+    written = bounds if bounds is not None else f"{'(' if low_open else '['}{low:g}, {high:g}]"
+    return in_interval(name, value, EnvConfigError, low, high, low_open=low_open,
+                       message=_expected(f"a number in {written}{_unit(unit)}"))
 
 
 def check_range(name: str, value: Any, unit: str = "") -> tuple[float, float]:

@@ -29,13 +29,14 @@ message starts with the argument's name); a layout rejection sampling cannot fin
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
 
+from ..checks import finite_array, integer, is_real, non_negative, positive, real
 from ..errors import ATSuiteError, ConfigError
 
 __all__ = [
@@ -102,39 +103,14 @@ class NavigationSamplingError(ATSuiteError, RuntimeError):
 # argument checks
 
 
-def _real(name: str, value: Any) -> float:
-    if type(value) is float and math.isfinite(value):  # the common case, without the ABC checks below
-        return value
-    if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)):
-        raise NavigationConfigError(f"{name} must be a real number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise NavigationConfigError(f"{name} must be finite, got {value!r}")
-    return v
-
-
-def _is_real(value: Any) -> bool:
-    return type(value) is float or isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-
-
-def _positive(name: str, value: Any) -> float:
-    v = _real(name, value)
-    if v <= 0.0:
-        raise NavigationConfigError(f"{name} must be > 0, got {value!r}")
-    return v
-
-
-def _non_negative(name: str, value: Any) -> float:
-    v = _real(name, value)
-    if v < 0.0:
-        raise NavigationConfigError(f"{name} must be >= 0, got {value!r}")
-    return v
+_real = partial(real, error=NavigationConfigError)
+_positive = partial(positive, error=NavigationConfigError)
+_non_negative = partial(non_negative, error=NavigationConfigError)
 
 
 def _count(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise NavigationConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
+    return integer(name, value, NavigationConfigError, minimum, integral_floats=False,
+                   message="{name} must be an integer >= {minimum}, got {value!r}")
 
 
 def _pair(name: str, value: Any, check=_positive) -> tuple[float, float]:
@@ -147,15 +123,7 @@ def _pair(name: str, value: Any, check=_positive) -> tuple[float, float]:
 
 def _array(name: str, value: Any, last: int | None = None) -> np.ndarray:
     """``value`` as a finite float array (of shape (..., last) when ``last`` is given)."""
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise NavigationConfigError(f"{name} must be a number or an array of numbers, got {value!r}") from None
-    if last is not None and (a.ndim == 0 or a.shape[-1] != last):
-        raise NavigationConfigError(f"{name} must have shape (..., {last}), got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise NavigationConfigError(f"{name} must be finite, got {value!r}")
-    return a
+    return finite_array(name, value, NavigationConfigError, last)
 
 
 def _out(a: Any) -> Any:
@@ -202,7 +170,7 @@ def wheel_speeds(v: Any, w: Any, wheel_radius: float, track: float) -> tuple[Any
     """``(left, right)`` wheel rates (rad/s) of the command ``(v, w)`` of a differential drive:
     ``(v ∓ w * track / 2) / wheel_radius`` (``track``: the distance between the wheels, m)."""
     r, b = _positive("wheel_radius", wheel_radius), _positive("track", track)
-    if _is_real(v) and _is_real(w):
+    if is_real(v) and is_real(w):
         v, w = _real("v", v), _real("w", w)
         return (v - w * b / 2.0) / r, (v + w * b / 2.0) / r
     v, w = _array("v", v), _array("w", w)
@@ -281,7 +249,7 @@ def navigation_reward(v: Any, w: Any, min_range: Any, *, reached: Any = False, c
                   _non_negative("proximity_weight", proximity_weight))
     near = _positive("proximity_range", proximity_range)
     flags = all(isinstance(x, (bool, np.bool_)) for x in (reached, collided))
-    if flags and all(_is_real(x) for x in (v, w, min_range)):
+    if flags and all(is_real(x) for x in (v, w, min_range)):
         v, w, x = _real("v", v), _real("w", w), _real("min_range", min_range)  # one step: plain floats
         if reached:
             return goal

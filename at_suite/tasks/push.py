@@ -39,12 +39,13 @@ name. A reset region that rejection sampling cannot hit raises :class:`PushSampl
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
 
+from ..checks import finite_array, integer, non_negative, positive, real
 from ..errors import ATSuiteError, ConfigError
 
 __all__ = [
@@ -108,27 +109,10 @@ class PushSamplingError(ATSuiteError, RuntimeError):
 # argument checks
 
 
-def _real(name: str, value: Any) -> float:
-    if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)):
-        raise PushConfigError(f"{name} must be a real number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise PushConfigError(f"{name} must be finite, got {value!r}")
-    return v
-
-
-def _positive(name: str, value: Any) -> float:
-    v = _real(name, value)
-    if v <= 0.0:
-        raise PushConfigError(f"{name} must be > 0, got {value!r}")
-    return v
-
-
-def _non_negative(name: str, value: Any) -> float:
-    v = _real(name, value)
-    if v < 0.0:
-        raise PushConfigError(f"{name} must be >= 0, got {value!r}")
-    return v
+_real = partial(real, error=PushConfigError)
+_positive = partial(positive, error=PushConfigError)
+_non_negative = partial(non_negative, error=PushConfigError)
+_finite_array = partial(finite_array, error=PushConfigError)
 
 
 def _rect(name: str, value: Any) -> Rect:
@@ -147,25 +131,7 @@ def _rect(name: str, value: Any) -> Rect:
 def _points(name: str, value: Any, what: str = "an (x, y) point or an array of them",
             error: type[PushConfigError] = PushConfigError) -> np.ndarray:
     """``value`` as a float array of shape (..., 2) with finite entries, else ``error`` naming ``name``."""
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise error(f"{name} must be {what}, got {value!r}") from None
-    if a.ndim == 0 or a.shape[-1] != 2:
-        raise error(f"{name} must have shape (..., 2), got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise error(f"{name} must be finite, got {value!r}")
-    return a
-
-
-def _finite_array(name: str, value: Any) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise PushConfigError(f"{name} must be a number or an array of numbers, got {value!r}") from None
-    if not np.all(np.isfinite(a)):
-        raise PushConfigError(f"{name} must be finite, got {value!r}")
-    return a
+    return finite_array(name, value, error, 2, what)
 
 
 def _out(a: np.ndarray) -> Any:
@@ -507,8 +473,8 @@ def sample_disc(rng: np.random.Generator, geometry: PushGeometry | None = None, 
         raise PushConfigError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
     g = _geometry(geometry)
     md = _non_negative("min_distance", min_distance)
-    if isinstance(max_tries, (bool, np.bool_)) or not isinstance(max_tries, numbers.Integral) or max_tries < 1:
-        raise PushConfigError(f"max_tries must be a positive integer, got {max_tries!r}")
+    max_tries = integer("max_tries", max_tries, PushConfigError, 1, integral_floats=False,
+                        message="{name} must be a positive integer, got {value!r}")
     avoid = None
     if away_from is not None:
         avoid = _points("away_from", away_from)

@@ -15,7 +15,8 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
-from ...tasks.navigation import NavigationConfigError, _positive
+from ...checks import positive
+from ...tasks.navigation import NavigationConfigError
 from ...tasks.navigation import NavigationConfig
 
 __all__ = ["DiffDriveBase", "ROBOT_PREFIX"]
@@ -71,7 +72,7 @@ class DiffDriveBase:
 
     def __post_init__(self) -> None:
         for name in self.__dataclass_fields__:
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+            object.__setattr__(self, name, positive(name, getattr(self, name), NavigationConfigError))
         if self.track / 2.0 + self.wheel_radius > self.radius + 1e-9:
             raise NavigationConfigError(f"track must keep the wheels inside the footprint (track / 2 + wheel_radius "
                                         f"<= radius {self.radius:g} m), got {self.track!r}")
