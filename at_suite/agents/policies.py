@@ -44,7 +44,8 @@ __all__ = ["PolicyLoadError", "SHIPPED_AGENT", "SHIPPED_AGENTS", "shipped_agent"
 SHIPPED_AGENT = Path(__file__).resolve().parent / "shipped" / "waypoint_agent.zip"
 """The waypoint agent shipped with the package (trained on WaypointReach): ``"agent"`` of the waypoint envs."""
 
-SHIPPED_AGENTS: Mapping[str, Path] = {"Push": SHIPPED_AGENT.parent / "push" / "push_agent.zip"}
+SHIPPED_AGENTS: Mapping[str, Path] = {"Push": SHIPPED_AGENT.parent / "push" / "push_agent.zip",
+                                      "Navigation": SHIPPED_AGENT.parent / "navigation" / "navigation_agent.zip"}
 """The shipped agent of each env that has its own (``"agent"`` elsewhere is :data:`SHIPPED_AGENT`)."""
 
 OBSERVATION_KWARGS = ("orientation_repr", "observation", "action_repr")
