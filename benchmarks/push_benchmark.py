@@ -25,21 +25,18 @@ with exit status 130 and writes nothing.
 from __future__ import annotations
 
 import argparse
-import math
-import os
-import shlex
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
-import at_suite  # noqa: F401  (registers the envs)
-from at_suite.agents.evaluation import evaluate
-from at_suite.agents.policies import load_policy, observation_kwargs, shipped_agent
-from at_suite.cli import non_negative_int, positive_int
-from at_suite.envs.gymnasium_env import make_gymnasium_env
-from at_suite.errors import ATSuiteError
-from at_suite.outputs import check_writable, temporary_sibling, write_json_atomic
+if str(Path(__file__).resolve().parent) not in sys.path:  # _compare.py, also when this file is loaded by path
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _compare import (EXIT_INTERRUPTED, EXIT_INVALID, add_episode_arguments, add_output_arguments,  # noqa: E402
+                      benchmark_main, check_models, evaluate_summary, fmt, non_negative_float, ratio, run_with_bar,
+                      unique_models)
+
+from at_suite.agents.policies import shipped_agent  # noqa: E402
 
 ENV = "Push"
 DEFAULT_SEED = 20_000
@@ -56,9 +53,6 @@ METRICS = ("success_rate", "pushes_to_success_mean", "invalid_action_rate", "fin
            "final_distance_mean", "control_steps_mean")
 """The evaluation summary's fields that make a row (see ``at_suite.agents.evaluation``)."""
 
-EXIT_INVALID = 2
-EXIT_INTERRUPTED = 130
-
 
 def default_models() -> list[str]:
     """``scripted``, ``random``, and ``agent`` when the shipped Push agent exists."""
@@ -67,21 +61,7 @@ def default_models() -> list[str]:
 
 def model_list(specs: list[str]) -> list[str]:
     """``specs`` without repeats, ``scripted`` first (the comparison's baseline)."""
-    out = ["scripted"]
-    for spec in specs:
-        if spec not in out:
-            out.append(spec)
-    return out
-
-
-def _non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
-    return value
+    return unique_models("scripted", specs)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -89,39 +69,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--models", nargs="+", metavar="MODEL",
                    help="policies: scripted, random, agent or model paths (default: scripted random, plus agent "
                         "when the shipped Push agent exists); scripted always runs, as the baseline")
-    p.add_argument("--episodes", type=positive_int, default=100, help="episodes per row (default 100)")
-    p.add_argument("--seed", type=non_negative_int, default=DEFAULT_SEED,
-                   help=f"seed of the first episode, episode i uses seed + i (default {DEFAULT_SEED})")
-    p.add_argument("--obs-noise", type=_non_negative_float, nargs="+", default=list(DEFAULT_NOISE), metavar="M",
+    add_episode_arguments(p, DEFAULT_SEED)
+    p.add_argument("--obs-noise", type=non_negative_float, nargs="+", default=list(DEFAULT_NOISE), metavar="M",
                    help="observation-noise standard deviations (m), one set of rows each (default 0 0.01)")
     p.add_argument("--robot", default="UR5e", help="robot arm (default UR5e)")
-    p.add_argument("--json", metavar="FILE", help="write the rows and summaries as JSON")
-    p.add_argument("--markdown", metavar="FILE", help="write the table as Markdown")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_output_arguments(p)
     return p
 
 
 def evaluate_row(spec: str, noise: float, args: argparse.Namespace, on_episode) -> dict[str, Any]:
     """``spec``'s evaluation summary (``EvaluationResult.to_dict`` without ``per_episode``) at ``noise``,
-    the env built as ``at-suite evaluate`` builds it."""
-    kwargs: dict[str, Any] = {"robots": args.robot, "obs_noise": noise}
-    kwargs.update(observation_kwargs(spec, ENV))  # a model decides the observation layout it needs
-    env = make_gymnasium_env(ENV, **kwargs)
-    max_pushes = env.unwrapped.robosuite_env.horizon
-    try:
-        policy, name = load_policy(spec, env.observation_spec, env=env, seed=args.seed)
-        result = evaluate(env, policy, episodes=args.episodes, seed=args.seed, policy_name=name, progress=False,
-                          on_episode=on_episode)
-    finally:
-        env.close()
-    summary = result.to_dict()
-    summary.pop("per_episode")
-    summary["max_pushes"] = max_pushes
-    return summary
-
-
-def _ratio(a: float, b: float) -> float:
-    return a / b if math.isfinite(a) and math.isfinite(b) and b > 0 else float("nan")
+    the env built as ``at-suite evaluate`` builds it, with ``max_pushes`` (the env's horizon)."""
+    return evaluate_summary(ENV, spec, episodes=args.episodes, seed=args.seed, on_episode=on_episode,
+                            env_kwargs={"robots": args.robot, "obs_noise": noise},
+                            describe=lambda env: {"max_pushes": env.unwrapped.robosuite_env.horizon})
 
 
 def make_rows(summaries: list[tuple[str, float, dict[str, Any]]]) -> list[dict[str, Any]]:
@@ -134,7 +95,7 @@ def make_rows(summaries: list[tuple[str, float, dict[str, Any]]]) -> list[dict[s
                "max_pushes": s["max_pushes"],
                **{k: s.get(k, float("nan")) for k in METRICS},
                "success_vs_scripted_points": 100.0 * (s["success_rate"] - base["success_rate"]),
-               "pushes_vs_scripted_ratio": _ratio(s["pushes_to_success_mean"], base["pushes_to_success_mean"]),
+               "pushes_vs_scripted_ratio": ratio(s["pushes_to_success_mean"], base["pushes_to_success_mean"]),
                "wall_time": s["wall_time"]}
         if spec == "scripted":
             row["meets_target"] = (s["success_rate"] >= SCRIPTED_SUCCESS_TARGET) if noise == 0 else None
@@ -145,10 +106,6 @@ def make_rows(summaries: list[tuple[str, float, dict[str, Any]]]) -> list[dict[s
                                        and row["pushes_vs_scripted_ratio"] <= LEARNED_PUSHES_RATIO)
         rows.append(row)
     return rows
-
-
-def _fmt(value: float, fmt: str, scale: float = 1.0, suffix: str = "") -> str:
-    return f"{scale * value:{fmt}}{suffix}" if value is not None and math.isfinite(value) else "–"
 
 
 def markdown_table(rows: list[dict[str, Any]], args: argparse.Namespace, command: str) -> str:
@@ -163,80 +120,49 @@ def markdown_table(rows: list[dict[str, Any]], args: argparse.Namespace, command
     for r in rows:
         baseline = r["model"] == "scripted"
         lines.append(
-            f"| {r['policy']} | {100 * r['obs_noise']:g} cm | {_fmt(r['success_rate'], '.0%')} | "
-            f"{_fmt(r['pushes_to_success_mean'], '.2f')} | {_fmt(r['invalid_action_rate'], '.1%')} | "
-            f"{_fmt(r['final_distance_median'], '.1f', 100)} / {_fmt(r['final_distance_mean'], '.1f', 100)} cm | "
-            f"{_fmt(r['control_steps_mean'], '.0f')} | "
-            f"{'–' if baseline else _fmt(r['success_vs_scripted_points'], '+.0f', suffix=' pts')} | "
-            f"{'–' if baseline else _fmt(r['pushes_vs_scripted_ratio'], '.2f', suffix='×')} |")
+            f"| {r['policy']} | {100 * r['obs_noise']:g} cm | {fmt(r['success_rate'], '.0%')} | "
+            f"{fmt(r['pushes_to_success_mean'], '.2f')} | {fmt(r['invalid_action_rate'], '.1%')} | "
+            f"{fmt(r['final_distance_median'], '.1f', 100)} / {fmt(r['final_distance_mean'], '.1f', 100)} cm | "
+            f"{fmt(r['control_steps_mean'], '.0f')} | "
+            f"{'–' if baseline else fmt(r['success_vs_scripted_points'], '+.0f', suffix=' pts')} | "
+            f"{'–' if baseline else fmt(r['pushes_vs_scripted_ratio'], '.2f', suffix='×')} |")
     lines += ["", f"Targets: scripted >= {SCRIPTED_SUCCESS_TARGET:.0%} success without noise; a learned policy "
                   f"within {LEARNED_SUCCESS_POINTS:g} points of the scripted success rate and within "
                   f"{LEARNED_PUSHES_RATIO - 1:.0%} of its mean pushes (at the same noise)."]
     return "\n".join(lines) + "\n"
 
 
-def _write_text_atomic(path: str, text: str) -> None:
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = temporary_sibling(target, suffix=target.suffix)
-    try:
-        tmp.write_text(text)
-        os.replace(tmp, target)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 def run(args: argparse.Namespace) -> tuple[list[dict[str, Any]], list[tuple[str, float, dict[str, Any]]]]:
     """Every (noise, policy) evaluation, one progress bar over all their episodes."""
-    from tqdm.auto import tqdm
-
     specs = model_list(args.models or default_models())
-    for spec in specs:  # a missing model or a bad meta fails before any episode
-        observation_kwargs(spec, ENV)
-    bar = tqdm(total=len(specs) * len(args.obs_noise) * args.episodes, unit="ep", desc=ENV,
-               disable=True if args.quiet else None)
-    summaries = []
-    try:
-        for noise in args.obs_noise:
-            for spec in specs:
-                bar.set_postfix(policy=spec, noise=f"{100 * noise:g}cm")
-                summaries.append((spec, noise, evaluate_row(spec, noise, args, lambda i, ep: bar.update())))
-    finally:
-        bar.close()
+    check_models(specs, ENV)  # a missing model or a bad meta fails before any episode
+    cells = [(spec, noise) for noise in args.obs_noise for spec in specs]
+    jobs = [({"policy": spec, "noise": f"{100 * noise:g}cm"},
+             lambda on_episode, spec=spec, noise=noise: evaluate_row(spec, noise, args, on_episode))
+            for spec, noise in cells]
+    summaries = [(spec, noise, s) for (spec, noise), s in
+                 zip(cells, run_with_bar(jobs, episodes=args.episodes, desc=ENV, quiet=args.quiet))]
     return make_rows(summaries), summaries
 
 
+def _table(result, args: argparse.Namespace, command: str) -> str:
+    return markdown_table(result[0], args, command)
+
+
+def _payload(result, args: argparse.Namespace, command: str, wall_time: float) -> dict[str, Any]:
+    rows, summaries = result
+    return {
+        "benchmark": "push", "env": ENV, "robot": args.robot, "episodes": args.episodes,
+        "seeds": [args.seed, args.seed + args.episodes - 1], "obs_noise": args.obs_noise, "command": command,
+        "targets": {"scripted_success": SCRIPTED_SUCCESS_TARGET, "learned_success_points": LEARNED_SUCCESS_POINTS,
+                    "learned_pushes_ratio": LEARNED_PUSHES_RATIO},
+        "wall_time": wall_time, "rows": rows,
+        "summaries": [{"model": spec, "obs_noise": noise, **s} for spec, noise, s in summaries]}
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    command = "python benchmarks/push_benchmark.py " + shlex.join(sys.argv[1:] if argv is None else argv)
-    command = command.strip()
-    t0 = time.perf_counter()
-    try:
-        for path, name in ((args.json, "--json"), (args.markdown, "--markdown")):
-            if path is not None:
-                check_writable(path, name)
-        rows, summaries = run(args)
-    except KeyboardInterrupt:  # EvaluationInterrupted too: its partial rows are not written
-        print("push_benchmark: interrupted; nothing written", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except (ATSuiteError, OSError) as e:
-        print(f"push_benchmark: {e}", file=sys.stderr)
-        return EXIT_INVALID
-    table = markdown_table(rows, args, command)
-    print(table, end="")
-    if args.json:
-        write_json_atomic(args.json, {
-            "benchmark": "push", "env": ENV, "robot": args.robot, "episodes": args.episodes,
-            "seeds": [args.seed, args.seed + args.episodes - 1], "obs_noise": args.obs_noise, "command": command,
-            "targets": {"scripted_success": SCRIPTED_SUCCESS_TARGET, "learned_success_points": LEARNED_SUCCESS_POINTS,
-                        "learned_pushes_ratio": LEARNED_PUSHES_RATIO},
-            "wall_time": time.perf_counter() - t0, "rows": rows,
-            "summaries": [{"model": spec, "obs_noise": noise, **s} for spec, noise, s in summaries]})
-        print(f"wrote {args.json}")
-    if args.markdown:
-        _write_text_atomic(args.markdown, table)
-        print(f"wrote {args.markdown}")
-    return 0
+    return benchmark_main(prog="push_benchmark", script="benchmarks/push_benchmark.py", parser=build_parser(),
+                          argv=argv, run=run, table=_table, payload=_payload)
 
 
 if __name__ == "__main__":
