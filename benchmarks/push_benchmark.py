@@ -32,7 +32,8 @@ from typing import Any
 if str(Path(__file__).resolve().parent) not in sys.path:  # _compare.py, also when this file is loaded by path
     sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _compare import (EXIT_INTERRUPTED, EXIT_INVALID, add_episode_arguments, add_output_arguments,  # noqa: E402
+# the exit statuses are this script's too (main returns them)
+from _compare import (EXIT_INTERRUPTED, EXIT_INVALID, add_episode_arguments, add_output_arguments,  # noqa: E402,F401
                       benchmark_main, check_models, evaluate_summary, fmt, non_negative_float, ratio, run_with_bar,
                       unique_models)
 
