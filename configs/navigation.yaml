@@ -14,13 +14,13 @@ hyperparameters:
   buffer_size: 500000        # holds every transition of the run
   learning_starts: 2000      # uniformly random actions first, then the actor's plus the decaying noise
   batch_size: 100
-  train_freq: 2              # one gradient step per 2 transitions: a step of the env costs ~0.3 ms,
-  gradient_steps: 1          # a gradient step several ms, so updates set the run's wall time
+  train_freq: 2              # one gradient step per 2 transitions: a gradient step costs far more
+  gradient_steps: 1          # than a step of the env, so updates set the run's wall time
   tau: 0.005                 # target networks' soft-update rate
   policy_delay: 2            # actor and target updates every 2nd critic update
   target_policy_noise: 0.2   # target policy smoothing: noise on the target action ...
   target_noise_clip: 0.5     # ... clipped to +-0.5
-  # actor and critic hidden layers (the recipe's 800-600 cost ~4x as much per gradient step)
+  # actor and critic hidden layers (the recipe's are 800-600: a gradient step there costs several times more)
   policy_kwargs:
     net_arch:
       pi: [256, 256]

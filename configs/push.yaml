@@ -17,7 +17,7 @@ hyperparameters:
   learning_starts: 400     # uniform random pushes first
   batch_size: 256
   train_freq: 1            # per vector step (2 pushes with n_envs 2)
-  gradient_steps: 4        # two gradient steps per push: pushes cost ~0.3 s of simulation, updates ~5 ms
+  gradient_steps: 4        # two gradient steps per push: a push's simulation costs far more than an update
   policy_kwargs:
     net_arch: [256, 256]
 total_steps: 8000
