@@ -152,10 +152,13 @@ class ArmEnv(CoreMixin, ManipulationEnv):
             self._posture_solver = self.make_posture_solver()
         return self._posture_solver
 
-    def make_posture_solver(self, restarts: int | None = None) -> PostureSolver:
+    def make_posture_solver(self, restarts: int | None = None, tolerance: float | None = None) -> PostureSolver:
         """A new :class:`~at_suite.controllers.PostureSolver` for this arm's controlled site
-        (``restarts``: random restarts, the solver's default when None)."""
+        (``restarts``: random restarts, ``tolerance``: its convergence threshold, m and rad; the
+        solver's defaults when None)."""
         options = {} if restarts is None else {"restarts": restarts}
+        if tolerance is not None:
+            options["tolerance"] = tolerance
         return PostureSolver(self.mj_model, self.eef_site_id, np.array(self.robots[0]._ref_joint_indexes),
                              self.arm_qpos_indexes, self.arm_qvel_indexes, **options)
 

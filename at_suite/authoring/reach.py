@@ -1,0 +1,256 @@
+"""Reachability of a template's waypoints: inverse kinematics over the env's own randomisation.
+
+:func:`check_reach` builds the template's env once and resets it ``samples`` times (``reset(seed=seed + i)``:
+the env's object placement, the robot's initial joint noise and any placement noise of the template, as an
+episode would get them). At each placement it resolves every waypoint of every action where the env
+resolved its own action at reset, and solves inverse kinematics for the waypoint's pose with the env's
+:class:`~at_suite.controllers.PostureSolver` (the one the ``'waypoint'`` null-space posture uses), from
+the previous waypoint's solution (the reset configuration for the first), then from the solver's
+restarts. No physics is stepped beyond what ``reset`` does.
+
+A waypoint is reachable at a placement when the solver puts the end-effector site on its pose inside the
+joint limits: to the solver's own tolerance, else (a pose just out of exact reach) to the waypoint's
+tolerance, the position's and, when the waypoint has one, the orientation's, whichever is smaller (m and
+rad, both errors below it). Its margin there is the smallest distance (rad) of a joint of that solution
+from its limits. Self-collisions and collisions with the scene are not checked.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import checks
+from .. import geometry as geo
+from ..errors import ConfigError
+from ..templates import AffordanceTemplate, Tolerance, WaypointTarget, load
+
+__all__ = ["ReachError", "WaypointReachResult", "ReachReport", "check_reach", "format_report",
+           "DEFAULT_SAMPLES", "DEFAULT_MAX_UNREACHABLE"]
+
+DEFAULT_SAMPLES = 20
+"""Placements :func:`check_reach` draws when not told."""
+DEFAULT_MAX_UNREACHABLE = 0.1
+"""Fraction of placements in which a waypoint may be unreachable before the check fails."""
+
+
+class ReachError(ConfigError):
+    """A bad argument of :func:`check_reach`, or a template whose env has no waypoints to check."""
+
+
+@dataclass(frozen=True)
+class WaypointReachResult:
+    """One waypoint over the placements: how often it was reachable and how close to the joint limits.
+
+    ``min_margin``: the smallest joint-limit margin (rad) of its solutions over the placements where it
+    was reachable (None where it never was; ``inf`` for an arm without joint limits).
+    ``unreachable_seeds``: the reset seeds of the placements where it was not reachable.
+    """
+
+    action: str
+    index: int
+    label: str
+    frame: str
+    samples: int
+    reachable: int
+    min_margin: float | None
+    unreachable_seeds: tuple[int, ...]
+
+    @property
+    def fraction(self) -> float:
+        """Fraction of the placements in which the waypoint was reachable."""
+        return self.reachable / self.samples
+
+    @property
+    def unreachable_fraction(self) -> float:
+        """Fraction of the placements in which it was not."""
+        return 1.0 - self.fraction
+
+    @property
+    def name(self) -> str:
+        """``action 'label'``, as reports name it."""
+        return f"{self.action} {self.label!r}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"action": self.action, "index": self.index, "label": self.label, "frame": self.frame,
+                "samples": self.samples, "reachable": self.reachable, "fraction": self.fraction,
+                "min_margin": self.min_margin, "unreachable_seeds": list(self.unreachable_seeds)}
+
+
+@dataclass(frozen=True)
+class ReachReport:
+    """:func:`check_reach`'s result for one template: every waypoint of every action, in order.
+
+    The check fails (``not ok``) when a waypoint is unreachable in more than ``max_unreachable`` of the
+    ``samples`` placements (reset seeds ``seed`` to ``seed + samples - 1``).
+    """
+
+    template: str
+    env: str
+    samples: int
+    seed: int
+    max_unreachable: float
+    waypoints: tuple[WaypointReachResult, ...]
+
+    @property
+    def failing(self) -> tuple[WaypointReachResult, ...]:
+        """The waypoints unreachable in more than ``max_unreachable`` of the placements."""
+        return tuple(w for w in self.waypoints if w.unreachable_fraction > self.max_unreachable + 1e-12)
+
+    @property
+    def ok(self) -> bool:
+        """Whether no waypoint fails the check."""
+        return not self.failing
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"template": self.template, "env": self.env, "samples": self.samples, "seed": self.seed,
+                "max_unreachable": self.max_unreachable, "ok": self.ok,
+                "failing": [w.name for w in self.failing],
+                "waypoints": [w.to_dict() for w in self.waypoints]}
+
+
+def _margin(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """Smallest distance (rad) of a joint of ``q`` from its limits (``inf`` without limits)."""
+    return float(np.min(np.minimum(q - lower, upper - q)))
+
+
+class _Solver:
+    """The env's posture solver, then one with the waypoint's tolerance for a pose just out of exact reach."""
+
+    def __init__(self, env: Any) -> None:
+        self.env = env
+        self.exact = env.make_posture_solver()
+        self._loose: dict[float, Any] = {}
+
+    def _for_tolerance(self, tolerance: Tolerance) -> Any | None:
+        t = tolerance.position if tolerance.orientation is None else min(tolerance.position, tolerance.orientation)
+        if t <= self.exact.tolerance:
+            return None
+        if t not in self._loose:
+            self._loose[t] = self.env.make_posture_solver(tolerance=t)
+        return self._loose[t]
+
+    def solve(self, qpos: np.ndarray, q_start: np.ndarray, target: WaypointTarget) -> np.ndarray | None:
+        """The first solution from ``q_start``, then from each restart; None when there is none."""
+        world_pos, world_rot = self.env.to_world(target.position, target.rotation)
+        for solver in (self.exact, self._for_tolerance(target.tolerance)):
+            if solver is None:
+                continue
+            for start in (q_start, *solver.restarts):
+                q = solver.solve(qpos, start, world_pos, world_rot)
+                if q is not None:
+                    return q
+        return None
+
+
+def _build_env(template: AffordanceTemplate, env_kwargs: Mapping[str, Any]) -> Any:
+    from ..envs import WaypointEnv, env_class
+
+    cls = env_class(template.env)
+    if not issubclass(cls, WaypointEnv):
+        raise ReachError(f"reach: env {template.env} of template '{template.name}' poses its waypoints while it "
+                         f"runs; only the waypoint envs' templates can be checked")
+    kwargs = dict(env_kwargs)
+    kwargs.setdefault("template", template)
+    return cls(**kwargs)
+
+
+def check_reach(template: str | Path | Mapping | AffordanceTemplate, *, samples: int = DEFAULT_SAMPLES,
+                seed: int = 0, max_unreachable: float = DEFAULT_MAX_UNREACHABLE,
+                env_kwargs: Mapping[str, Any] | None = None, progress: bool = False) -> ReachReport:
+    """Check that every waypoint of every action of ``template`` is reachable (see the module's docstring).
+
+    ``template``: a file, a builtin name, a mapping or a loaded template, for a waypoint env
+    (:class:`~at_suite.envs.manipulation.waypoint.WaypointEnv`). ``samples`` (>= 1) placements, reset
+    seeds ``seed`` (>= 0) and up; ``max_unreachable``: the fraction in [0, 1] of the placements in
+    which a waypoint may be unreachable (the report's ``ok``); ``env_kwargs``: more arguments of the env
+    (a robot, its initialization noise, ``placement_noise``); ``progress``: a progress bar over the
+    placements on a terminal. Raises :class:`ReachError` for a bad argument or an env that poses its
+    waypoints while it runs, and the loader's and env's errors for a bad template.
+    """
+    samples = checks.integer("samples", samples, ReachError, minimum=1)
+    seed = checks.integer("seed", seed, ReachError, minimum=0)
+    max_unreachable = checks.in_interval("max_unreachable", max_unreachable, ReachError, 0.0, 1.0)
+    env_kwargs = {} if env_kwargs is None else checks.mapping("env_kwargs", env_kwargs, ReachError)
+    loaded = load(template)
+    env = _build_env(loaded, env_kwargs)
+    try:
+        found = _placements(env, loaded, samples, seed, progress)
+    finally:
+        env.close()
+    rows = []
+    for (action, index), results in found.items():
+        spec = loaded.action(action).waypoints_spec[index]
+        margins = [m for _, m in results if m is not None]
+        rows.append(WaypointReachResult(
+            action=action, index=index, label=spec.label or f"#{index}", frame=spec.frame, samples=samples,
+            reachable=len(margins), min_margin=min(margins) if margins else None,
+            unreachable_seeds=tuple(s for s, m in results if m is None)))
+    return ReachReport(template=loaded.name, env=loaded.env, samples=samples, seed=seed,
+                       max_unreachable=max_unreachable, waypoints=tuple(rows))
+
+
+def _placements(env: Any, template: AffordanceTemplate, samples: int, seed: int,
+                progress: bool) -> dict[tuple[str, int], list[tuple[int, float | None]]]:
+    """Per (action, waypoint index): (reset seed, margin or None when unreachable) of every placement."""
+    from tqdm.auto import tqdm
+
+    solver = _Solver(env)
+    lower, upper = solver.exact.lower, solver.exact.upper
+    found: dict[tuple[str, int], list[tuple[int, float | None]]] = {
+        (a.name, i): [] for a in template.actions for i in range(len(a))}
+    own = template.action(env.action_name)
+    root_T_first = own.waypoints()[0].pose
+    # disable=None: the bar only on a terminal
+    for s in tqdm(range(seed, seed + samples), desc=f"reach {template.name}", unit="placement",
+                  disable=None if progress else True, leave=False):
+        env.reset(seed=s)
+        qpos = env.sim.data.qpos.copy()
+        q_reset = qpos[env.arm_qpos_indexes].copy()
+        # the root where the env resolved its own action at this reset (anchor, placement error and all)
+        base_T_root = geo.compose(env.targets[0].pose, geo.invert(root_T_first))
+        for action in template.actions:
+            q_start = q_reset
+            solved: dict[bytes, np.ndarray | None] = {}  # waypoints at the same pose (a gripper step) once
+            for target in action.waypoints(base_T_root):
+                key = target.pose.tobytes() + repr(target.tolerance).encode()
+                if key not in solved:
+                    solved[key] = solver.solve(qpos, q_start, target)
+                q = solved[key]
+                found[(action.name, target.index)].append((s, None if q is None else _margin(q, lower, upper)))
+                if q is not None:
+                    q_start = q
+    return found
+
+
+def _fmt_margin(m: float | None) -> str:
+    if m is None:
+        return "-"
+    return "inf" if math.isinf(m) else f"{m:.3f}"
+
+
+def format_report(report: ReachReport, indent: str = "  ") -> list[str]:
+    """The lines ``at-suite validate --reach`` prints: a heading, one row per waypoint (failing ones
+    marked ``UNREACHABLE``), and a verdict naming the failing waypoints."""
+    last = report.seed + report.samples - 1
+    seeds = f"seed {report.seed}" if report.samples == 1 else f"seeds {report.seed}-{last}"
+    lines = [f"reach over {report.samples} placement{'s' if report.samples != 1 else ''} of {report.env} "
+             f"({seeds}), at most {report.max_unreachable:.0%} unreachable:"]
+    rows = [["action", "#", "label", "reachable", "min margin (rad)", ""]]
+    failing = set(report.failing)
+    for w in report.waypoints:
+        rows.append([w.action, str(w.index), w.label, f"{w.fraction:.0%} ({w.reachable}/{w.samples})",
+                     _fmt_margin(w.min_margin), "UNREACHABLE" if w in failing else ""])
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines.extend(indent + "  ".join(c.ljust(wd) for c, wd in zip(r, widths)).rstrip() for r in rows)
+    if report.ok:
+        lines.append("reach: OK")
+    else:
+        worst = ", ".join(f"{w.name} ({w.unreachable_fraction:.0%} unreachable)" for w in report.failing)
+        lines.append(f"reach: unreachable: {worst}")
+    return lines
