@@ -33,6 +33,7 @@ from ...tasks.navigation import (COLLISION_PENALTY, GOAL_REWARD, NAVIGATION_METR
 from ..arguments import EnvConfigError, check_flag, check_non_negative, check_positive, check_positive_int
 from ..core import CoreMixin
 from ..observation import OBS_KEY, ObservationSpec
+from ..rendering import render_with_segments
 from .arena import GOAL_BODY, SENSED_GROUP, NavigationArena, obstacle_body
 from .robot import DiffDriveBase
 
@@ -461,8 +462,6 @@ class Navigation(CoreMixin, MujocoEnv):
             return super().render_frame(width, height, camera)
         if not self.has_offscreen_renderer:
             raise EnvConfigError("has_offscreen_renderer: pass has_offscreen_renderer=True to render frames")
-        from robosuite.utils.binding_utils import _MjSim_render_lock
-
         segments = []
         if rays:
             origin, ends = self.ray_segments()
@@ -471,22 +470,4 @@ class Navigation(CoreMixin, MujocoEnv):
             z = 0.01
             points = [np.array([x, y, z]) for x, y in self._path]
             segments += [(a, b, 0.05, (0.1, 0.3, 0.9, 0.9)) for a, b in zip(points[:-1], points[1:])]
-        ctx = self.sim._render_context_offscreen
-        with _MjSim_render_lock:  # as robosuite's MjRenderContext.render, the segments added to its scene
-            if width > ctx.con.offWidth or height > ctx.con.offHeight:
-                ctx.update_offscreen_size(max(width, self.mj_model.vis.global_.offwidth),
-                                          max(height, self.mj_model.vis.global_.offheight))
-            ctx.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
-            ctx.cam.fixedcamid = self.sim.model.camera_name2id(camera)
-            scn = ctx.scn
-            mujoco.mjv_updateScene(self.mj_model, self.mj_data, ctx.vopt, ctx.pert, ctx.cam,
-                                   mujoco.mjtCatBit.mjCAT_ALL, scn)
-            for a, b, w, rgba in segments[:max(0, scn.maxgeom - scn.ngeom)]:
-                g = scn.geoms[scn.ngeom]
-                mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.zeros(9),
-                                    np.array(rgba, dtype=np.float32))
-                mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, w / 2, a, b)
-                scn.ngeom += 1
-            mujoco.mjr_render(mujoco.MjrRect(0, 0, width, height), scn, ctx.con)
-            img = ctx.read_pixels(width, height)
-        return np.ascontiguousarray(img[::-1])
+        return render_with_segments(self, width, height, camera, segments)
