@@ -50,6 +50,17 @@ positive_int = _int_at_least(1, "positive_int")
 non_negative_int = _int_at_least(0, "non_negative_int")
 
 
+def fraction(text: str) -> float:
+    """``type=`` of options that are a fraction: a number from 0 to 1."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number from 0 to 1, got {text!r}") from None
+    if not 0.0 <= value <= 1.0:  # also refuses nan
+        raise argparse.ArgumentTypeError(f"expected a number from 0 to 1, got {text!r}")
+    return value
+
+
 def non_empty_path(text: str) -> str:
     """``type=`` of file and directory options: an empty string is an error, not "no file"."""
     if text == "":
@@ -74,12 +85,38 @@ def _register_validate(sub) -> None:
                                    "'FILE: path: problem' line per problem; exit status 2 if any is invalid.")
     p.add_argument("files", nargs="+", metavar="FILE", type=non_empty_path,
                    help="template .json file (or builtin template name)")
+    p.add_argument("--reach", action="store_true",
+                   help="also solve inverse kinematics for every waypoint of every action over placements drawn "
+                        "from the env's randomisation (reset(seed=S + i)) and print, per waypoint, the fraction "
+                        "reachable within the joint limits and the smallest joint-limit margin; exit status 2 if "
+                        "a waypoint is unreachable in more than --max-unreachable of them")
+    p.add_argument("--samples", type=positive_int, metavar="N", help="placements with --reach (default 20)")
+    p.add_argument("--seed", type=non_negative_int, metavar="S",
+                   help="with --reach: the reset seed of the first placement (default 0)")
+    p.add_argument("--max-unreachable", type=fraction, metavar="F",
+                   help="with --reach: the fraction of placements (0 to 1) in which a waypoint may be unreachable "
+                        "(default 0.1)")
+    p.add_argument("--json", metavar="FILE", type=non_empty_path, help="with --reach: write the reports as JSON")
     p.set_defaults(func=cmd_validate)
+
+
+#: ``validate`` options that only --reach takes.
+_REACH_OPTIONS = ("samples", "seed", "max_unreachable", "json")
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
     from at_suite.templates import TemplateError, list_templates, load
 
+    reach = getattr(args, "reach", False)
+    if not reach:
+        given = [o for o in _REACH_OPTIONS if getattr(args, o, None) is not None]
+        if given:
+            raise _UsageError(f"--{given[0].replace('_', '-')}: needs --reach")
+    elif args.json is not None:
+        from at_suite.outputs import check_writable
+
+        check_writable(args.json, "--json")
+    reports = []
     rc = EXIT_OK
     builtins = set(list_templates())
     for name in args.files:
@@ -108,7 +145,35 @@ def cmd_validate(args: argparse.Namespace) -> int:
             rc = EXIT_INVALID
         else:
             print(f"{name}: OK")
+            if reach:
+                rc = max(rc, _validate_reach(name, target, args, reports))
+    if reach and args.json is not None:
+        from at_suite.outputs import write_json_atomic
+
+        write_json_atomic(args.json, {"reach": reports})
+        print(f"wrote {args.json}")
     return rc
+
+
+def _validate_reach(name: str, target, args: argparse.Namespace, reports: list) -> int:
+    """``validate --reach`` of one valid template: its table, its report appended to ``reports``."""
+    from at_suite.authoring import reach
+    from at_suite.errors import ATSuiteError
+
+    options = {k: v for k, v in (("samples", args.samples), ("seed", args.seed),
+                                  ("max_unreachable", args.max_unreachable)) if v is not None}
+    try:
+        report = reach.check_reach(target, progress=True, **options)
+    except ATSuiteError as e:  # an env without template waypoints, a template its env refuses
+        for line in _problem_lines(e):
+            print(f"{name}: reach: {line}")
+        return EXIT_INVALID
+    lines = reach.format_report(report)
+    print(f"{name}: {lines[0]}")
+    print("\n".join(lines[1:-1]))
+    print(f"{name}: {lines[-1]}")
+    reports.append({"file": name, **report.to_dict()})
+    return EXIT_OK if report.ok else EXIT_INVALID
 
 
 # ------------------------------------------------------------------------------------------ show

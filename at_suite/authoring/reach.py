@@ -153,8 +153,8 @@ def _build_env(template: AffordanceTemplate, env_kwargs: Mapping[str, Any]) -> A
 
     cls = env_class(template.env)
     if not issubclass(cls, WaypointEnv):
-        raise ReachError(f"reach: env {template.env} of template '{template.name}' poses its waypoints while it "
-                         f"runs; only the waypoint envs' templates can be checked")
+        raise ReachError(f"template: '{template.name}' is written for env {template.env}, which poses its "
+                         f"waypoints while it runs; only the templates of waypoint envs can be checked for reach")
     kwargs = dict(env_kwargs)
     kwargs.setdefault("template", template)
     return cls(**kwargs)
