@@ -20,6 +20,7 @@ from ..errors import ATSuiteError
 from .arguments import EnvConfigError, check_flag, check_positive, check_positive_int, check_range
 
 if TYPE_CHECKING:
+    from ..templates.success import TaskStateKey
     from .observation import ObservationSpec
 
 __all__ = ["CoreMixin", "EnvConfigError", "ActionError", "check_range", "unregister", "ASSETS"]
@@ -55,7 +56,8 @@ class CoreMixin:
     ``_check_success`` and, optionally, :meth:`task_state` and :meth:`reset_info`.
 
     ``terminate_on_success``: the episode terminates when the task succeeds (else it runs to the
-    horizon). Success latches: once reached in an episode, ``info["is_success"]`` stays True.
+    horizon). Success latches (while :attr:`success_latches`, the default): once reached in an episode,
+    ``info["is_success"]`` stays True; otherwise it is the success check of each step.
     ``horizon``: the episode length in control steps, a positive integer (default
     :attr:`DEFAULT_HORIZON`); it only ever truncates. ``use_camera_obs``: not supported (render with
     :meth:`render_frame`). The remaining keyword arguments go to robosuite's constructor; a name it
@@ -73,6 +75,17 @@ class CoreMixin:
     """The constructor arguments, with their defaults, that decide the observation layout and the action
     space a policy reads and writes: a trained model records their values (its meta's
     ``observation_kwargs``), and an env built for it is given them."""
+
+    TASK_STATE_KEYS: Mapping[str, TaskStateKey] = {}
+    """The keys :meth:`task_state` returns, exactly, each with its unit, meaning and physical range; a
+    template's ``success`` may name them (the loader checks it against this declaration)."""
+
+    TEMPLATE_SUCCESS: bool = False
+    """Whether the env takes the ``success`` a template action states (else a template with one is refused
+    when it loads)."""
+
+    success_latches: bool = True
+    """Whether success, once met in an episode, stays (else ``is_success`` is each step's check)."""
 
     frame_hook: Callable[[], None] | None = None
     """Set by a video recorder: an env whose one step spans many control steps (``Push``'s whole push)
@@ -178,8 +191,13 @@ class CoreMixin:
         raise NotImplementedError
 
     def task_state(self) -> dict[str, float]:
-        """Task-object state for ``info`` and evaluation (never part of the observation)."""
+        """Task-object state for ``info`` and evaluation (never part of the observation); its keys are
+        :attr:`TASK_STATE_KEYS`."""
         return {}
+
+    def success_report(self) -> dict[str, Any]:
+        """Which success the env checks, for a run's record: ``{"source": "env"}``, its default."""
+        return {"source": "env"}
 
     # -- task identity (what an evaluation record names) -----------------------------------------
     template_name: str | None = None
@@ -210,7 +228,7 @@ class CoreMixin:
     def _post_action(self, action: np.ndarray) -> tuple[float, bool, dict]:
         reward, info = self._step_task(action)
         horizon_done = self.timestep >= self.horizon and not self.ignore_done
-        self._success = self._success or bool(self._check_success())
+        self._success = bool(self._check_success()) or (self._success and self.success_latches)
         self.terminated = self._success and self.terminate_on_success
         self.done = bool(horizon_done or self.terminated)
         info = {

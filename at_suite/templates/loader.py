@@ -3,7 +3,8 @@
 Validation runs in two passes: the JSON Schema (``schema/affordance_template.schema.json``) for
 structure, types and the physical range of every number (each bound carries its unit, ``x-unit``,
 for the message: ``...xyz[0]: 1e+308 is outside [-10, 10] m``), then Python checks for what a schema
-cannot say (unit quaternions, unique object names, the object tree, waypoint frames). Before both,
+cannot say (unit quaternions, unique object names, the object tree, waypoint frames, each action's
+``success`` against the task_state keys its env declares: :mod:`~at_suite.templates.success`). Before both,
 the document is copied into plain JSON types, which rejects non-finite numbers and strings that are
 not valid Unicode (a lone surrogate, which a JSON ``\\u`` escape such as ``"\\ud800"`` can spell but
 no UTF-8 file or terminal can hold). Every problem becomes a
@@ -26,6 +27,8 @@ import numpy as np
 from at_suite.templates.errors import TemplateError, TemplateValidationError, format_path
 from at_suite.templates.model import (FORMAT_VERSION, GRIPPER_MAX, RUNTIME, Action, AffordanceTemplate, Pose,
                                       TemplateObject, ToleranceSpec, Waypoint)
+from at_suite.templates.success import (HOLDS, LATCHED, WAYPOINTS, AllOf, AnyOf, Condition, InRange, Success,
+                                        WaypointsReached)
 
 __all__ = [
     "load",
@@ -34,6 +37,7 @@ __all__ = [
     "from_dict",
     "dump",
     "dumps",
+    "dump_success",
     "format_json",
     "validate",
     "template_path",
@@ -362,10 +366,19 @@ def _describe(e, path: list) -> list[tuple[str, str]]:
     if v == "additionalProperties" and isinstance(inst, dict):
         props = schema_.get("properties", {})
         extra = sorted(k for k in inst if k not in props)
-        return [(format_path(path + [k]), "unknown key") for k in extra] or [(where, e.message)]
+        problem = "unknown key (a range takes 'min' and 'max')" if schema_.get("title") == "range" else "unknown key"
+        return [(format_path(path + [k]), problem) for k in extra] or [(where, e.message)]
     if v == "required" and isinstance(inst, dict):
         missing = [k for k in e.validator_value if k not in inst]
         return [(format_path(path + [k]), "missing required key") for k in missing]
+    if v == "type" and schema_.get("title") == "condition":
+        return [(where, f"expected {_short(WAYPOINTS)} or a condition object, got {_json_type(inst)} {_short(inst)}")]
+    if v == "type" and schema_.get("title") == "range":
+        if last == WAYPOINTS:
+            return [(where, _WAYPOINTS_NOT_A_KEY)]
+        if last == "hold":
+            return [(where, "'hold' belongs to the action's success itself, not to a condition inside it")]
+        return [(where, f"expected a range {{\"min\": ..., \"max\": ...}}, got {_json_type(inst)} {_short(inst)}")]
     if v == "type" and last == "origin" and len(path) == 3 and path[0] == "objects":
         return [(where, f"expected a pose or {_short(RUNTIME)}, got {_json_type(inst)} {_short(inst)}")]
     if v == "type":
@@ -399,6 +412,8 @@ def _describe(e, path: list) -> list[tuple[str, str]]:
             return [(where, "no waypoints (an action needs at least one)")]
         if last == "objects":
             return [(where, "no objects (a template needs at least one)")]
+        if last in ("all", "any") and "success" in path:
+            return [(where, f"no conditions (an {last!r} list needs at least one)")]
         if lo is not None and lo == hi:
             return [(where, f"expected {lo} numbers, got {len(inst)}")]
         if lo is not None and hi is not None:
@@ -407,6 +422,10 @@ def _describe(e, path: list) -> list[tuple[str, str]]:
     if v == "minProperties" and isinstance(inst, dict):
         if last == "actions":
             return [(where, "no actions (a template needs at least one)")]
+        if schema_.get("title") == "range":
+            return [(where, "empty range: give min, max or both")]
+        if schema_.get("title") == "condition":
+            return [(where, f"empty condition: give {_short(WAYPOINTS)}, task_state ranges, 'all' or 'any'")]
         return [(where, "must not be empty")]
     if v == "minLength":
         if e.relative_schema_path and "propertyNames" in e.relative_schema_path:
@@ -492,7 +511,85 @@ def _semantic_problems(d: dict) -> list[TemplateError]:
             _pose_problems(wp["origin"], base + ["origin"], out)
             if "tool_offset" in wp:
                 _pose_problems(wp["tool_offset"], base + ["tool_offset"], out)
+    successes = [(aname, a["success"]) for aname, a in d["actions"].items() if "success" in a]
+    if successes:
+        env = _EnvSuccess.of(d["env"])
+        for aname, success in successes:
+            _success_problems(env, success, ["actions", aname, "success"], out)
     return out
+
+
+_WAYPOINTS_NOT_A_KEY = (f"{WAYPOINTS!r} is a condition of its own, not a task_state key: write the string "
+                        f"{_short(WAYPOINTS)} (in an 'all' list to combine it)")
+
+
+class _EnvSuccess:
+    """What a template's env says about success: whether it takes a template's, and its task_state keys."""
+
+    def __init__(self, name: str, problem: str | None, keys: Mapping[str, Any]):
+        self.name, self.problem, self.keys = name, problem, dict(keys)
+
+    @classmethod
+    def of(cls, name: str) -> "_EnvSuccess":
+        """The env class registered as ``name`` (at_suite's envs, else robosuite's registry, where a user's
+        own env is), read only for a template that states a success."""
+        from robosuite.environments.base import REGISTERED_ENVS
+
+        from at_suite.envs import ENVS
+
+        env_class = ENVS.get(name) or REGISTERED_ENVS.get(name)
+        if env_class is None:
+            return cls(name, f"env {name!r} is not a registered environment, so a success cannot be checked "
+                             f"against it (at_suite's environments: {', '.join(ENVS)})", {})
+        if not getattr(env_class, "TEMPLATE_SUCCESS", False):
+            return cls(name, f"env {name!r} does not take a template's success (its own stays); "
+                             "leave 'success' out", {})
+        return cls(name, None, getattr(env_class, "TASK_STATE_KEYS", {}))
+
+    def listing(self) -> str:
+        return f"{self.name}'s task_state keys: {', '.join(self.keys) or '(none)'}"
+
+
+def _success_problems(env: _EnvSuccess, success: Any, path: list, out: list[TemplateError]) -> None:
+    """Problems of one action's ``success`` (after the schema): the env takes none, an unknown key, an
+    impossible range, a hold without a condition."""
+    if env.problem is not None:
+        out.append(TemplateError(format_path(path), env.problem))
+        return
+    if isinstance(success, dict) and set(success) == {"hold"}:
+        out.append(TemplateError(format_path(path), f"no condition besides 'hold': give {_short(WAYPOINTS)}, "
+                                                    "task_state ranges, 'all' or 'any'"))
+        return
+    _condition_problems(env, success, path, out)
+
+
+def _condition_problems(env: _EnvSuccess, condition: Any, path: list, out: list[TemplateError]) -> None:
+    if not isinstance(condition, dict):  # "waypoints"
+        return
+    for key, value in condition.items():
+        if key == "hold":
+            continue
+        if key in ("all", "any"):
+            for i, c in enumerate(value):
+                _condition_problems(env, c, path + [key, i], out)
+            continue
+        where = path + [key]
+        if key == WAYPOINTS:
+            out.append(TemplateError(format_path(where), _WAYPOINTS_NOT_A_KEY))
+            continue
+        if key not in env.keys:
+            out.append(TemplateError(format_path(where), f"unknown task_state key {key!r}; {env.listing()}"))
+            continue
+        declared = env.keys[key]
+        low, high = getattr(declared, "low", None), getattr(declared, "high", None)
+        for bound in ("min", "max"):
+            v = value.get(bound)
+            if v is not None and ((low is not None and v < low) or (high is not None and v > high)):
+                out.append(TemplateError(format_path(where + [bound]),
+                                         f"{_number(v)} is outside {key}'s range {declared.bounds} ({env.name})"))
+        if "min" in value and "max" in value and value["min"] > value["max"]:
+            out.append(TemplateError(format_path(where + ["max"]), f"max {_number(value['max'])} is below min "
+                                                                   f"{_number(value['min'])}: no value is in this range"))
 
 
 # --------------------------------------------------------------------------------------------
@@ -514,6 +611,30 @@ def _defaults_tol(d: dict | None) -> ToleranceSpec | None:
     return None if d is None else _tol(d.get("tolerance"))
 
 
+def _condition(c: Any) -> Condition:
+    """A condition as written (after validation): one entry is itself, several are all of them, and an
+    'all' / 'any' of one condition is that condition."""
+    if c == WAYPOINTS:
+        return WaypointsReached()
+    parts: list[Condition] = []
+    for key, value in c.items():
+        if key == "hold":
+            continue
+        if key in ("all", "any"):
+            inner = tuple(_condition(x) for x in value)
+            parts.append(inner[0] if len(inner) == 1 else (AllOf if key == "all" else AnyOf)(inner))
+        else:
+            parts.append(InRange(key, value.get("min"), value.get("max")))
+    return parts[0] if len(parts) == 1 else AllOf(tuple(parts))
+
+
+def _success(s: Any) -> Success | None:
+    if s is None:
+        return None
+    hold = s.get("hold", LATCHED) if isinstance(s, dict) else LATCHED
+    return Success(_condition(s), hold)
+
+
 def _build(d: dict, source: str | None) -> AffordanceTemplate:
     objects = tuple(
         TemplateObject(name=o["name"], parent=o.get("parent"), shape=o.get("shape"), runtime=True)
@@ -529,7 +650,7 @@ def _build(d: dict, source: str | None) -> AffordanceTemplate:
                      label=w.get("label"))
             for w in a["waypoints"])
         actions.append(Action(name=aname, waypoints_spec=wps, description=a.get("description", ""),
-                              default_tolerance=_defaults_tol(a.get("defaults"))))
+                              default_tolerance=_defaults_tol(a.get("defaults")), success=_success(a.get("success"))))
     return AffordanceTemplate(
         name=d["name"], env=d["env"], anchor=d["anchor"], objects=objects, actions=tuple(actions),
         description=d.get("description", ""), default_tolerance=_defaults_tol(d.get("defaults")),
@@ -547,6 +668,23 @@ def _dump_pose(p: Pose) -> dict:
 
 def _dump_tol(t: ToleranceSpec) -> dict:
     return {k: getattr(t, k) for k in ("position", "orientation", "gripper") if getattr(t, k) is not None}
+
+
+def _dump_condition(c: Condition) -> str | dict:
+    if isinstance(c, WaypointsReached):
+        return WAYPOINTS
+    if isinstance(c, InRange):
+        return {c.key: {k: getattr(c, k) for k in ("min", "max") if getattr(c, k) is not None}}
+    return {"all" if isinstance(c, AllOf) else "any": [_dump_condition(x) for x in c.conditions]}
+
+
+def dump_success(success: Success) -> str | dict:
+    """A :class:`~at_suite.templates.success.Success` as a template writes it (``hold`` left out when it is
+    the default)."""
+    c = _dump_condition(success.condition)
+    if success.hold == HOLDS[0]:
+        return c
+    return {**(c if isinstance(c, dict) else {"all": [c]}), "hold": success.hold}
 
 
 def dump(template: AffordanceTemplate) -> dict:
@@ -593,6 +731,8 @@ def dump(template: AffordanceTemplate) -> dict:
                 wd["tolerance"] = _dump_tol(w.tolerance)
             wps.append(wd)
         ad["waypoints"] = wps
+        if a.success is not None:
+            ad["success"] = dump_success(a.success)
         actions[a.name] = ad
     out["actions"] = actions
     problems, _ = _check(out)  # a template built in Python was never validated: its dump must load

@@ -18,6 +18,7 @@ from at_suite.frozen import FrozenDict
 from at_suite.geometry import (compose, invert, make_pose, pose_position, pose_quat, quat_to_mat, quat_to_rpy,
                                rpy_to_quat)
 from at_suite.templates.errors import TemplateError, UnknownActionError, UnknownObjectError
+from at_suite.templates.success import Success
 
 __all__ = [
     "FORMAT_VERSION",
@@ -309,12 +310,15 @@ class Action:
 
     ``waypoints_spec`` holds the waypoints as written; :meth:`waypoints` resolves them. An action
     taken from an :class:`AffordanceTemplate` knows the template's objects and defaults.
+    ``success``: what success of the action means (:class:`~at_suite.templates.success.Success`);
+    ``None``: the env's default.
     """
 
     name: str
     waypoints_spec: tuple[Waypoint, ...]
     description: str = ""
     default_tolerance: ToleranceSpec | None = None
+    success: Success | None = None
     # Context from the owning template (set by AffordanceTemplate); not part of equality.
     objects: tuple[TemplateObject, ...] = field(default=(), compare=False, repr=False)
     template_tolerance: ToleranceSpec | None = field(default=None, compare=False, repr=False)

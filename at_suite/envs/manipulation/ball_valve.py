@@ -8,6 +8,7 @@ import numpy as np
 from robosuite.models.objects import MujocoXMLObject
 
 from ... import geometry as geo
+from ...templates.success import TaskStateKey
 from ..arguments import check_interval, check_range
 from ..core import ASSETS
 from .waypoint import WaypointEnv
@@ -41,7 +42,8 @@ class BallValve(WaypointEnv):
 
     **Reward.** :func:`at_suite.rewards.waypoint_reward` against the current waypoint.
 
-    **Success.** The handle has turned at least ``success_angle`` (default 90 deg) from its start.
+    **Success.** The handle has turned at least ``success_angle`` (default 90 deg) from its start, unless
+    the template action states its own ``success`` (on :attr:`TASK_STATE_KEYS`).
 
     **Termination / truncation.** Terminates on success only with ``terminate_on_success=True``;
     truncates at ``horizon`` (default 400 steps).
@@ -53,6 +55,10 @@ class BallValve(WaypointEnv):
 
     DEFAULT_TEMPLATE = "ball_valve"
     DEFAULT_HORIZON = 400
+    TASK_STATE_KEYS = {
+        "handle_angle": TaskStateKey("rad", "the lever handle's angle about its hinge: 0 open, pi/2 closed",
+                                     0.0, 1.75),
+    }
     _start_angle = 0.0
 
     def __init__(
@@ -98,5 +104,5 @@ class BallValve(WaypointEnv):
     def task_state(self) -> dict[str, float]:
         return {"handle_angle": self.handle_angle}
 
-    def _check_success(self) -> bool:
+    def _default_success(self) -> bool:
         return self.handle_angle - self._start_angle >= self.success_angle

@@ -24,6 +24,7 @@ from ...tasks.push import (ACTION_REPRS, PushConfigError, PushGeometry, PushPlan
                            reached, sample_disc, vector_to_action)
 from ...tasks.push import PUSH_METRIC_FORMATS, push_episode_metrics, summarise_push_metrics
 from ...templates import AffordanceTemplate, WaypointTarget
+from ...templates.success import TaskStateKey
 from ..arguments import EnvConfigError, check_choice, check_flag, check_non_negative, check_positive, check_positive_int
 from ..core import ActionError
 from ..observation import OBS_KEY, ObservationSpec, waypoint_observation, waypoint_observation_spec
@@ -108,6 +109,13 @@ class Push(ArmEnv):
     DEFAULT_HORIZON = 10
     DEFAULT_HOME = (0.25, 0.0, 0.24)
     """Home pose position (base frame, m): clear of the object space, 35 cm above the table top."""
+    TASK_STATE_KEYS = {
+        "disc_x": TaskStateKey("m", "the disc's true centre, x (robot base frame)"),
+        "disc_y": TaskStateKey("m", "the disc's true centre, y (robot base frame)"),
+        "goal_x": TaskStateKey("m", "the goal, x (robot base frame)"),
+        "goal_y": TaskStateKey("m", "the goal, y (robot base frame)"),
+        "distance": TaskStateKey("m", "from the disc's true centre to the goal", 0.0),
+    }
 
     def __init__(
         self,

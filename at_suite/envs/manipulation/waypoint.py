@@ -19,6 +19,8 @@ from ... import geometry as geo
 from ...rewards import RewardConfig, RewardTerms, gripper_error, waypoint_reward
 from ...sequencer import WaypointSequencer
 from ...templates import AffordanceTemplate, WaypointTarget
+from ...templates.loader import dump_success
+from ...templates.success import Success
 from ..arguments import EnvConfigError, check_choice, check_positive
 from ..core import unregister
 from ..observation import ObservationSpec, check_observation_options, waypoint_observation, waypoint_observation_spec
@@ -35,8 +37,13 @@ configuration at reset)."""
 class WaypointEnv(ArmEnv):
     """Base: a robot arm following the waypoints of an affordance-template action.
 
-    Subclasses add their objects (:meth:`_load_objects`, :meth:`_place_objects`), report task success
-    (``_check_success``) and, when they take no template, give their own targets (:meth:`_task_targets`).
+    Subclasses add their objects (:meth:`_load_objects`, :meth:`_place_objects`), declare their
+    ``task_state`` keys (``TASK_STATE_KEYS``), give their default success (:meth:`_default_success`) and,
+    when they take no template, give their own targets (:meth:`_task_targets`).
+
+    Success: the template action's ``success`` when it states one (:attr:`success_spec`, checked every
+    step against :meth:`task_state` and whether every waypoint is reached; latched or not as it says),
+    else the subclass's default, latched.
 
     ``nullspace_posture``: what OSC_POSE's null-space term pulls the arm towards. ``'waypoint'``
     (default): when a waypoint becomes current, the inverse-kinematics solution of its pose nearest the
@@ -59,6 +66,7 @@ class WaypointEnv(ArmEnv):
     """Builtin template used when ``template`` is not given."""
 
     POLICY_ARGUMENTS = {"orientation_repr": "rot6d", "observation": "full"}
+    TEMPLATE_SUCCESS = True
 
     def __init__(
         self,
@@ -83,6 +91,8 @@ class WaypointEnv(ArmEnv):
         self.placement_noise = check_placement_noise(placement_noise)
         self.template, self.action_name = load_template_action(
             type(self).__name__, template if template is not None else self.DEFAULT_TEMPLATE, action)
+        self.success_spec: Success | None = (self.template.action(self.action_name).success
+                                             if self.template is not None else None)
         if isinstance(reward_config, RewardConfig):
             self.reward_config = reward_config
         elif reward_config is None or isinstance(reward_config, Mapping):
@@ -112,6 +122,29 @@ class WaypointEnv(ArmEnv):
     def waypoint_labels(self) -> tuple[str, ...]:
         """Labels of this episode's targets, ``"#i"`` for an unlabelled one."""
         return tuple(t.label or f"#{t.index}" for t in self.targets)
+
+    # -- success -------------------------------------------------------------------------------
+    @property
+    def success_latches(self) -> bool:
+        """Whether success, once met, stays: the template's ``hold`` when it states a success, else True."""
+        return self.success_spec is None or self.success_spec.latches
+
+    def _check_success(self) -> bool:
+        """This step's success check: the template action's success when it states one, else the default."""
+        if self.success_spec is None:
+            return self._default_success()
+        return self.success_spec.holds(self.task_state(), self.sequencer.done)
+
+    def _default_success(self) -> bool:
+        """The task's own success check (used when the template action states none)."""
+        raise NotImplementedError
+
+    def success_report(self) -> dict[str, Any]:
+        """``{"source": "template", "success": <as the template writes it>}`` when the template action states
+        a success, else ``{"source": "env"}`` (the env's default)."""
+        if self.success_spec is None:
+            return super().success_report()
+        return {"source": "template", "success": dump_success(self.success_spec)}
 
     # -- hooks for subclasses -------------------------------------------------------------------
     def _task_targets(self) -> tuple[WaypointTarget, ...]:

@@ -8,6 +8,7 @@ import numpy as np
 from robosuite.models.objects import DoorObject
 
 from ... import geometry as geo
+from ...templates.success import TaskStateKey
 from ..arguments import check_interval, check_range
 from .waypoint import WaypointEnv
 
@@ -29,7 +30,8 @@ class WaypointDoor(WaypointEnv):
 
     **Reward.** :func:`at_suite.rewards.waypoint_reward` against the current waypoint.
 
-    **Success.** The door hinge open past ``success_angle`` (default 0.3 rad, as robosuite's Door).
+    **Success.** The door hinge open past ``success_angle`` (default 0.3 rad, as robosuite's Door), unless
+    the template action states its own ``success`` (on :attr:`TASK_STATE_KEYS`).
 
     **Termination / truncation.** Terminates on success only with ``terminate_on_success=True``;
     truncates at ``horizon`` (default 500 steps).
@@ -43,6 +45,10 @@ class WaypointDoor(WaypointEnv):
     DEFAULT_HORIZON = 500
     TABLE_FULL_SIZE = (0.8, 0.3, 0.05)
     TABLE_OFFSET = (-0.2, -0.35, 0.8)
+    TASK_STATE_KEYS = {
+        "hinge_angle": TaskStateKey("rad", "the door's hinge angle: 0 closed", 0.0, 0.4),
+        "latch_angle": TaskStateKey("rad", "the handle (latch) angle: 0 at rest, turned to unlock", -1.57, 1.57),
+    }
 
     def __init__(
         self,
@@ -93,5 +99,5 @@ class WaypointDoor(WaypointEnv):
     def task_state(self) -> dict[str, float]:
         return {"hinge_angle": self.hinge_angle, "latch_angle": self.latch_angle}
 
-    def _check_success(self) -> bool:
+    def _default_success(self) -> bool:
         return self.hinge_angle > self.success_angle

@@ -49,6 +49,7 @@ class WaypointReach(WaypointEnv):
     """
 
     DEFAULT_TEMPLATE = None
+    TASK_STATE_KEYS = {}  # no task objects: success is every waypoint reached
 
     def __init__(
         self,
@@ -91,5 +92,5 @@ class WaypointReach(WaypointEnv):
                                           tolerance=self.tolerance))
         return tuple(targets)
 
-    def _check_success(self) -> bool:
+    def _default_success(self) -> bool:
         return self.sequencer.done

@@ -31,6 +31,7 @@ from ...tasks.navigation import (COLLISION_PENALTY, GOAL_REWARD, NAVIGATION_METR
                                  NavigationLayout, decode_action, episode_metrics, goal_polar, navigation_reward,
                                  range_collision, ray_angles, sample_layout, summarise_metrics, wheel_speeds)
 from ..arguments import EnvConfigError, check_flag, check_non_negative, check_positive, check_positive_int
+from ...templates.success import TaskStateKey
 from ..core import CoreMixin
 from ..observation import OBS_KEY, ObservationSpec
 from ..rendering import render_with_segments
@@ -123,6 +124,14 @@ class Navigation(CoreMixin, MujocoEnv):
     template = None
     N_RAYS = 20
     """Lidar rays (the observation's ``ranges``; the original's 20)."""
+    TASK_STATE_KEYS = {
+        "collision": TaskStateKey("bool", "the robot touches an obstacle or a wall, or a ray is below "
+                                          "collision_distance", 0.0, 1.0),
+        "min_range": TaskStateKey("m", "the shortest lidar range of the last scan", 0.0),
+        "distance": TaskStateKey("m", "from the robot to the goal", 0.0),
+        "path_length": TaskStateKey("m", "driven so far this episode", 0.0),
+        "start_distance": TaskStateKey("m", "straight line from the start to the goal", 0.0),
+    }
 
     def __init__(
         self,
