@@ -69,7 +69,7 @@ class WaypointReachResult:
     @property
     def unreachable_fraction(self) -> float:
         """Fraction of the placements in which it was not."""
-        return 1.0 - self.fraction
+        return (self.samples - self.reachable) / self.samples
 
     @property
     def name(self) -> str:
@@ -155,9 +155,9 @@ def _build_env(template: AffordanceTemplate, env_kwargs: Mapping[str, Any]) -> A
     if not issubclass(cls, WaypointEnv):
         raise ReachError(f"template: '{template.name}' is written for env {template.env}, which poses its "
                          f"waypoints while it runs; only the templates of waypoint envs can be checked for reach")
-    kwargs = dict(env_kwargs)
-    kwargs.setdefault("template", template)
-    return cls(**kwargs)
+    if "template" in env_kwargs:
+        raise ReachError("env_kwargs: 'template' is the template checked; give it as check_reach's first argument")
+    return cls(template=template, **env_kwargs)
 
 
 def check_reach(template: str | Path | Mapping | AffordanceTemplate, *, samples: int = DEFAULT_SAMPLES,

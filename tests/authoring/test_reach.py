@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from at_suite.authoring.reach import ReachError, check_reach, format_report
+from at_suite.authoring.reach import ReachError, ReachReport, WaypointReachResult, check_reach, format_report
 from at_suite.cli import main
 from at_suite.templates import load, template_path
 
@@ -105,8 +105,19 @@ def test_a_template_of_an_env_without_waypoints_is_refused(capsys):
     ({"seed": -3}, "seed: must be >= 0, got -3"),
     ({"max_unreachable": 1.2}, "max_unreachable: expected a number from 0 to 1, got 1.2"),
     ({"env_kwargs": [1]}, "env_kwargs"),
+    ({"env_kwargs": {"template": "door"}}, "env_kwargs: 'template' is the template checked"),
 ])
 def test_check_reach_refuses_bad_arguments(kwargs, message):
     with pytest.raises(ReachError) as e:
         check_reach("ball_valve", **kwargs)
     assert str(e.value).startswith(message)
+
+
+@pytest.mark.parametrize("reachable, ok", [(10, True), (9, True), (8, False), (0, False)])
+def test_a_waypoint_fails_when_unreachable_in_more_than_max_unreachable(reachable, ok):
+    row = WaypointReachResult(action="a", index=0, label="w", frame="f", samples=10, reachable=reachable,
+                              min_margin=0.5 if reachable else None, unreachable_seeds=tuple(range(10 - reachable)))
+    report = ReachReport(template="t", env="BallValve", samples=10, seed=0, max_unreachable=0.1, waypoints=(row,))
+    assert report.ok is ok and report.failing == (() if ok else (row,))
+    assert row.unreachable_fraction == (10 - reachable) / 10
+    assert report.to_dict()["failing"] == ([] if ok else ["a 'w'"])
