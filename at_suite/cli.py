@@ -77,6 +77,11 @@ def _problem_lines(err) -> list[str]:
     return [str(e) for e in errors]
 
 
+def _prefixed(prefix: str, lines: list[str]) -> list[str]:
+    """``prefix: line`` for each line that does not name ``prefix`` already (``no such file: x.json``)."""
+    return [line if prefix in line else f"{prefix}: {line}" for line in lines]
+
+
 # ------------------------------------------------------------------------------------------ validate
 
 def _register_validate(sub) -> None:
@@ -179,12 +184,25 @@ def _validate_reach(name: str, target, args: argparse.Namespace, reports: list) 
 # ------------------------------------------------------------------------------------------ show
 
 def _register_show(sub) -> None:
-    p = sub.add_parser("show", help="print a template: objects and resolved waypoints",
+    p = sub.add_parser("show", help="print a template (objects, resolved waypoints) or an env's scene frames",
                        description="Print a template's objects (tree, xyz, rpy in degrees) and each action's "
-                                   "waypoints resolved in the template root frame.")
-    p.add_argument("template", metavar="FILE_OR_NAME", type=non_empty_path,
-                   help="template .json file or builtin template name")
-    p.add_argument("--json", action="store_true", help="print the normalised template as JSON instead")
+                                   "waypoints resolved in the template root frame; or, with --scene ENV, the "
+                                   "frames of an arm env's scene at reset: the controlled end-effector site and "
+                                   "its axes, the bodies a template may anchor to and the task objects' sites, "
+                                   "each in the robot base frame and the world frame.")
+    p.add_argument("template", metavar="FILE_OR_NAME", type=non_empty_path, nargs="?",
+                   help="template .json file or builtin template name (not with --scene)")
+    p.add_argument("--scene", metavar="ENV", help="list the scene frames of arm env ENV (BallValve, WaypointDoor, "
+                                                  "WaypointReach, Push) after a reset with --seed")
+    p.add_argument("--json", metavar="FILE", nargs="?", const="-", type=non_empty_path,
+                   help="the normalised template, or with --scene the scene frames, as JSON: to FILE, or to "
+                        "stdout when no FILE is given")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="with --scene: the reset's seed (default 0)")
+    p.add_argument("--robot", help="with --scene: the robot arm (default: the env's)")
+    p.add_argument("--png", metavar="FILE", type=non_empty_path,
+                   help="with --scene: write a rendered frame (PNG) with the end-effector's and each anchor's "
+                        "axes drawn (x red, y green, z blue)")
+    p.add_argument("--camera", default="sideview", help="with --scene --png: the camera (default sideview)")
     p.set_defaults(func=cmd_show)
 
 
@@ -247,16 +265,71 @@ def render_template(t) -> list[str]:
 def cmd_show(args: argparse.Namespace) -> int:
     from at_suite.templates import TemplateError, dumps, load
 
+    if args.template is None and args.scene is None and args.json not in (None, "-"):
+        args.template, args.json = args.json, "-"  # ``show --json NAME``: NAME is the template
+    if args.scene is not None:
+        if args.template is not None:
+            raise _UsageError(f"--scene: takes no template (got {args.template!r})")
+        return _show_scene(args)
+    if args.template is None:
+        raise _UsageError("FILE_OR_NAME: a template is required (or --scene ENV)")
+    for option in ("png", "robot"):
+        if getattr(args, option) is not None:
+            raise _UsageError(f"--{option}: only with --scene")
     try:
         t = load(args.template)
     except TemplateError as e:
-        for line in _problem_lines(e):
-            print(f"{args.template}: {line}", file=sys.stderr)
+        for line in _prefixed(args.template, _problem_lines(e)):
+            print(line, file=sys.stderr)
         return EXIT_INVALID
-    if args.json:
+    if args.json == "-":
         sys.stdout.write(dumps(t))
+    elif args.json is not None:
+        from at_suite.outputs import check_writable
+
+        check_writable(args.json, "--json").parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(dumps(t), encoding="utf-8")
+        print(f"wrote {args.json}")
     else:
         print("\n".join(render_template(t)))
+    return EXIT_OK
+
+
+def _show_scene(args: argparse.Namespace) -> int:
+    """``at-suite show --scene ENV``: the scene frames as text, JSON or a picture."""
+    import json
+
+    from at_suite.authoring import scene
+    from at_suite.errors import ConfigError
+    from at_suite.outputs import check_writable, write_json_atomic
+
+    if args.json not in (None, "-"):
+        check_writable(args.json, "--json")
+    if args.png is not None:
+        check_writable(args.png, "--png", suffixes=(".png",))
+        if args.json not in (None, "-") and Path(args.json).resolve() == Path(args.png).resolve():
+            raise _UsageError(f"--png: {args.png} is also the --json file; give each its own path")
+    try:
+        env = scene.make_scene_env(args.scene, seed=args.seed, robot=args.robot, render=args.png is not None)
+    except ConfigError as e:  # "env: ...", named as the option
+        if str(e).startswith("env: "):
+            raise _UsageError(f"--scene: {str(e)[len('env: '):]}") from None
+        raise
+    try:
+        frames = scene.scene_frames(env, args.seed)
+        image = scene.render_scene(env, frames, camera=args.camera) if args.png is not None else None
+    finally:
+        env.close()
+    if args.json == "-":
+        print(json.dumps(frames.to_dict(), indent=2))
+    else:
+        print("\n".join(scene.render_lines(frames)))
+    if args.json not in (None, "-"):
+        write_json_atomic(args.json, frames.to_dict())
+        print(f"wrote {args.json}")
+    if image is not None:
+        scene.write_png(args.png, image)
+        print(f"wrote {args.png}")
     return EXIT_OK
 
 
@@ -362,6 +435,8 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
     try:
         policy, policy_name = load_policy(policy_spec, env.observation_spec, env=env, seed=args.seed)
         formats = getattr(env.unwrapped.robosuite_env, "metric_formats", {})
+        report = getattr(env.unwrapped.robosuite_env, "success_report", None)
+        success = report() if report is not None else {"source": "env"}  # the template's, or the env's default
         from tqdm.auto import tqdm
 
         def report(i: int, ep) -> None:
@@ -391,7 +466,9 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
         return rc
     print(_summary_line(result, policy_name))
     if args.json:
-        write_json_atomic(args.json, result.to_dict())
+        record = result.to_dict()
+        head = {k: record[k] for k in ("env", "template", "action")}
+        write_json_atomic(args.json, {**head, "success": success, **record})
         print(f"wrote {args.json}")
     if args.video:
         if len(result.episodes) >= min(args.video_episodes, args.episodes):
@@ -558,14 +635,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _error_lines(e: BaseException) -> list[str]:
-    """What an expected error says, one line per problem, prefixed with its file when it has one."""
+    """What an expected error says, one line per problem, prefixed with its file when it has one (and
+    the line does not name it already)."""
     if isinstance(e, OSError) and e.filename is not None:
         return [f"{e.filename}: {e.strerror or e}"]
     lines = _problem_lines(e)
     source = getattr(e, "source", None)
-    if source:
-        lines = [f"{source}: {line}" for line in lines]
-    return lines
+    return _prefixed(source, lines) if source else lines
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,4 +1,4 @@
-"""Tools for template authors: reachability of a template's waypoints (:mod:`at_suite.authoring.reach`).
+"""Tools for template authors: the scene's frames (:mod:`.scene`), reachability (:mod:`.reach`).
 
-No re-exports: import the modules by name.
+No re-exports: import the modules by name (``from at_suite.authoring import scene``).
 """

@@ -127,7 +127,7 @@ def load(template: Any) -> AffordanceTemplate:
         if p.exists():  # a directory or a special file: load_file says which
             return load_file(p)
         if looks_like_path or template.endswith(".json"):
-            raise TemplateError("", "no such file", source=template)
+            raise TemplateError("", f"no such file: {template}", source=template)
         raise TemplateError(
             "", f"unknown template {template!r} (not a file, not a builtin template; builtin templates: "
                 f"{', '.join(list_templates()) or '(none)'})")
@@ -142,7 +142,7 @@ def load_file(path: str | Path) -> AffordanceTemplate:
     try:
         raw = p.read_bytes()
     except FileNotFoundError:
-        raise TemplateError("", "no such file", source=source) from None
+        raise TemplateError("", f"no such file: {source}", source=source) from None
     except IsADirectoryError:
         raise TemplateError("", "is a directory, not a template file", source=source) from None
     except NotADirectoryError:

@@ -13,7 +13,7 @@ from ... import geometry as geo
 from ...templates import AffordanceTemplate, load
 from ..arguments import EnvConfigError, check_non_negative
 
-__all__ = ["load_template_action", "check_anchor", "check_placement_noise", "sample_placement_error"]
+__all__ = ["load_template_action", "AnchorError", "object_bodies", "object_body_names", "check_anchor", "check_placement_noise", "sample_placement_error"]
 
 
 def load_template_action(env_name: str, template: str | Path | Mapping | AffordanceTemplate | None,
@@ -29,17 +29,40 @@ def load_template_action(env_name: str, template: str | Path | Mapping | Afforda
     return loaded, loaded.action(action if action is not None else loaded.action_names[0]).name
 
 
+class AnchorError(EnvConfigError):
+    """A template's anchor is not a body of the env's scene; names the anchor (:attr:`anchor`), the
+    template and the env, and lists the task objects' bodies (:attr:`bodies`)."""
+
+    def __init__(self, anchor: str, template: str, env_name: str, bodies: tuple[str, ...]) -> None:
+        self.anchor, self.template, self.env_name, self.bodies = anchor, template, env_name, tuple(bodies)
+        super().__init__(f"template: anchor {anchor!r} of template '{template}' is not a body of {env_name}; "
+                         f"its task objects' bodies: {', '.join(self.bodies) or '(none)'}")
+
+    def __reduce__(self):
+        return (type(self), (self.anchor, self.template, self.env_name, self.bodies))
+
+
+def object_bodies(model: Any) -> tuple[str, ...]:
+    """Names of the bodies of the task's objects (``model.mujoco_objects``: each object's root body and
+    the bodies below it, in document order): the bodies a template is meant to anchor to. The robot's,
+    the table's and the arena's bodies are not among them."""
+    return tuple(name for obj in model.mujoco_objects for name in object_body_names(obj))
+
+
+def object_body_names(obj: Any) -> tuple[str, ...]:
+    """Names of one robosuite object's bodies: its root body first, then the bodies below it."""
+    return tuple(b.get("name") for b in obj.get_obj().iter("body") if b.get("name"))
+
+
 def check_anchor(template: AffordanceTemplate | None, model: Any, env_name: str) -> None:
-    """:class:`EnvConfigError` naming ``template`` unless the template's anchor is a body of ``model``
-    (robosuite's task model; called when the model is built, before the simulation), listing the task
-    objects' bodies."""
+    """:class:`AnchorError` unless the template's anchor is a body of ``model`` (robosuite's task model;
+    called when the model is built, before the simulation), listing the task objects' bodies
+    (:func:`object_bodies`)."""
     if template is None:
         return
     if template.anchor in {b.get("name") for b in model.worldbody.iter("body")}:
         return
-    roots = ", ".join(obj.root_body for obj in model.mujoco_objects) or "(none)"
-    raise EnvConfigError(f"template: anchor {template.anchor!r} of template '{template.name}' "
-                         f"is not a body of {env_name}; its objects' bodies: {roots}")
+    raise AnchorError(template.anchor, template.name, env_name, object_bodies(model))
 
 
 def check_placement_noise(placement_noise: Any) -> tuple[float, float]:
