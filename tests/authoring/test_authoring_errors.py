@@ -69,7 +69,9 @@ def test_the_worked_example_runs_with_the_servo(tmp_path, capsys):
     out = tmp_path / "run.json"
     assert main(["run", str(EXAMPLE), "--policy", "servo", "--episodes", "1", "--horizon", "150", "--quiet",
                  "--json", str(out)]) == 0
-    episode = json.loads(out.read_text())["per_episode"][0]
+    data = json.loads(out.read_text())
+    assert data["success"]["source"] == "template" and data["success_rate"] == 1.0
+    episode = data["per_episode"][0]
     assert episode["waypoints_reached"] == episode["n_waypoints"] == 6
     assert episode["waypoint_labels"] == ["above grasp", "grasp", "close", "turn 30 deg", "release", "withdraw"]
     assert 0.4 < episode["task_state"]["handle_angle"] < 0.7  # about 30 deg: the lever followed the fingers
