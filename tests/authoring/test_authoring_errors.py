@@ -33,7 +33,7 @@ def test_an_anchor_missing_from_the_scene_names_it_and_lists_the_bodies(tmp_path
     e = info.value
     assert isinstance(e, ATSuiteError) and isinstance(e, ValueError)
     assert str(e) == ("template: anchor 'valve_nope' of template 'ball_valve' is not a body of BallValve; "
-                      f"its task objects' bodies: {VALVE_BODIES}")
+                      f"its objects' bodies: {VALVE_BODIES}")
     assert (e.anchor, e.template, e.env_name, e.bodies) == ("valve_nope", "ball_valve", "BallValve",
                                                             ("valve_main", "valve_handle"))
 
@@ -43,7 +43,7 @@ def test_an_anchor_missing_from_the_scene_is_one_line_exit_2(tmp_path, capsys):
     assert main(["run", str(f), "--policy", "servo", "--episodes", "1", "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["at-suite run: template: anchor 'valve_nope' of template 'ball_valve' is not a body of "
-                   f"BallValve; its task objects' bodies: {VALVE_BODIES}"]
+                   f"BallValve; its objects' bodies: {VALVE_BODIES}"]
 
 
 def test_a_missing_template_file_is_named(tmp_path):

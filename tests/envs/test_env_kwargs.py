@@ -194,8 +194,8 @@ def test_a_controller_by_name_is_robosuites_configuration():
 
 # -- a template's anchor is a body of its env: checked when the model is built, before the simulation -----
 @pytest.mark.parametrize("name,template,anchor,bodies", [
-    ("BallValve", "ball_valve", "valve_bogus", "valve_main"),
-    ("WaypointDoor", "door", "valve_main", "Door_main"),
+    ("BallValve", "ball_valve", "valve_bogus", "valve_main, valve_handle"),
+    ("WaypointDoor", "door", "valve_main", "Door_main, Door_frame, Door_door, Door_latch"),
 ])
 def test_template_anchor_not_a_body_of_the_env(monkeypatch, name, template, anchor, bodies):
     import json

@@ -36,7 +36,7 @@ class AnchorError(EnvConfigError):
     def __init__(self, anchor: str, template: str, env_name: str, bodies: tuple[str, ...]) -> None:
         self.anchor, self.template, self.env_name, self.bodies = anchor, template, env_name, tuple(bodies)
         super().__init__(f"template: anchor {anchor!r} of template '{template}' is not a body of {env_name}; "
-                         f"its task objects' bodies: {', '.join(self.bodies) or '(none)'}")
+                         f"its objects' bodies: {', '.join(self.bodies) or '(none)'}")
 
     def __reduce__(self):
         return (type(self), (self.anchor, self.template, self.env_name, self.bodies))
