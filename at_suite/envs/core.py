@@ -13,6 +13,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import mujoco
 import numpy as np
 from robosuite.environments.base import REGISTERED_ENVS
 
@@ -132,6 +133,17 @@ class CoreMixin:
         except _ArgumentsChecked:
             return
         raise AssertionError(f"{cls.__name__}.__init__ does not reach CoreMixin.__init__")  # pragma: no cover
+
+    # -- raw MuJoCo access -------------------------------------------------------------------------
+    @property
+    def mj_model(self) -> mujoco.MjModel:
+        """The raw MuJoCo model of the loaded simulation."""
+        return self.sim.model._model
+
+    @property
+    def mj_data(self) -> mujoco.MjData:
+        """The raw MuJoCo data of the loaded simulation."""
+        return self.sim.data._data
 
     # -- observation -----------------------------------------------------------------------------
     @property

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import mujoco
 import numpy as np
 from robosuite.controllers.parts.arm.osc import OperationalSpaceController
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
@@ -184,16 +183,6 @@ class ArmEnv(CoreMixin, ManipulationEnv):
         return posture
 
     # -- frames and raw access ------------------------------------------------------------------
-    @property
-    def mj_model(self) -> mujoco.MjModel:
-        """The raw MuJoCo model."""
-        return self.sim.model._model
-
-    @property
-    def mj_data(self) -> mujoco.MjData:
-        """The raw MuJoCo data."""
-        return self.sim.data._data
-
     @property
     def eef_site_id(self) -> int:
         """MuJoCo id of the controlled end-effector site."""

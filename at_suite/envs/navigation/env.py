@@ -255,16 +255,6 @@ class Navigation(CoreMixin, MujocoEnv):
         super().initialize_time(control_freq)
         self.model_timestep = self.physics_timestep
 
-    @property
-    def mj_model(self) -> mujoco.MjModel:
-        """The raw MuJoCo model."""
-        return self.sim.model._model
-
-    @property
-    def mj_data(self) -> mujoco.MjData:
-        """The raw MuJoCo data."""
-        return self.sim.data._data
-
     def _setup_references(self) -> None:
         m = self.mj_model
         if getattr(self, "_references_of", None) is m:  # the same model (a soft reset): nothing changed
