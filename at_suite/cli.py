@@ -617,12 +617,59 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _register_record(sub) -> None:
+    p = sub.add_parser("record", help="record a template action by teleoperation (needs a display)",
+                       description="Open a mujoco.viewer window on arm env ENV and record waypoints in the frame of "
+                                   "one object of its template, by keyboard (I/K, J/L, U/O: base x, y, z; G: "
+                                   "gripper; Enter: add a waypoint); closing the window writes the template. "
+                                   "Headless, record from Python: at_suite.authoring.recorder.TemplateRecorder.")
+    p.add_argument("env", metavar="ENV", help="arm env with a template (BallValve, WaypointDoor, ...)")
+    p.add_argument("--frame", required=True, help="the template object the waypoints are stored in")
+    p.add_argument("--out", required=True, type=non_empty_path, help="the template .json file to write")
+    p.add_argument("--template", type=non_empty_path, help="template file or builtin name (default: the env's)")
+    p.add_argument("--action", default="recorded", help="name of the recorded action (default 'recorded')")
+    p.add_argument("--step", type=float, default=0.01, help="metres per key press (default 0.01)")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="the reset's seed (default 0)")
+    p.add_argument("--robot", help="the robot arm (default: the env's)")
+    p.set_defaults(func=cmd_record)
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from at_suite.authoring.recorder import RecorderError, TemplateRecorder, display_missing, teleop
+    from at_suite.outputs import check_writable
+
+    why = display_missing()
+    if why is not None:  # before any env is built
+        raise RecorderError(f"{why}: teleoperation needs a window; headless, record from Python with "
+                            "at_suite.authoring.recorder.TemplateRecorder")
+    if not (math.isfinite(args.step) and args.step > 0):
+        raise _UsageError(f"--step: expected metres > 0, got {args.step}")
+    check_writable(args.out, "--out")
+    import robosuite
+
+    import at_suite.envs  # noqa: F401  (registers the envs)
+
+    kwargs = {"has_renderer": False, "has_offscreen_renderer": False, "use_camera_obs": False, "horizon": 100_000}
+    if args.template is not None:
+        kwargs["template"] = args.template
+    if args.robot is not None:
+        kwargs["robots"] = args.robot
+    env = robosuite.make(args.env, **kwargs)
+    env.reset(seed=args.seed)
+    try:
+        path = teleop(TemplateRecorder(env, args.frame, action=args.action), args.out, step=args.step)
+    finally:
+        env.close()
+    print(f"wrote {path}" if Path(path).is_file() else "no waypoint added: nothing written")
+    return EXIT_OK
+
+
 # ------------------------------------------------------------------------------------------ main
 
 #: Subcommand registration functions, in help order.
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _register_validate, _register_show, _register_run, _register_evaluate,
-    _register_train, _register_plot,
+    _register_train, _register_plot, _register_record,
 ]
 
 

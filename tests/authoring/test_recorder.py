@@ -1,0 +1,168 @@
+""":class:`at_suite.authoring.recorder.TemplateRecorder`: waypoints recorded by moving the arm, saved as a
+template that resolves to the same base-frame targets; ``at-suite record`` refuses without a display."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import robosuite
+
+import at_suite.envs  # noqa: F401  (registers the envs)
+from at_suite import geometry as geo
+from at_suite.authoring.recorder import BASE_FRAME, RecorderError, TemplateRecorder
+from at_suite.cli import main
+from at_suite.templates import Pose, load
+
+DOWN = (np.pi, 0.0, np.pi / 2)  # the builtin grasp orientation in the handle frame
+KWARGS = {"has_renderer": False, "has_offscreen_renderer": False, "use_camera_obs": False, "horizon": 5000}
+
+
+@pytest.fixture(scope="module")
+def valve():
+    env = robosuite.make("BallValve", **KWARGS)
+    yield env
+    env.close()
+
+
+@pytest.fixture
+def env(valve):
+    valve.reset(seed=3)
+    return valve
+
+
+def _close(a, b, tol=1e-9) -> None:
+    assert a.label == b.label and a.gripper == b.gripper and a.gripper_closed == b.gripper_closed
+    assert a.tolerance == b.tolerance
+    assert np.max(np.abs(a.position - b.position)) <= tol
+    assert np.max(np.abs(a.quat - b.quat)) <= tol
+
+
+def test_round_trip_gives_the_same_base_frame_targets(env, tmp_path):
+    rec = TemplateRecorder(env, frame="handle", action="my_grasp", description="recorded grasp",
+                           success={"handle_angle": {"min": 0.0}})
+    q = env.sim.data.qpos[env.arm_qpos_indexes].copy() + np.array([0.1, 0, 0, 0, 0, 0, 0.0])
+    rec.move_joints(q)
+    assert np.max(np.abs(env.sim.data.qpos[env.arm_qpos_indexes] - q)) < 0.05
+    rec.add("joints")
+    rec.move_to(Pose((0.1, 0.0, 0.1), rpy=DOWN))
+    rec.add("above", position_tolerance=0.03)
+    rec.move_to(Pose((0.1, 0.0, 0.01), rpy=DOWN))
+    rec.add("grasp", gripper="closed", gripper_tolerance=0.035, orientation_tolerance=0.2)
+    assert rec.gripper == "closed"
+    path = rec.save(tmp_path / "my_valve.json")
+
+    loaded = load(path)
+    assert loaded.object_names == env.template.object_names and loaded.anchor == env.template.anchor
+    assert loaded.action_names == env.template.action_names + ("my_grasp",)
+    action = loaded.action("my_grasp")
+    assert [w.label for w in action.waypoints_spec] == ["joints", "above", "grasp"]
+    assert [w.gripper for w in action.waypoints_spec] == ["open", "open", "closed"]
+    assert action.description == "recorded grasp"
+    assert json.loads(path.read_text())["actions"]["my_grasp"]["success"] == {"handle_angle": {"min": 0.0}}
+    targets = action.waypoints(rec.base_T_root)
+    assert len(targets) == 3
+    for a, b in zip(targets, rec.targets()):
+        _close(a, b)
+    # the env resolves the saved file at its anchor to the same targets
+    replay = robosuite.make("BallValve", template=str(path), action="my_grasp", **KWARGS)
+    try:
+        replay.reset(seed=3)
+        for a, b in zip(replay.targets, rec.targets()):
+            _close(a, b)
+    finally:
+        replay.close()
+
+
+def test_move_to_reaches_the_pose_in_the_frame(env):
+    rec = TemplateRecorder(env, frame="handle", position_tolerance=0.004)
+    goal = Pose((0.08, 0.02, 0.09), rpy=DOWN)
+    steps = rec.move_to(goal)
+    assert 0 < steps <= rec.max_steps
+    T = rec.eef_pose()
+    assert np.linalg.norm(geo.pose_position(T) - np.array(goal.xyz)) < 0.004
+    assert geo.angle_between(T[:3, :3], goal.matrix[:3, :3]) < 0.05
+    # the same pose in the base frame
+    rec.move_to(rec.base_T_frame @ goal.matrix, frame=BASE_FRAME)
+    assert np.linalg.norm(geo.pose_position(rec.eef_pose()) - np.array(goal.xyz)) < 0.004
+
+
+def test_add_before_any_motion_records_the_reset_pose(env, tmp_path):
+    rec = TemplateRecorder(env, frame="valve_body", keep_actions=False)
+    wp = rec.add("start")
+    pos, rot = env.eef_pose()
+    assert np.max(np.abs(wp.target.position - pos)) <= 1e-9
+    assert geo.angle_between(wp.target.rotation, rot) <= 1e-9
+    assert wp.waypoint.frame == "valve_body" and wp.waypoint.gripper == "open" and wp.waypoint.tolerance is None
+    loaded = load(rec.save(tmp_path / "start.json"))
+    assert loaded.action_names == ("recorded",)
+    _close(loaded.action("recorded").waypoints(rec.base_T_root)[0], wp.target)
+
+
+def test_gymnasium_wrapped_env(tmp_path):
+    from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+    genv = make_gymnasium_env("BallValve", horizon=5000)
+    try:
+        genv.reset(seed=1)
+        rec = TemplateRecorder(genv, frame="handle")
+        assert rec.env is genv.unwrapped.robosuite_env
+        rec.add("here")
+        assert load(rec.save(tmp_path / "g.json")).action("recorded").waypoints_spec[0].label == "here"
+    finally:
+        genv.close()
+
+
+def test_unknown_frame(env):
+    with pytest.raises(RecorderError, match=r"frame: 'lever' is not an object of template 'ball_valve'; "
+                                            r"its objects: valve_body, handle"):
+        TemplateRecorder(env, frame="lever")
+    rec = TemplateRecorder(env, frame="handle")
+    with pytest.raises(RecorderError, match=r"frame: 'table' is neither 'base' nor an object"):
+        rec.move_to(Pose((0, 0, 0.1)), frame="table")
+
+
+def test_save_to_a_bad_path(env, tmp_path):
+    rec = TemplateRecorder(env, frame="handle")
+    with pytest.raises(RecorderError, match=r"add: no waypoint recorded yet"):
+        rec.save(tmp_path / "empty.json")
+    rec.add("start")
+    bad = tmp_path / "missing_dir" / "t.json"
+    with pytest.raises(RecorderError, match=r"save: cannot write .*missing_dir/t\.json: No such file or directory"):
+        rec.save(bad)
+    assert not bad.exists()
+
+
+def test_other_errors(env):
+    with pytest.raises(RecorderError, match=r"action: 'grasp_turn' is already an action of template 'ball_valve'"):
+        TemplateRecorder(env, frame="handle", action="grasp_turn")
+    with pytest.raises(RecorderError, match=r"env: expected an at_suite arm env with a template, got object"):
+        TemplateRecorder(object(), frame="handle")
+    with pytest.raises(RecorderError, match=r"max_steps: expected an integer >= 1, got 0"):
+        TemplateRecorder(env, frame="handle", max_steps=0)
+    rec = TemplateRecorder(env, frame="handle", max_steps=2)
+    with pytest.raises(RecorderError, match=r"move_to: the pose was not reached in 2 steps \(position error"):
+        rec.move_to(Pose((0.1, 0.0, 0.2), rpy=DOWN))
+    with pytest.raises(RecorderError, match=r"q: expected 7 finite joint positions, got \(3,\)"):
+        rec.move_joints([0.0, 0.0, 0.0])
+    with pytest.raises(RecorderError, match=r"q: joint 3 at 1\.0000 rad is outside its limits"):
+        rec.move_joints([0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0])
+    with pytest.raises(RecorderError, match=r"gripper: expected 'open', 'closed' or an opening in \[0, 0\.2\] m, got 'half'"):
+        rec.add("x", gripper="half")
+    with pytest.raises(RecorderError, match=r"gripper: .* got 0\.5"):
+        rec.move_to(Pose((0.1, 0.0, 0.1), rpy=DOWN), gripper=0.5)
+    assert not rec.waypoints
+    with pytest.raises(RecorderError, match=r"pose: expected a finite 4x4 transform, got shape \(3,\)"):
+        rec.move_to([1.0, 2.0, 3.0])
+
+
+def test_record_refuses_without_a_display(monkeypatch, tmp_path, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    rc = main(["record", "BallValve", "--frame", "handle", "--out", str(tmp_path / "t.json")])
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["at-suite record: no display (DISPLAY is not set): teleoperation needs a window; headless, "
+                   "record from Python with at_suite.authoring.recorder.TemplateRecorder"]
+    assert not (tmp_path / "t.json").exists()
