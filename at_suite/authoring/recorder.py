@@ -113,7 +113,8 @@ class TemplateRecorder:
             raise RecorderError(f"action: {action!r} is already an action of template '{template.name}'; "
                                 "give another name or keep_actions=False")
         for knob, value in (("position_tolerance", position_tolerance), ("orientation_tolerance", orientation_tolerance)):
-            if not (np.isfinite(value) and value > 0):
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) or not (
+                    np.isfinite(value) and value > 0):
                 raise RecorderError(f"{knob}: expected a finite number > 0, got {value!r}")
         for knob, value in (("max_steps", max_steps), ("gripper_steps", gripper_steps)):
             if not isinstance(value, (int, np.integer)) or value < 1:

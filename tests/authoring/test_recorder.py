@@ -141,6 +141,8 @@ def test_other_errors(env):
         TemplateRecorder(object(), frame="handle")
     with pytest.raises(RecorderError, match=r"max_steps: expected an integer >= 1, got 0"):
         TemplateRecorder(env, frame="handle", max_steps=0)
+    with pytest.raises(RecorderError, match=r"position_tolerance: expected a finite number > 0, got 'x'"):
+        TemplateRecorder(env, frame="handle", position_tolerance="x")
     rec = TemplateRecorder(env, frame="handle", max_steps=2)
     with pytest.raises(RecorderError, match=r"move_to: the pose was not reached in 2 steps \(position error"):
         rec.move_to(Pose((0.1, 0.0, 0.2), rpy=DOWN))
@@ -165,4 +167,14 @@ def test_record_refuses_without_a_display(monkeypatch, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["at-suite record: no display (DISPLAY is not set): teleoperation needs a window; headless, "
                    "record from Python with at_suite.authoring.recorder.TemplateRecorder"]
+    assert not (tmp_path / "t.json").exists()
+
+
+def test_a_bad_success_is_refused_at_save(env, tmp_path):
+    from at_suite.templates import TemplateError
+
+    rec = TemplateRecorder(env, frame="handle", success={"hinge_angle": {"min": 0.2}})
+    rec.add("start")
+    with pytest.raises(TemplateError, match=r"actions\.recorded\.success.*hinge_angle"):
+        rec.save(tmp_path / "t.json")
     assert not (tmp_path / "t.json").exists()
