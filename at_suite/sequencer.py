@@ -160,6 +160,14 @@ class WaypointSequencer:
             self._done = True
         return True
 
+    def set_waypoints(self, waypoints: Sequence[WaypointLike]) -> None:
+        """Replace the waypoints by as many moved ones (a tracked frame's targets, re-resolved); the
+        index, events and settle memory stay. :class:`ConfigError` for another number of waypoints."""
+        waypoints = tuple(waypoints)
+        if len(waypoints) != len(self._waypoints):
+            raise ConfigError(f"waypoints: expected {len(self._waypoints)} waypoints, got {len(waypoints)}")
+        self._waypoints = waypoints
+
     # -- commands ----------------------------------------------------------------------------
     def _move(self, to: int, kind: str) -> None:
         self.events.append(SequencerEvent(self._updates, kind, self.index, to))

@@ -3,7 +3,7 @@
 Validation runs in two passes: the JSON Schema (``schema/affordance_template.schema.json``) for
 structure, types and the physical range of every number (each bound carries its unit, ``x-unit``,
 for the message: ``...xyz[0]: 1e+308 is outside [-10, 10] m``), then Python checks for what a schema
-cannot say (unit quaternions, unique object names, the object tree, waypoint frames, each action's
+cannot say (unit quaternions, unique object names, the object tree, body bindings, waypoint frames, each action's
 ``success`` against the task_state keys its env declares: :mod:`~at_suite.templates.success`). Before both,
 the document is copied into plain JSON types, which rejects non-finite numbers and strings that are
 not valid Unicode (a lone surrogate, which a JSON ``\\u`` escape such as ``"\\ud800"`` can spell but
@@ -466,6 +466,14 @@ def _semantic_problems(d: dict) -> list[TemplateError]:
             first_index[name] = i
         if obj["origin"] != RUNTIME:
             _pose_problems(obj["origin"], ["objects", i, "origin"], out)
+        if obj.get("track") and "body" not in obj:
+            out.append(TemplateError(format_path(["objects", i, "track"]),
+                                     f"object {name!r} tracks no body: give 'body' (the simulation body to follow, "
+                                     "the anchor or another body of the scene)"))
+        if "body" in obj and obj["origin"] == RUNTIME:
+            out.append(TemplateError(format_path(["objects", i, "body"]),
+                                     f"object {name!r} is a runtime object (its pose comes from the env): it cannot "
+                                     "also be bound to a body"))
         shape = obj.get("shape")
         if shape is not None and shape.get("type") == "mesh" and "mesh" not in shape:
             out.append(TemplateError(format_path(["objects", i, "shape", "mesh"]),
@@ -639,7 +647,8 @@ def _build(d: dict, source: str | None) -> AffordanceTemplate:
     objects = tuple(
         TemplateObject(name=o["name"], parent=o.get("parent"), shape=o.get("shape"), runtime=True)
         if o["origin"] == RUNTIME else
-        TemplateObject(name=o["name"], parent=o.get("parent"), origin=_pose(o["origin"]), shape=o.get("shape"))
+        TemplateObject(name=o["name"], parent=o.get("parent"), origin=_pose(o["origin"]), shape=o.get("shape"),
+                       body=o.get("body"), track=o.get("track", False))
         for o in d["objects"])
     actions = []
     for aname, a in d["actions"].items():
@@ -708,6 +717,10 @@ def dump(template: AffordanceTemplate) -> dict:
         od["origin"] = RUNTIME if o.runtime else _dump_pose(o.origin)
         if o.shape is not None:
             od["shape"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in o.shape.items()}
+        if o.body is not None:
+            od["body"] = o.body
+        if o.track:
+            od["track"] = True
         objs.append(od)
     out["objects"] = objs
     actions: dict[str, Any] = {}

@@ -156,6 +156,11 @@ class TemplateObject:
     ``runtime``: the object's ``parent_T_object`` is given by the environment each time an action is
     resolved (``"origin": "runtime"`` in the file; ``runtime_poses`` of :meth:`Action.waypoints`);
     ``origin`` is then the identity, the pose it takes when none is given.
+
+    ``body``: the simulation body this frame stands for (the anchor itself or another body of the scene);
+    the env checks at reset that the body's pose relative to the anchor agrees with the frame tree.
+    ``track``: the frame (and the frames below it) follows the body every control step, as an attached
+    affordance would; untracked frames are placed once, at reset. ``track`` needs a ``body``.
     """
 
     name: str
@@ -163,11 +168,18 @@ class TemplateObject:
     origin: Pose = field(default_factory=Pose.identity)
     shape: Mapping[str, Any] | None = None
     runtime: bool = False
+    body: str | None = None
+    track: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "runtime", bool(self.runtime))
+        object.__setattr__(self, "track", bool(self.track))
         if self.runtime and not np.allclose(self.origin.matrix, np.eye(4)):
             raise ValueError(f"object {self.name!r}: a runtime object's origin is the identity")
+        if self.track and self.body is None:
+            raise ValueError(f"object {self.name!r}: track needs a body to follow")
+        if self.runtime and self.body is not None:
+            raise ValueError(f"object {self.name!r}: a runtime object cannot be bound to a body")
         if self.shape is not None and not isinstance(self.shape, FrozenDict):
             shape = {k: (tuple(float(x) for x in v) if k == "size" else v) for k, v in dict(self.shape).items()}
             object.__setattr__(self, "shape", FrozenDict(shape))
@@ -415,6 +427,32 @@ class AffordanceTemplate:
     def runtime_objects(self) -> tuple[str, ...]:
         """Names of the objects whose pose the environment gives at run time, in file order."""
         return tuple(o.name for o in self.objects if o.runtime)
+
+    @property
+    def bound_objects(self) -> tuple[TemplateObject, ...]:
+        """Objects bound to a simulation body (``body``), in file order."""
+        return tuple(o for o in self.objects if o.body is not None)
+
+    @property
+    def tracked_objects(self) -> tuple[str, ...]:
+        """Names of the objects that follow their body every control step (``track``), in file order."""
+        return tuple(o.name for o in self.objects if o.track)
+
+    def tracking_object(self, name: str) -> str | None:
+        """The tracked object that frame ``name`` moves with: itself or its nearest tracked ancestor
+        (``None``: the frame is placed once, at reset)."""
+        by_name = {o.name: o for o in self.objects}
+        current: str | None = name
+        seen: set[str] = set()
+        while current is not None and current not in seen:
+            seen.add(current)
+            obj = by_name.get(current)
+            if obj is None:
+                raise UnknownObjectError(current, self.object_names, self.name, self.source)
+            if obj.track:
+                return obj.name
+            current = obj.parent
+        return None
 
     def children(self, name: str | None) -> tuple[TemplateObject, ...]:
         """Objects whose parent is ``name`` (``None``: attached to the root), in file order."""

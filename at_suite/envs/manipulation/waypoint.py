@@ -1,9 +1,10 @@
 """Arm tasks that follow an affordance template's waypoints (or waypoints of their own).
 
 :class:`WaypointEnv` resolves a template action into base-frame waypoint targets from the pose of the
-template's anchor body at reset, runs a :class:`~at_suite.sequencer.WaypointSequencer` every control
-step, observes the current target (:func:`~at_suite.envs.observation.waypoint_observation`) and rewards
-the agent with :func:`~at_suite.rewards.waypoint_reward` against it.
+template's anchor body at reset (re-resolving, every control step, the targets in frames that track a
+body: :meth:`WaypointEnv.update_tracked_targets`), runs a :class:`~at_suite.sequencer.WaypointSequencer`
+every control step, observes the current target (:func:`~at_suite.envs.observation.waypoint_observation`)
+and rewards the agent with :func:`~at_suite.rewards.waypoint_reward` against it.
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ from ..arguments import EnvConfigError, check_choice, check_positive
 from ..core import unregister
 from ..observation import ObservationSpec, check_observation_options, waypoint_observation, waypoint_observation_spec
 from .arm import ArmEnv
-from .template_action import check_anchor, check_placement_noise, load_template_action, sample_placement_error
+from .template_action import (DEFAULT_BODY_TOLERANCE, BodyPoseError, body_pose_error, check_anchor, check_bodies,
+                              check_body_tolerance, check_placement_noise, load_template_action, sample_placement_error)
 
 __all__ = ["WaypointEnv", "NULLSPACE_POSTURES"]
 
@@ -50,6 +52,13 @@ class WaypointEnv(ArmEnv):
     arm's configuration (:meth:`~at_suite.envs.manipulation.arm.ArmEnv.set_nullspace_posture`);
     ``'start'``: robosuite's, the configuration at reset, which holds a joint on its limit for tilted
     goals far from the start (docs/results.md). The agent's action is OSC_POSE's either way.
+
+    Live frames: template objects bound to a body (``body``) are checked at every reset: the body's pose
+    relative to the anchor must be within ``body_tolerance`` (position m, angle rad; default 1 cm, 3 deg)
+    of the object's frame in the template, else :class:`~at_suite.envs.manipulation.template_action.BodyPoseError`
+    (a body missing from the scene is a ``BodyBindingError`` when the model is built). The targets of
+    waypoints in a tracked object's frame (``track``, or below one) follow its body every control step,
+    rigidly attached to it as they were at reset; the others stay where they were resolved at reset.
 
     The rest: ``template`` and ``action`` (default: :attr:`DEFAULT_TEMPLATE` and its first action; the
     template's anchor must be a body of the env, checked when the model is built),
@@ -81,6 +90,7 @@ class WaypointEnv(ArmEnv):
         position_tolerance: float | None = None,
         settle_tolerance: float = 0.005,
         nullspace_posture: str = "waypoint",
+        body_tolerance: tuple[float, float] = DEFAULT_BODY_TOLERANCE,
         **kwargs: Any,
     ) -> None:
         check_observation_options(orientation_repr, observation)
@@ -89,6 +99,8 @@ class WaypointEnv(ArmEnv):
                                                  none="the template's")
         self.settle_tolerance = check_positive("settle_tolerance", settle_tolerance, "joint motion per step")
         self.placement_noise = check_placement_noise(placement_noise)
+        self.body_tolerance = check_body_tolerance(body_tolerance)
+        self._tracking: tuple[_TrackedBody, ...] = ()
         self.template, self.action_name = load_template_action(
             type(self).__name__, template if template is not None else self.DEFAULT_TEMPLATE, action)
         self.success_spec: Success | None = (self.template.action(self.action_name).success
@@ -157,17 +169,75 @@ class WaypointEnv(ArmEnv):
     def _load_model(self) -> None:
         super()._load_model()
         check_anchor(self.template, self.model, type(self).__name__)
+        check_bodies(self.template, self.model, type(self).__name__)
 
     # -- reset -----------------------------------------------------------------------------------
     def _reset_internal(self) -> None:
         super()._reset_internal()
         self._obs_spec = self.observation_spec_flat  # once per reset, not per step
         self.targets = tuple(self._task_targets())
+        self._check_body_poses()
+        self._tracking = self._tracked_bodies()
         self.sequencer = WaypointSequencer(self.targets, position_tolerance=self.position_tolerance,
                                            settle_tolerance=self.settle_tolerance)
         self._events_seen = 0
         self._posture_for = None
         self._update_posture()
+
+    # -- live frames ----------------------------------------------------------------------------
+    def _check_body_poses(self) -> None:
+        """:class:`BodyPoseError` for the first bound object whose body, relative to the anchor, is farther
+        than ``body_tolerance`` from the object's frame in the template."""
+        if self.template is None or not self.template.bound_objects:
+            return
+        anchor_T_world = geo.invert(self.body_pose(self.template.anchor))
+        for obj in self.template.bound_objects:
+            distance, angle = body_pose_error(self.template.object_pose(obj.name),
+                                              anchor_T_world @ self.body_pose(obj.body))
+            if not (distance <= self.body_tolerance[0] and angle <= self.body_tolerance[1]):
+                raise BodyPoseError(obj.name, obj.body, self.template.name, distance, angle, self.body_tolerance)
+
+    def _tracked_bodies(self) -> tuple["_TrackedBody", ...]:
+        """For each tracked object with waypoints in its frame (or below it): its body and each such
+        waypoint's target in the body's frame, as resolved at reset. Empty without tracked objects."""
+        if self.template is None or not self.template.tracked_objects:
+            return ()
+        action = self.template.action(self.action_name)
+        groups: dict[str, list[int]] = {}
+        for i, wp in enumerate(action.waypoints_spec):
+            tracker = self.template.tracking_object(wp.frame)
+            if tracker is not None:
+                groups.setdefault(tracker, []).append(i)
+        out = []
+        for name, indexes in groups.items():
+            body = self.template.object(name).body
+            base_T_body = self.base_T_world @ self.body_pose(body)
+            body_T_base = geo.invert(base_T_body)
+            out.append(_TrackedBody(body, base_T_body, tuple((i, body_T_base @ self.targets[i].pose) for i in indexes)))
+        return tuple(out)
+
+    def update_tracked_targets(self) -> bool:
+        """Re-resolve the targets in tracked frames from their bodies' current poses (each control step,
+        before the reward and the sequencer read them); True when any moved. Nothing to do, and False,
+        without tracked objects."""
+        moved = False
+        targets = list(self.targets)
+        for tracked in self._tracking:
+            base_T_body = self.base_T_world @ self.body_pose(tracked.body)
+            if np.array_equal(base_T_body, tracked.base_T_body):
+                continue
+            tracked.base_T_body = base_T_body
+            moved = True
+            for i, body_T_target in tracked.targets:
+                old = targets[i]
+                T = base_T_body @ body_T_target
+                targets[i] = WaypointTarget(index=old.index, label=old.label, position=geo.pose_position(T),
+                                            quat=geo.pose_quat(T), gripper=old.gripper,
+                                            gripper_closed=old.gripper_closed, tolerance=old.tolerance)
+        if moved:
+            self.targets = tuple(targets)
+            self.sequencer.set_waypoints(self.targets)
+        return moved
 
     def reset_info(self) -> dict[str, Any]:
         return {"is_success": False, "waypoint_index": 0, "waypoints_reached": 0, "n_waypoints": len(self.sequencer),
@@ -225,6 +295,8 @@ class WaypointEnv(ArmEnv):
 
     def _step_task(self, action: np.ndarray) -> tuple[float, dict[str, Any]]:
         """The reward against the waypoint current during the step, then the sequencer's advance."""
+        if self._tracking:
+            self.update_tracked_targets()
         pos, rot = self.eef_pose()  # once: the errors, the reward and the sequencer read the same state
         fingers = self.finger_qpos()
         errors = self.waypoint_errors((pos, rot), fingers)
@@ -247,6 +319,16 @@ class WaypointEnv(ArmEnv):
             "events": [(e.kind, e.from_index, e.to_index) for e in new_events],
         }
         return terms.total, info
+
+
+class _TrackedBody:
+    """A tracked body's name, its base-frame pose when its targets were last resolved, and
+    ``(waypoint index, body_T_target)`` of the waypoints that follow it."""
+
+    __slots__ = ("body", "base_T_body", "targets")
+
+    def __init__(self, body: str, base_T_body: np.ndarray, targets: tuple[tuple[int, np.ndarray], ...]) -> None:
+        self.body, self.base_T_body, self.targets = body, base_T_body, targets
 
 
 unregister(WaypointEnv)
