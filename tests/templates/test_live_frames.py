@@ -217,3 +217,32 @@ def test_without_tracked_frames_the_targets_stay_at_reset():
             np.testing.assert_array_equal(t.position, b)
     finally:
         env.close()
+
+
+@pytest.mark.slow
+def test_the_servo_returns_above_the_turned_handle_through_a_tracked_frame():
+    """grasp_turn, then one more waypoint in handle_live's frame: above the lever as it is now, turned 100 deg."""
+    from at_suite.agents.servo import ServoPolicy
+    from at_suite.envs import OBS_KEY
+
+    d = _live_valve()
+    waypoints = d["actions"]["grasp_turn"]["waypoints"]
+    waypoints.append({**copy.deepcopy(waypoints[0]), "label": "above the turned handle"})
+    env = robosuite.make("BallValve", template=d, action="grasp_turn", horizon=300, **NO_DISPLAY)
+    try:
+        obs = env.reset(seed=0)
+        at_reset = env.targets[-1].position.copy()
+        policy = ServoPolicy(env.observation_spec_flat)
+        for _ in range(300):
+            obs, _, _, info = env.step(policy.action(obs[OBS_KEY]))
+            if env.sequencer.done:
+                break
+        assert env.sequencer.done and info["is_success"]
+        assert env.handle_angle > np.deg2rad(90)
+        wp = env.template.action("grasp_turn").waypoints_spec[-1].origin.matrix
+        now = (env.base_T_world @ env.body_pose("valve_handle") @ wp)[:3, 3]
+        np.testing.assert_allclose(env.targets[-1].position, now, atol=1e-9)
+        assert np.linalg.norm(now - at_reset) > 0.1  # the lever's end swept about 0.15 m
+        assert np.linalg.norm(env.eef_pose()[0] - now) <= 0.03  # reached, within its tolerance
+    finally:
+        env.close()
