@@ -675,6 +675,10 @@ COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="at-suite", description="Affordance templates in robosuite.")
+    parser.add_argument("--import", dest="imports", action="append", default=[], metavar="FILE_OR_MODULE",
+                        help="import a Python file (.py) or module before the command, e.g. one that registers "
+                             "your own env (examples/drawer/drawer_task.py); it runs that code: only import what "
+                             "you trust (repeatable)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for register in COMMANDS:
         register(sub)
@@ -691,6 +695,29 @@ def _error_lines(e: BaseException) -> list[str]:
     return _prefixed(source, lines) if source else lines
 
 
+def _import_user_code(names: Sequence[str]) -> None:
+    """Import each ``--import``: a ``.py`` file by its path (as module ``<stem>``), else a module name."""
+    import importlib
+    import importlib.util
+
+    for name in names:
+        try:
+            if name.endswith(".py"):
+                path = Path(name)
+                if not path.is_file():
+                    raise _UsageError(f"--import: no such file: {name}")
+                spec = importlib.util.spec_from_file_location(path.stem, path)
+                module = importlib.util.module_from_spec(spec)
+                sys.modules[path.stem] = module
+                spec.loader.exec_module(module)
+            else:
+                importlib.import_module(name)
+        except _UsageError:
+            raise
+        except Exception as e:  # the user's code: whatever it raised, named with its file or module
+            raise _UsageError(f"--import {name}: {type(e).__name__}: {e}") from None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from at_suite.errors import ATSuiteError
 
@@ -705,6 +732,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from at_suite.interrupts import stop_signals_interrupt
 
     try:
+        _import_user_code(args.imports)
         with stop_signals_interrupt():  # SIGTERM stops a command as Ctrl-C does
             return int(args.func(args) or 0)
     except (_UsageError, ATSuiteError, OSError) as e:

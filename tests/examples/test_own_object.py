@@ -92,3 +92,23 @@ def test_example_script_is_the_cli_with_the_env(tmp_path):
     assert (record["env"], record["template"], record["action"]) == ("SlideDrawer", "drawer", "pull_open")
     assert record["success"] == {"source": "template", "success": {"opening": {"min": 0.07}, "hold": "at_end"}}
     assert record["success_rate"] == 1.0
+
+
+@pytest.mark.slow
+def test_at_suite_run_imports_the_example_and_runs_it(tmp_path):
+    out = tmp_path / "run.json"
+    proc = subprocess.run([sys.executable, "-m", "at_suite.cli", "--import", str(EXAMPLE / "drawer_task.py"), "run",
+                           str(TEMPLATE), "--policy", "servo", "--episodes", "1", "--quiet", "--json", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads(out.read_text())
+    assert (record["env"], record["action"], record["success_rate"]) == ("SlideDrawer", "pull_open", 1.0)
+
+
+def test_a_bad_import_is_one_line_and_exit_2(capsys):
+    from at_suite.cli import main
+
+    assert main(["--import", "no/such/file.py", "validate", str(TEMPLATE)]) == 2
+    assert capsys.readouterr().err.strip() == "at-suite validate: --import: no such file: no/such/file.py"
+    assert main(["--import", "no_such_module_xyz", "validate", str(TEMPLATE)]) == 2
+    assert "--import no_such_module_xyz: ModuleNotFoundError" in capsys.readouterr().err
