@@ -696,7 +696,8 @@ def _error_lines(e: BaseException) -> list[str]:
 
 
 def _import_user_code(names: Sequence[str]) -> None:
-    """Import each ``--import``: a ``.py`` file by its path (as module ``<stem>``), else a module name."""
+    """Import each ``--import``: a ``.py`` file by its path (as module ``at_suite_user_<stem>``), else a
+    module name."""
     import importlib
     import importlib.util
 
@@ -706,10 +707,15 @@ def _import_user_code(names: Sequence[str]) -> None:
                 path = Path(name)
                 if not path.is_file():
                     raise _UsageError(f"--import: no such file: {name}")
-                spec = importlib.util.spec_from_file_location(path.stem, path)
+                module_name = f"at_suite_user_{path.stem}"  # never shadows a real module (a json.py)
+                spec = importlib.util.spec_from_file_location(module_name, path)
                 module = importlib.util.module_from_spec(spec)
-                sys.modules[path.stem] = module
-                spec.loader.exec_module(module)
+                sys.modules[module_name] = module
+                try:
+                    spec.loader.exec_module(module)
+                except BaseException:
+                    sys.modules.pop(module_name, None)
+                    raise
             else:
                 importlib.import_module(name)
         except _UsageError:

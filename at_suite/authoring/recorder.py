@@ -311,11 +311,20 @@ class TemplateRecorder:
     def save(self, path: str | Path) -> Path:
         """Write the template (:meth:`template_dict`) as JSON to ``path`` and return it;
         :class:`RecorderError` when the file cannot be written."""
+        import os
+
+        from ..outputs import temporary_sibling
+
         p = Path(path)
         text = dumps(from_dict(self.template_dict()))
-        try:
-            p.write_text(text, encoding="utf-8")
+        tmp = None
+        try:  # through a temporary file and a rename: never a half-written template
+            tmp = temporary_sibling(p)
+            tmp.write_text(text, encoding="utf-8")
+            os.replace(tmp, p)
         except OSError as e:
+            if tmp is not None:
+                tmp.unlink(missing_ok=True)
             raise RecorderError(f"save: cannot write {p}: {e.strerror or e}") from None
         return p
 

@@ -188,7 +188,7 @@ def test_show_scene_png_draws_the_axes(tmp_path, capsys):
         drawn = scene.render_scene(env, scene.scene_frames(env, seed=0))
     finally:
         env.close()
-    assert np.array_equal(drawn, img)
+    assert np.abs(drawn.astype(int) - img.astype(int)).max() <= 2  # the same picture (GL may round a pixel)
     changed = np.abs(drawn.astype(int) - plain.astype(int)).sum(axis=-1) > 60
     assert changed.sum() > 200  # the axes of the end effector and both anchors
     blue = (drawn[..., 2].astype(int) - drawn[..., 0] > 80) & changed
