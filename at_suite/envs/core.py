@@ -18,6 +18,7 @@ import numpy as np
 from robosuite.environments.base import REGISTERED_ENVS
 
 from ..errors import ATSuiteError
+from ..templates.success import next_success
 from .arguments import EnvConfigError, check_flag, check_positive, check_positive_int, check_range
 
 if TYPE_CHECKING:
@@ -240,7 +241,7 @@ class CoreMixin:
     def _post_action(self, action: np.ndarray) -> tuple[float, bool, dict]:
         reward, info = self._step_task(action)
         horizon_done = self.timestep >= self.horizon and not self.ignore_done
-        self._success = bool(self._check_success()) or (self._success and self.success_latches)
+        self._success = next_success(self._check_success(), self._success, self.success_latches)
         self.terminated = self._success and self.terminate_on_success
         self.done = bool(horizon_done or self.terminated)
         info = {

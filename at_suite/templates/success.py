@@ -36,6 +36,7 @@ __all__ = [
     "Condition",
     "Success",
     "condition_keys",
+    "next_success",
 ]
 
 LATCHED = "latched"
@@ -46,6 +47,12 @@ WAYPOINTS = "waypoints"
 """The condition, written as this string, that every waypoint of the action is reached."""
 RESERVED_KEYS = ("all", "any", "hold")
 """Keys of a condition object that are not task_state keys (no env may declare a key of these names)."""
+
+
+def next_success(now: bool, before: bool, latches: bool) -> bool:
+    """Success after a step: the condition holds now, or it was met before and success ``latches``
+    (the one rule every env's step applies, :class:`~at_suite.envs.core.CoreMixin`)."""
+    return bool(now) or (bool(before) and bool(latches))
 
 
 @dataclass(frozen=True)
@@ -191,8 +198,7 @@ class Success:
 
     def update(self, succeeded: bool, task_state: Mapping[str, float], waypoints_done: bool) -> bool:
         """Success after a step, given success before it (``succeeded``) and the state after it."""
-        now = self.holds(task_state, waypoints_done)
-        return now or (bool(succeeded) and self.latches)
+        return next_success(self.holds(task_state, waypoints_done), succeeded, self.latches)
 
     def episode_success(self, states: Iterable[tuple[Mapping[str, float], bool]]) -> bool:
         """Success of an episode from each step's ``(task_state, waypoints_done)``, in order (False for

@@ -368,3 +368,13 @@ def test_a_full_turn_through_the_range_fails_at_end_and_succeeds_latched():
     latched = _servo_episode(from_dict(_valve(spec)), "grasp_turn", terminate_on_success=True)
     assert latched[-1]["is_success"] and latched[-1]["terminated"] and len(latched) == first + 1
     assert 0.9 <= latched[-1]["handle_angle"] <= 1.4
+
+
+def test_the_envs_step_and_a_success_spec_share_one_latching_rule():
+    from at_suite.envs import core
+    from at_suite.templates.success import next_success
+
+    assert core.next_success is next_success
+    assert [next_success(now, before, latches) for now, before, latches in
+            [(True, False, False), (False, True, True), (False, True, False), (False, False, True)]] == \
+        [True, True, False, False]
