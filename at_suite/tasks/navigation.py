@@ -190,6 +190,11 @@ def goal_polar(robot_xy: Any, robot_yaw: Any, goal_xy: Any) -> tuple[Any, Any]:
     the angle of the goal's direction minus the robot's yaw ``robot_yaw`` (positive: the goal lies to
     the left). Shapes broadcast: points (..., 2) and yaws (...); one robot gives floats.
     """
+    if type(robot_yaw) is float and len(robot_xy) == 2 and len(goal_xy) == 2:  # one robot: the env's step
+        dx, dy = float(goal_xy[0]) - float(robot_xy[0]), float(goal_xy[1]) - float(robot_xy[1])
+        if math.isfinite(dx) and math.isfinite(dy) and math.isfinite(robot_yaw):
+            heading = (math.atan2(dy, dx) - robot_yaw + math.pi) % (2.0 * math.pi) - math.pi
+            return math.hypot(dx, dy), heading
     p = _array("robot_xy", robot_xy, 2)
     g = _array("goal_xy", goal_xy, 2)
     yaw = _array("robot_yaw", robot_yaw)

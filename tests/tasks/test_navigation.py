@@ -394,3 +394,15 @@ class TestMetricFormats:
         per = [episode_metrics(infos(10, success_at=9, path=3.0)), episode_metrics(infos(4, collision_at=3))]
         line = format_metrics(summarise_metrics(per, [True, False]), NAVIGATION_METRIC_FORMATS)
         assert line == "collision rate 50%, timeout rate 0%, steps to goal 10.0, path ratio 1.50"
+
+
+def test_goal_polar_of_one_robot_agrees_with_the_array_form():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        p, g, yaw = rng.uniform(-5, 5, 2), rng.uniform(-5, 5, 2), float(rng.uniform(-7, 7))
+        d, h = goal_polar((float(p[0]), float(p[1])), yaw, g)  # the env's call: floats
+        d_a, h_a = goal_polar(p[None], np.array([yaw]), g[None])
+        assert isinstance(d, float) and d == pytest.approx(d_a[0], abs=1e-12)
+        assert -math.pi <= h < math.pi and math.remainder(h - h_a[0], 2 * math.pi) == pytest.approx(0, abs=1e-12)
+    with pytest.raises(NavigationConfigError, match="robot_yaw"):
+        goal_polar((0.0, 0.0), float("nan"), (1.0, 1.0))
