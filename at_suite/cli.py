@@ -224,6 +224,24 @@ def _fmt_gripper(spec, opening: float) -> str:
     return f"{opening:.3f}"
 
 
+def _fmt_binding(o) -> str:
+    """An object's body binding as ``show`` prints it: ``  body B (tracked)`` / ``  body B (placed at reset)``."""
+    if o.body is None:
+        return ""
+    return f"  body {o.body} ({'tracked' if o.track else 'placed at reset'})"
+
+
+def _fmt_success(success) -> str:
+    """An action's success as the template writes it (JSON), or ``env default`` when it states none."""
+    import json
+
+    from at_suite.templates.loader import dump_success
+
+    if success is None:
+        return "env default"
+    return json.dumps(dump_success(success))
+
+
 def render_template(t) -> list[str]:
     """Lines that ``at-suite show`` prints for template ``t``."""
     from at_suite.geometry import pose_position, pose_quat, quat_to_rpy
@@ -245,13 +263,14 @@ def render_template(t) -> list[str]:
                     f" {o.shape['mesh']}" if o.shape.get("mesh") else "")
             pose = ("runtime (posed by the env; shown at its parent)" if o.runtime else
                     f"xyz {_fmt_vec(o.origin.xyz)}  rpy {_fmt_vec(rpy, 1)} deg")
-            lines.append(f"{'  ' * (depth + 1)}{o.name}  {pose}{shape}")
+            lines.append(f"{'  ' * (depth + 1)}{o.name}  {pose}{shape}{_fmt_binding(o)}")
             walk(o.name, depth + 1)
 
     walk(None, 0)
     lines.append("actions:")
     for a in t.actions:
         lines.append(f"  {a.name}" + (f": {a.description}" if a.description else ""))
+        lines.append(f"    success: {_fmt_success(a.success)}")
         rows = [["#", "label", "frame", "xyz (root)", "rpy deg (root)", "gripper", "tolerance"]]
         for spec, wp in zip(a.waypoints_spec, a.waypoints()):
             T = wp.pose
