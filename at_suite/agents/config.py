@@ -23,9 +23,15 @@ from ..frozen import freeze, thaw
 from ..rewards import RewardConfig
 from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
 from .exploration import ExplorationConfig, check_exploration, exploration_config
+from .her import HerConfig, her_config
 
 __all__ = ["ConfigError", "EvalConfig", "GuideConfig", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS",
-           "EVAL_SEED_LIMIT"]
+           "EVAL_SEED_LIMIT", "LEARNING", "learning_of"]
+
+LEARNING = ("rl", "rl-from-demos", "clone")
+"""How a run's actor learns, the name its model ships under: ``rl``, from the reward alone (no guide, no
+cloning); ``rl-from-demos``, the servo's demonstrations seed it (guided steps, a cloning term) and the
+reward drives it after; ``clone``, by cloning the servo for the whole run."""
 
 _OFF_POLICY_COMMON: dict[str, Any] = {
     "gamma": 0.99, "learning_rate": 1e-3, "buffer_size": 300_000, "learning_starts": 3300, "train_freq": 2,
@@ -108,7 +114,13 @@ class TrainConfig:
     n_envs: int = 2
     eval: EvalConfig = field(default_factory=EvalConfig)
     checkpoint_every_steps: int = 50_000
-    her: bool = False
+    her: HerConfig | None = None
+    """Goal relabelling (:mod:`.her`; waypoint envs, off-policy algorithms); None: off."""
+    learning: str = "rl"
+    """How the actor learns (:data:`LEARNING`): given, it is checked against the guide; left out, it
+    is :func:`learning_of` the guide."""
+    init_from: str | None = None
+    """A model (zip or run directory) whose policy weights start a new run; None: fresh weights."""
     guide: GuideConfig = field(default_factory=GuideConfig)
     """Off-policy only: servo-guided first steps instead of uniform random ones."""
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
@@ -142,6 +154,7 @@ class TrainConfig:
         d["reward"] = None if self.reward is None else self.reward.to_dict()
         d["eval"] = asdict(self.eval)
         d["guide"] = asdict(self.guide)
+        d["her"] = False if self.her is None else self.her.to_dict()
         if self.exploration.active:  # else left out: a config without the section has no exploration key
             d["exploration"] = self.exploration.to_dict()
         else:
@@ -327,6 +340,51 @@ def _check_guide(guide: GuideConfig, algorithm: str, hyper: Mapping[str, Any]) -
                           f"buffer; it must hold guide.steps ({guide.steps}), got {hyper['buffer_size']}")
 
 
+def learning_of(guide: GuideConfig, total_steps: int) -> str:
+    """What the actor of a run with ``guide`` learns from (:data:`LEARNING`): ``rl`` without a guide;
+    ``clone`` when it clones the servo for every step it takes (a cloning guide that acts past
+    ``total_steps``, or ``after: clone``); else ``rl-from-demos``."""
+    if not guide.steps:
+        return "rl"
+    if guide.bc_learning_rate > 0 and (guide.after == "clone" or guide.steps >= total_steps):
+        return "clone"
+    return "rl-from-demos"
+
+
+def _learning(value: Any, guide: GuideConfig, total_steps: int) -> str:
+    """The config's ``learning``, checked against its guide (derived when not given)."""
+    derived = learning_of(guide, total_steps)
+    if value is None:
+        return derived
+    value = _choice(value, "learning", LEARNING)
+    if value == "rl" and guide.steps:
+        raise ConfigError(f"guide.steps: a pure-RL run (learning: rl) takes no guide or cloning; the servo acts "
+                          f"for {guide.steps} steps here (set guide.steps: 0, or learning: {derived})")
+    if value != derived:
+        raise ConfigError(f"learning: {value!r} does not describe this run's guide, which makes it {derived!r}")
+    return value
+
+
+def _check_her(env: str, env_kwargs: Mapping[str, Any], reward: RewardConfig | None, algorithm: str,
+               guide: GuideConfig) -> None:
+    """Goal relabelling needs a waypoint env with the goal layout, a reward of the goals alone, an
+    off-policy algorithm and no guide."""
+    if reward is None:
+        raise ConfigError(f"her: goal relabelling is for the waypoint envs; {env} has no waypoint goals")
+    if reward.reached_credit != 0:
+        raise ConfigError(f"reward.reached_credit: with her, the reward must be a function of the goals alone; "
+                          f"set reached_credit: 0 (got {reward.reached_credit})")
+    if algorithm not in OFF_POLICY:
+        raise ConfigError(f"her: goal relabelling needs an off-policy algorithm ({', '.join(OFF_POLICY)}), "
+                          f"got {algorithm}")
+    for key, default in (("observation", "full"), ("orientation_repr", "rot6d")):
+        if env_kwargs.get(key, default) != default:
+            raise ConfigError(f"env_kwargs.{key}: with her, goals are read from the '{default}' observation, "
+                              f"got {env_kwargs[key]!r}")
+    if guide.steps:
+        raise ConfigError("guide.steps: her trains from the reward alone; set guide.steps: 0")
+
+
 def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainConfig:
     """Parse and validate a config from a YAML/JSON file or a mapping."""
     if isinstance(source, TrainConfig):
@@ -373,15 +431,18 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         raise ConfigError(f"eval.seed: eval.seed + eval.episodes must be below {EVAL_SEED_LIMIT}, got "
                           f"{ev.seed} + {ev.episodes} (training envs use seeds from {EVAL_SEED_LIMIT} up)")
 
-    her = data.get("her", False)
-    if not isinstance(her, bool):
-        raise ConfigError(f"her: expected true or false, got {her!r}")
-    if her:
-        raise ConfigError("her: hindsight experience replay is not supported (the observation is flat, "
-                          "not a goal dict); set her: false")
-
+    total_steps = _int(data.get("total_steps", 300_000), "total_steps", 1)
     guide = _section(data, "guide", GuideConfig, _guide_config)
     _check_guide(guide, algorithm, hyper)
+    learning = _learning(data.get("learning"), guide, total_steps)
+
+    her = her_config(data.get("her", False))
+    if her is not None:
+        _check_her(env, env_kwargs, reward, algorithm, guide)
+
+    init_from = data.get("init_from")
+    if init_from is not None and not (isinstance(init_from, str) and init_from.strip()):
+        raise ConfigError(f"init_from: expected the path of a model zip or run directory, got {init_from!r}")
 
     exploration = exploration_config(data.get("exploration"))
     check_exploration(exploration, algorithm, algorithm in OFF_POLICY)
@@ -392,8 +453,8 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
 
     return TrainConfig(
         env=env, env_kwargs=env_kwargs, reward=reward, algorithm=algorithm, hyperparameters=hyper,
-        total_steps=_int(data.get("total_steps", 300_000), "total_steps", 1),
+        total_steps=total_steps,
         seed=_int(data.get("seed", 0), "seed", 0), n_envs=n_envs, eval=ev,
         checkpoint_every_steps=_int(data.get("checkpoint_every_steps", 50_000), "checkpoint_every_steps", 0),
-        her=her, guide=guide, exploration=exploration, overlap=overlap, given_hyperparameters=given,
+        her=her, learning=learning, init_from=init_from, guide=guide, exploration=exploration, overlap=overlap, given_hyperparameters=given,
     )

@@ -37,7 +37,7 @@ from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
 from .checkpoints import latest_checkpoint
 from .servo import ServoPolicy
 
-__all__ = ["PolicyLoadError", "SHIPPED_AGENT", "SHIPPED_AGENTS", "shipped_agent", "ModelMeta", "TrainedPolicy", "load_policy", "meta_path",
+__all__ = ["PolicyLoadError", "zip_weights", "SHIPPED_AGENT", "SHIPPED_AGENTS", "shipped_agent", "ModelMeta", "TrainedPolicy", "load_policy", "meta_path",
            "read_meta", "model_meta", "resolve_model_path", "observation_kwargs", "named_policies",
            "POLICY_NAMES"]
 
@@ -195,6 +195,11 @@ class ModelMeta:
     """Keyword arguments of the policy network (``net_arch``...); ``None``: read from the zip's JSON."""
     action_space: tuple[tuple[float, ...], tuple[float, ...]] | None = None
     """``(low, high)`` of the Box action space; ``None``: read from the zip's JSON."""
+    goal_conditioned: bool = False
+    """Trained on the goal dict (:mod:`at_suite.envs.goal`, ``her``): loaded as ``MultiInputPolicy`` and
+    run on the flat observation through :class:`~at_suite.envs.goal.GoalConditionedPolicy`."""
+    learning: str | None = None
+    """How its actor learned (``rl``, ``rl-from-demos``, ``clone``), as its run recorded; None: not recorded."""
 
     @classmethod
     def parse(cls, data: Mapping[str, Any], source: Path) -> ModelMeta:
@@ -246,8 +251,17 @@ class ModelMeta:
             if not isinstance(action_space, dict) or set(action_space) != {"low", "high"}:
                 raise bad("action_space", f"expected {{\"low\": [...], \"high\": [...]}}, got {action_space!r}")
             action_space = _box_bounds(action_space["low"], action_space["high"], lambda m: bad("action_space", m))
+        goal = data.get("goal_conditioned", False)
+        if not isinstance(goal, bool):
+            raise bad("goal_conditioned", f"expected true or false, got {goal!r}")
+        if goal and layout is None:
+            raise bad("observation_layout", "a goal-conditioned model needs the flat layout its goals are read from")
+        learning = data.get("learning")
+        if learning is not None and learning not in ("rl", "rl-from-demos", "clone"):
+            raise bad("learning", f"expected 'rl', 'rl-from-demos' or 'clone', got {learning!r}")
         return cls(algorithm=algorithm, env=env, observation_layout=layout,
-                   observation_kwargs=tuple(kwargs.items()), policy_kwargs=policy_kwargs, action_space=action_space)
+                   observation_kwargs=tuple(kwargs.items()), policy_kwargs=policy_kwargs, action_space=action_space,
+                   goal_conditioned=goal, learning=learning)
 
 
 def model_meta(model_path: str | Path) -> ModelMeta:
@@ -369,7 +383,12 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
         cls = algorithm_class(meta.algorithm)
     except ConfigError as e:
         raise PolicyLoadError(f"policy: {path.name}: {e}") from None
-    policy = _load_network(path, cls, meta, device)
+    policy = _load_network(path, cls, meta, device, observation_spec)
+    if meta.goal_conditioned:
+        from ..envs.goal import GoalConditionedPolicy
+
+        return GoalConditionedPolicy(TrainedPolicy(algorithm=meta.algorithm, policy=policy, path=path),
+                                     observation_spec), name
     shape = policy.observation_space.shape
     if shape != (observation_spec.size,):
         raise PolicyLoadError(f"policy: {path.name} expects observations of shape {shape}, "
@@ -379,11 +398,9 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
 
 # ------------------------------------------------------------------------------------------ weights only
 
-def _load_network(path: Path, cls: type, meta: ModelMeta, device: str):
-    """The ``MlpPolicy`` network of ``cls`` described by ``meta`` and the zip's plain JSON, with the
-    zip's ``policy.pth`` weights (strictly: every tensor, each of the right shape)."""
-    import gymnasium
-    import numpy as np
+def _read_zip(path: Path, device: str = "cpu") -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(data, state)`` of a model zip: its ``data`` entry's plain JSON and its ``policy.pth`` weights
+    (a state dict of tensors, loaded weights-only); :class:`PolicyLoadError` naming the file otherwise."""
     import torch
 
     def bad(message: str) -> PolicyLoadError:
@@ -406,8 +423,26 @@ def _load_network(path: Path, cls: type, meta: ModelMeta, device: str):
         raise bad(f"policy.pth is not a weights-only state dict ({_first_line(e)})") from None
     if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
         raise bad("policy.pth is not a state dict of tensors")
+    return data, state
 
-    policy_cls = cls.policy_aliases["MlpPolicy"]
+
+def zip_weights(path: str | Path, device: str = "cpu") -> dict[str, Any]:
+    """The policy weights (``policy.pth``, a state dict of tensors) of a model zip, loaded weights-only."""
+    return _read_zip(Path(path), device)[1]
+
+
+def _load_network(path: Path, cls: type, meta: ModelMeta, device: str, spec: ObservationSpec):
+    """The ``MlpPolicy`` network of ``cls`` (``MultiInputPolicy`` on the goal dict for a goal-conditioned
+    model) described by ``meta`` and the zip's plain JSON, with the zip's ``policy.pth`` weights
+    (strictly: every tensor, each of the right shape)."""
+    import gymnasium
+    import numpy as np
+
+    def bad(message: str) -> PolicyLoadError:
+        return PolicyLoadError(f"policy: {path}: {message}")
+
+    data, state = _read_zip(path, device)
+    policy_cls = cls.policy_aliases["MultiInputPolicy" if meta.goal_conditioned else "MlpPolicy"]
     trained_with = data.get("policy_class")  # pickled; its module is written beside the pickle as text
     if isinstance(trained_with, dict) and trained_with.get("__module__") not in (None, policy_cls.__module__):
         raise bad(f"trained with a policy class from {trained_with['__module__']}; only {cls.__name__}'s "
@@ -422,8 +457,17 @@ def _load_network(path: Path, cls: type, meta: ModelMeta, device: str):
             raise bad(f"use_sde: expected true or false, got {use_sde!r}")
         kwargs["use_sde"] = use_sde
     low, high = meta.action_space or _zip_action_space(data.get("action_space"), bad)
-    n_obs = _model_input_size(meta, data, bad)
-    observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
+    if meta.goal_conditioned:
+        from ..envs.goal import GoalLayoutError, goal_observation_space
+
+        try:
+            observation_space = goal_observation_space(spec)
+        except GoalLayoutError as e:
+            raise bad(f"goal-conditioned, but {e}") from None
+        n_obs = spec.size
+    else:
+        n_obs = _model_input_size(meta, data, bad)
+        observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
     action_space = gymnasium.spaces.Box(np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32)
     try:
         policy = policy_cls(observation_space, action_space, _no_learning, **kwargs)
@@ -433,7 +477,7 @@ def _load_network(path: Path, cls: type, meta: ModelMeta, device: str):
         policy.load_state_dict(state)
     except RuntimeError as e:
         raise bad(f"policy.pth does not fit {policy_cls.__name__}(policy_kwargs={kwargs!r}, "
-                  f"{n_obs} observations, {action_space.shape[0]} actions): {_first_line(e)}") from None
+                  f"{'the goal dict of ' if meta.goal_conditioned else ''}{n_obs} observations, {action_space.shape[0]} actions): {_first_line(e)}") from None
     policy.set_training_mode(False)
     return policy.to(device)
 

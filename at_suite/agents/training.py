@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from ..envs import ObservationSpec, env_class
+from ..envs.goal import GoalConditionedPolicy
 from ..errors import ConfigError
 from ..interrupts import stop_signals_interrupt
 from .algorithms import algorithm_class
@@ -51,8 +52,9 @@ from .checkpoints import (CheckpointDamaged, Unit, checkpoint_path, complete_uni
                           has_manifests, latest_model, manifest_path, model_num_timesteps,
                           replay_buffer_path, save_unit)
 from .config import EVAL_SEED_LIMIT, TrainConfig, load_config
+from .her import GoalReplayBuffer, HerConfig
 from .evaluation import EVAL_WALL_TIME_KEY, STEP_KEY, evaluate, task_summary, write_json_atomic
-from .policies import meta_path
+from .policies import meta_path, resolve_model_path, zip_weights
 from .run_dir import RESUMABLE_FIELDS, RUN_FILES, clear_run, config_changes, locked, remove_orphans, truncate_monitors
 from .servo import ServoPolicy
 
@@ -333,6 +335,8 @@ class RunState:
             "num_timesteps": int(num_timesteps),
             "env_kwargs": config.to_dict()["env_kwargs"],
             "reward": None if config.reward is None else config.reward.to_dict(),
+            "learning": config.learning,
+            "goal_conditioned": config.her is not None,
         }
 
     def record_progress(self, steps: int) -> None:
@@ -375,7 +379,7 @@ class RunState:
 # ------------------------------------------------------------------------------------------ envs
 
 def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | None, append: bool,
-                 in_subprocess: bool) -> Callable[[], Any]:
+                 in_subprocess: bool, her: HerConfig | None = None) -> Callable[[], Any]:
     def make():
         if in_subprocess:  # Ctrl-C goes to the trainer only; it closes the workers
             signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -384,6 +388,10 @@ def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | 
         from ..envs.gymnasium_env import make_gymnasium_env
 
         env = make_gymnasium_env(env_name, **env_kwargs)
+        if her is not None:
+            from ..envs.goal import GoalWaypointEnv
+
+            env = GoalWaypointEnv(env, goal_episodes=her.goal_episodes)
         keep = append and monitor_file is not None and os.path.isfile(f"{monitor_file}.{Monitor.EXT}")
         return Monitor(env, filename=monitor_file, info_keywords=("is_success",), override_existing=not keep)
     return make
@@ -394,7 +402,8 @@ def _make_vec_env(config: TrainConfig, out_dir: Path, seed: int, append: bool):
 
     (out_dir / "monitor").mkdir(parents=True, exist_ok=True)
     sub = config.n_envs > 1
-    fns = [_env_factory(config.env, config.env_construction_kwargs(), str(out_dir / "monitor" / str(i)), append, sub)
+    fns = [_env_factory(config.env, config.env_construction_kwargs(), str(out_dir / "monitor" / str(i)), append, sub,
+                        config.her)
            for i in range(config.n_envs)]
     venv = SubprocVecEnv(fns, start_method="forkserver" if sys.platform != "win32" else "spawn") if sub \
         else DummyVecEnv(fns)
@@ -431,7 +440,17 @@ def _make_learner(config: TrainConfig, out_dir: Path, venv, start: ResumePoint, 
     cls = learner_class(config.algorithm)
     common = {"device": "cpu", "tensorboard_log": str(out_dir / "tb"), **options}
     if start.model is None:
-        return cls("MlpPolicy", venv, seed=config.seed, verbose=0, **common, **config.to_dict()["hyperparameters"])
+        hyper = config.to_dict()["hyperparameters"]
+        policy = "MlpPolicy"
+        if config.her is not None:
+            policy = "MultiInputPolicy"
+            hyper.update(replay_buffer_class=GoalReplayBuffer, replay_buffer_kwargs={
+                "n_sampled_goal": config.her.n_sampled_goal,
+                "goal_selection_strategy": config.her.goal_selection_strategy, "reward": config.reward.to_dict()})
+        model = cls(policy, venv, seed=config.seed, verbose=0, **common, **hyper)
+        if config.init_from is not None:
+            init_weights(model, config.init_from, config.env)
+        return model
     try:
         model = cls.load(str(start.model), env=venv, **common)
     except Exception as e:  # sb3 raises assorted errors for a corrupt zip
@@ -445,13 +464,33 @@ def _make_learner(config: TrainConfig, out_dir: Path, venv, start: ResumePoint, 
     return model
 
 
+def init_weights(model, spec: str | Path, env: str) -> None:
+    """Load the policy weights of model ``spec`` (a zip or run directory: :func:`~.policies.resolve_model_path`)
+    into ``model``'s policy (every network the policy holds: actor, critics and their target copies),
+    strictly; never unpickles anything.
+    :class:`ConfigError` naming ``init_from`` when the file is missing or its network does not fit."""
+    from .policies import PolicyLoadError
+
+    try:
+        path = resolve_model_path(str(spec), env)
+        state = zip_weights(path)
+    except PolicyLoadError as e:
+        raise ConfigError(f"init_from: {e}") from None
+    try:
+        model.policy.load_state_dict(state)
+    except RuntimeError as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ConfigError(f"init_from: {path}: its network does not fit this run's ({first})") from None
+
+
 # ------------------------------------------------------------------------------------------ evaluations, checkpoints
 
 def _evaluate(model, eval_env, run: RunState, logger=None) -> dict[str, Any]:
     """Evaluate ``model`` on the held-out seeds, record it, and save it as ``best_model.zip`` if best."""
     n = int(model.num_timesteps)
     config = run.config
-    result = evaluate(eval_env, model, episodes=config.eval.episodes, seed=config.eval.seed,
+    policy = GoalConditionedPolicy(model, eval_env.observation_spec) if config.her is not None else model
+    result = evaluate(eval_env, policy, episodes=config.eval.episodes, seed=config.eval.seed,
                       policy_name=f"step_{n}", progress=False)
     d = result.to_dict()
     d.pop("per_episode")

@@ -1,0 +1,103 @@
+"""Hindsight experience replay for the waypoint task: stable-baselines3's ``HerReplayBuffer`` with the
+relabelled rewards computed in the learner's own process.
+
+sb3's buffer asks the first training env for ``compute_reward`` (``env_method``): an inter-process round
+trip per batch with subprocess envs, and a wrong answer when the overlapped learner
+(:mod:`.overlap`) samples while a worker is mid-step. :class:`GoalReplayBuffer` computes it here instead,
+with :func:`at_suite.envs.goal.goal_reward` of the run's reward config: the same function the env
+(:class:`~at_suite.envs.goal.GoalWaypointEnv`) pays its rewards with.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from stable_baselines3 import HerReplayBuffer
+
+from ..checks import integer, known_keys, mapping
+from ..errors import ConfigError
+from ..rewards import RewardConfig
+
+__all__ = ["HerConfig", "her_config", "GoalReplayBuffer", "GOAL_STRATEGIES"]
+
+GOAL_STRATEGIES = ("future", "final", "episode")
+"""sb3's goal-selection strategies for relabelling."""
+
+
+@dataclass(frozen=True)
+class HerConfig:
+    """Goal relabelling (``her`` in a training config).
+
+    ``n_sampled_goal``: relabelled goals per real one (sb3's: a batch is ``n / (n + 1)`` relabelled);
+    ``goal_selection_strategy``: where a relabelled goal comes from (``future``: a goal achieved later in
+    the same goal episode); ``goal_episodes``: each waypoint its own episode
+    (:class:`~at_suite.envs.goal.GoalWaypointEnv`).
+    """
+
+    n_sampled_goal: int = 4
+    goal_selection_strategy: str = "future"
+    goal_episodes: bool = True
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def her_config(value: Any) -> HerConfig | None:
+    """``her`` of a config: false/absent (None), true (the defaults) or a mapping of :class:`HerConfig`'s
+    fields; :class:`ConfigError` naming the key otherwise."""
+    if value is None or value is False:
+        return None
+    if value is True:
+        return HerConfig()
+    if isinstance(value, HerConfig):
+        return value
+    d = mapping("her", value, ConfigError)
+    known_keys("her.", d, {"n_sampled_goal", "goal_selection_strategy", "goal_episodes"}, ConfigError)
+    n = integer("her.n_sampled_goal", d.get("n_sampled_goal", HerConfig.n_sampled_goal), ConfigError, 1)
+    strategy = d.get("goal_selection_strategy", HerConfig.goal_selection_strategy)
+    if strategy not in GOAL_STRATEGIES:
+        raise ConfigError(f"her.goal_selection_strategy: expected one of {', '.join(map(repr, GOAL_STRATEGIES))}, "
+                          f"got {strategy!r}")
+    episodes = d.get("goal_episodes", HerConfig.goal_episodes)
+    if not isinstance(episodes, bool):
+        raise ConfigError(f"her.goal_episodes: expected true or false, got {episodes!r}")
+    return HerConfig(n_sampled_goal=n, goal_selection_strategy=strategy, goal_episodes=episodes)
+
+
+class _LocalRewards:
+    """Stands in for the VecEnv that sb3's buffer calls ``env_method("compute_reward", ...)`` on."""
+
+    def __init__(self, config: RewardConfig) -> None:
+        self.config = config
+
+    def env_method(self, method_name: str, achieved_goal: np.ndarray, desired_goal: np.ndarray, infos: Any,
+                   indices: Any = None) -> list[np.ndarray]:
+        from ..envs.goal import goal_reward
+
+        if method_name != "compute_reward":
+            raise AttributeError(f"GoalReplayBuffer: only compute_reward is computed locally, not {method_name}")
+        return [np.asarray(goal_reward(achieved_goal, desired_goal, self.config), dtype=np.float32)]
+
+
+class GoalReplayBuffer(HerReplayBuffer):
+    """``HerReplayBuffer`` whose relabelled rewards are :func:`~at_suite.envs.goal.goal_reward` under
+    ``reward`` (a :class:`~at_suite.rewards.RewardConfig`'s fields), computed in this process.
+
+    ``env`` (which sb3 passes) is not called; the reward config is pickled with the buffer, so a resumed
+    run relabels with the same reward.
+    """
+
+    def __init__(self, *args: Any, reward: dict[str, float] | None = None, **kwargs: Any) -> None:
+        kwargs["env"] = None
+        super().__init__(*args, **kwargs)
+        self.reward = dict(reward or {})
+        self.env = _LocalRewards(RewardConfig.from_dict(self.reward))
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        super().__setstate__(state)
+        self.env = _LocalRewards(RewardConfig.from_dict(self.reward))
+
+    def set_env(self, env: Any) -> None:
+        """Kept: the rewards never come from ``env``."""
