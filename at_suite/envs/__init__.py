@@ -21,13 +21,11 @@ Layout:
   robosuite's base env): a differential-drive base of our own (:mod:`.navigation.robot`) drives to a goal
   in a walled arena with box obstacles (:mod:`.navigation.arena`), from a 20-ray lidar
   (``mj_multiRay``); its pure task logic is :mod:`at_suite.tasks.navigation`.
+- :mod:`.manipulation` also holds the registered :class:`SequentialReach` (``manipulation/sequential_reach.py``, on
+  :class:`~.manipulation.arm.ArmEnv` with robosuite's joint-position controller, ``fast_control=False``:
+  the fast path is OSC only): touch three targets in a loop around two obstacles, touches from MuJoCo
+  contacts; its pure task logic is :mod:`at_suite.tasks.sequential_reach`.
 - :mod:`.gymnasium_env`: the gymnasium adapter.
-
-Where the coming tasks plug in, each in its own file:
-
-- SequentialReach (no template, joint-position actions, touch detection):
-  ``manipulation/sequential_reach.py``, on :class:`~.manipulation.arm.ArmEnv` with a joint-position
-  controller (``fast_control=False``: the fast path is OSC only) and its own observation spec.
 
 A new env is listed in :data:`ENVS`; a base class that is not a task calls :func:`~.core.unregister`
 (robosuite's metaclass registers every subclass by its bare class name, so no class may share a stock
@@ -43,7 +41,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from .core import ActionError, CoreMixin, EnvConfigError
-from .manipulation import NULLSPACE_POSTURES, ArmEnv, BallValve, Push, WaypointDoor, WaypointEnv, WaypointReach
+from .manipulation import (NULLSPACE_POSTURES, ArmEnv, BallValve, Push, SequentialReach, WaypointDoor, WaypointEnv,
+                           WaypointReach)
 from .navigation import Navigation
 from .observation import (OBS_KEY, OBSERVATIONS, ORIENTATION_REPRS, POS_ERROR_SCALE, ObservationSpec,
                           check_observation_options)
@@ -52,11 +51,13 @@ ENVS: dict[str, type[CoreMixin]] = {
     "BallValve": BallValve,
     "Navigation": Navigation,
     "Push": Push,
+    "SequentialReach": SequentialReach,
     "WaypointDoor": WaypointDoor,
     "WaypointReach": WaypointReach,
 }
 
-__all__ = ["ENVS", "env_class", "check_env_kwargs", "BallValve", "Navigation", "Push", "WaypointDoor", "WaypointReach", "ArmEnv",
+__all__ = ["ENVS", "env_class", "check_env_kwargs", "BallValve", "Navigation", "Push", "SequentialReach", "WaypointDoor",
+           "WaypointReach", "ArmEnv",
            "WaypointEnv", "CoreMixin", "EnvConfigError", "ActionError", "ObservationSpec", "gym_id",
            "register_gymnasium", "NULLSPACE_POSTURES", "OBSERVATIONS", "ORIENTATION_REPRS", "POS_ERROR_SCALE",
            "OBS_KEY", "check_observation_options"]

@@ -29,10 +29,12 @@ FORBIDDEN_OBS_WORDS = ("handle", "door", "hinge", "valve")
 # warning (in particular every gymnasium / stable-baselines3 checker warning) fails the test. The list is
 # empty: with gymnasium 1.4 and stable-baselines3 2.9 the checkers raise no warning for these envs.
 ALLOWED_WARNINGS: tuple[tuple[type[Warning], str], ...] = ()
-# Per env: Push's action is (angle, length) in [0, 1]^2, as its task defines it; stable-baselines3's checker
-# recommends [-1, 1] (its algorithms rescale into any Box action space, so that is a recommendation only).
+# Per env: Push's action is (angle, length) in [0, 1]^2 and SequentialReach's joint targets are in [0, 1], as
+# their tasks define them; stable-baselines3's checker recommends [-1, 1] (its algorithms rescale into any Box
+# action space, so that is a recommendation only).
 ENV_ALLOWED_WARNINGS: dict[str, tuple[tuple[type[Warning], str], ...]] = {
     "Push": ((UserWarning, "We recommend you to use a symmetric and normalized Box action space"),),
+    "SequentialReach": ((UserWarning, "We recommend you to use a symmetric and normalized Box action space"),),
 }
 
 # Per env: keyword arguments of the random rollout, which must run its whole horizon. Navigation terminates

@@ -6,8 +6,9 @@ registered tasks built on them."""
 from .arm import ArmEnv
 from .ball_valve import BallValve
 from .push import Push
+from .sequential_reach import SequentialReach
 from .waypoint import NULLSPACE_POSTURES, WaypointEnv
 from .waypoint_door import WaypointDoor
 from .waypoint_reach import WaypointReach
 
-__all__ = ["ArmEnv", "WaypointEnv", "NULLSPACE_POSTURES", "BallValve", "Push", "WaypointDoor", "WaypointReach"]
+__all__ = ["ArmEnv", "WaypointEnv", "NULLSPACE_POSTURES", "BallValve", "Push", "SequentialReach", "WaypointDoor", "WaypointReach"]
