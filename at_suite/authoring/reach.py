@@ -8,11 +8,17 @@ resolved its own action at reset, and solves inverse kinematics for the waypoint
 the previous waypoint's solution (the reset configuration for the first), then from the solver's
 restarts. No physics is stepped beyond what ``reset`` does.
 
-A waypoint is reachable at a placement when the solver puts the end-effector site on its pose inside the
-joint limits: to the solver's own tolerance, else (a pose just out of exact reach) to the waypoint's
-tolerance, the position's and, when the waypoint has one, the orientation's, whichever is smaller (m and
-rad, both errors below it). Its margin there is the smallest distance (rad) of a joint of that solution
-from its limits. Self-collisions and collisions with the scene are not checked.
+A waypoint is reachable at a placement when some arm configuration inside the joint limits puts the
+end-effector site on it as the env's sequencer judges a waypoint reached
+(:meth:`~at_suite.sequencer.WaypointSequencer.within_tolerance`): the position within its position
+tolerance (or the env's ``position_tolerance``) and, only where the waypoint sets one, the orientation
+within its orientation tolerance; the gripper is not the arm's to reach. The configuration is the
+posture solver's exact solution (its own tolerance, 1e-3 m and rad) when there is one, else a solution
+of the waypoint's tolerances (:class:`_ToleranceSolver`: the position solved exactly, the orientation only
+where it is more than half its tolerance off, or left free where the waypoint sets none), checked with the
+sequencer's rule. Its margin there is the smallest distance (rad) of a joint of that solution from its
+limits. Self-collisions and collisions with the scene are not checked; a tracked waypoint is checked where
+it is at reset.
 """
 
 from __future__ import annotations
@@ -28,7 +34,8 @@ import numpy as np
 from .. import checks
 from .. import geometry as geo
 from ..errors import ConfigError
-from ..templates import AffordanceTemplate, Tolerance, WaypointTarget, load
+from ..sequencer import WaypointErrors
+from ..templates import AffordanceTemplate, WaypointTarget, load
 
 __all__ = ["ReachError", "WaypointReachResult", "ReachReport", "check_reach", "format_report",
            "DEFAULT_SAMPLES", "DEFAULT_MAX_UNREACHABLE"]
@@ -119,32 +126,79 @@ def _margin(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
     return float(np.min(np.minimum(q - lower, upper - q)))
 
 
+class _ToleranceSolver:
+    """Damped least squares to a waypoint's tolerances: the position error is solved to zero, the
+    orientation error only beyond half the orientation tolerance (not at all when the waypoint sets none);
+    it stops at the first configuration the sequencer's rule ``accept(position error, orientation error)``
+    takes. Joints are clipped to their limits after every step, as the posture solver's are."""
+
+    def __init__(self, env: Any, lower: np.ndarray, upper: np.ndarray, iterations: int = 300,
+                 damping: float = 1e-4) -> None:
+        import mujoco
+
+        self._mujoco = mujoco
+        self.model = env.mj_model
+        self.site_id = int(env.eef_site_id)
+        self.qpos_idx = np.asarray(env.arm_qpos_indexes, dtype=int)
+        self.dof_idx = np.asarray(env.arm_qvel_indexes, dtype=int)
+        self.lower, self.upper = lower, upper
+        self.iterations, self.damping = int(iterations), float(damping)
+        self._data = mujoco.MjData(self.model)
+        self._jacp = np.zeros((3, self.model.nv))
+        self._jacr = np.zeros((3, self.model.nv))
+
+    def solve(self, qpos: np.ndarray, q_start: np.ndarray, world_pos: np.ndarray, world_R: np.ndarray,
+              orientation_tolerance: float | None, accept: Any) -> np.ndarray | None:
+        mj, m, d = self._mujoco, self.model, self._data
+        d.qpos[:] = qpos
+        d.qpos[self.qpos_idx] = np.clip(q_start, self.lower, self.upper)
+        for _ in range(self.iterations):
+            mj.mj_kinematics(m, d)
+            mj.mj_comPos(m, d)
+            R = d.site_xmat[self.site_id].reshape(3, 3)
+            e_pos = world_pos - d.site_xpos[self.site_id]
+            e_rot = geo.axis_angle(world_R @ R.T)
+            angle = float(np.linalg.norm(e_rot))
+            if accept(float(np.linalg.norm(e_pos)), angle):
+                return d.qpos[self.qpos_idx].copy()
+            mj.mj_jacSite(m, d, self._jacp, self._jacr, self.site_id)
+            if orientation_tolerance is None:
+                J, e = self._jacp[:, self.dof_idx], e_pos
+            else:
+                beyond = max(0.0, angle - 0.5 * orientation_tolerance)
+                e = np.concatenate([e_pos, e_rot * (beyond / angle) if angle > 0.0 else e_rot])
+                J = np.vstack([self._jacp[:, self.dof_idx], self._jacr[:, self.dof_idx]])
+            step = J.T @ np.linalg.solve(J @ J.T + self.damping * np.eye(len(e)), e)
+            d.qpos[self.qpos_idx] = np.clip(d.qpos[self.qpos_idx] + 0.5 * step, self.lower, self.upper)
+        return None
+
+
 class _Solver:
-    """The env's posture solver, then one with the waypoint's tolerance for a pose just out of exact reach."""
+    """The env's posture solver (exact poses), then :class:`_ToleranceSolver` (the waypoint's tolerances,
+    judged by the env's sequencer)."""
 
     def __init__(self, env: Any) -> None:
         self.env = env
         self.exact = env.make_posture_solver()
-        self._loose: dict[float, Any] = {}
-
-    def _for_tolerance(self, tolerance: Tolerance) -> Any | None:
-        t = tolerance.position if tolerance.orientation is None else min(tolerance.position, tolerance.orientation)
-        if t <= self.exact.tolerance:
-            return None
-        if t not in self._loose:
-            self._loose[t] = self.env.make_posture_solver(tolerance=t)
-        return self._loose[t]
+        self.tolerant = _ToleranceSolver(env, self.exact.lower, self.exact.upper)
 
     def solve(self, qpos: np.ndarray, q_start: np.ndarray, target: WaypointTarget) -> np.ndarray | None:
-        """The first solution from ``q_start``, then from each restart; None when there is none."""
+        """The first solution from ``q_start``, then from each restart, exact first; None when there is none."""
         world_pos, world_rot = self.env.to_world(target.position, target.rotation)
-        for solver in (self.exact, self._for_tolerance(target.tolerance)):
-            if solver is None:
-                continue
-            for start in (q_start, *solver.restarts):
-                q = solver.solve(qpos, start, world_pos, world_rot)
-                if q is not None:
-                    return q
+        starts = (q_start, *self.exact.restarts)
+        for start in starts:
+            q = self.exact.solve(qpos, start, world_pos, world_rot)
+            if q is not None:
+                return q
+        sequencer = self.env.sequencer
+
+        def accept(position_error: float, orientation_error: float) -> bool:
+            return sequencer.within_tolerance(WaypointErrors(position_error, orientation_error, 0.0), target)
+
+        for start in starts:
+            q = self.tolerant.solve(qpos, start, world_pos, world_rot, target.tolerance.orientation, accept)
+            if q is not None:
+                return q
         return None
 
 

@@ -121,3 +121,55 @@ def test_a_waypoint_fails_when_unreachable_in_more_than_max_unreachable(reachabl
     assert report.ok is ok and report.failing == (() if ok else (row,))
     assert row.unreachable_fraction == (10 - reachable) / 10
     assert report.to_dict()["failing"] == ([] if ok else ["a 'w'"])
+
+
+def _backwards_template(orientation):
+    """The ball valve's objects with one action: above the handle, then "backwards", 25 cm beyond the lever and
+    30 cm above it, with the site's z (the approach) pointing back at the robot: the stretched arm reaches the
+    position but not the orientation (its best is about 2.5-2.8 rad off); position tolerance 3 cm,
+    orientation ``orientation`` (None: not checked)."""
+    data = json.loads(template_path("ball_valve").read_text())
+    above = data["actions"]["grasp_turn"]["waypoints"][0]
+    tolerance = {"position": 0.03, **({} if orientation is None else {"orientation": orientation})}
+    back = {**above, "label": "backwards", "origin": {"xyz": [0.25, 0.0, 0.3], "rpy": [0.0, -1.5708, 0.0]},
+            "tolerance": tolerance}
+    data["name"] = "backwards"
+    data["actions"] = {"back": {"waypoints": [above, back]}}
+    return data
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("orientation, reachable", [(None, 2), (2.9, 2), (1.0, 0)])
+def test_position_and_orientation_tolerances_are_judged_separately_as_the_sequencer_does(orientation, reachable):
+    """Reachable as the sequencer judges a waypoint reached: a position-only waypoint whose exact pose is out
+    of reach is reachable (its orientation is free), one with an orientation tolerance the arm can meet too,
+    and one whose orientation tolerance it cannot is not."""
+    report = check_reach(_backwards_template(orientation), samples=2, seed=0)
+    assert [w.reachable for w in report.waypoints] == [2, reachable]
+    assert report.ok is (reachable == 2)
+
+
+@pytest.mark.slow
+def test_a_position_only_solution_meets_the_sequencers_rule_far_from_the_exact_orientation():
+    import numpy as np
+
+    from at_suite import geometry as geo
+    from at_suite.authoring.reach import _build_env, _Solver
+    from at_suite.sequencer import WaypointErrors
+
+    env = _build_env(load(_backwards_template(None)), {})
+    try:
+        env.reset(seed=0)
+        solver = _Solver(env)
+        target = env.targets[1]
+        qpos = env.sim.data.qpos.copy()
+        q = solver.solve(qpos, qpos[env.arm_qpos_indexes].copy(), target)
+        assert q is not None and np.all(q >= solver.exact.lower) and np.all(q <= solver.exact.upper)
+        world_pos, world_rot = env.to_world(target.position, target.rotation)
+        pos, rot = solver.exact.site_pose(qpos, q)
+        errors = WaypointErrors(float(np.linalg.norm(pos - world_pos)), float(geo.angle_between(rot, world_rot)), 0.0)
+        assert env.sequencer.within_tolerance(errors, target)
+        # the position within its 3 cm; the orientation far off, which a position-only waypoint leaves free
+        assert errors.position <= 0.03 and errors.orientation > 2.0
+    finally:
+        env.close()
