@@ -1,0 +1,36 @@
+# Stage 2 of the SequentialReach curriculum (PPO): the two obstacles are placed on the table and training
+# continues from the stage-1 model (configs/sequential_reach_stage1.yaml), whose policy weights initialise
+# this run; the observation and action are the same in both stages.
+#   at-suite train --config configs/sequential_reach_stage1.yaml --out runs/sequential_reach_stage1
+#   at-suite train --config configs/sequential_reach_stage2.yaml --out runs/sequential_reach_stage2
+env: SequentialReach
+env_kwargs:
+  robots: Panda
+  obstacles: true            # stage 2: the targets and the two yellow obstacles
+  joint_ranges:              # as in stage 1 (the action's meaning must not change between stages)
+    - [-1.0, 1.0]
+    - [-0.2, 1.2]
+    - [-0.6, 0.6]
+    - [-2.8, -1.2]
+    - [-0.6, 0.6]
+    - [1.4, 3.4]
+    - [-0.2, 1.6]
+init_from: runs/sequential_reach_stage1/best_model.zip
+algorithm: PPO
+hyperparameters:
+  gamma: 0.99
+  learning_rate: 0.0003
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 10
+  ent_coef: 0.0
+  policy_kwargs:
+    net_arch: [256, 256]
+total_steps: 600000
+seed: 1
+n_envs: 2
+eval:
+  every_steps: 20000
+  episodes: 20
+  seed: 10000
+checkpoint_every_steps: 50000
