@@ -102,7 +102,9 @@ class EpisodeResult:
 class EvaluationResult:
     """Summary over episodes, in the documented JSON shape; ``interrupted``: stopped by Ctrl-C, so
     ``episodes`` holds fewer than were asked for. ``summarise_metrics`` and ``metric_formats`` are the
-    env's (:func:`evaluate` passes them; by default none)."""
+    env's (:func:`evaluate` passes them; by default none). ``success``: the success the episodes were judged
+    by, as the env reports it (its ``success_report()``: ``{"source": "template", "success": <as the template
+    writes it>}``, or ``{"source": "env"}``, the env's default)."""
 
     env: str
     template: str | None
@@ -110,6 +112,7 @@ class EvaluationResult:
     policy: str
     episodes: list[EpisodeResult]
     interrupted: bool = False
+    success: Mapping[str, Any] = field(default_factory=lambda: {"source": "env"})
     summarise_metrics: Callable[[list[dict[str, float]], list[bool]], dict[str, float]] = \
         field(default=_no_summary, repr=False, compare=False)
     metric_formats: Mapping[str, tuple] = field(default_factory=dict, repr=False, compare=False)
@@ -129,7 +132,8 @@ class EvaluationResult:
         returns = np.array([e.episode_return for e in self.episodes], dtype=float)
         per = [e.to_dict() for e in self.episodes]
         return {
-            "env": self.env, "template": self.template, "action": self.action, "policy": self.policy,
+            "env": self.env, "template": self.template, "action": self.action, "success": dict(self.success),
+            "policy": self.policy,
             "episodes": len(self.episodes), "interrupted": self.interrupted, "success_rate": self.success_rate,
             "return_mean": float(returns.mean()) if len(returns) else 0.0,
             "return_std": float(returns.std()) if len(returns) else 0.0,
@@ -303,6 +307,7 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, pol
     inner = gym_env.robosuite_env
     result = EvaluationResult(env=env_name, template=template, action=action, policy=policy_name,
                               episodes=results, interrupted=interrupted,
+                              success=dict(getattr(inner, "success_report", lambda: {"source": "env"})()),
                               summarise_metrics=getattr(inner, "summarise_metrics", _no_summary),
                               metric_formats=dict(getattr(inner, "metric_formats", {})))
     if interrupted:
