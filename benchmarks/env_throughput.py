@@ -1,17 +1,22 @@
-"""Environment throughput (env steps/s): stock robosuite ``Door`` vs every at_suite env, robosuite control vs fast path.
+"""Environment throughput (env steps/s): stock robosuite ``Door``, at_suite's waypoint envs on robosuite's
+control and on the fast path, and each model's limit: raw ``mj_step`` with a constant control.
 
 All environments are built in one process with the same settings (Panda, default OSC_POSE controller,
 control_freq 20, hard_reset False, no renderer, no camera observations) and stepped with the same seeded
-random actions. Repetitions are interleaved (each repetition times every configuration once, in a rotating
-order) so that machine-load drift hits all of them alike; the table reports the median over repetitions
-and each configuration's ratio to stock ``Door``.
+random actions. A limit row steps a copy of its env's MuJoCo state, taken after the warm-up, with
+``mj_step`` alone for as many physics substeps per env step, the control held at its value then (no
+controller, no observation, no reward: what the physics alone costs). Repetitions are interleaved (each
+repetition times every configuration once, in a rotating order) so that machine-load drift hits all of
+them alike; the table reports the median over repetitions and each configuration's ratio to stock ``Door``.
 
-    python benchmarks/env_throughput.py [--steps 300] [--repeats 5] [--warmup 20] [--json results.json]
+    python benchmarks/env_throughput.py [--envs BallValve WaypointDoor WaypointReach] [--steps 300]
+        [--repeats 5] [--warmup 20] [--json results.json]
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import platform
 import statistics
 import sys
@@ -22,45 +27,71 @@ import numpy as np
 
 COMMON = dict(has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False, control_freq=20,
               hard_reset=False)
+DEFAULT_ENVS = ("BallValve", "WaypointDoor", "WaypointReach")
 
 
-def build_configs(horizon: int, seed: int) -> list[tuple[str, object]]:
-    """(label, robosuite env) for stock Door and each waypoint env with fast_control False and True (an env
-    step there is one control step, as in Door; a Push step runs a whole primitive)."""
+class EnvRunner:
+    """Times ``env.step`` over a sequence of actions (resets on episode end are not timed)."""
+
+    def __init__(self, env) -> None:
+        self.env = env
+
+    def __call__(self, actions: np.ndarray) -> float:
+        env, total, i, n = self.env, 0.0, 0, len(actions)
+        while i < n:
+            t0 = time.perf_counter()
+            while i < n:
+                _, _, done, _ = env.step(actions[i])
+                i += 1
+                if done:
+                    break
+            total += time.perf_counter() - t0
+            if i < n and done:
+                env.reset()
+        return total
+
+
+class LimitRunner:
+    """Times raw ``mj_step`` on a copy of an env's MuJoCo state, the control held constant: as many
+    physics substeps per action as the env's step takes, from the same state every call."""
+
+    def __init__(self, env) -> None:
+        import mujoco
+
+        self._mj_step = mujoco.mj_step
+        self.model = env.sim.model._model
+        self.start = copy.copy(env.sim.data._data)  # state and ctrl after the warm-up
+        self.substeps = int(env.control_timestep / env.model_timestep)
+
+    def __call__(self, actions: np.ndarray) -> float:
+        m, d, step, n = self.model, copy.copy(self.start), self._mj_step, len(actions) * self.substeps
+        t0 = time.perf_counter()
+        for _ in range(n):
+            step(m, d)
+        return time.perf_counter() - t0
+
+
+def build_envs(names: list[str], horizon: int, seed: int) -> list[tuple[str, object]]:
+    """(label, robosuite env): stock Door, then each named waypoint env with fast_control False and True."""
     import robosuite as suite
 
     from at_suite.envs import ENVS, WaypointEnv
 
-    configs = [("Door (stock robosuite)", suite.make("Door", robots="Panda", horizon=horizon, seed=seed, **COMMON))]
-    for name, cls in ENVS.items():
-        if not issubclass(cls, WaypointEnv):
-            continue
+    envs = [("Door (stock robosuite)", suite.make("Door", robots="Panda", horizon=horizon, seed=seed, **COMMON))]
+    for name in names:
+        cls = ENVS.get(name)
+        if cls is None or not issubclass(cls, WaypointEnv):
+            waypoint = sorted(n for n, c in ENVS.items() if issubclass(c, WaypointEnv))
+            raise SystemExit(f"--envs: {name!r} is not a waypoint env (one of {', '.join(waypoint)})")
         for fast in (False, True):
-            label = f"{name} fast_control={fast}"
-            configs.append((label, cls(robots="Panda", fast_control=fast, horizon=horizon, seed=seed, **COMMON)))
-    return configs
-
-
-def time_steps(env, actions: np.ndarray) -> float:
-    """Seconds to run ``actions`` (resets on episode end are excluded from the time)."""
-    total = 0.0
-    i = 0
-    n = len(actions)
-    while i < n:
-        t0 = time.perf_counter()
-        while i < n:
-            _, _, done, _ = env.step(actions[i])
-            i += 1
-            if done:
-                break
-        total += time.perf_counter() - t0
-        if i < n and done:
-            env.reset()
-    return total
+            label = f"{name} {'fast path' if fast else 'robosuite control'}"
+            envs.append((label, cls(robots="Panda", fast_control=fast, horizon=horizon, seed=seed, **COMMON)))
+    return envs
 
 
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--envs", nargs="+", default=list(DEFAULT_ENVS), help="waypoint envs to time (with stock Door)")
     p.add_argument("--steps", type=int, default=300, help="env steps per configuration per repetition")
     p.add_argument("--repeats", type=int, default=5, help="interleaved repetitions (median reported)")
     p.add_argument("--warmup", type=int, default=20, help="untimed steps per configuration first")
@@ -73,10 +104,9 @@ def main(argv: list[str] | None = None) -> dict:
     # long enough that no episode ends while timing (an end is handled anyway, untimed)
     horizon = args.warmup + args.steps * args.repeats + 10
     t_build = time.perf_counter()
-    configs = build_configs(horizon, args.seed)
+    built = build_envs(args.envs, horizon, args.seed)
     t_build = time.perf_counter() - t_build
-    envs = [env for _, env in configs]
-    labels = [label for label, _ in configs]
+    envs = [env for _, env in built]
     for env in envs:
         env.reset()
     dims = {env.action_dim for env in envs}
@@ -88,14 +118,23 @@ def main(argv: list[str] | None = None) -> dict:
     actions = rng.uniform(low, high, size=(args.repeats, args.steps, len(low)))
 
     for env in envs:  # warm-up: numba kernels, caches
-        time_steps(env, warm)
+        EnvRunner(env)(warm)
+    # rows: Door, its limit, then per waypoint env: robosuite control, fast path, limit
+    rows: list[tuple[str, object]] = [(built[0][0], EnvRunner(envs[0])), ("Door mj_step limit", LimitRunner(envs[0]))]
+    for i, name in enumerate(args.envs):
+        (label_s, env_s), (label_f, env_f) = built[1 + 2 * i], built[2 + 2 * i]
+        rows += [(label_s, EnvRunner(env_s)), (label_f, EnvRunner(env_f)), (f"{name} mj_step limit", LimitRunner(env_f))]
+    for _, run in rows:
+        if isinstance(run, LimitRunner):
+            run(warm)
+    labels = [label for label, _ in rows]
 
-    rates: list[list[float]] = [[] for _ in envs]
-    k = len(envs)
+    rates: list[list[float]] = [[] for _ in rows]
+    k = len(rows)
     for r in range(args.repeats):
         order = [(r + j) % k for j in range(k)]  # rotate who goes first
         for j in order:
-            rates[j].append(args.steps / time_steps(envs[j], actions[r]))
+            rates[j].append(args.steps / rows[j][1](actions[r]))
 
     med = [statistics.median(x) for x in rates]
     ref = med[0]
@@ -105,9 +144,10 @@ def main(argv: list[str] | None = None) -> dict:
         "build_seconds": t_build,
         "python": sys.version.split()[0], "machine": platform.machine(), "processor": platform.processor(),
         "results": [
-            {"env": label, "steps_per_s_median": m, "steps_per_s_min": min(x), "steps_per_s_max": max(x),
+            {"env": label, "kind": "limit" if isinstance(run, LimitRunner) else "env",
+             "steps_per_s_median": m, "steps_per_s_min": min(x), "steps_per_s_max": max(x),
              "ratio_to_stock_door": m / ref, "steps_per_s_all": x}
-            for label, m, x in zip(labels, med, rates)
+            for (label, run), m, x in zip(rows, med, rates)
         ],
     }
     try:
@@ -120,8 +160,8 @@ def main(argv: list[str] | None = None) -> dict:
 
     w = max(len(label) for label in labels)
     print(f"env steps/s: {args.steps} steps x {args.repeats} interleaved repetitions (median, min-max), "
-          f"Panda, control_freq 20, no renderer")
-    print(f"{'environment':{w}s}  {'steps/s':>9s}  {'min':>8s}  {'max':>8s}  {'vs Door':>7s}")
+          f"Panda, control_freq 20, no renderer; limit: raw mj_step, constant control")
+    print(f"{'configuration':{w}s}  {'steps/s':>9s}  {'min':>8s}  {'max':>8s}  {'vs Door':>7s}")
     for row in results["results"]:
         print(f"{row['env']:{w}s}  {row['steps_per_s_median']:9.1f}  {row['steps_per_s_min']:8.1f}  "
               f"{row['steps_per_s_max']:8.1f}  {row['ratio_to_stock_door']:6.2f}x")

@@ -60,6 +60,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import ConfigError
+from . import native
 
 __all__ = [
     "FastArmControl",
@@ -379,6 +380,50 @@ def _osc_kernel(
         ctrl[act_idx[a]] = t
     for g in range(grip_idx.shape[0]):
         ctrl[grip_idx[g]] = grip_out[g]
+
+
+_SUBSTEP_LOOP = None
+
+
+def _substep_loop():
+    """The compiled physics-substep loop of one control step (built on first use: it calls MuJoCo's C
+    functions through :mod:`ctypes`, which numba cannot cache to disk); None without them."""
+    global _SUBSTEP_LOOP
+    if _SUBSTEP_LOOP is not None or native.FUNCTIONS is None:
+        return _SUBSTEP_LOOP
+    f = native.FUNCTIONS
+    mj_step, mj_step1, mj_step2, mj_forward = f.mj_step, f.mj_step1, f.mj_step2, f.mj_forward
+    mj_fullM, mj_jacSite = f.mj_fullM, f.mj_jacSite
+
+    @njit
+    def loop(m, d, nsub, first_live, lite, forward_each, Mfull, qM, dof, qpos_idx, jacp, jacr, qpos, qvel,
+             qfrc_bias, site_xpos, site_xmat, sid, M, J, ref, q, qd, dwp, dwo, base_vel, kp, kd, q0, uncouple,
+             lo, hi, ctrl, act_idx, grip_out, grip_idx, tau):
+        """robosuite's substep loop from the first substep's control on: the first substep's ``step1``
+        (or ``forward``) and goal update are the caller's. Each substep: [step1 | forward], the
+        controller's forward (``forward_each``), the Jacobian and mass matrix, the OSC kernel, [step2 | step]."""
+        for i in range(nsub):
+            live = first_live or i > 0
+            if i > 0:
+                if lite:
+                    mj_step1(m, d)
+                else:
+                    mj_forward(m, d)
+                if forward_each:
+                    mj_forward(m, d)
+            if live:
+                mj_fullM(m, Mfull.ctypes.data, qM.ctypes.data)
+                mj_jacSite(m, d, jacp.ctypes.data, jacr.ctypes.data, sid)
+            _osc_kernel(live, Mfull, dof, qpos_idx, jacp, jacr, qpos, qvel, qfrc_bias, site_xpos, site_xmat, sid,
+                        M, J, ref, q, qd, dwp, dwo, base_vel, kp, kd, q0, uncouple, lo, hi, ctrl, act_idx,
+                        grip_out, grip_idx, tau)
+            if lite:
+                mj_step2(m, d)
+            else:
+                mj_step(m, d)
+
+    _SUBSTEP_LOOP = loop
+    return loop
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -703,6 +748,55 @@ class FastArmControl:
             self._grip_out,
             self._grip_idx,
             self._tau,
+        )
+        self._stale = False
+
+    @property
+    def compiled_substeps(self) -> bool:
+        """Whether :meth:`step_physics` runs the substeps in one compiled loop (MuJoCo's C library found,
+        the arm's base welded to the world); else it calls :meth:`control` once per substep."""
+        return self._base_static and _substep_loop() is not None
+
+    def step_physics(self, action: np.ndarray, n_substeps: int, lite_physics: bool = True) -> None:
+        """One control step's physics, exactly as robosuite's ``MujocoEnv.step`` runs its substeps with
+        ``control(action, policy_step)`` as ``_pre_action`` (``policy_step`` on the first substep only):
+        each substep ``mj_step1``, control, ``mj_step2`` (``lite_physics``; else ``mj_forward``, control,
+        ``mj_step``). The goal update runs here, the substeps in one compiled loop
+        (:attr:`compiled_substeps`); the same calls in the same order, so the same result."""
+        if len(action) != self._action_dim:
+            raise AssertionError(
+                f"environment got invalid action dimension -- expected {self._action_dim}, got {len(action)}"
+            )
+        m = self._m
+        d = self._d
+        if not self.compiled_substeps:
+            for i in range(n_substeps):
+                if lite_physics:
+                    mujoco.mj_step1(m, d)
+                else:
+                    mujoco.mj_forward(m, d)
+                self.control(action, i == 0)
+                if lite_physics:
+                    mujoco.mj_step2(m, d)
+                else:
+                    mujoco.mj_step(m, d)
+            return
+        if n_substeps < 1:
+            return
+        if lite_physics:
+            mujoco.mj_step1(m, d)
+        else:
+            mujoco.mj_forward(m, d)
+        live = not self._stale
+        if live and self._forward_each:
+            mujoco.mj_forward(m, d)
+        self._set_goal(action)
+        _substep_loop()(
+            m._address, d._address, n_substeps, live, bool(lite_physics), self._forward_each,
+            self._Mfull, self._qM, self._dof, self._qpos_idx, self._jacp, self._jacr, self._qpos, self._qvel,
+            self._qfrc_bias, self._site_xpos, self._site_xmat, self._sid, self._M, self._J, self._ref, self._q,
+            self._qd, self._dwp, self._dwo, self._base_vel, self._kp, self._kd, self._q0, self._uncouple,
+            self._lo, self._hi, self._ctrl, self._act_idx, self._grip_out, self._grip_idx, self._tau,
         )
         self._stale = False
 

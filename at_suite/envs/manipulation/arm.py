@@ -6,6 +6,7 @@ No template, no sequencer: :class:`~at_suite.envs.manipulation.waypoint.Waypoint
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -137,6 +138,29 @@ class ArmEnv(CoreMixin, ManipulationEnv):
         if self._fast is None or not self.fast_control:
             return super()._pre_action(action, policy_step)
         self._fast.control(action, policy_step)
+
+    def step(self, action: np.ndarray) -> tuple[OrderedDict, float, bool, dict]:
+        """One control step. With the fast path (and no viewer), robosuite's ``step`` as it is, its physics
+        substeps run by :meth:`FastArmControl.step_physics <at_suite.controllers.FastArmControl.step_physics>`
+        in one compiled loop; otherwise robosuite's own."""
+        fast = self._fast
+        if fast is None or not self.fast_control or self.has_renderer or self.viewer is not None \
+                or self.viewer_get_obs or not self._plain_substeps():
+            return super().step(action)
+        self.check_action(action)
+        if self.done:
+            raise ValueError("executing action in terminated episode")
+        self.timestep += 1
+        fast.step_physics(action, int(self.control_timestep / self.model_timestep), self.lite_physics)
+        self.cur_time += self.control_timestep
+        reward, done, info = self._post_action(action)
+        return self._get_observations(), reward, done, info
+
+    @classmethod
+    def _plain_substeps(cls) -> bool:
+        """Whether a substep of robosuite's step loop is this class's fast control and nothing else (no
+        subclass adds to ``_pre_action`` or updates observables per substep)."""
+        return cls._pre_action is ArmEnv._pre_action and cls._update_observables is CoreMixin._update_observables
 
     @property
     def fast_arm_control(self) -> FastArmControl | None:
