@@ -8,9 +8,13 @@ end-effector poses as waypoints in one object frame of the env's template:
 >>> rec.add("above handle", position_tolerance=0.03)
 >>> rec.save("my_valve.json")
 
-Frames are the template's at reset, as the env resolves a template: ``base_T_root`` is the anchor body's
-pose when the recorder starts (the env's placement error left out), so a waypoint recorded while a
-body moves stays where it was recorded, in the frame tree at reset. :meth:`TemplateRecorder.move_to`
+Frames are where the env puts them: ``base_T_root`` is the anchor body's pose when the recorder starts
+(the env's placement error left out), and an untracked frame stays where the frame tree puts it then, as
+the env resolves it at reset. A tracked frame (an object with ``track``, or one below it) follows its body
+from where the body was when the recorder started, as the env's tracked targets follow it from reset, so
+a waypoint recorded on a moved body (a turned handle) is stored relative to the body as it is now; the
+recorder refuses a template with tracked frames when the env has stepped since its reset (a tracked body
+may have moved from where the env puts its frame). :meth:`TemplateRecorder.move_to`
 drives the arm with the servo's control law (:class:`~at_suite.agents.servo.ServoPolicy`) until a
 :class:`~at_suite.sequencer.WaypointSequencer` says the pose is reached, as a servo run of the env does;
 :meth:`TemplateRecorder.move_joints` servos to the forward kinematics of joint targets with those
@@ -45,7 +49,8 @@ class RecorderError(ConfigError):
 
 @dataclass(frozen=True)
 class RecordedWaypoint:
-    """One added waypoint: as the template writes it, and its end-effector target in the base frame."""
+    """One added waypoint: as the template writes it, and its end-effector target in the base frame as the env
+    resolves the saved template at reset (:meth:`TemplateRecorder.targets`)."""
 
     waypoint: Waypoint
     target: WaypointTarget
@@ -133,8 +138,14 @@ class TemplateRecorder:
         self._spec = ObservationSpec((("pos_error", 3), ("rot_error", 3), ("target_gripper", 1)))
         self._servo = ServoPolicy(self._spec, position_gain=position_gain, rotation_gain=rotation_gain,
                                   max_translation=max_translation, max_rotation=max_rotation)
+        if template.tracked_objects and getattr(self.env, "timestep", 0) != 0:
+            raise RecorderError(f"env: template '{template.name}' has tracked frames "
+                                f"({', '.join(template.tracked_objects)}), which follow their bodies from where "
+                                f"they are at reset, and the env has taken {self.env.timestep} steps since its "
+                                "reset; start the recorder right after reset()")
         self.base_T_root = geo.compose(self.env.base_T_world, self.env.body_pose(template.anchor))
-        self.base_T_frame = self.base_T_root @ template.object_pose(frame)
+        # each tracked object's body where it is now: its frame (and those below it) follow the body from here
+        self._bodies_at_start = {name: self._base_T_body(name) for name in template.tracked_objects}
         self.gripper: str = "open"
         self.waypoints: list[RecordedWaypoint] = []
 
@@ -145,15 +156,29 @@ class TemplateRecorder:
         base_T_ee = geo.make_pose(pos, rotation=rot)
         return base_T_ee if frame == BASE_FRAME else geo.invert(self._base_T(frame)) @ base_T_ee
 
+    @property
+    def base_T_frame(self) -> np.ndarray:
+        """The recorder's frame in the base frame now (4x4): where the frame tree put it when the recorder
+        started, moved with its body since then when the frame is tracked."""
+        return self._base_T(self.frame)
+
+    def _base_T_body(self, tracked: str) -> np.ndarray:
+        """The base-frame pose now of the body that tracked object ``tracked`` follows."""
+        return geo.compose(self.env.base_T_world, self.env.body_pose(self.template.object(tracked).body))
+
     def _base_T(self, frame: str | None) -> np.ndarray:
-        if frame is None or frame == self.frame:
-            return self.base_T_frame
         if frame == BASE_FRAME:
             return np.eye(4)
-        if frame not in self.template.object_names:
-            raise RecorderError(f"frame: {frame!r} is neither {BASE_FRAME!r} nor an object of template "
+        name = self.frame if frame is None else frame
+        if name not in self.template.object_names:
+            raise RecorderError(f"frame: {name!r} is neither {BASE_FRAME!r} nor an object of template "
                                 f"'{self.template.name}'; its objects: {', '.join(self.template.object_names)}")
-        return self.base_T_root @ self.template.object_pose(frame)
+        base_T_frame = self.base_T_root @ self.template.object_pose(name)
+        tracked = self.template.tracking_object(name)
+        if tracked is None:
+            return base_T_frame
+        # moved rigidly with the body since the recorder started (the env's rule for a tracked target)
+        return self._base_T_body(tracked) @ geo.invert(self._bodies_at_start[tracked]) @ base_T_frame
 
     # -- motion -----------------------------------------------------------------------------------
     def move_to(self, pose: Any, *, frame: str | None = None, gripper: str | float | None = None) -> int:
@@ -260,7 +285,8 @@ class TemplateRecorder:
     def add(self, label: str | None = None, *, gripper: str | float | None = None,
             position_tolerance: float | None = None, orientation_tolerance: float | None = None,
             gripper_tolerance: float | None = None) -> RecordedWaypoint:
-        """Store the end-effector pose now as a waypoint in the recorder's frame, labelled ``label``,
+        """Store the end-effector pose now as a waypoint in the recorder's frame as it is now (a tracked frame
+        where its body is now), labelled ``label``,
         with ``gripper`` (default: the gripper as commanded now) and its tolerances (m, rad, m; None:
         inherited from the template). A ``gripper`` other than the one commanded is then actuated
         (:meth:`grip`), so the motions that follow hold it."""
@@ -284,7 +310,9 @@ class TemplateRecorder:
                               gripper_closed=t.gripper_closed, tolerance=t.tolerance)
 
     def targets(self) -> tuple[WaypointTarget, ...]:
-        """The recorded waypoints' end-effector targets in the base frame (the frames at reset)."""
+        """The recorded waypoints' end-effector targets in the base frame, with the frames where they were when
+        the recorder started (as the env resolves the saved template at reset; a waypoint in a tracked frame
+        then follows its body)."""
         return tuple(r.target for r in self.waypoints)
 
     def recorded_action(self) -> Action:

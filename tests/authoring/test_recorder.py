@@ -178,3 +178,55 @@ def test_a_bad_success_is_refused_at_save(env, tmp_path):
     with pytest.raises(TemplateError, match=r"actions\.recorded\.success.*hinge_angle"):
         rec.save(tmp_path / "t.json")
     assert not (tmp_path / "t.json").exists()
+
+
+def _live_valve() -> dict:
+    """ball_valve.json with ``handle_live``: the handle's frame, bound to valve_handle and tracking it."""
+    from at_suite.templates import dump
+
+    d = dump(load("ball_valve"))
+    handle = next(o for o in d["objects"] if o["name"] == "handle")
+    d["objects"].append({"name": "handle_live", "parent": "valve_body", "origin": handle["origin"],
+                         "body": "valve_handle", "track": True})
+    return d
+
+
+def _turn_handle(env, angle: float) -> None:
+    env.sim.data.qpos[env.sim.model.get_joint_qpos_addr(env.valve.hinge_joint)] = angle
+    env.sim.forward()
+
+
+def test_a_tracked_frame_follows_its_body_and_the_saved_waypoint_follows_it_in_the_env(tmp_path):
+    """Recorded on a handle turned by 0.6 rad, a waypoint in the tracked handle frame is stored relative to the
+    turned handle: the env, its handle turned as far, puts the waypoint's target where the end effector was."""
+    live = robosuite.make("BallValve", template=_live_valve(), **KWARGS)
+    try:
+        live.reset(seed=3)
+        rec = TemplateRecorder(live, frame="handle_live", action="on_turned", keep_actions=False)
+        still = TemplateRecorder(live, frame="handle", action="on_turned", keep_actions=False)
+        at_start = rec.base_T_frame
+        np.testing.assert_allclose(at_start, still.base_T_frame, atol=1e-12)
+        _turn_handle(live, 0.6)
+        assert geo.angle_between(rec.base_T_frame[:3, :3], at_start[:3, :3]) == pytest.approx(0.6, abs=1e-6)
+        np.testing.assert_allclose(still.base_T_frame, at_start, atol=1e-12)  # untracked: where it was
+        base_T_ee = rec.eef_pose(BASE_FRAME)
+        wp = rec.add("on the turned handle")
+        np.testing.assert_allclose(rec.base_T_frame @ wp.waypoint.origin.matrix, base_T_ee, atol=1e-9)
+        path = rec.save(tmp_path / "live.json")
+        with pytest.raises(RecorderError, match=r"env: template 'ball_valve' has tracked frames \(handle_live\), "
+                                                r"which follow their bodies from where they are at reset, and the "
+                                                r"env has taken 1 steps since its reset; start the recorder right "
+                                                r"after reset\(\)"):
+            live.step(np.zeros(live.action_dim))
+            TemplateRecorder(live, frame="handle")
+    finally:
+        live.close()
+    replay = robosuite.make("BallValve", template=str(path), action="on_turned", **KWARGS)
+    try:
+        replay.reset(seed=3)
+        _close(replay.targets[0], wp.target)  # at reset, the handle at 0: the target at the frames at start
+        _turn_handle(replay, 0.6)
+        assert replay.update_tracked_targets()
+        np.testing.assert_allclose(replay.targets[0].pose, base_T_ee, atol=1e-9)
+    finally:
+        replay.close()
