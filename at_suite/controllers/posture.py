@@ -39,20 +39,23 @@ class PostureSolver:
     drawn once from a fixed seed, so the solver is a deterministic function of its inputs; a caller
     may pass its own, see :meth:`draw_restarts`); joints clipped to their limits after every step;
     self-collisions not checked. A start stops after ``iterations`` steps, when both errors are below
-    ``tolerance`` (m and rad), or when a step leaves the joints exactly where they were (a fixed point
-    of the iteration: it would never converge). ``damping``: the damping of the least-squares step.
+    ``tolerance`` (m and rad), or, unconverged, when no joint moves by more than ``stall`` (rad) in a
+    step: the step is then blocked by the limits or the residual is out of the Jacobian's range, a
+    stationary point it does not leave (while unconverged, a free step is about half the error, above
+    ``tolerance / 2``); ``stall=0``: only an exact fixed point, None: never. ``damping``: the damping of
+    the least-squares step.
     ``backend``: one of :data:`BACKENDS` (``'auto'``: the kernel where it applies); :attr:`backend`
     is the one in use.
     """
 
     def __init__(self, model: mujoco.MjModel, site_id: int, joint_ids: np.ndarray, qpos_idx: np.ndarray,
                  dof_idx: np.ndarray, *, restarts: int = 19, iterations: int = 300, tolerance: float = 1e-3,
-                 damping: float = 1e-4, stall: float = 0.0, backend: str = "auto") -> None:
+                 damping: float = 1e-4, stall: float | None = 1e-10, backend: str = "auto") -> None:
         if backend not in BACKENDS:
             raise ConfigError(f"backend: {backend!r} is not one of {', '.join(BACKENDS)}")
         self.model = model
         self.site_id = int(site_id)
-        joint_ids = np.asarray(joint_ids, dtype=int)
+        self.joint_ids = joint_ids = np.asarray(joint_ids, dtype=int)
         self.qpos_idx = np.asarray(qpos_idx, dtype=int)
         self.dof_idx = np.asarray(dof_idx, dtype=int)
         limited = model.jnt_limited[joint_ids].astype(bool)
@@ -62,7 +65,7 @@ class PostureSolver:
         self.iterations = int(iterations)
         self.tolerance = float(tolerance)
         self.damping = float(damping)
-        self.stall = float(stall)
+        self.stall = None if stall is None else float(stall)
         self._restart_low = np.where(limited, rng[:, 0], -_UNLIMITED_SPAN)
         self._restart_high = np.where(limited, rng[:, 1], _UNLIMITED_SPAN)
         self.restarts = self.draw_restarts(np.random.default_rng(0), int(restarts))
@@ -118,6 +121,9 @@ class PostureSolver:
         return min(found, key=lambda q: float(np.linalg.norm(q - q_start)))
 
     # -- the iteration --------------------------------------------------------------------------
+    def _stall(self) -> float:
+        return -1.0 if self.stall is None else self.stall
+
     def _starts(self, q_start: np.ndarray, restarts: np.ndarray | None) -> np.ndarray:
         restarts = self.restarts if restarts is None else np.asarray(restarts, dtype=float)
         return np.vstack([np.asarray(q_start, dtype=float)[None], restarts.reshape(-1, len(self.qpos_idx))])
@@ -138,7 +144,7 @@ class PostureSolver:
             return found
         out, ok, self.last_steps = solve_starts(np.ascontiguousarray(starts), self.lower, self.upper,
                                                 *self._chain_arrays(qpos), world_pos, world_R, self.iterations,
-                                                self.tolerance, self.damping, self.stall, first_only)
+                                                self.tolerance, self.damping, self._stall(), first_only)
         return [out[i] for i in np.flatnonzero(ok)]
 
     def _chain_arrays(self, qpos: np.ndarray) -> tuple:
@@ -180,7 +186,7 @@ class PostureSolver:
             step = J.T @ np.linalg.solve(J @ J.T + self.damping * eye, e)
             q = d.qpos[self.qpos_idx]
             new = np.clip(q + 0.5 * step, self.lower, self.upper)
-            if np.max(np.abs(new - q)) <= self.stall:
+            if np.max(np.abs(new - q)) <= self._stall():
                 return None
             d.qpos[self.qpos_idx] = new
         return None
