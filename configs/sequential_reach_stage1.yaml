@@ -6,20 +6,10 @@ env: SequentialReach
 env_kwargs:
   robots: Panda
   obstacles: false           # stage 1: targets only
-  # the joint targets' ranges (rad; the action's [0, 1] per joint is scaled to them): a box of the Panda's
-  # joint space whose hand poses lie in front of the arm, over the table (about one random action in 8
-  # puts the hand within 17 cm of the table top over the target region; with the full joint limits, the
-  # env's default, one in 100). The robot's start pose lies inside.
-  joint_ranges:
-    - [-1.0, 1.0]
-    - [-0.2, 1.2]
-    - [-0.6, 0.6]
-    - [-2.8, -1.2]
-    - [-0.6, 0.6]
-    - [1.4, 3.4]
-    - [-0.2, 1.6]
-  # the rest are the env's defaults: random placement every reset, 250 control steps (12.5 s at 20 Hz),
-  # joint positions and hand position observed (no distance sensors), the original's reward constants
+  # the rest are the env's defaults (kept the same in stage 2, whose model starts from this one's weights):
+  # random placement every reset, 250 control steps (12.5 s at 20 Hz), the joint targets' ranges of
+  # WORKSPACE_JOINT_RANGES (the hand in front of the arm over the table), joint positions and hand
+  # position observed (no distance sensors), the original's reward constants
 algorithm: PPO
 hyperparameters:
   gamma: 0.99

@@ -7,14 +7,6 @@ env: SequentialReach
 env_kwargs:
   robots: Panda
   obstacles: true            # stage 2: the targets and the two yellow obstacles
-  joint_ranges:              # as in stage 1 (the action's meaning must not change between stages)
-    - [-1.0, 1.0]
-    - [-0.2, 1.2]
-    - [-0.6, 0.6]
-    - [-2.8, -1.2]
-    - [-0.6, 0.6]
-    - [1.4, 3.4]
-    - [-0.2, 1.6]
 init_from: runs/sequential_reach_stage1/best_model.zip
 algorithm: PPO
 hyperparameters:

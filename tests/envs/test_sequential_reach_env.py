@@ -16,7 +16,7 @@ import robosuite as suite
 
 from at_suite.envs import EnvConfigError, gym_id
 from at_suite.envs.core import ActionError
-from at_suite.envs.manipulation.sequential_reach import SequentialReach
+from at_suite.envs.manipulation.sequential_reach import WORKSPACE_JOINT_RANGES, SequentialReach
 from at_suite.tasks.sequential_reach import DEFAULT_POSITIONS, LOOP, OBSTACLES
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
@@ -104,12 +104,24 @@ def test_loop_through_the_env_succeeds(env):
 def test_joint_targets_scaled_to_each_joint_range(env):
     env.reset()
     ranges = env._ranges
+    np.testing.assert_array_equal(ranges, WORKSPACE_JOINT_RANGES["Panda"])  # the Panda's default
     limits = env.mj_model.jnt_range[[env.sim.model.joint_name2id(j) for j in env.robots[0].robot_joints]]
-    np.testing.assert_array_equal(ranges, limits)  # default: the joint limits
+    assert np.all(ranges[:, 0] >= limits[:, 0]) and np.all(ranges[:, 1] <= limits[:, 1])
+    start = env.sim.data.qpos[env.arm_qpos_indexes]
+    assert np.all(ranges[:, 0] < start) and np.all(start < ranges[:, 1])  # the start pose lies inside
     a = np.linspace(0.0, 1.0, len(ranges))
     np.testing.assert_allclose(env.joint_targets(a), ranges[:, 0] + a * (ranges[:, 1] - ranges[:, 0]))
     np.testing.assert_allclose(env.joint_targets(np.zeros(7)), ranges[:, 0])
     np.testing.assert_allclose(env.joint_targets(np.ones(7)), ranges[:, 1])
+
+
+def test_joint_limits_as_ranges():
+    e = suite.make("SequentialReach", robots="Panda", joint_ranges="limits", initialization_noise=None, horizon=5)
+    e.reset()
+    limits = e.mj_model.jnt_range[[e.sim.model.joint_name2id(j) for j in e.robots[0].robot_joints]]
+    np.testing.assert_array_equal(e._ranges, limits)
+    np.testing.assert_allclose(e.joint_targets(np.full(7, 0.5)), limits.mean(axis=1))
+    e.close()
 
 
 def test_the_arm_follows_its_joint_targets():
@@ -144,6 +156,7 @@ def test_action_checked(env):
     ({"joint_ranges": [[0, 1]] * 6}, "joint_ranges"),        # one pair per arm joint
     ({"joint_ranges": [[-4.0, 0.0]] * 7}, "joint_ranges"),   # outside the limits
     ({"joint_ranges": [[1.0, 0.0]] * 7}, "joint_ranges"),
+    ({"joint_ranges": "all"}, "joint_ranges"),
     ({"positions": "fixed"}, "positions"),
     ({"positions": {"green": (0.4, 0.0)}}, "positions"),
     ({"min_target_separation": -1.0}, "min_target_separation"),
@@ -252,6 +265,6 @@ def test_stage_configs_load_and_chain():
     assert one.env_kwargs["obstacles"] is False and two.env_kwargs["obstacles"] is True
     # stage 2 starts from stage 1's weights: the same observation and action meaning
     assert {k: v for k, v in one.env_kwargs.items() if k != "obstacles"} == \
-        {k: v for k, v in two.env_kwargs.items() if k != "obstacles"}
+        {k: v for k, v in two.env_kwargs.items() if k != "obstacles"} == {"robots": "Panda"}
     assert one.init_from is None
     assert two.init_from == "runs/sequential_reach_stage1/best_model.zip"

@@ -28,8 +28,9 @@ from ..arguments import EnvConfigError, check_flag, check_positive, check_positi
 from ..core import ActionError
 from ..observation import OBS_KEY, ObservationSpec
 from .arm import ArmEnv
+from .robot_arguments import check_robot
 
-__all__ = ["SequentialReach", "COLOURS", "HAND_BOUNDS"]
+__all__ = ["SequentialReach", "COLOURS", "HAND_BOUNDS", "WORKSPACE_JOINT_RANGES"]
 
 _PLACEMENT = PlacementConfig()
 
@@ -41,6 +42,14 @@ COLOURS: Mapping[str, tuple[float, float, float, float]] = {
 
 HAND_BOUNDS = (-2.0, 2.0)
 """Bounds (m, base frame) of each hand coordinate, as the gymnasium adapter declares them."""
+
+WORKSPACE_JOINT_RANGES: Mapping[str, tuple[tuple[float, float], ...]] = {
+    "Panda": ((-1.0, 1.0), (-0.2, 1.2), (-0.6, 0.6), (-2.8, -1.2), (-0.6, 0.6), (1.4, 3.4), (-0.2, 1.6)),
+}
+"""Default joint-target ranges (rad) per robot: a box of its joint space, inside the joint limits and around
+its start pose, whose hand poses lie in front of the arm over the table. For the Panda about one uniformly
+random action in 8 puts the hand within 17 cm of the table top over the target region, against one in 100
+over the whole joint limits. A robot not listed uses its joint limits."""
 
 
 class SequentialReach(ArmEnv):
@@ -58,7 +67,8 @@ class SequentialReach(ArmEnv):
     (``obstacles=False``).
 
     **Action.** The arm's joint position targets, one value per arm joint in [0, 1], scaled to each
-    joint's range (``joint_ranges``, default the robot's joint limits):
+    joint's range (``joint_ranges``; default, for the Panda, a box of its joint space that keeps the hand
+    in front of the arm over the table, :data:`WORKSPACE_JOINT_RANGES`; for another robot its joint limits):
     ``target = low + a * (high - low)`` (:func:`~at_suite.tasks.sequential_reach.joint_targets`). They go
     to robosuite's ``JOINT_POSITION`` controller with absolute input (gain ``kp``, critically damped,
     with gravity compensation); the gripper is held closed. A value outside [0, 1], a non-finite value or
@@ -102,7 +112,8 @@ class SequentialReach(ArmEnv):
     or a mapping of every placed object to its ``(x, y)`` (base frame, m); the placement's
     ``target_region``, ``obstacle_region``, ``min_target_separation``, ``min_gap``, ``random_yaw`` and
     ``max_tries`` (:class:`~at_suite.tasks.sequential_reach.PlacementConfig`); ``joint_ranges``: one
-    ``(low, high)`` per arm joint (rad), inside the joint limits (default: the limits); ``kp``: the joint
+    ``(low, high)`` per arm joint (rad), inside the joint limits, ``"limits"`` (the joint limits) or None
+    (the default: the robot's :data:`WORKSPACE_JOINT_RANGES`, else its joint limits); ``kp``: the joint
     controller's gain (default 150); ``distance_sensors`` and ``sensor_range`` (m, default 0.5);
     ``reward_config``; ``terminate_on_success``, ``terminate_on_obstacle``, ``max_episode_steps``; the rest
     as :class:`~at_suite.envs.manipulation.arm.ArmEnv` and robosuite (``controller_configs`` and
@@ -133,7 +144,7 @@ class SequentialReach(ArmEnv):
         min_gap: float = _PLACEMENT.min_gap,
         random_yaw: bool = _PLACEMENT.random_yaw,
         max_tries: int = _PLACEMENT.max_tries,
-        joint_ranges: Sequence[Sequence[float]] | None = None,
+        joint_ranges: str | Sequence[Sequence[float]] | None = None,
         kp: float = 150.0,
         distance_sensors: bool = False,
         sensor_range: float = 0.5,
@@ -165,6 +176,8 @@ class SequentialReach(ArmEnv):
                                      f"got {positions!r}")
         except SequentialReachConfigError as e:
             raise EnvConfigError(str(e)) from None
+        if joint_ranges is None:
+            joint_ranges = WORKSPACE_JOINT_RANGES.get(check_robot(robots))
         self.joint_ranges = self._check_joint_ranges(joint_ranges)
         self.kp = check_positive("kp", kp)
         self.distance_sensors = check_flag("distance_sensors", distance_sensors)
@@ -189,7 +202,8 @@ class SequentialReach(ArmEnv):
 
     @staticmethod
     def _check_joint_ranges(joint_ranges: Any) -> np.ndarray | None:
-        if joint_ranges is None:
+        """The ranges as a read-only (n, 2) array; None for the joint limits."""
+        if joint_ranges is None or (isinstance(joint_ranges, str) and joint_ranges == "limits"):
             return None
         try:
             r = np.array(joint_ranges, dtype=float)
@@ -197,7 +211,7 @@ class SequentialReach(ArmEnv):
             r = None
         if r is None or r.ndim != 2 or r.shape[1] != 2 or not np.all(np.isfinite(r)) or np.any(r[:, 0] >= r[:, 1]):
             raise EnvConfigError(f"joint_ranges: expected one finite (low, high) per arm joint with low < high (rad), "
-                                 f"or None, got {joint_ranges!r}")
+                                 f"'limits' or None, got {joint_ranges!r}")
         r.setflags(write=False)
         return r
 
@@ -236,7 +250,8 @@ class SequentialReach(ArmEnv):
         self._half_sizes = np.array([obj.size for obj in self.objects.values()], dtype=float)
 
     def _arm_ranges(self) -> np.ndarray:
-        """``(low, high)`` of each arm joint's target: ``joint_ranges``, checked against the joint limits."""
+        """``(low, high)`` of each arm joint's target: ``joint_ranges`` checked against the joint limits, or the
+        limits."""
         m = self.mj_model
         joints = [self.sim.model.joint_name2id(j) for j in self.robots[0].robot_joints]
         limits = m.jnt_range[joints].copy()
