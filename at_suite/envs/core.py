@@ -57,8 +57,9 @@ class CoreMixin:
     under :data:`~at_suite.envs.observation.OBS_KEY`), :meth:`_step_task` (the step's reward and info),
     ``_check_success`` and, optionally, :meth:`task_state` and :meth:`reset_info`.
 
-    ``terminate_on_success``: the episode terminates when the task succeeds (else it runs to the
-    horizon). Success latches (while :attr:`success_latches`, the default): once reached in an episode,
+    ``terminate_on_success``: the episode terminates when the task succeeds and :meth:`_success_is_final`
+    says the success is final (always, unless a subclass says otherwise; else it runs to the horizon).
+    Success latches (while :attr:`success_latches`, the default): once reached in an episode,
     ``info["is_success"]`` stays True; otherwise it is the success check of each step.
     ``horizon``: the episode length in control steps, a positive integer (default
     :attr:`DEFAULT_HORIZON`); it only ever truncates. ``use_camera_obs``: not supported (render with
@@ -208,6 +209,11 @@ class CoreMixin:
         :attr:`TASK_STATE_KEYS`."""
         return {}
 
+    def _success_is_final(self) -> bool:
+        """Whether a success now may end the episode under ``terminate_on_success`` (always here; a success
+        that does not latch can be lost by the steps still to come, see the waypoint envs)."""
+        return True
+
     def success_report(self) -> dict[str, Any]:
         """Which success the env checks, for a run's record: ``{"source": "env"}``, its default."""
         return {"source": "env"}
@@ -242,7 +248,7 @@ class CoreMixin:
         reward, info = self._step_task(action)
         horizon_done = self.timestep >= self.horizon and not self.ignore_done
         self._success = next_success(self._check_success(), self._success, self.success_latches)
-        self.terminated = self._success and self.terminate_on_success
+        self.terminated = self._success and self.terminate_on_success and self._success_is_final()
         self.done = bool(horizon_done or self.terminated)
         info = {
             **info,

@@ -378,3 +378,19 @@ def test_the_envs_step_and_a_success_spec_share_one_latching_rule():
     assert [next_success(now, before, latches) for now, before, latches in
             [(True, False, False), (False, True, True), (False, True, False), (False, False, True)]] == \
         [True, True, False, False]
+
+
+@pytest.mark.slow
+def test_at_end_with_terminate_on_success_ends_only_after_the_action():
+    """terminate_on_success with a success held at_end: the turn through [0.9, 1.4] rad (to 100 deg) does not end
+    the episode inside the range, as a latched success would; it runs to the horizon and fails, as at_end says.
+    A range the handle is left in ends the episode at the step after the action (every waypoint reached)."""
+    spec = {"handle_angle": {"min": 0.9, "max": 1.4}, "hold": "at_end"}
+    through = _servo_episode(from_dict(_valve(spec)), "grasp_turn", terminate_on_success=True, horizon=400)
+    assert any(i["is_success"] for i in through) and not through[-1]["is_success"]
+    assert not any(i["terminated"] for i in through) and through[-1]["truncated"] and len(through) == 400
+    left_in = {"handle_angle": {"min": 1.5, "max": 1.75}, "hold": "at_end"}
+    ended = _servo_episode(from_dict(_valve(left_in)), "grasp_turn", terminate_on_success=True, horizon=400)
+    assert ended[-1]["is_success"] and ended[-1]["terminated"] and ended[-1]["sequencer_done"]
+    assert not any(i["sequencer_done"] for i in ended[:-1]), "it ends at the first step after the action"
+    assert len(ended) < 400 and 1.5 <= ended[-1]["handle_angle"] <= 1.75

@@ -45,7 +45,8 @@ class WaypointEnv(ArmEnv):
 
     Success: the template action's ``success`` when it states one (:attr:`success_spec`, checked every
     step against :meth:`task_state` and whether every waypoint is reached; latched or not as it says),
-    else the subclass's default, latched.
+    else the subclass's default, latched. With ``terminate_on_success``, a success held ``at_end`` ends
+    the episode only once every waypoint is reached (:meth:`_success_is_final`).
 
     ``nullspace_posture``: what OSC_POSE's null-space term pulls the arm towards. ``'waypoint'``
     (default): when a waypoint becomes current, the inverse-kinematics solution of its pose nearest the
@@ -146,6 +147,12 @@ class WaypointEnv(ArmEnv):
         if self.success_spec is None:
             return self._default_success()
         return self.success_spec.holds(self.task_state(), self.sequencer.done)
+
+    def _success_is_final(self) -> bool:
+        """A latched success is final at once; one held ``at_end`` only once every waypoint is reached (the
+        action is over: the waypoints still to come could undo it), so that ``terminate_on_success`` ends
+        the episode at the first step after the action where the condition holds."""
+        return self.success_latches or self.sequencer.done
 
     def _default_success(self) -> bool:
         """The task's own success check (used when the template action states none)."""
