@@ -375,6 +375,9 @@ def _add_execution_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--horizon", type=positive_int, help="episode length in steps (default: the env's)")
     p.add_argument("--robot", help="robot arm of an arm env, e.g. Panda, UR5e (default: the env's)")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no per-episode lines")
+    p.add_argument("--workers", type=positive_int, metavar="N",
+                   help="processes that run the episodes at once (default: the number of cores); the results are "
+                        "those of --workers 1, each episode depending on its seed alone")
 
 
 def _register_run(sub) -> None:
@@ -385,7 +388,8 @@ def _register_run(sub) -> None:
     p.add_argument("--action", help="action name (default: the template's first action)")
     p.add_argument("--policy", default="agent", type=non_empty_path,
                    help="'agent' (the shipped agent, default), a named policy of the template's env ('servo', "
-                        "the scripted baseline, for the waypoint envs; 'scripted' or 'random' for Push) or a model "
+                        "the scripted baseline, for the waypoint envs; 'scripted' or 'random' for Push, seeded per "
+                        "episode with its seed) or a model "
                         "path (weights and JSON only are read from it, nothing is unpickled)")
     _add_execution_args(p)
     p.set_defaults(func=cmd_run)
@@ -398,7 +402,8 @@ def _register_evaluate(sub) -> None:
                                    "invalid-action rate, final distance, control steps per push).")
     p.add_argument("--model", required=True, type=non_empty_path,
                    help="model .zip (or a run directory), 'agent', or a named policy of the env: 'servo' for the "
-                        "waypoint envs, 'scripted' or 'random' (seeded by --seed) for Push (weights and JSON only "
+                        "waypoint envs, 'scripted' or 'random' (seeded per episode with its seed) for Push "
+                        "(weights and JSON only "
                         "are read from a model, nothing is unpickled)")
     p.add_argument("--env", required=True, help="registered environment name")
     p.add_argument("--template", type=non_empty_path, help="template .json file or builtin name (default: the env's)")
@@ -429,8 +434,12 @@ def _summary_line(result, policy_name: str) -> str:
 
 
 def _execute(env_name: str, template, action: str | None, policy_spec: str, args: argparse.Namespace) -> int:
-    from at_suite.agents.evaluation import EvaluationInterrupted, evaluate, format_metrics
-    from at_suite.agents.policies import load_policy, observation_kwargs
+    import time
+
+    from at_suite.agents.evaluation import (EVAL_WALL_TIME_KEY, WORKERS_KEY, EvaluationInterrupted, evaluate,
+                                            format_metrics)
+    from at_suite.agents.parallel import EvaluationSpec, default_workers
+    from at_suite.agents.policies import observation_kwargs
     from at_suite.envs.gymnasium_env import make_gymnasium_env
     from at_suite.outputs import check_writable, write_json_atomic
 
@@ -449,10 +458,13 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
         kwargs["robots"] = args.robot
     # a model decides the observation layout it needs; a named policy must be one of env_name's
     kwargs.update(observation_kwargs(policy_spec, env_name))
+    workers = getattr(args, "workers", None) or default_workers()
+    spec = EvaluationSpec(env=env_name, env_kwargs=kwargs, policy=policy_spec,
+                          imports=tuple(getattr(args, "imports", ())))
     env = make_gymnasium_env(env_name, render_mode="rgb_array" if args.video else None, **kwargs)
     rc = EXIT_OK
     try:
-        policy, policy_name = load_policy(policy_spec, env.observation_spec, env=env, seed=args.seed)
+        policy, policy_name = spec.episode_policies(env, seed=args.seed)
         formats = getattr(env.unwrapped.robosuite_env, "metric_formats", {})
         report = getattr(env.unwrapped.robosuite_env, "success_report", None)
         success = report() if report is not None else {"source": "env"}  # the template's, or the env's default
@@ -471,23 +483,26 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
                 label = ep.waypoint_labels[k] if k < len(ep.waypoint_labels) else f"#{k}"
                 tqdm.write(f"    waypoint {k} {label!r} reached at step {step}")
 
+        started = time.perf_counter()
         try:
             result = evaluate(env, policy, episodes=args.episodes, seed=args.seed, policy_name=policy_name,
                               progress=not args.quiet, video=args.video, video_episodes=args.video_episodes,
-                              on_episode=report)
+                              on_episode=report, workers=workers, spec=spec)
         except EvaluationInterrupted as e:  # Ctrl-C: the finished episodes are still written
             result, rc = e.result, EXIT_INTERRUPTED
             print(f"at-suite {args.command}: interrupted after {len(result.episodes)}/{args.episodes} episodes",
                   file=sys.stderr)
     finally:
         env.close()
+    elapsed = time.perf_counter() - started
     if not result.episodes:
         return rc
     print(_summary_line(result, policy_name))
     if args.json:
         record = result.to_dict()
         head = {k: record[k] for k in ("env", "template", "action")}
-        write_json_atomic(args.json, {**head, "success": success, **record})
+        timing = {WORKERS_KEY: result.workers, EVAL_WALL_TIME_KEY: elapsed}
+        write_json_atomic(args.json, {**head, "success": success, **timing, **record})
         print(f"wrote {args.json}")
     if args.video:
         if len(result.episodes) >= min(args.video_episodes, args.episodes):

@@ -255,8 +255,9 @@ def _files(root: Path) -> set[Path]:
     return set(root.rglob("*"))
 
 
-_RUN = ["run", "ball_valve", "--policy", "servo", "--episodes", "1", "--quiet"]
-_EVALUATE = ["evaluate", "--model", "servo", "--env", "BallValve", "--episodes", "1", "--quiet"]
+# --workers 1: the fakes below replace the env and policy in this process only
+_RUN = ["run", "ball_valve", "--policy", "servo", "--episodes", "1", "--quiet", "--workers=1"]
+_EVALUATE = ["evaluate", "--model", "servo", "--env", "BallValve", "--episodes", "1", "--quiet", "--workers=1"]
 
 
 @pytest.mark.parametrize("command", [_RUN, _EVALUATE], ids=["run", "evaluate"])

@@ -18,6 +18,9 @@ A KeyboardInterrupt (Ctrl-C) during :func:`evaluate` ends it with :class:`Evalua
 KeyboardInterrupt that carries the episodes that finished (``result``, marked ``interrupted``), so that
 callers that only know KeyboardInterrupt stop as before and those that want the partial result have it.
 The JSON is written by :func:`at_suite.outputs.write_json_atomic` (re-exported here).
+
+``evaluate(..., workers=N, spec=...)`` spreads the episodes over processes with the results of one
+(:mod:`at_suite.agents.parallel`).
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -35,9 +38,12 @@ from ..envs.gymnasium_env import GymnasiumEnv
 from ..errors import ATSuiteError
 from ..outputs import NON_FINITE_KEY, temporary_sibling, write_json_atomic
 
+if TYPE_CHECKING:
+    from .parallel import EvaluationSpec
+
 __all__ = ["Policy", "EpisodeResult", "EvaluationResult", "EvaluationError", "EvaluationInterrupted", "run_episode",
            "evaluate", "format_metrics", "task_summary", "COMMON_SUMMARY_KEYS", "STEP_KEY", "EVAL_WALL_TIME_KEY",
-           "write_json_atomic"]
+           "WORKERS_KEY", "write_json_atomic"]
 
 
 def _no_summary(per_episode: list[dict[str, float]], successes: list[bool]) -> dict[str, float]:
@@ -116,6 +122,8 @@ class EvaluationResult:
     summarise_metrics: Callable[[list[dict[str, float]], list[bool]], dict[str, float]] = \
         field(default=_no_summary, repr=False, compare=False)
     metric_formats: Mapping[str, tuple] = field(default_factory=dict, repr=False, compare=False)
+    workers: int = field(default=1, compare=False)
+    """The processes that ran the episodes (not in :meth:`to_dict`: the episodes do not depend on it)."""
 
     def metric_summary(self) -> dict[str, float]:
         """The env's summary of the episodes' task metrics ({} without episodes)."""
@@ -180,10 +188,14 @@ STEP_KEY = "step"
 :data:`EVAL_WALL_TIME_KEY`; its ``wall_time`` is the training time so far)."""
 
 EVAL_WALL_TIME_KEY = "eval_wall_time"
-"""The evaluation's own duration (s) in an ``evaluations.json`` entry."""
+"""The evaluation's own duration (s) in an ``evaluations.json`` entry (and in the JSON of ``at-suite run``
+and ``evaluate``, whose ``wall_time`` is the sum of the episodes' times, whichever process ran them)."""
+
+WORKERS_KEY = "workers"
+"""The number of processes that ran the episodes, in the JSON of ``at-suite run`` and ``evaluate``."""
 
 COMMON_SUMMARY_KEYS = frozenset(EvaluationResult(env="", template=None, action=None, policy="", episodes=[])
-                                .to_dict()) | {STEP_KEY, EVAL_WALL_TIME_KEY, NON_FINITE_KEY}
+                                .to_dict()) | {STEP_KEY, EVAL_WALL_TIME_KEY, WORKERS_KEY, NON_FINITE_KEY}
 """The keys of every evaluation summary (and of an ``evaluations.json`` entry), whatever its env."""
 
 
@@ -238,38 +250,71 @@ def _run_steps(env, inner, policy, seed, obs, deterministic, on_frame, frame_eve
     )
 
 
-def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, policy_name: str,
-             progress: bool = True, video: str | Path | None = None, video_episodes: int = 1,
-             on_episode: Callable[[int, EpisodeResult], None] | None = None) -> EvaluationResult:
+def evaluate(env: GymnasiumEnv, policy: Policy | Callable[[int], Policy], *, episodes: int, seed: int,
+             policy_name: str, progress: bool = True, video: str | Path | None = None, video_episodes: int = 1,
+             on_episode: Callable[[int, EpisodeResult], None] | None = None, workers: int = 1,
+             spec: "EvaluationSpec | None" = None) -> EvaluationResult:
     """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; optionally record the first ones to MP4.
+
+    ``policy`` acts in every episode, or is a function of an episode's seed that returns the episode's
+    policy (:meth:`~at_suite.agents.parallel.EvaluationSpec.episode_policies`). ``workers > 1`` runs the
+    episodes in this process and ``workers - 1`` worker processes that build the env and policy from
+    ``spec`` (see :mod:`at_suite.agents.parallel`): the same episodes as ``workers=1`` when ``policy`` is
+    ``spec``'s. The recorded episodes run here, in ``env``. ``on_episode(i, result)`` is called in
+    episode order, whichever process finished first.
 
     The result names the env, template and action as the env reports them (see the module docstring).
     The video is written to a temporary file next to ``video`` and renamed onto it when its last
     episode ends; a Ctrl-C or an error before then removes it (a video is complete or absent).
-    Ctrl-C raises :class:`EvaluationInterrupted` with the finished episodes.
+    Ctrl-C raises :class:`EvaluationInterrupted` with the finished episodes (in seed order).
     """
     from tqdm.auto import tqdm
 
     if episodes < 1:
         raise EvaluationError(f"episodes: must be >= 1, got {episodes}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise EvaluationError(f"workers: must be an integer >= 1, got {workers!r}")
+    if workers > 1 and spec is None:
+        raise EvaluationError("workers: more than 1 needs spec (the EvaluationSpec the workers build the env "
+                              "and policy from)")
     if video is not None and video_episodes < 1:
         raise EvaluationError(f"video_episodes: must be >= 1, got {video_episodes}")
     if video is not None and env.render_mode != "rgb_array":
         raise EvaluationError("video: the environment must be made with render_mode='rgb_array'")
+    policy_for = policy if callable(policy) and not hasattr(policy, "predict") else (lambda _seed: policy)
     gym_env = env.unwrapped
     env_name, template, action = (gym_env.env_name, gym_env.robosuite_env.template_name,
                                   gym_env.robosuite_env.action_name)
     writer, video_tmp = None, None
-    results: list[EpisodeResult] = []
+    finished: dict[int, EpisodeResult] = {}
+    reported = 0
     interrupted = False
 
     def finish_video() -> None:
         nonlocal writer, video_tmp
         if writer is not None:
-            finished, writer = writer, None
-            finished.close()
+            finished_writer, writer = writer, None
+            finished_writer.close()
             os.replace(video_tmp, video)
             video_tmp = None
+
+    def run_own(i: int) -> EpisodeResult:
+        """Episode ``i`` in this process (recorded when it is one of the first ``video_episodes``)."""
+        record = writer is not None and i < video_episodes
+        ep = run_episode(env, policy_for(seed + i), seed + i, on_frame=writer.append_data if record else None)
+        if record and i == video_episodes - 1:
+            finish_video()  # complete now, whatever happens to the episodes after it
+        return ep
+
+    def done(i: int, ep: EpisodeResult) -> None:
+        nonlocal reported
+        finished[i] = ep
+        bar.update(1)
+        bar.set_postfix(success=f"{np.mean([r.success for r in finished.values()]):.0%}")
+        while reported in finished:  # in episode order
+            if on_episode is not None:
+                on_episode(reported, finished[reported])
+            reported += 1
 
     try:
         if video is not None:
@@ -280,19 +325,20 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, pol
             video_tmp = temporary_sibling(video, suffix=video.suffix)  # the suffix tells imageio the format
             writer = imageio.get_writer(str(video_tmp), fps=max(1, env.metadata["render_fps"] // 2),
                                         macro_block_size=1)
+        own = min(video_episodes, episodes) if writer is not None else 0  # the recorded episodes run here
+        workers = min(workers, episodes - own + 1)  # no more processes than episodes to share
         # disable=None: tqdm shows the bar only on a terminal (logs and pipes get the episode lines alone)
-        bar = tqdm(range(episodes), desc=f"{env_name}:{action or ''}", unit="ep",
+        bar = tqdm(total=episodes, desc=f"{env_name}:{action or ''}", unit="ep",
                    disable=None if progress else True, leave=False)
         try:
-            for i in bar:
-                record = writer is not None and i < video_episodes
-                ep = run_episode(env, policy, seed + i, on_frame=writer.append_data if record else None)
-                if record and i == video_episodes - 1:
-                    finish_video()  # complete now, whatever happens to the episodes after it
-                results.append(ep)
-                bar.set_postfix(success=f"{np.mean([r.success for r in results]):.0%}")
-                if on_episode is not None:
-                    on_episode(i, ep)
+            if workers == 1:
+                for i in range(episodes):
+                    done(i, run_own(i))
+            else:
+                from .parallel import run_parallel
+
+                run_parallel(spec, episodes=episodes, seed=seed, workers=workers, first=own, run_own=run_own,
+                             done=done)
         except KeyboardInterrupt:
             interrupted = True
         finally:
@@ -305,11 +351,16 @@ def evaluate(env: GymnasiumEnv, policy: Policy, *, episodes: int, seed: int, pol
         if video_tmp is not None:
             video_tmp.unlink(missing_ok=True)
     inner = gym_env.robosuite_env
+    results = [finished[i] for i in sorted(finished)]
+    if interrupted and on_episode is not None:  # the episodes that finished after a gap
+        for i in sorted(finished):
+            if i >= reported:
+                on_episode(i, finished[i])
     result = EvaluationResult(env=env_name, template=template, action=action, policy=policy_name,
                               episodes=results, interrupted=interrupted,
                               success=dict(getattr(inner, "success_report", lambda: {"source": "env"})()),
                               summarise_metrics=getattr(inner, "summarise_metrics", _no_summary),
-                              metric_formats=dict(getattr(inner, "metric_formats", {})))
+                              metric_formats=dict(getattr(inner, "metric_formats", {})), workers=workers)
     if interrupted:
         raise EvaluationInterrupted(result)
     return result

@@ -1,0 +1,216 @@
+"""An evaluation's episodes spread over worker processes, with the results of one process.
+
+:func:`~at_suite.agents.evaluation.evaluate` with ``workers=N`` (``N > 1``) and an
+:class:`EvaluationSpec` runs the episodes in the calling process and ``N - 1`` worker processes at
+once. Each worker builds its env once (``spec.make_env()``, without rendering) and its policy once
+(:meth:`EvaluationSpec.episode_policies`: a model is loaded from its weights in the worker, nothing is
+pickled but the spec), then takes episode indices from a shared counter until none is left and sends
+each :class:`~at_suite.agents.evaluation.EpisodeResult` back. Whoever is free takes the next
+episode, so a worker that starts late (a few seconds of imports) or a slow episode costs no more than
+that. The calling process merges the results in seed order: the episodes, their summary and the JSON
+are those of ``workers=1``, but for the wall times.
+
+An episode depends on its seed alone: the env is reset with it, and a named policy (``servo``,
+``scripted``, ``random``) is made afresh for each episode and seeded with it, so the random policies
+draw the same actions whichever process runs the episode.
+
+Workers are started with the ``forkserver`` method (a fresh interpreter, never a fork of a process
+that holds MuJoCo or EGL state). They ignore Ctrl-C: the calling process gets it, stops them and keeps
+the episodes that finished. An error in a worker is raised in the calling process, with the worker's
+traceback as its cause; a worker that dies (a crash, the OOM killer) is an :class:`EvaluationError`.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import pickle
+import queue
+import signal
+import sys
+import traceback
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = ["EvaluationSpec", "WorkerError", "default_workers", "run_parallel", "START_METHOD"]
+
+START_METHOD = "forkserver"
+"""The multiprocessing start method of the workers."""
+
+_POLL_S = 0.2
+"""How often the calling process, waiting for results, checks that its workers are alive."""
+
+
+def default_workers() -> int:
+    """The cores this process may run on (``os.sched_getaffinity``; ``os.cpu_count()`` where there is none)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@dataclass(frozen=True)
+class EvaluationSpec:
+    """What a worker process rebuilds an evaluation from; pickled to each worker.
+
+    ``env`` and ``env_kwargs``: ``make_gymnasium_env(env, **env_kwargs)`` (a loaded template may be one
+    of them); ``policy``: the policy spec of :func:`~at_suite.agents.policies.load_policy` (a named
+    policy, ``"agent"``, or a model file or run directory); ``imports``: modules or ``.py`` files a worker
+    imports first (the CLI's ``--import``: the code that registers a user's env).
+    """
+
+    env: str
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    policy: str = "agent"
+    imports: tuple[str, ...] = ()
+
+    def make_env(self, render_mode: str | None = None):
+        """The gymnasium env."""
+        from ..envs.gymnasium_env import make_gymnasium_env
+
+        return make_gymnasium_env(self.env, render_mode=render_mode, **dict(self.env_kwargs))
+
+    def episode_policies(self, env, seed: int | None = None) -> tuple[Callable[[int], Any], str]:
+        """``(policy_for, name)``: ``policy_for(episode_seed)`` is the episode's policy. A named policy is
+        made for each episode, seeded with the episode's seed; a model is loaded once (here, with
+        ``seed``) and serves every episode. Loading errors are raised here, before any episode."""
+        from . import policies
+
+        policy, name = policies.load_policy(self.policy, env.observation_spec, env=env, seed=seed)
+        if isinstance(self.policy, str) and self.policy in policies.POLICY_NAMES:
+            def policy_for(episode_seed: int) -> Any:
+                return policies.load_policy(self.policy, env.observation_spec, env=env, seed=episode_seed)[0]
+        else:
+            def policy_for(episode_seed: int) -> Any:
+                return policy
+        return policy_for, name
+
+
+class WorkerError(Exception):
+    """An error in a worker that could not be sent back as itself: its type, message and traceback."""
+
+
+class _RemoteTraceback(Exception):
+    """A worker's traceback, the cause of the error raised in the calling process."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def _portable(e: BaseException) -> tuple[BaseException, str]:
+    """``(error, traceback text)`` that pickle to the calling process: ``e``, or a :class:`WorkerError`."""
+    text = "".join(traceback.format_exception(e))
+    try:
+        pickle.loads(pickle.dumps(e))
+        return e, text
+    except Exception:
+        return WorkerError(f"{type(e).__name__}: {e}"), text
+
+
+def _take(counter, episodes: int) -> int | None:
+    """The next episode index from the shared counter, or None when every episode is taken."""
+    with counter.get_lock():
+        i = counter.value
+        if i >= episodes:
+            return None
+        counter.value = i + 1
+    return i
+
+
+def _worker(spec: EvaluationSpec, counter, episodes: int, seed: int, results) -> None:
+    """A worker process: build the env and policy, run episodes until none is left."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the calling process's to handle
+    from .evaluation import run_episode
+
+    env = None
+    try:
+        if spec.imports:
+            from ..cli import _import_user_code
+
+            _import_user_code(spec.imports)
+        env = spec.make_env()
+        policy_for, _ = spec.episode_policies(env, seed=seed)
+        if "torch" in sys.modules:  # one thread per process: the processes share the cores
+            sys.modules["torch"].set_num_threads(1)
+        while (i := _take(counter, episodes)) is not None:
+            results.put(("episode", i, run_episode(env, policy_for(seed + i), seed + i)))
+    except BaseException as e:  # noqa: BLE001 (everything goes back to the calling process)
+        results.put(("error", None, _portable(e)))
+    finally:
+        if env is not None:
+            env.close()
+
+
+def run_parallel(spec: EvaluationSpec, *, episodes: int, seed: int, workers: int, first: int,
+                 run_own: Callable[[int], Any], done: Callable[[int, Any], None]) -> None:
+    """Run episodes ``0 .. episodes - 1`` (seeds ``seed + i``) here and in ``workers - 1`` worker processes.
+
+    This process runs episodes ``0 .. first - 1`` itself (the recorded ones), then takes the next free
+    index like the workers do; ``run_own(i)`` runs episode ``i`` here and returns its result. ``done(i,
+    result)`` is called here for each finished episode, in the order they finish. On return every
+    episode is done; on an exception (Ctrl-C included) the workers are stopped first.
+    """
+    ctx = mp.get_context(START_METHOD)
+    counter = ctx.Value("q", first)
+    results = ctx.Queue()
+    procs = [ctx.Process(target=_worker, args=(spec, counter, episodes, seed, results), daemon=True,
+                         name=f"at-suite-worker-{k + 1}") for k in range(workers - 1)]
+    finished = 0
+
+    def receive(timeout: float | None) -> bool:
+        nonlocal finished
+        try:
+            kind, i, payload = results.get(timeout=timeout) if timeout else results.get_nowait()
+        except queue.Empty:
+            return False
+        if kind == "error":
+            error, text = payload
+            raise error from _RemoteTraceback(f"\n\"\"\"\n{text}\"\"\"")
+        finished += 1
+        done(i, payload)
+        return True
+
+    try:
+        for p in procs:
+            p.start()
+        for i in range(first):
+            finished += 1
+            done(i, run_own(i))
+        while (i := _take(counter, episodes)) is not None:
+            finished += 1
+            done(i, run_own(i))
+            while receive(None):
+                pass
+        while finished < episodes:
+            if receive(_POLL_S):
+                continue
+            dead = [p for p in procs if p.exitcode not in (None, 0)]
+            if dead:
+                from .evaluation import EvaluationError
+
+                raise EvaluationError(f"workers: worker process {dead[0].pid} exited with code {dead[0].exitcode} "
+                                      f"({finished}/{episodes} episodes finished)")
+            if all(p.exitcode is not None for p in procs) and not receive(1.0):
+                from .evaluation import EvaluationError
+
+                raise EvaluationError(f"workers: the workers ended with {episodes - finished} episode(s) not sent back")
+    except KeyboardInterrupt:
+        try:  # keep what has arrived
+            while receive(None):
+                pass
+        except Exception:  # noqa: BLE001 (a worker's error after Ctrl-C: the stop is what is reported)
+            pass
+        raise
+    else:
+        for p in procs:  # every episode is in: the workers are closing their envs
+            p.join(timeout=10)
+    finally:
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            if p.pid is not None:
+                p.join()
+        results.close()
+        results.cancel_join_thread()
