@@ -45,6 +45,7 @@ __all__ = [
     "rotation_error_base",
     "rot6d",
     "rot6d_to_mat",
+    "look_at",
 ]
 
 
@@ -239,3 +240,24 @@ def rot6d_to_mat(v: ArrayLike) -> np.ndarray:
     y = b / np.linalg.norm(b, axis=-1, keepdims=True)
     z = np.cross(x, y)
     return np.stack([x, y, z], axis=-1)
+
+
+def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) -> np.ndarray:
+    """The 4x4 pose at ``eye`` whose +z points at ``target`` (a viewpoint: the end-effector site's
+    approach axis), its x perpendicular to ``up`` and to z (``x = z x up``, normalised: "right" when
+    looking along z with ``up`` up) and ``y = z x x`` ("down"). All three points in one frame (a
+    template object's, for a waypoint's ``origin``: ``frame_T_waypoint``). ValueError when ``eye`` is
+    ``target`` or the viewing direction is parallel to ``up``."""
+    eye = np.asarray(eye, dtype=float)
+    forward = np.asarray(target, dtype=float) - eye
+    distance = np.linalg.norm(forward)
+    if not distance > 1e-12:
+        raise ValueError("look_at: eye and target are the same point")
+    z = forward / distance
+    x = np.cross(z, np.asarray(up, dtype=float))
+    norm = np.linalg.norm(x)
+    if not norm > 1e-9:
+        raise ValueError(f"look_at: the viewing direction {np.round(z, 6).tolist()} is parallel to up; give "
+                         "another up")
+    x = x / norm
+    return make_pose(eye, rotation=np.stack([x, np.cross(z, x), z], axis=-1))

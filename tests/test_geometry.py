@@ -476,3 +476,30 @@ def test_single_matrix_fast_paths_agree_with_scipy_including_half_turns():
         np.testing.assert_allclose(g.axis_angle_to_mat(g.axis_angle(R)), R, atol=1e-8)
     batch = np.stack(mats[:10])
     np.testing.assert_allclose(g.mat_to_quat(batch), np.stack([g.mat_to_quat(R) for R in mats[:10]]), atol=1e-12)
+
+
+def test_look_at_points_z_at_the_target_with_x_level():
+    eye, target = np.array([-0.3, 0.1, 0.4]), np.array([0.0, 0.0, 0.125])
+    T = g.look_at(eye, target)
+    R = T[:3, :3]
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    np.testing.assert_allclose(T[:3, 3], eye)
+    np.testing.assert_allclose(R[:, 2], (target - eye) / np.linalg.norm(target - eye), atol=1e-12)
+    assert R[2, 0] == pytest.approx(0.0, abs=1e-12), "x is level (perpendicular to up)"
+    assert R[2, 1] < 0, "y points down when looking from above"
+    # looking along +x with z up: x is "right" (-y), y is "down" (-z)
+    np.testing.assert_allclose(g.look_at([0, 0, 0], [1, 0, 0])[:3, :3], [[0, 0, 1], [-1, 0, 0], [0, -1, 0]],
+                               atol=1e-12)
+    # another up: straight down at the target, x along -y
+    down = g.look_at([0, 0, 1], [0, 0, 0], up=[1, 0, 0])[:3, :3]
+    np.testing.assert_allclose(down[:, 2], [0, 0, -1], atol=1e-12)
+
+
+@pytest.mark.parametrize("eye, target, up, message", [
+    ([0, 0, 0], [0, 0, 0], (0, 0, 1), "eye and target are the same point"),
+    ([0, 0, 1], [0, 0, 0], (0, 0, 1), "parallel to up"),
+])
+def test_look_at_refuses_a_degenerate_view(eye, target, up, message):
+    with pytest.raises(ValueError, match=message):
+        g.look_at(eye, target, up=up)
