@@ -192,6 +192,7 @@ class SequentialReach(ArmEnv):
         self._in_contact: frozenset[str] = frozenset()
         self._step_info: dict[str, Any] = {}
         self._robot_action: np.ndarray | None = None
+        self._last_reward = 0.0
         self._obs_spec: ObservationSpec | None = None
         controller = {"type": "JOINT_POSITION", "input_type": "absolute", "kp": self.kp, "damping_ratio": 1.0,
                       "impedance_mode": "fixed", "input_max": 1, "input_min": -1, "output_max": 0.05,
@@ -288,6 +289,7 @@ class SequentialReach(ArmEnv):
         self._in_contact = self.contacts()
         self._step_info = {"touched": (), "touch_sequence": (), "touch_reward": 0.0, "obstacle_contact": False}
         self._robot_action = None
+        self._last_reward = 0.0
         mujoco.mj_forward(self.mj_model, self.mj_data)
 
     # -- touch ----------------------------------------------------------------------------------
@@ -382,14 +384,16 @@ class SequentialReach(ArmEnv):
             touch_reward += r
         targets, obstacles = self.readings()
         reward = touch_reward + proximity_reward(targets, obstacles, self.reward_config)
+        self._last_reward = float(reward)
         self._step_info = {"touched": tuple(begun), "touch_sequence": tuple(self.loop.sequence),
                            "touch_reward": float(touch_reward),
                            "obstacle_contact": any(n in OBSTACLES for n in begun)}
         return float(reward), dict(self._step_info)
 
     def reward(self, action: np.ndarray | None = None) -> float:
-        """The last step's reward is computed in the step (touches are events): 0 outside it."""
-        return 0.0
+        """The last step's reward (a touch is an event of one step, so the reward is computed once, in the
+        step; 0 after a reset)."""
+        return self._last_reward
 
     def _check_success(self) -> bool:
         return self.loop.clean_cycles >= 1
