@@ -45,7 +45,7 @@ class PostureSolver:
     ``tolerance / 2``); ``stall=0``: only an exact fixed point, None: never. ``damping``: the damping of
     the least-squares step.
     ``backend``: one of :data:`BACKENDS` (``'auto'``: the kernel where it applies); :attr:`backend`
-    is the one in use.
+    is the one in use, :attr:`last_steps` the steps each start took in the kernel's last call.
     """
 
     def __init__(self, model: mujoco.MjModel, site_id: int, joint_ids: np.ndarray, qpos_idx: np.ndarray,
@@ -77,6 +77,7 @@ class PostureSolver:
             raise ConfigError("backend: 'kernel' needs the site's arm joints to be hinges below any other joint; "
                               "use 'reference' or 'auto'")
         self.backend = "kernel" if self._chain is not None else "reference"
+        self.last_steps: np.ndarray | None = None
 
     def draw_restarts(self, rng: np.random.Generator, n: int | None = None) -> np.ndarray:
         """``n`` (default: as many as :attr:`restarts`) random configurations, uniform inside the joint limits
@@ -122,6 +123,7 @@ class PostureSolver:
 
     # -- the iteration --------------------------------------------------------------------------
     def _stall(self) -> float:
+        """The kernel's ``stall`` (negative: never)."""
         return -1.0 if self.stall is None else self.stall
 
     def _starts(self, q_start: np.ndarray, restarts: np.ndarray | None) -> np.ndarray:
@@ -186,7 +188,7 @@ class PostureSolver:
             step = J.T @ np.linalg.solve(J @ J.T + self.damping * eye, e)
             q = d.qpos[self.qpos_idx]
             new = np.clip(q + 0.5 * step, self.lower, self.upper)
-            if np.max(np.abs(new - q)) <= self._stall():
+            if self.stall is not None and np.max(np.abs(new - q)) <= self.stall:
                 return None
             d.qpos[self.qpos_idx] = new
         return None
