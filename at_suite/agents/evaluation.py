@@ -337,8 +337,8 @@ def evaluate(env: GymnasiumEnv, policy: Policy | Callable[[int], Policy], *, epi
             else:
                 from .parallel import run_parallel
 
-                run_parallel(spec, episodes=episodes, seed=seed, workers=workers, first=own, run_own=run_own,
-                             done=done)
+                workers = run_parallel(spec, episodes=episodes, seed=seed, workers=workers, first=own,
+                                       run_own=run_own, done=done)
         except KeyboardInterrupt:
             interrupted = True
         finally:

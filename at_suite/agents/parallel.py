@@ -7,8 +7,9 @@ once. Each worker builds its env once (``spec.make_env()``, without rendering) a
 pickled but the spec), then takes episode indices from a shared counter until none is left and sends
 each :class:`~at_suite.agents.evaluation.EpisodeResult` back. Whoever is free takes the next
 episode, so a worker that starts late (a few seconds of imports) or a slow episode costs no more than
-that. The calling process merges the results in seed order: the episodes, their summary and the JSON
-are those of ``workers=1``, but for the wall times.
+that. The workers start after the calling process's first episode, and only when the episodes left would
+take longer than :data:`MIN_PARALLEL_S` at its pace. The calling process merges the results in seed
+order: the episodes, their summary and the JSON are those of ``workers=1``, but for the wall times.
 
 An episode depends on its seed alone: the env is reset with it, and a named policy (``servo``,
 ``scripted``, ``random``) is made afresh for each episode and seeded with it, so the random policies
@@ -28,6 +29,7 @@ import pickle
 import queue
 import signal
 import sys
+import time
 import traceback
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -40,6 +42,11 @@ START_METHOD = "forkserver"
 
 _POLL_S = 0.2
 """How often the calling process, waiting for results, checks that its workers are alive."""
+
+MIN_PARALLEL_S = 10.0
+"""Workers start only when the episodes left after the first would take longer than this (s) in one process,
+at the first episode's pace: a worker needs seconds to start (imports, its env, its policy), which a short
+evaluation does not win back."""
 
 
 def default_workers() -> int:
@@ -143,16 +150,21 @@ def _worker(spec: EvaluationSpec, counter, episodes: int, seed: int, results) ->
 
 
 def run_parallel(spec: EvaluationSpec, *, episodes: int, seed: int, workers: int, first: int,
-                 run_own: Callable[[int], Any], done: Callable[[int, Any], None]) -> None:
-    """Run episodes ``0 .. episodes - 1`` (seeds ``seed + i``) here and in ``workers - 1`` worker processes.
+                 run_own: Callable[[int], Any], done: Callable[[int, Any], None],
+                 min_parallel_s: float | None = None) -> int:
+    """Run episodes ``0 .. episodes - 1`` (seeds ``seed + i``) here and in up to ``workers - 1`` worker
+    processes; the number of processes that ran them.
 
     This process runs episodes ``0 .. first - 1`` itself (the recorded ones), then takes the next free
-    index like the workers do; ``run_own(i)`` runs episode ``i`` here and returns its result. ``done(i,
-    result)`` is called here for each finished episode, in the order they finish. On return every
-    episode is done; on an exception (Ctrl-C included) the workers are stopped first.
+    index like the workers do; ``run_own(i)`` runs episode ``i`` here and returns its result. The workers
+    start after this process's first episode, when the episodes left would take longer than
+    ``min_parallel_s`` (default :data:`MIN_PARALLEL_S`) at its pace; otherwise this process runs them all.
+    ``done(i, result)`` is called here for each finished episode, in the order they finish. On return
+    every episode is done; on an exception (Ctrl-C included) the workers are stopped first.
     """
+    min_parallel_s = MIN_PARALLEL_S if min_parallel_s is None else min_parallel_s
     ctx = mp.get_context(START_METHOD)
-    counter = ctx.Value("q", first)
+    counter = ctx.Value("q", max(first, 1))  # episode 0 is this process's, recorded or not
     results = ctx.Queue()
     procs = [ctx.Process(target=_worker, args=(spec, counter, episodes, seed, results), daemon=True,
                          name=f"at-suite-worker-{k + 1}") for k in range(workers - 1)]
@@ -172,9 +184,14 @@ def run_parallel(spec: EvaluationSpec, *, episodes: int, seed: int, workers: int
         return True
 
     try:
+        started = time.perf_counter()
+        finished += 1
+        done(0, run_own(0))
+        if (episodes - 1) * (time.perf_counter() - started) <= min_parallel_s:
+            procs = []
         for p in procs:
             p.start()
-        for i in range(first):
+        for i in range(1, first):
             finished += 1
             done(i, run_own(i))
         while (i := _take(counter, episodes)) is not None:
@@ -202,10 +219,7 @@ def run_parallel(spec: EvaluationSpec, *, episodes: int, seed: int, workers: int
         except Exception:  # noqa: BLE001 (a worker's error after Ctrl-C: the stop is what is reported)
             pass
         raise
-    else:
-        for p in procs:  # every episode is in: the workers are closing their envs
-            p.join(timeout=10)
-    finally:
+    finally:  # every episode is in (or the evaluation stops): a worker still running holds none
         for p in procs:
             if p.is_alive():
                 p.terminate()
@@ -214,3 +228,4 @@ def run_parallel(spec: EvaluationSpec, *, episodes: int, seed: int, workers: int
                 p.join()
         results.close()
         results.cancel_join_thread()
+    return 1 + len(procs)

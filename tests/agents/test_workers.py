@@ -132,7 +132,21 @@ def test_the_workers_option_is_checked(value, message, capsys):
     assert err == [f"at-suite evaluate: argument --workers: {message} (see at-suite evaluate --help)"]
 
 
-def test_the_cli_writes_the_worker_count_and_the_same_episodes(tmp_path):
+def test_a_short_evaluation_starts_no_worker():
+    spec = EvaluationSpec("Navigation", {}, "random")
+    env = spec.make_env()
+    try:
+        policy_for, name = spec.episode_policies(env, seed=0)
+        result = evaluate(env, policy_for, episodes=3, seed=0, policy_name=name, progress=False, workers=2, spec=spec)
+    finally:
+        env.close()
+    assert result.workers == 1 and len(result.episodes) == 3
+
+
+def test_the_cli_writes_the_worker_count_and_the_same_episodes(tmp_path, monkeypatch):
+    import at_suite.agents.parallel as parallel
+
+    monkeypatch.setattr(parallel, "MIN_PARALLEL_S", 0.0)  # a worker even for these short episodes
     records = {}
     for workers in (1, 2):
         out = tmp_path / f"w{workers}.json"
