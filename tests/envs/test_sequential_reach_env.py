@@ -142,6 +142,21 @@ def test_the_arm_follows_its_joint_targets():
     e.close()
 
 
+def test_fast_joint_control_matches_robosuites_controller():
+    """The env's torques between a control step's first substep and the next one are robosuite's."""
+    fast, slow = (suite.make("SequentialReach", robots="Panda", fast_joint_control=f, horizon=20) for f in (True, False))
+    fast.reset(seed=2)
+    slow.reset(seed=2)
+    np.testing.assert_array_equal(fast.sim.data.qpos, slow.sim.data.qpos)
+    for a in np.random.default_rng(0).uniform(0.0, 1.0, (15, 7)):
+        fast.step(a)
+        slow.step(a)
+        np.testing.assert_allclose(fast.sim.data.ctrl, slow.sim.data.ctrl, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(fast.sim.data.qpos, slow.sim.data.qpos, rtol=0, atol=1e-6)  # rounding only
+    fast.close()
+    slow.close()
+
+
 def test_action_checked(env):
     env.reset()
     with pytest.raises(ActionError, match="\\[0, 1\\]"):
@@ -165,6 +180,7 @@ def test_action_checked(env):
     ({"controller_configs": "OSC_POSE"}, "controller_configs"),
     ({"fast_control": True}, "fast_control"),
     ({"obstacles": "no"}, "obstacles"),
+    ({"fast_joint_control": 1}, "fast_joint_control"),
 ])
 def test_arguments_checked(kwargs, match):
     with pytest.raises(EnvConfigError, match=match):

@@ -114,7 +114,9 @@ class SequentialReach(ArmEnv):
     ``max_tries`` (:class:`~at_suite.tasks.sequential_reach.PlacementConfig`); ``joint_ranges``: one
     ``(low, high)`` per arm joint (rad), inside the joint limits, ``"limits"`` (the joint limits) or None
     (the default: the robot's :data:`WORKSPACE_JOINT_RANGES`, else its joint limits); ``kp``: the joint
-    controller's gain (default 150); ``distance_sensors`` and ``sensor_range`` (m, default 0.5);
+    controller's gain (default 150); ``fast_joint_control`` (default True): robosuite's controller sets the
+    goal and the gripper's command at each control step's first physics substep and the env computes the
+    same torques at the others, with less overhead (False: robosuite's controller at every substep); ``distance_sensors`` and ``sensor_range`` (m, default 0.5);
     ``reward_config``; ``terminate_on_success``, ``terminate_on_obstacle``, ``max_episode_steps``; the rest
     as :class:`~at_suite.envs.manipulation.arm.ArmEnv` and robosuite (``controller_configs`` and
     ``fast_control`` are this env's own and not taken).
@@ -146,6 +148,7 @@ class SequentialReach(ArmEnv):
         max_tries: int = _PLACEMENT.max_tries,
         joint_ranges: str | Sequence[Sequence[float]] | None = None,
         kp: float = 150.0,
+        fast_joint_control: bool = True,
         distance_sensors: bool = False,
         sensor_range: float = 0.5,
         reward_config: Mapping[str, Any] | SequentialReachRewardConfig | None = None,
@@ -180,6 +183,7 @@ class SequentialReach(ArmEnv):
             joint_ranges = WORKSPACE_JOINT_RANGES.get(check_robot(robots))
         self.joint_ranges = self._check_joint_ranges(joint_ranges)
         self.kp = check_positive("kp", kp)
+        self.fast_joint_control = check_flag("fast_joint_control", fast_joint_control)
         self.distance_sensors = check_flag("distance_sensors", distance_sensors)
         self.sensor_range = check_positive("sensor_range", sensor_range, "m")
         self.terminate_on_obstacle = check_flag("terminate_on_obstacle", terminate_on_obstacle)
@@ -285,6 +289,15 @@ class SequentialReach(ArmEnv):
     def _reset_internal(self) -> None:
         super()._reset_internal()
         self._ranges = self._arm_ranges()
+        robot = self.robots[0]
+        arm = robot.arms[0]
+        controller = robot.part_controllers[arm]
+        self._gains = (np.array(controller.kp, dtype=float), np.array(controller.kd, dtype=float))
+        self._arm_actuators = np.array(robot._ref_actuators_indexes_dict[arm], dtype=int)
+        self._torque_limits = self.mj_model.actuator_ctrlrange[self._arm_actuators].copy()
+        self._mass_in = np.zeros(self.mj_model.nv)
+        self._mass_out = np.zeros(self.mj_model.nv)
+        self._goal = self.sim.data.qpos[self.arm_qpos_indexes].copy()
         self.loop.reset()
         self._in_contact = self.contacts()
         self._step_info = {"touched": (), "touch_sequence": (), "touch_reward": 0.0, "obstacle_contact": False}
@@ -365,12 +378,30 @@ class SequentialReach(ArmEnv):
         return joint_targets(action, self._ranges[:, 0], self._ranges[:, 1])
 
     def _pre_action(self, action: np.ndarray, policy_step: bool = False) -> None:
-        """The joint targets of ``action`` and a closed gripper, through robosuite's controllers."""
+        """The joint targets of ``action`` and a closed gripper, through robosuite's controllers: at every
+        physics substep, or (``fast_joint_control``) at a policy step's first one only, the arm's torques of
+        the others from :meth:`_joint_torques`, the same law with less overhead (the gripper's command, a
+        constant position target, stays in ``ctrl``)."""
         if policy_step or self._robot_action is None:
             robot = self.robots[0]
             grip = np.ones(robot.gripper[robot.arms[0]].dof if isinstance(robot.gripper, dict) else robot.gripper.dof)
-            self._robot_action = np.concatenate([self.joint_targets(action), grip])
-        super()._pre_action(self._robot_action, policy_step)
+            self._goal = self.joint_targets(action)
+            self._robot_action = np.concatenate([self._goal, grip])
+            return super()._pre_action(self._robot_action, True)
+        if not self.fast_joint_control:
+            return super()._pre_action(self._robot_action, policy_step)
+        self.mj_data.ctrl[self._arm_actuators] = self._joint_torques()
+
+    def _joint_torques(self) -> np.ndarray:
+        """robosuite's ``JOINT_POSITION`` torques for the current goal, clipped to the actuators' ranges:
+        ``M (kp (goal - q) - kd dq) + bias`` over the arm's joints (``M`` the arm's block of the mass matrix,
+        ``bias`` MuJoCo's gravity and Coriolis forces, both of the state after the substep's first half)."""
+        d, c = self.mj_data, self._gains
+        x = self._mass_in
+        x[self.arm_qvel_indexes] = c[0] * (self._goal - d.qpos[self.arm_qpos_indexes]) - c[1] * d.qvel[self.arm_qvel_indexes]
+        mujoco.mj_mulM(self.mj_model, d, self._mass_out, x)
+        tau = self._mass_out[self.arm_qvel_indexes] + d.qfrc_bias[self.arm_qvel_indexes]
+        return np.clip(tau, self._torque_limits[:, 0], self._torque_limits[:, 1])
 
     # -- reward and info ------------------------------------------------------------------------
     def _step_task(self, action: np.ndarray) -> tuple[float, dict[str, Any]]:
