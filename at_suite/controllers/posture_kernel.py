@@ -35,7 +35,7 @@ class Chain:
 
 def chain_of(model: mujoco.MjModel, site_id: int, joint_ids: np.ndarray) -> Chain | None:
     """The chain from the site up to the first body with a joint that is not one of ``joint_ids`` (the
-    arm's), or None when an arm joint on it is not a hinge."""
+    arm's), or None when an arm joint on it is not a hinge or an arm joint is above it."""
     arm = {int(j): i for i, j in enumerate(joint_ids)}
     path = []
     body = int(model.site_bodyid[site_id])
@@ -47,6 +47,12 @@ def chain_of(model: mujoco.MjModel, site_id: int, joint_ids: np.ndarray) -> Chai
             return None
         path.append(body)
         body = int(model.body_parentid[body])
+    above = body
+    while above != 0:  # an arm joint above the root would move it
+        if any(j in arm for j in range(int(model.body_jntadr[above]),
+                                        int(model.body_jntadr[above]) + int(model.body_jntnum[above]))):
+            return None
+        above = int(model.body_parentid[above])
     path.reverse()
     joints, start = [], [0]
     for b in path:

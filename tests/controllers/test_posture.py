@@ -162,5 +162,6 @@ def test_a_chain_the_kernel_cannot_run_falls_back_to_the_reference():
     assert solver.backend == "reference"
     with pytest.raises(ConfigError, match="backend"):
         model_solver(slide, ["j1", "j2", "j3", "j4"], "tip", backend="kernel")
+    assert model_solver(FLOATING_ARM, ["j1", "j3", "j4"], "tip").backend == "reference"  # j2 not the arm's, arm joint j1 above it
     with pytest.raises(ConfigError, match="backend"):
         model_solver(FLOATING_ARM, ["j1", "j2", "j3", "j4"], "tip", backend="numba")
