@@ -1,0 +1,181 @@
+"""Goal relabelling in training: the replay buffer's relabelled rewards, the pure-RL config checks, and a
+tiny goal-conditioned run whose model loads from weights and runs on the flat env."""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from at_suite.agents.config import ConfigError, learning_of, load_config
+from at_suite.agents.her import GoalReplayBuffer, HerConfig
+from at_suite.agents.policies import load_policy, model_meta
+from at_suite.agents.training import train
+from at_suite.envs.goal import GOAL_SIZE, GoalConditionedPolicy, goal_reward
+from at_suite.envs.gymnasium_env import make_gymnasium_env
+from at_suite.rewards import RewardConfig
+
+ROOT = Path(__file__).resolve().parents[2]
+REWARD = {"reached_credit": 0.0, "position_scale": 30.0}
+
+
+def _spaces():
+    from gymnasium import spaces
+
+    box = lambda n: spaces.Box(-5.0, 5.0, (n,), np.float32)  # noqa: E731
+    return spaces.Dict({"observation": box(4), "achieved_goal": box(GOAL_SIZE), "desired_goal": box(GOAL_SIZE)}), \
+        spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+
+def _filled_buffer(rng, reward=REWARD, episodes=3, length=12):
+    obs_space, act_space = _spaces()
+    buf = GoalReplayBuffer(500, obs_space, act_space, env=None, n_envs=1, n_sampled_goal=4,
+                           goal_selection_strategy="future", reward=reward)
+    config = RewardConfig.from_dict(reward)
+    for _ in range(episodes):
+        desired = rng.uniform(-1, 1, GOAL_SIZE).astype(np.float32)
+        achieved = rng.uniform(-1, 1, GOAL_SIZE).astype(np.float32)
+        for t in range(length):
+            nxt = rng.uniform(-1, 1, GOAL_SIZE).astype(np.float32)
+            obs = {"observation": rng.normal(size=(1, 4)).astype(np.float32), "achieved_goal": achieved[None],
+                   "desired_goal": desired[None]}
+            next_obs = {"observation": rng.normal(size=(1, 4)).astype(np.float32), "achieved_goal": nxt[None],
+                        "desired_goal": desired[None]}
+            r = np.array([goal_reward(nxt, desired, config)], np.float32)
+            done = np.array([t == length - 1])
+            buf.add(obs, next_obs, rng.uniform(-1, 1, (1, 2)).astype(np.float32), r, done,
+                    [{"TimeLimit.truncated": bool(done[0])}])
+            achieved = nxt
+    return buf, config
+
+
+def test_relabelled_transitions_carry_the_recomputed_reward():
+    rng = np.random.default_rng(0)
+    buf, config = _filled_buffer(rng)
+    batch = buf.sample(256)
+    achieved = batch.next_observations["achieved_goal"].numpy()
+    desired = batch.observations["desired_goal"].numpy()
+    np.testing.assert_array_equal(batch.next_observations["desired_goal"].numpy(), desired)
+    expected = goal_reward(achieved, desired, config)
+    np.testing.assert_allclose(batch.rewards.numpy()[:, 0], expected, atol=1e-5)
+    # most of the batch is relabelled (n_sampled_goal 4: 80%), and some relabelled goals were reached exactly
+    assert np.isclose(batch.rewards.numpy(), config.max_reward, atol=1e-5).any()
+
+
+def test_the_buffer_relabels_with_its_reward_after_pickling():
+    rng = np.random.default_rng(1)
+    buf, config = _filled_buffer(rng, reward={"reached_credit": 0.0, "position_scale": 5.0})
+    buf = pickle.loads(pickle.dumps(buf))
+    buf.set_env(object())  # what sb3 does after loading; the rewards never come from it
+    batch = buf.sample(64)
+    expected = goal_reward(batch.next_observations["achieved_goal"].numpy(),
+                           batch.observations["desired_goal"].numpy(), config)
+    np.testing.assert_allclose(batch.rewards.numpy()[:, 0], expected, atol=1e-5)
+
+
+def _config(**changes):
+    base = {"env": "WaypointReach", "env_kwargs": {"n_waypoints": 3, "horizon": 60}, "reward": REWARD, "her": True,
+            "learning": "rl", "total_steps": 400, "n_envs": 2,
+            "hyperparameters": {"learning_starts": 200, "batch_size": 32, "buffer_size": 2000,
+                                "policy_kwargs": {"net_arch": [32, 32]}},
+            "eval": {"every_steps": 400, "episodes": 1, "seed": 10000}, "checkpoint_every_steps": 200}
+    base.update(changes)
+    return base
+
+
+def test_a_her_config_loads_with_its_options():
+    c = load_config(_config(her={"n_sampled_goal": 2, "goal_selection_strategy": "final"}))
+    assert c.her == HerConfig(n_sampled_goal=2, goal_selection_strategy="final")
+    assert c.learning == "rl"
+    assert c.to_dict()["her"] == {"n_sampled_goal": 2, "goal_selection_strategy": "final", "goal_episodes": True}
+    assert load_config(c.to_dict()) == c
+    assert load_config(_config(her=False, reward={})).to_dict()["her"] is False
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"reward": {}}, r"^reward.reached_credit: with her, the reward must be a function of the goals alone"),
+    ({"algorithm": "PPO", "hyperparameters": {}}, r"^her: goal relabelling needs an off-policy algorithm"),
+    ({"guide": {"steps": 300}, "learning": None}, r"^guide.steps: her trains from the reward alone"),
+    ({"env_kwargs": {"observation": "relative"}}, r"^env_kwargs.observation: with her, goals are read"),
+    ({"her": {"n_sampled_goal": 0}}, r"^her.n_sampled_goal: "),
+    ({"her": {"goal_selection_strategy": "nearest"}}, r"^her.goal_selection_strategy: expected one of"),
+    ({"her": {"relabel": 4}}, r"^her.relabel: unknown key"),
+    ({"her": "yes"}, r"^her: "),
+    ({"env": "Push", "env_kwargs": {}, "reward": None}, r"^her: goal relabelling is for the waypoint envs"),
+])
+def test_her_config_errors_name_the_field(changes, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config(_config(**changes))
+
+
+def test_a_pure_rl_config_rejects_any_guide_or_cloning_option():
+    guided = {"her": False, "reward": {}, "learning": "rl"}
+    with pytest.raises(ConfigError, match=r"^guide.steps: a pure-RL run \(learning: rl\) takes no guide or cloning"):
+        load_config(_config(**guided, guide={"steps": 300}))
+    with pytest.raises(ConfigError, match=r"^guide.steps: a pure-RL run"):
+        load_config(_config(**guided, guide={"steps": 300, "bc_learning_rate": 1e-3}))
+    with pytest.raises(ConfigError, match=r"^learning: 'clone' does not describe this run's guide, which makes it 'rl'"):
+        load_config(_config(learning="clone"))
+    with pytest.raises(ConfigError, match=r"^learning: expected one of"):
+        load_config(_config(learning="supervised"))
+
+
+def test_learning_is_derived_from_the_guide():
+    assert load_config(ROOT / "configs" / "waypoint_agent.yaml").learning == "clone"
+    assert load_config(ROOT / "configs" / "waypoint_rl.yaml").learning == "rl"
+    assert load_config(ROOT / "configs" / "push.yaml").learning == "rl"
+    cfg = load_config(_config(her=False, reward={}, learning=None, total_steps=1000,
+                              guide={"steps": 500, "bc_learning_rate": 1e-3}))
+    assert cfg.learning == "rl-from-demos"
+    assert learning_of(cfg.guide, 400) == "clone"
+
+
+@pytest.fixture(scope="module")
+def her_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("her") / "run"
+    train(_config(), out, progress=False)
+    return out
+
+
+@pytest.mark.slow
+def test_a_her_run_saves_a_goal_conditioned_pure_rl_model(her_run):
+    meta = model_meta(her_run / "final_model.zip")
+    assert meta.goal_conditioned and meta.learning == "rl"
+    env = make_gymnasium_env("WaypointReach", reward_config=REWARD, horizon=20)
+    policy, _ = load_policy(her_run / "final_model.zip", env.observation_spec, env=env)
+    assert isinstance(policy, GoalConditionedPolicy)
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs, deterministic=True)
+    assert action.shape == (7,) and np.all(np.abs(action) <= 1)
+    env.close()
+
+
+@pytest.mark.slow
+def test_a_her_run_resumes_with_its_replay_buffer(her_run):
+    train(_config(total_steps=600), her_run, resume=her_run, progress=False)
+    from at_suite.agents.checkpoints import model_num_timesteps
+
+    assert model_num_timesteps(her_run / "final_model.zip") == 600
+
+
+@pytest.mark.slow
+def test_init_from_starts_a_run_from_a_models_weights(her_run, tmp_path):
+    import torch
+
+    from at_suite.agents.policies import zip_weights
+
+    out = tmp_path / "init"
+    train(_config(total_steps=1, init_from=str(her_run / "final_model.zip"),
+                  hyperparameters={"learning_starts": 200, "batch_size": 32, "buffer_size": 2000,
+                                   "policy_kwargs": {"net_arch": [32, 32]}}), out, progress=False)
+    before, after = zip_weights(her_run / "final_model.zip"), zip_weights(out / "final_model.zip")
+    assert set(before) == set(after)
+    assert all(torch.equal(before[k], after[k]) for k in before)  # 1 step, before learning starts: unchanged
+    with pytest.raises(ConfigError, match=r"^init_from: policy: no such model file"):
+        train(_config(init_from=str(tmp_path / "missing.zip")), tmp_path / "x", progress=False)
+    with pytest.raises(ConfigError, match=r"^init_from: .*does not fit this run's"):
+        train(_config(init_from=str(her_run / "final_model.zip"),
+                      hyperparameters={"learning_starts": 200, "policy_kwargs": {"net_arch": [16]}}),
+              tmp_path / "y", progress=False)
