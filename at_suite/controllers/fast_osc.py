@@ -164,16 +164,16 @@ def _norm1(A):
 
 
 @njit(cache=True)
-def _spd_inv(A):
-    """Inverse of a symmetric positive-definite matrix via Cholesky; returns (inv, ok)."""
+def _spd_inv(A, L, Li, inv):
+    """Inverse of a symmetric positive-definite matrix via Cholesky into ``inv`` (``L``, ``Li``: scratch of
+    A's shape); returns False, ``inv`` undefined, when A is not numerically positive definite."""
     n = A.shape[0]
-    L = np.zeros((n, n))
     for j in range(n):
         s = A[j, j]
         for k in range(j):
             s -= L[j, k] * L[j, k]
         if not (s > 0.0):
-            return L, False
+            return False
         d = math.sqrt(s)
         L[j, j] = d
         for i in range(j + 1, n):
@@ -181,7 +181,6 @@ def _spd_inv(A):
             for k in range(j):
                 s -= L[i, k] * L[j, k]
             L[i, j] = s / d
-    Li = np.zeros((n, n))
     for i in range(n):
         Li[i, i] = 1.0 / L[i, i]
         for j in range(i):
@@ -189,7 +188,6 @@ def _spd_inv(A):
             for k in range(j, i):
                 s -= L[i, k] * Li[k, j]
             Li[i, j] = s / L[i, i]
-    inv = np.empty((n, n))
     for i in range(n):
         for j in range(i, n):
             s = 0.0
@@ -197,23 +195,30 @@ def _spd_inv(A):
                 s += Li[k, i] * Li[k, j]
             inv[i, j] = s
             inv[j, i] = s
-    return inv, True
+    return True
 
 
 @njit(cache=True)
-def _inv_like_pinv(A):
-    """== np.linalg.pinv(A) for an SPD A: Cholesky inverse when well conditioned, else the real pinv."""
-    inv, ok = _spd_inv(A)
-    if ok:
+def _inv_like_pinv(A, L, Li, inv):
+    """``inv`` = np.linalg.pinv(A) for an SPD A: the Cholesky inverse when well conditioned, else the real pinv."""
+    if _spd_inv(A, L, Li, inv):
         if _norm1(A) * _norm1(inv) < _COND_FALLBACK:
-            return inv
-    return np.linalg.pinv(A)
+            return
+    inv[:, :] = np.linalg.pinv(A)
+
+
+def _workspace(n: int) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    """The kernel's scratch for an arm of ``n`` dofs (see :func:`_osc_kernel`): its matrices and vectors."""
+    shapes = ((n, n), (n, n), (n, n), (6, n), (6, 6), (6, 6), (6, 6), (6, 6), (3, 3), (3, 3), (3, 3), (3, 3),
+              (3, 3))
+    return tuple(np.zeros(shape) for shape in shapes), tuple(np.zeros(k) for k in (6, 6, 6, n, n, n))
 
 
 @njit(cache=True)
 def _osc_kernel(
     live,
-    Mfull,
+    qM,
+    m_index,
     dof,
     qpos_idx,
     jacp,
@@ -243,17 +248,22 @@ def _osc_kernel(
     grip_out,
     grip_idx,
     tau,
+    mats,
+    vecs,
 ):
     """One OSC_POSE control substep.  ``ref`` = [pos(3), mat(9), vel_pos(3), vel_ori(3)] (buffer).
-    If ``live`` the state buffers (M, J, ref, q, qd) are (re)filled from the sim arrays, otherwise the values
-    already in the buffers (robosuite's stale cached state) are used."""
+    If ``live`` the state buffers (M, J, ref, q, qd) are (re)filled from the sim arrays (the arm's mass
+    matrix block from the sparse ``qM``: ``M[a, b] = qM[m_index[a, b]]``, 0 where ``m_index`` is -1, the
+    values ``mj_fullM`` copies), otherwise the values already in the buffers (robosuite's stale cached
+    state) are used.  ``mats``, ``vecs``: scratch matrices and vectors (:func:`_workspace`)."""
     n = dof.shape[0]
     nv = qvel.shape[0]
     if live:
         for a in range(n):
             da = dof[a]
             for b in range(n):
-                M[a, b] = Mfull[da, dof[b]]
+                k = m_index[a, b]
+                M[a, b] = qM[k] if k >= 0 else 0.0
             for r in range(3):
                 J[r, a] = jacp[r, da]
                 J[3 + r, a] = jacr[r, da]
@@ -272,8 +282,13 @@ def _osc_kernel(
             ref[12 + r] = vp
             ref[15 + r] = vr
 
+    # --- scratch (preallocated: no allocation per call) ---------------------------------------------------------
+    Ln, Lin, Minv, A, L6, Li6, Li, Lf, L3, Li3, Lp, Lo, Lb = (mats[0], mats[1], mats[2], mats[3], mats[4], mats[5],
+                                                           mats[6], mats[7], mats[8], mats[9], mats[10],
+                                                           mats[11], mats[12])
+    F, W, jm, e, v, mv = vecs[0], vecs[1], vecs[2], vecs[3], vecs[4], vecs[5]
+
     # --- task-space errors --------------------------------------------------------------------------------------
-    F = np.empty(6)
     for r in range(3):
         pos_err = dwp[r] - ref[r]
         vel_err = -(ref[12 + r] - base_vel[r])
@@ -298,29 +313,31 @@ def _osc_kernel(
         F[3 + r] = ori[r] * kp[3 + r] + vel_err * kd[3 + r]
 
     # --- operational space matrices -----------------------------------------------------------------------------
-    Minv, ok = _spd_inv(M)
-    if not ok:
-        Minv = np.linalg.inv(M)
-    A = np.zeros((6, n))  # J Minv
-    for r in range(6):
+    if not _spd_inv(M, Ln, Lin, Minv):
+        Minv[:, :] = np.linalg.inv(M)
+    for r in range(6):  # A = J Minv
         for b in range(n):
             s = 0.0
             for k in range(n):
                 s += J[r, k] * Minv[k, b]
             A[r, b] = s
-    Li = np.empty((6, 6))  # J Minv J^T
-    for r in range(6):
+    for r in range(6):  # Li = J Minv J^T
         for c in range(6):
             s = 0.0
             for k in range(n):
                 s += A[r, k] * J[c, k]
             Li[r, c] = s
-    Lf = _inv_like_pinv(Li)
+    _inv_like_pinv(Li, L6, Li6, Lf)
 
-    W = np.empty(6)
     if uncouple:
-        Lp = _inv_like_pinv(np.ascontiguousarray(Li[:3, :3]))
-        Lo = _inv_like_pinv(np.ascontiguousarray(Li[3:, 3:]))
+        for r in range(3):
+            for c in range(3):
+                Lb[r, c] = Li[r, c]
+        _inv_like_pinv(Lb, L3, Li3, Lp)
+        for r in range(3):
+            for c in range(3):
+                Lb[r, c] = Li[3 + r, 3 + c]
+        _inv_like_pinv(Lb, L3, Li3, Lo)
         for r in range(3):
             sp = 0.0
             so = 0.0
@@ -338,23 +355,19 @@ def _osc_kernel(
 
     # --- nullspace: N^T v,  v = M (kp (q0 - q) - kv qd),  N = I - Jbar J,  Jbar = Minv J^T Lf ------------------
     kv = math.sqrt(_NULL_KP) * 2.0
-    e = np.empty(n)
     for a in range(n):
         e[a] = _NULL_KP * (q0[a] - q[a]) - kv * qd[a]
-    v = np.empty(n)
     for a in range(n):
         s = 0.0
         for b in range(n):
             s += M[a, b] * e[b]
         v[a] = s
     # Jbar^T v = Lf^T (J (Minv^T v))
-    mv = np.empty(n)
     for a in range(n):
         s = 0.0
         for b in range(n):
             s += Minv[b, a] * v[b]
         mv[a] = s
-    jm = np.empty(6)
     for r in range(6):
         s = 0.0
         for a in range(n):
@@ -393,15 +406,15 @@ def _substep_loop():
         return _SUBSTEP_LOOP
     f = native.FUNCTIONS
     mj_step, mj_step1, mj_step2, mj_forward = f.mj_step, f.mj_step1, f.mj_step2, f.mj_forward
-    mj_fullM, mj_jacSite = f.mj_fullM, f.mj_jacSite
+    mj_jacSite = f.mj_jacSite
 
     @njit
-    def loop(m, d, nsub, first_live, lite, forward_each, Mfull, qM, dof, qpos_idx, jacp, jacr, qpos, qvel,
+    def loop(m, d, nsub, first_live, lite, forward_each, qM, m_index, dof, qpos_idx, jacp, jacr, qpos, qvel,
              qfrc_bias, site_xpos, site_xmat, sid, M, J, ref, q, qd, dwp, dwo, base_vel, kp, kd, q0, uncouple,
-             lo, hi, ctrl, act_idx, grip_out, grip_idx, tau):
+             lo, hi, ctrl, act_idx, grip_out, grip_idx, tau, mats, vecs):
         """robosuite's substep loop from the first substep's control on: the first substep's ``step1``
         (or ``forward``) and goal update are the caller's. Each substep: [step1 | forward], the
-        controller's forward (``forward_each``), the Jacobian and mass matrix, the OSC kernel, [step2 | step]."""
+        controller's forward (``forward_each``), the site Jacobian, the OSC kernel, [step2 | step]."""
         for i in range(nsub):
             live = first_live or i > 0
             if i > 0:
@@ -412,11 +425,10 @@ def _substep_loop():
                 if forward_each:
                     mj_forward(m, d)
             if live:
-                mj_fullM(m, Mfull.ctypes.data, qM.ctypes.data)
                 mj_jacSite(m, d, jacp.ctypes.data, jacr.ctypes.data, sid)
-            _osc_kernel(live, Mfull, dof, qpos_idx, jacp, jacr, qpos, qvel, qfrc_bias, site_xpos, site_xmat, sid,
-                        M, J, ref, q, qd, dwp, dwo, base_vel, kp, kd, q0, uncouple, lo, hi, ctrl, act_idx,
-                        grip_out, grip_idx, tau)
+            _osc_kernel(live, qM, m_index, dof, qpos_idx, jacp, jacr, qpos, qvel, qfrc_bias, site_xpos, site_xmat,
+                        sid, M, J, ref, q, qd, dwp, dwo, base_vel, kp, kd, q0, uncouple, lo, hi, ctrl, act_idx,
+                        grip_out, grip_idx, tau, mats, vecs)
             if lite:
                 mj_step2(m, d)
             else:
@@ -569,8 +581,14 @@ class FastArmControl:
         self._site_xmat = d.site_xmat
         self._ctrl = d.ctrl
 
+        # --- where mj_fullM takes each entry of the arm's mass matrix block from (-1: a structural zero) ---
+        numbered = np.arange(1, m.nM + 1, dtype=np.float64)
+        full = np.zeros((nv, nv))
+        mujoco.mj_fullM(m, full, numbered)
+        self._m_index = np.ascontiguousarray(full[np.ix_(dof, dof)].astype(np.int64) - 1)
+
         # --- preallocated buffers ---
-        self._Mfull = np.zeros((nv, nv))
+        self._mats, self._vecs = _workspace(n)
         self._jacp = np.zeros((3, nv))
         self._jacr = np.zeros((3, nv))
         self._bjacp = np.zeros((3, nv))
@@ -714,11 +732,11 @@ class FastArmControl:
         if not self._base_static:
             self._update_base_vel()
         if live:
-            mujoco.mj_fullM(m, self._Mfull, self._qM)
             mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self._sid)
         _osc_kernel(
             live,
-            self._Mfull,
+            self._qM,
+            self._m_index,
             self._dof,
             self._qpos_idx,
             self._jacp,
@@ -748,6 +766,8 @@ class FastArmControl:
             self._grip_out,
             self._grip_idx,
             self._tau,
+            self._mats,
+            self._vecs,
         )
         self._stale = False
 
@@ -793,10 +813,11 @@ class FastArmControl:
         self._set_goal(action)
         _substep_loop()(
             m._address, d._address, n_substeps, live, bool(lite_physics), self._forward_each,
-            self._Mfull, self._qM, self._dof, self._qpos_idx, self._jacp, self._jacr, self._qpos, self._qvel,
+            self._qM, self._m_index, self._dof, self._qpos_idx, self._jacp, self._jacr, self._qpos, self._qvel,
             self._qfrc_bias, self._site_xpos, self._site_xmat, self._sid, self._M, self._J, self._ref, self._q,
             self._qd, self._dwp, self._dwo, self._base_vel, self._kp, self._kd, self._q0, self._uncouple,
-            self._lo, self._hi, self._ctrl, self._act_idx, self._grip_out, self._grip_idx, self._tau,
+            self._lo, self._hi, self._ctrl, self._act_idx, self._grip_out, self._grip_idx, self._tau, self._mats,
+            self._vecs,
         )
         self._stale = False
 

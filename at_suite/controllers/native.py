@@ -2,7 +2,7 @@
 
 The ``mujoco`` Python package ships its shared library next to its bindings; loading that file again
 with :mod:`ctypes` gives the very library the bindings run (the dynamic loader hands back the loaded
-copy), so a numba kernel can call ``mj_step1`` / ``mj_step2`` and the controller's MuJoCo functions on
+copy), so a numba kernel can call ``mj_step1`` / ``mj_step2`` and ``mj_jacSite`` on
 the bindings' own ``mjModel`` / ``mjData`` (their ``_address``) without a Python call per physics
 substep.
 
@@ -30,7 +30,6 @@ class MujocoFunctions(NamedTuple):
     mj_step1: object
     mj_step2: object
     mj_forward: object
-    mj_fullM: object
     mj_jacSite: object
 
 
@@ -69,7 +68,6 @@ def _load() -> tuple[MujocoFunctions | None, str | None]:
         mj_step1=function("mj_step1", ptr, ptr),
         mj_step2=function("mj_step2", ptr, ptr),
         mj_forward=function("mj_forward", ptr, ptr),
-        mj_fullM=function("mj_fullM", ptr, ptr, ptr),  # (m, dst, M)
         mj_jacSite=function("mj_jacSite", ptr, ptr, ptr, ptr, integer),  # (m, d, jacp, jacr, site)
     ), None
 
