@@ -37,7 +37,8 @@ from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
 from .checkpoints import latest_checkpoint
 from .servo import ServoPolicy
 
-__all__ = ["PolicyLoadError", "zip_weights", "SHIPPED_AGENT", "SHIPPED_AGENTS", "shipped_agent", "ModelMeta", "TrainedPolicy", "load_policy", "meta_path",
+__all__ = ["PolicyLoadError", "zip_weights", "SHIPPED_BY_LEARNING", "SHIPPED_NAMES", "shipped_by_learning",
+           "SHIPPED_AGENT", "SHIPPED_AGENTS", "shipped_agent", "ModelMeta", "TrainedPolicy", "load_policy", "meta_path",
            "read_meta", "model_meta", "resolve_model_path", "observation_kwargs", "named_policies",
            "POLICY_NAMES"]
 
@@ -47,6 +48,18 @@ SHIPPED_AGENT = Path(__file__).resolve().parent / "shipped" / "waypoint_agent.zi
 SHIPPED_AGENTS: Mapping[str, Path] = {"Push": SHIPPED_AGENT.parent / "push" / "push_agent.zip",
                                       "Navigation": SHIPPED_AGENT.parent / "navigation" / "navigation_agent.zip"}
 """The shipped agent of each env that has its own (``"agent"`` elsewhere is :data:`SHIPPED_AGENT`)."""
+
+SHIPPED_BY_LEARNING: Mapping[str, Mapping[str, Path]] = {
+    "waypoint": {"clone": SHIPPED_AGENT},
+    "Push": {"rl": SHIPPED_AGENTS["Push"]},
+    "Navigation": {"rl": SHIPPED_AGENTS["Navigation"]},
+}
+"""The shipped models by how their actor learned (``rl``: from the reward alone; ``rl-from-demos``: the
+servo's demonstrations seeded it, the reward drove it after; ``clone``: it cloned the servo), per env
+(``"waypoint"``: every waypoint env). ``"agent"`` is the best measured one of each env (:func:`shipped_agent`)."""
+
+SHIPPED_NAMES = ("rl", "rl-from-demos", "clone")
+"""Model specs that name a shipped model by how it learned (:data:`SHIPPED_BY_LEARNING`)."""
 
 OBSERVATION_KWARGS = ("orientation_repr", "observation", "action_repr")
 """The env arguments a model's meta may set (``observation_kwargs``): the ones that decide the observation
@@ -274,15 +287,30 @@ def shipped_agent(env: Any = None) -> Path:
     return SHIPPED_AGENTS.get(_env_name(env), SHIPPED_AGENT)
 
 
+def shipped_by_learning(env: Any = None) -> Mapping[str, Path]:
+    """The shipped models of ``env`` by how they learned (:data:`SHIPPED_BY_LEARNING`)."""
+    name = _env_name(env)
+    return SHIPPED_BY_LEARNING.get(name, {}) if name in SHIPPED_AGENTS else SHIPPED_BY_LEARNING["waypoint"]
+
+
 def resolve_model_path(spec: str | Path | None, env: Any = None) -> Path:
     """The model zip a policy spec names (its sidecar meta is :func:`read_meta` of the result).
 
     A run directory gives its ``best_model.zip``, else ``final_model.zip``, else its latest
     ``checkpoints/step_<N>.zip``; a file gives itself; ``"agent"``/``None`` the shipped agent of ``env``
-    (:func:`shipped_agent`). Raises :class:`PolicyLoadError` when there is no such model.
+    (:func:`shipped_agent`); ``"rl"``, ``"rl-from-demos"``, ``"clone"`` the shipped model of ``env`` that
+    learned so (:func:`shipped_by_learning`; a file or directory of that name wins). Raises :class:`PolicyLoadError` when there is no such model.
     """
     if isinstance(spec, str) and spec in POLICY_NAMES:
         raise PolicyLoadError(f"policy: '{spec}' is a named policy (see named_policies), not a model file")
+    if isinstance(spec, str) and spec in SHIPPED_NAMES and not Path(spec).exists():
+        shipped = shipped_by_learning(env)
+        if spec not in shipped or not shipped[spec].is_file():
+            where = _env_name(env) or "the waypoint envs"
+            have = ", ".join(repr(k) for k in shipped) or "none"
+            raise PolicyLoadError(f"policy: no shipped {spec!r} model for {where} (shipped: {have}, and 'agent', "
+                                  f"the best of them); pass one of those or a model path")
+        return shipped[spec]
     if spec in (None, "agent"):
         path = shipped_agent(env)
         if not path.is_file():

@@ -277,3 +277,27 @@ def test_a_push_model_records_and_gets_its_action_form(tmp_path):
                                             "observation_kwargs": {"action_repr": "polar"}}))
     with pytest.raises(PolicyLoadError, match="observation_kwargs.action_repr"):
         observation_kwargs(model, "Push")
+
+
+def test_shipped_models_are_named_by_how_they_learned():
+    from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_AGENTS, model_meta, resolve_model_path,
+                                          shipped_by_learning)
+
+    assert resolve_model_path("clone", "WaypointReach") == SHIPPED_AGENT
+    assert resolve_model_path("clone") == SHIPPED_AGENT
+    assert resolve_model_path("rl", "Push") == SHIPPED_AGENTS["Push"]
+    assert resolve_model_path("rl", "Navigation") == SHIPPED_AGENTS["Navigation"]
+    for env in ("WaypointReach", "Push", "Navigation"):
+        for learning, path in shipped_by_learning(env).items():
+            assert model_meta(path).learning == learning  # each shipped meta records how it learned
+    with pytest.raises(PolicyLoadError, match=r"^policy: no shipped 'clone' model for Push \(shipped: 'rl', and 'agent'"):
+        resolve_model_path("clone", "Push")
+
+
+def test_a_file_named_like_a_learning_name_is_a_model_path(tmp_path, monkeypatch):
+    from at_suite.agents.policies import resolve_model_path
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "rl").mkdir()
+    with pytest.raises(PolicyLoadError, match=r"^policy: no best_model.zip, final_model.zip"):
+        resolve_model_path("rl", "Push")
