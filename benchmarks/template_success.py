@@ -6,7 +6,13 @@ The first row is the agent's training task itself: WaypointReach on its defaults
 waypoints, orientation goals within 45 deg, 2 cm / 5 deg / gripper tolerances).
 
     python benchmarks/template_success.py --episodes 20 --seed 100 [--policies servo agent] [--tasks ...]
-        [--reach-waypoints N] [--json FILE]
+        [--reach-waypoints N] [--reward env|paper] [--json FILE]
+
+``--reward paper`` scores every episode with the seed paper's reward instead of the env's: its Eq. 11,
+``0.25 (1 - tanh(75 e_grip)) + (1 - tanh(10 e_pos))`` per step, no orientation term and no
+reached-waypoint credit (the policies act the same; only the returns change). The paper's returns
+beside them come from its own horizons, which it does not state; ours are 400 steps (valve) and 500
+(door), and its training divided the reward by its 3 waypoints, which the evaluation here does not.
 
 ``--tasks`` picks rows by name (``WaypointReach``, ``push_turn``, ``grasp_turn``, ``unlock_and_open``);
 ``--reach-waypoints`` sets the WaypointReach row's waypoints per episode (default 3; 1 is a single reach
@@ -22,9 +28,12 @@ import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.evaluation import evaluate, write_json_atomic
 from at_suite.agents.policies import PolicyLoadError, load_policy, observation_kwargs
 from at_suite.envs.gymnasium_env import make_gymnasium_env
+from at_suite.rewards import RewardConfig
 
 TASKS = [(None, "WaypointReach", None), ("ball_valve", "BallValve", "push_turn"), ("ball_valve", "BallValve", "grasp_turn"),
          ("door", "WaypointDoor", "unlock_and_open")]
+PAPER_REWARD = {**RewardConfig.paper_eq11().to_dict(), "reached_credit": 0.0}
+"""The seed paper's Eq. 11 reward, without the reached-waypoint credit (``--reward paper``)."""
 PAPER_RETURNS = {None: "-", "push_turn": "168.4 ± 11.8", "grasp_turn": "32.7 ± 9.7", "unlock_and_open": "116.5 ± 20.4"}
 
 
@@ -36,6 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tasks", nargs="+", choices=[action or env for _, env, action in TASKS],
                         help="only these rows (default: all)")
     parser.add_argument("--reach-waypoints", type=int, default=3, help="waypoints per WaypointReach episode")
+    parser.add_argument("--reward", choices=("env", "paper"), default="env",
+                        help="score episodes with the env's reward (default) or the paper's Eq. 11 without credit")
     parser.add_argument("--json", help="write all results here")
     args = parser.parse_args(argv)
     if args.reach_waypoints < 1:
@@ -52,7 +63,8 @@ def main(argv: list[str] | None = None) -> int:
             except PolicyLoadError as e:
                 print(f"skipping {spec}: {e}", file=sys.stderr)
                 continue
-            env = make_gymnasium_env(env_name, **task, **obs_kwargs)
+            reward = {"reward_config": PAPER_REWARD} if args.reward == "paper" else {}
+            env = make_gymnasium_env(env_name, **task, **obs_kwargs, **reward)
             try:
                 policy, name = load_policy(spec, env.observation_spec)
             except PolicyLoadError as e:
@@ -69,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
                         f"{res['steps_mean']:.0f} | {PAPER_RETURNS[action]} |")
             print(rows[-1], flush=True)
     print()
-    print(f"{args.episodes} episodes per row, seeds {args.seed}..{args.seed + args.episodes - 1}")
+    scored = "the paper's Eq. 11 reward (no orientation term, no credit)" if args.reward == "paper" else "the env's reward"
+    print(f"{args.episodes} episodes per row, seeds {args.seed}..{args.seed + args.episodes - 1}; returns with {scored}")
     print("| action | policy | success | return (mean ± std) | waypoints reached | steps | paper return |")
     print("|---|---|---|---|---|---|---|")
     print("\n".join(rows))
