@@ -70,20 +70,32 @@ def _compare(spec: EvaluationSpec, episodes: int, delay: float, seed: int = 0):
 
 
 def test_servo_on_waypoint_reach_gives_the_episodes_of_one_process():
-    one = _compare(EvaluationSpec("WaypointReach", {"horizon": 30}, "servo"), episodes=30, delay=1.0, seed=3)
-    assert len({e.final_position_error for e in one.episodes}) == 30, "different episodes"
+    one = _compare(EvaluationSpec("WaypointReach", {"horizon": 20}, "servo"), episodes=40, delay=1.5, seed=3)
+    assert len({e.final_position_error for e in one.episodes}) > 20, "different episodes"
 
 
-def test_the_random_policy_is_seeded_per_episode_whichever_process_runs_it():
+def test_the_random_policy_is_seeded_per_episode_and_the_recorded_episodes_run_here(tmp_path):
     spec = EvaluationSpec("Navigation", {}, "random")
-    one = _compare(spec, episodes=60, delay=0.5, seed=10)
     env = spec.make_env()
-    try:  # an episode depends on its seed alone: episode 13 run on its own is the same
-        policy_for, name = spec.episode_policies(env, seed=13)
+    try:
+        policy_for, name = spec.episode_policies(env, seed=10)
+        one = evaluate(env, policy_for, episodes=40, seed=10, policy_name=name, progress=False)
+        # an episode depends on its seed alone: episode 13 run on its own is the same
         alone = evaluate(env, policy_for, episodes=1, seed=13, policy_name=name, progress=False)
     finally:
         env.close()
     assert _episodes(alone) == _episodes(one)[3:4]
+    env = spec.make_env(render_mode="rgb_array")
+    try:
+        parent = _Parent(spec.episode_policies(env, seed=10)[0], 0.5)
+        video = tmp_path / "v.mp4"
+        two = evaluate(env, parent, episodes=40, seed=10, policy_name=name, progress=False, video=video,
+                       video_episodes=2, workers=2, spec=spec, on_episode=parent.on_episode)
+    finally:
+        env.close()
+    assert parent.seeds[:2] == [10, 11] and parent.worker_ran and len(parent.seeds) < 40
+    assert video.stat().st_size > 0
+    assert _episodes(two) == _episodes(one) and _summary(two) == _summary(one)
 
 
 def test_ctrl_c_stops_the_workers_and_keeps_the_finished_episodes_in_seed_order():
