@@ -13,6 +13,7 @@ Conventions, stated once for the whole package:
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 
@@ -22,6 +23,7 @@ from scipy.spatial.transform import Rotation
 ArrayLike = Sequence[float] | np.ndarray
 
 __all__ = [
+    "norm",
     "xyzw_to_wxyz",
     "wxyz_to_xyzw",
     "quat_normalize",
@@ -61,10 +63,19 @@ def wxyz_to_xyzw(q: ArrayLike) -> np.ndarray:
     return np.concatenate([q[..., 1:4], q[..., 0:1]], axis=-1)
 
 
+def norm(v: np.ndarray) -> float:
+    """Euclidean norm of a float array (all its entries), as a float: ``float(np.linalg.norm(v))``,
+    computed as numpy does (the square root of the flattened array's dot product with itself) with
+    less overhead per call."""
+    v = v.ravel(order="K")
+    return math.sqrt(v.dot(v))
+
+
 def quat_normalize(q: ArrayLike) -> np.ndarray:
     """Quaternion scaled to unit norm (component order and sign unchanged)."""
     q = np.asarray(q, dtype=float)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    # np.linalg.norm(q, axis=-1, keepdims=True) is this, with less overhead per call
+    return q / np.sqrt(np.add.reduce(q * q, axis=-1, keepdims=True))
 
 
 def _canonical_wxyz(q: np.ndarray) -> np.ndarray:
@@ -86,21 +97,24 @@ def mat_to_quat(R: ArrayLike) -> np.ndarray:
 
 
 def _mat_to_quat_single(R: np.ndarray) -> np.ndarray:
-    # Shepperd's method on one matrix: a tenth of scipy's per-call overhead, used every env step
-    t = R[0, 0] + R[1, 1] + R[2, 2]
+    # Shepperd's method on one matrix: a tenth of scipy's per-call overhead, used every env step; the
+    # arithmetic on Python floats (the same IEEE operations as on numpy scalars, faster), the norm as
+    # np.linalg.norm computes it (sqrt of q.dot(q))
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    t = r00 + r11 + r22
     if t > 0:
-        s = 2.0 * np.sqrt(1.0 + t)
-        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = np.array([(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s])
-    elif R[1, 1] > R[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        q = np.array([(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s])
+        s = 2.0 * math.sqrt(1.0 + t)
+        q = np.array([0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s])
+    elif r00 > r11 and r00 > r22:
+        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
+        q = np.array([(r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s])
+    elif r11 > r22:
+        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
+        q = np.array([(r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s])
     else:
-        s = 2.0 * np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        q = np.array([(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s])
-    q /= np.linalg.norm(q)
+        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
+        q = np.array([(r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s])
+    q /= math.sqrt(q.dot(q))
     return -q if q[0] < 0 else q
 
 
@@ -185,6 +199,8 @@ def quat_angle_between(q_a: ArrayLike, q_b: ArrayLike) -> np.ndarray | float:
 
 def _angle_of_cos_half(c: np.ndarray) -> np.ndarray | float:
     """``2 acos(|c|)`` with ``|c|`` clipped to [0, 1]: the angle whose half-angle cosine is ``c`` (sign-free)."""
+    if isinstance(c, float):  # one value (np.float64 included): min/max clip as np.clip does, NaN kept
+        return 2.0 * np.arccos(min(max(abs(c), 0.0), 1.0))
     return 2.0 * np.arccos(np.clip(np.abs(c), 0.0, 1.0))
 
 
@@ -203,7 +219,8 @@ def axis_angle(R: ArrayLike) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     if R.shape == (3, 3):
         q = _mat_to_quat_single(R)
-        sin_half = np.linalg.norm(q[1:])
+        v = q[1:]
+        sin_half = math.sqrt(v.dot(v))  # np.linalg.norm(v)
         if sin_half < 1e-12:
             return np.zeros(3)
         return q[1:] * (2.0 * np.arctan2(sin_half, q[0]) / sin_half)

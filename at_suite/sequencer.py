@@ -14,7 +14,7 @@ from typing import Protocol
 import numpy as np
 
 from .errors import ATSuiteError, ConfigError
-from .geometry import quat_angle_between
+from .geometry import norm, quat_angle_between
 from .rewards import gripper_error
 
 __all__ = ["WaypointLike", "WaypointErrors", "SequencerEvent", "WaypointSequencer", "WaypointIndexError"]
@@ -119,7 +119,7 @@ class WaypointSequencer:
         waypoint's opening by :func:`~at_suite.rewards.gripper_error`.
         """
         wp = self.current if waypoint is None else waypoint
-        pos = float(np.linalg.norm(np.asarray(ee_pos, dtype=float) - wp.position))
+        pos = norm(np.asarray(ee_pos, dtype=float) - wp.position)
         ori = float(quat_angle_between(ee_quat, wp.quat))
         grip = float(gripper_error(finger_qpos, float(wp.gripper)))
         return WaypointErrors(pos, ori, grip)
@@ -143,7 +143,7 @@ class WaypointSequencer:
         self._updates += 1
         joints = np.asarray(joint_pos, dtype=float).copy()
         settled = (self._last_joints is not None and self._last_joints.shape == joints.shape
-                   and float(np.linalg.norm(joints - self._last_joints)) < self.settle_tolerance)
+                   and norm(joints - self._last_joints) < self.settle_tolerance)
         self._last_joints = joints
         if self._done or not settled:
             return False

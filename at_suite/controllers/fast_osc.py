@@ -441,6 +441,18 @@ def _substep_loop():
 # ----------------------------------------------------------------------------------------------------------------
 # controller
 # ----------------------------------------------------------------------------------------------------------------
+def _axisangle2quat(vec: np.ndarray) -> np.ndarray:
+    """robosuite's ``transform_utils.axisangle2quat`` for a contiguous 3-vector, the same operations with
+    less overhead (``np.linalg.norm`` of a vector is ``sqrt(v.dot(v))``)."""
+    angle = math.sqrt(vec.dot(vec))
+    if math.isclose(angle, 0.0):
+        return np.array([0.0, 0.0, 0.0, 1.0])
+    q = np.zeros(4)
+    q[3] = np.cos(angle / 2.0)
+    q[:3] = (vec / angle) * np.sin(angle / 2.0)
+    return q
+
+
 def _body_is_world_static(model, body_id: int) -> bool:
     """True if the body is welded to the world (no dofs on its path, no mocap body on its path)."""
     if int(model.body_weldid[body_id]) != 0:
@@ -513,6 +525,8 @@ class FastArmControl:
         if self._sid < 0 or self._base_sid < 0:
             raise FastControlUnsupported(f"sites {c.ref_name!r} / {base_site!r} not found")
         self._base_static = _body_is_world_static(m, int(m.site_bodyid[self._base_sid]))
+        self._origin_static = None
+        self._origin_inv_static = None
 
         a0, a1 = cc._action_split_indexes[arm]
         self._arm_slice = slice(a0, a1)
@@ -629,10 +643,27 @@ class FastArmControl:
         return np.minimum(np.maximum(vels, self._g_lo), self._g_hi).astype(np.float64)
 
     def _origin(self):
-        return (
+        """The base site's pose (read once per reset for a base welded to the world: it does not move)."""
+        if self._origin_static is not None:
+            return self._origin_static
+        origin = (
             np.array(self._site_xpos[self._base_sid]),
             np.array(self._site_xmat[self._base_sid].reshape(3, 3)),
         )
+        if self._base_static:
+            self._origin_static = origin
+        return origin
+
+    def _origin_inv(self, origin_pos, origin_ori):
+        """The inverse of the base site's pose (kept with :meth:`_origin`'s for a base welded to the world)."""
+        import robosuite.utils.transform_utils as T
+
+        if self._origin_inv_static is not None:
+            return self._origin_inv_static
+        origin_inv = T.pose_inv(T.make_pose(origin_pos, origin_ori))
+        if self._base_static:
+            self._origin_inv_static = origin_inv
+        return origin_inv
 
     def _update_world_goal(self):
         if self._ref_frame == "base":
@@ -669,7 +700,7 @@ class FastArmControl:
 
         if self._ref_frame == "base":
             origin_pos, origin_ori = self._origin()
-            origin_inv = T.pose_inv(T.make_pose(origin_pos, origin_ori))
+            origin_inv = self._origin_inv(origin_pos, origin_ori)
         mode = self._goal_mode
         # --- position ---
         if self.goal_pos is None or mode == "achieved":
@@ -690,7 +721,7 @@ class FastArmControl:
                 cur_ori = ref_ori
             if self.goal_ori is None:
                 self.goal_ori = np.array(cur_ori)
-        rot = T.quat2mat(T.axisangle2quat(dori))  # float32 inside, exactly like robosuite
+        rot = T.quat2mat(_axisangle2quat(dori))  # float32 inside, exactly like robosuite
         goal_ori = np.dot(rot, cur_ori) if mode == "achieved" else np.dot(rot, self.goal_ori)
         self.goal_pos = goal_pos
         self.goal_ori = goal_ori

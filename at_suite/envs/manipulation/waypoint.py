@@ -124,6 +124,7 @@ class WaypointEnv(ArmEnv):
         self.sequencer: WaypointSequencer | None = None
         self.targets: tuple[WaypointTarget, ...] = ()
         self._events_seen = 0
+        self._step_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         super().__init__(robots, **kwargs)
 
     # -- task identity --------------------------------------------------------------------------
@@ -188,6 +189,7 @@ class WaypointEnv(ArmEnv):
         self.sequencer = WaypointSequencer(self.targets, position_tolerance=self.position_tolerance,
                                            settle_tolerance=self.settle_tolerance)
         self._events_seen = 0
+        self._step_state = None
         self._posture_for = None
         self._update_posture()
 
@@ -269,7 +271,7 @@ class WaypointEnv(ArmEnv):
         fingers = self.finger_qpos() if fingers is None else fingers
         wp = self.sequencer.current
         return {
-            "position_error": float(np.linalg.norm(wp.position - pos)),
+            "position_error": geo.norm(wp.position - pos),
             "orientation_error": float(geo.angle_between(rot, wp.rotation)),
             "gripper_error": float(gripper_error(fingers, wp.gripper)),
         }
@@ -281,11 +283,13 @@ class WaypointEnv(ArmEnv):
         return waypoint_observation_spec(len(self._arm_qpos_idx), self.observation, self.orientation_repr)
 
     def _get_observations(self, force_update: bool = False) -> OrderedDict:
-        pos, rot = self.eef_pose()
+        # the step's end-effector pose and fingers, read once by _step_task (the state is the same)
+        state, self._step_state = self._step_state, None
+        pos, rot, fingers = state if state is not None else (*self.eef_pose(), self.finger_qpos())
         return waypoint_observation(
             self._obs_spec, joint_pos=self.sim.data.qpos[self._arm_qpos_idx].copy(),
             joint_vel=self.sim.data.qvel[self._arm_qvel_idx].copy(), eef_pos=pos, eef_rot=rot,
-            fingers=self.finger_qpos(), target=self.sequencer.current, progress=self.sequencer.progress,
+            fingers=fingers, target=self.sequencer.current, progress=self.sequencer.progress,
             orientation_repr=self.orientation_repr)
 
     # -- reward and info ------------------------------------------------------------------------
@@ -311,6 +315,7 @@ class WaypointEnv(ArmEnv):
         index_before = self.sequencer.index
         self.sequencer.update(pos, geo.mat_to_quat(rot), fingers, self._joint_state())
         self._update_posture()
+        self._step_state = (pos, rot, fingers)  # for this step's observation (_get_observations, once)
         new_events = self.sequencer.events[self._events_seen:]
         self._events_seen = len(self.sequencer.events)
         info = {
