@@ -4,10 +4,12 @@ Trains ``configs/paper_reward_study.yaml`` once per variant in ``VARIANTS`` (the
 tolerances that count as success; budget from the config, or ``--steps``), each evaluated on the same
 held-out seeds at the end; writes ``benchmarks/results/paper_reward_study.md`` (success rate, median
 final position / orientation error, return) and ``benchmarks/results/paper_reward_study.png``
-(evaluation success rate and training return vs steps). Run directories go to
-``runs/paper_reward_study/<variant>``.
+(evaluation success rate and training return vs steps, one line per seed). Run directories go to
+``runs/paper_reward_study/<variant>`` (``<variant>_seed<S>`` for seeds other than the config's); a
+variant whose run directory already finished is read back, not trained again, so an interrupted study
+goes on where it stopped (an unfinished run resumes from its newest checkpoint). With several seeds the table gives each variant's mean and spread over them.
 
-    python benchmarks/paper_reward_study.py [--steps N] [--variants eq10 eq11 ...]
+    python benchmarks/paper_reward_study.py [--steps N] [--variants eq10 eq11 ...] [--seeds 0 1 2]
 """
 
 from __future__ import annotations
@@ -50,6 +52,44 @@ def variant_config(name: str, base: str | Path = BASE_CONFIG):
     return cfg.replace(reward=reward.to_dict(), env_kwargs={**cfg.to_dict()["env_kwargs"], **tolerances})
 
 
+def _finished_run(out: Path, steps: int) -> dict | None:
+    """The run record of ``out`` when it finished ``steps`` steps with a final evaluation, else None."""
+    try:
+        run = json.loads((out / "run.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    done = run.get("finished") and run.get("steps_done") == steps and run.get("final_evaluation")
+    return run if done else None
+
+
+def _train_or_resume(cfg, out: Path, steps: int | None, progress: bool) -> None:
+    """Train ``cfg`` into ``out``; an interrupted run there resumes from its newest checkpoint, and one
+    with nothing to resume from starts over."""
+    from at_suite.agents.config import ConfigError
+    from at_suite.agents.training import train
+
+    if (out / "run.json").is_file():
+        try:
+            train(cfg, out, steps=steps, progress=progress, resume=out)
+            return
+        except ConfigError as e:
+            print(f"[{out.name}] cannot resume ({e}); training it anew", flush=True)
+    train(cfg, out, steps=steps, progress=progress, restart=True)
+
+
+def _row(name: str, runs: list[dict]) -> dict:
+    """One variant's table row: its final evaluations' mean over seeds (and spread, with several)."""
+    import numpy as np
+
+    evals = [r["final_evaluation"] for r in runs]
+    mean = {k: float(np.mean([e[k] for e in evals])) for k in
+            ("success_rate", "final_position_error_median", "final_orientation_error_median", "return_mean")}
+    spread = {k: float(np.std([e[k] for e in evals])) for k in ("success_rate", "return_mean")}
+    return {"name": name, "reward": _reward_str(runs[0]["config"]["reward"]), "steps": runs[0]["steps_done"],
+            "seeds": [r["seed"] for r in runs], "eval": {**mean, "return_std": float(np.mean([e["return_std"] for e in evals]))},
+            "spread": spread, "wall_time": float(np.mean([r["wall_time"] for r in runs]))}
+
+
 def _table(rows: list[dict], steps_note: str) -> str:
     lines = [
         "# Seed-paper reward study",
@@ -60,16 +100,21 @@ def _table(rows: list[dict], steps_note: str) -> str:
         "",
         "Success counts only the rewarded terms' tolerances (2 cm, 5 deg, 1 cm gripper; see each config).",
         "",
-        "| config | reward | steps | success rate | median final position error (mm) | "
-        "median final orientation error (deg) | return (mean +- std) | wall time (s) |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "With several seeds, each number is the mean over the seeds' final evaluations; success and return "
+        "give the spread over seeds (std) after +-.",
+        "",
+        "| config | reward | steps | seeds | success rate | median final position error (mm) | "
+        "median final orientation error (deg) | return | wall time per seed (s) |",
+        "|---|---|---:|---|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
-        e = r["eval"]
+        e, spread, several = r["eval"], r["spread"], len(r["seeds"]) > 1
+        success = f"{e['success_rate']:.0%}" + (f" +- {spread['success_rate']:.0%}" if several else "")
+        ret = f"{e['return_mean']:.1f} +- {spread['return_mean'] if several else e['return_std']:.1f}"
         lines.append(
-            f"| {r['name']} | {r['reward']} | {r['steps']} | {e['success_rate']:.0%} | "
+            f"| {r['name']} | {r['reward']} | {r['steps']} | {', '.join(map(str, r['seeds']))} | {success} | "
             f"{1000 * e['final_position_error_median']:.1f} | {math.degrees(e['final_orientation_error_median']):.1f} | "
-            f"{e['return_mean']:.1f} +- {e['return_std']:.1f} | {r['wall_time']:.0f} |")
+            f"{ret} | {r['wall_time']:.0f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -115,6 +160,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, help="training steps per variant (default: the config's total_steps)")
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    ap.add_argument("--seeds", nargs="+", type=int, help="training seeds (default: the config's)")
     ap.add_argument("--eval-episodes", type=int, help="final/periodic evaluation episodes (default: the config's)")
     ap.add_argument("--runs", default=str(ROOT / "runs" / "paper_reward_study"), help="run directories root")
     ap.add_argument("--results", default=str(ROOT / "benchmarks" / "results"), help="where the .md and .png go")
@@ -126,20 +172,29 @@ def main() -> None:
 
     rows, runs = [], []
     for name in args.variants:
-        cfg = variant_config(name)
+        base = variant_config(name)
         if args.eval_episodes is not None:
-            cfg = cfg.replace(eval=EvalConfig(cfg.eval.every_steps, args.eval_episodes, cfg.eval.seed))
-        out = Path(args.runs) / name
-        t0 = time.time()
-        print(f"[{name}] training {args.steps or cfg.total_steps} steps -> {out}", flush=True)
-        train(cfg, out, steps=args.steps, progress=not args.quiet)
-        run = json.loads((out / "run.json").read_text())
-        e = run["final_evaluation"]
-        print(f"[{name}] success {e['success_rate']:.0%}, position error {1000 * e['final_position_error_median']:.1f} mm, "
-              f"return {e['return_mean']:.1f} ({time.time() - t0:.0f} s)", flush=True)
-        rows.append({"name": name, "reward": _reward_str(run["config"]["reward"]), "steps": run["steps_done"],
-                     "eval": e, "wall_time": run["wall_time"]})
-        runs.append((name, out))
+            base = base.replace(eval=EvalConfig(base.eval.every_steps, args.eval_episodes, base.eval.seed))
+        per_seed = []
+        for seed in args.seeds or [base.seed]:
+            cfg = base.replace(seed=seed)
+            label = name if seed == base.seed else f"{name}_seed{seed}"
+            out = Path(args.runs) / label
+            run = _finished_run(out, args.steps or cfg.total_steps)
+            if run is None:
+                t0 = time.time()
+                print(f"[{label}] training {args.steps or cfg.total_steps} steps -> {out}", flush=True)
+                _train_or_resume(cfg, out, args.steps, progress=not args.quiet)
+                run = json.loads((out / "run.json").read_text())
+                e = run["final_evaluation"]
+                print(f"[{label}] success {e['success_rate']:.0%}, position error "
+                      f"{1000 * e['final_position_error_median']:.1f} mm, return {e['return_mean']:.1f} "
+                      f"({time.time() - t0:.0f} s)", flush=True)
+            else:
+                print(f"[{label}] finished before: read back from {out}", flush=True)
+            per_seed.append(run)
+            runs.append((label, out))
+        rows.append(_row(name, per_seed))
     results = Path(args.results)
     results.mkdir(parents=True, exist_ok=True)
     md = results / "paper_reward_study.md"
