@@ -168,7 +168,6 @@ def main() -> None:
     args = ap.parse_args()
 
     from at_suite.agents.config import EvalConfig
-    from at_suite.agents.training import train
 
     rows, runs = [], []
     for name in args.variants:
