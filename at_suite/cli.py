@@ -193,7 +193,7 @@ def _register_show(sub) -> None:
     p.add_argument("template", metavar="FILE_OR_NAME", type=non_empty_path, nargs="?",
                    help="template .json file or builtin template name (not with --scene)")
     p.add_argument("--scene", metavar="ENV", help="list the scene frames of arm env ENV (BallValve, WaypointDoor, "
-                                                  "WaypointReach, Push) after a reset with --seed")
+                                                  "WaypointReach, SequentialReach, Push) after a reset with --seed")
     p.add_argument("--json", metavar="FILE", nargs="?", const="-", type=non_empty_path,
                    help="the normalised template, or with --scene the scene frames, as JSON: to FILE, or to "
                         "stdout when no FILE is given")

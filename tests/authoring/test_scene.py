@@ -48,7 +48,7 @@ def test_the_anchor_rule_is_the_task_objects_bodies():
 
 
 def test_arm_envs_are_the_scenes():
-    assert scene.arm_envs() == ("BallValve", "Push", "WaypointDoor", "WaypointReach")
+    assert scene.arm_envs() == ("BallValve", "Push", "SequentialReach", "WaypointDoor", "WaypointReach")
 
 
 @pytest.fixture(scope="module", params=sorted(ANCHORS))
@@ -149,7 +149,8 @@ def test_show_json_before_a_template_name_still_shows_the_template(capsys):
 
 @pytest.mark.parametrize("argv, message", [
     (["show", "--scene", "Navigation"], "at-suite show: --scene: Navigation has no arm and takes no template; "
-                                        "scenes: BallValve, Push, WaypointDoor, WaypointReach"),
+                                        "scenes: BallValve, Push, SequentialReach, WaypointDoor, "
+                                        "WaypointReach"),
     (["show", "--scene", "Nope"], "at-suite show: --scene: unknown environment 'Nope'; registered: "),
     (["show", "--scene", "BallValve", "ball_valve"], "at-suite show: --scene: takes no template (got 'ball_valve')"),
     (["show", "ball_valve", "--png", "x.png"], "at-suite show: --png: only with --scene"),
