@@ -3,7 +3,7 @@ and viewing axis (the site's +z) and gets look_at's roll (x = z x up), so that b
 checked with ``at-suite validate --reach`` and a servo run (docs/template-format.md, Authoring: "Joint-limit
 margin").
 
-    python examples/viewpoints/reroll.py benchmarks/heldout_templates/door_viewpoints.json inspect_handle door_rerolled.json
+    python examples/viewpoints/reroll.py benchmarks/heldout_templates/door_viewpoints.json inspect_handle out.json
     python examples/viewpoints/reroll.py IN ACTION OUT --up 0 0 -1     # the other roll
 """
 
