@@ -128,6 +128,7 @@ def _take(counter, episodes: int) -> int | None:
 def _worker(spec: EvaluationSpec, counter, episodes: int, seed: int, results) -> None:
     """A worker process: build the env and policy, run episodes until none is left."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the calling process's to handle
+    server = os.getppid()  # the fork server, which exits with the calling process
     from .evaluation import run_episode
 
     env = None
@@ -141,6 +142,9 @@ def _worker(spec: EvaluationSpec, counter, episodes: int, seed: int, results) ->
         if "torch" in sys.modules:  # one thread per process: the processes share the cores
             sys.modules["torch"].set_num_threads(1)
         while (i := _take(counter, episodes)) is not None:
+            if os.getppid() != server:  # the calling process is gone: nobody reads the results
+                results.cancel_join_thread()
+                break
             results.put(("episode", i, run_episode(env, policy_for(seed + i), seed + i)))
     except BaseException as e:  # noqa: BLE001 (everything goes back to the calling process)
         results.put(("error", None, _portable(e)))
