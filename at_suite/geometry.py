@@ -179,7 +179,8 @@ def invert(T: np.ndarray) -> np.ndarray:
 def relative_rotation(R_current: ArrayLike, R_goal: ArrayLike) -> np.ndarray:
     """Rotation from current to goal, in the current frame: ``R_current^-1 R_goal``."""
     R_current = np.asarray(R_current, dtype=float)
-    return np.swapaxes(R_current, -1, -2) @ np.asarray(R_goal, dtype=float)
+    R_current_inv = R_current.T if R_current.ndim == 2 else np.swapaxes(R_current, -1, -2)
+    return R_current_inv @ np.asarray(R_goal, dtype=float)
 
 
 def quat_angle(q_wxyz: ArrayLike) -> np.ndarray | float:
@@ -199,8 +200,9 @@ def quat_angle_between(q_a: ArrayLike, q_b: ArrayLike) -> np.ndarray | float:
 
 def _angle_of_cos_half(c: np.ndarray) -> np.ndarray | float:
     """``2 acos(|c|)`` with ``|c|`` clipped to [0, 1]: the angle whose half-angle cosine is ``c`` (sign-free)."""
-    if isinstance(c, float):  # one value (np.float64 included): min/max clip as np.clip does, NaN kept
-        return 2.0 * np.arccos(min(max(abs(c), 0.0), 1.0))
+    if isinstance(c, float) or (isinstance(c, np.ndarray) and c.ndim == 0):
+        # one value: min/max clip as np.clip does (NaN kept), the same np.arccos
+        return 2.0 * np.arccos(min(max(abs(float(c)), 0.0), 1.0))
     return 2.0 * np.arccos(np.clip(np.abs(c), 0.0, 1.0))
 
 
@@ -239,7 +241,8 @@ def rotation_error_base(R_current: ArrayLike, R_goal: ArrayLike) -> np.ndarray:
     which is the frame OSC_POSE takes its rotation deltas in.
     """
     R_current = np.asarray(R_current, dtype=float)
-    return axis_angle(np.asarray(R_goal, dtype=float) @ np.swapaxes(R_current, -1, -2))
+    R_current_inv = R_current.T if R_current.ndim == 2 else np.swapaxes(R_current, -1, -2)
+    return axis_angle(np.asarray(R_goal, dtype=float) @ R_current_inv)
 
 
 def rot6d(R: ArrayLike) -> np.ndarray:

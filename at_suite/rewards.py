@@ -31,6 +31,10 @@ def gripper_error(finger_qpos: np.ndarray, goal_opening: float | np.ndarray) -> 
     from the centre; the error is the sum of both fingers' deviations (metres).
     """
     q = np.asarray(finger_qpos, dtype=float)
+    if q.shape == (2,) and isinstance(goal_opening, (float, int)):  # one state: the same operations on floats
+        left, right = q.tolist()
+        half = 0.5 * float(goal_opening)
+        return np.float64(abs(abs(left) - half) + abs(abs(right) - half))
     half = 0.5 * np.asarray(goal_opening, dtype=float)
     return np.abs(np.abs(q[..., 0]) - half) + np.abs(np.abs(q[..., 1]) - half)
 
@@ -120,6 +124,9 @@ def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.
     ``position`` and ``orientation`` in the result include their coarse terms; ``reached`` (the
     number of waypoints already reached) adds the credit term (see :class:`RewardConfig`).
     """
+    if all(isinstance(v, (float, int)) for v in (position_error, gripper_err, orientation_error, reached)):
+        return _waypoint_reward_one(float(position_error), float(gripper_err), float(orientation_error), config,
+                                    float(reached))
     pos = (config.position_weight * tanh_reward(position_error, config.position_scale)
            + config.position_coarse_weight * tanh_reward(position_error, config.position_coarse_scale))
     grip = config.gripper_weight * tanh_reward(gripper_err, config.gripper_scale)
@@ -130,3 +137,18 @@ def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.
     if np.ndim(total) == 0:
         return RewardTerms(float(total), float(pos), float(grip), float(ori), float(credit))
     return RewardTerms(total, pos, grip, ori, credit)
+
+
+def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_error: float, config: RewardConfig,
+                         reached: float) -> RewardTerms:
+    """:func:`waypoint_reward` of one state: the same operations in the same order on floats, the five
+    tanh in one ``np.tanh`` call (numpy's, elementwise the same as one value at a time)."""
+    c = config
+    t_pos, t_pos_coarse, t_grip, t_ori, t_ori_coarse = np.tanh(np.array([
+        c.position_scale * position_error, c.position_coarse_scale * position_error, c.gripper_scale * gripper_err,
+        c.orientation_scale * orientation_error, c.orientation_coarse_scale * orientation_error])).tolist()
+    pos = c.position_weight * (1.0 - t_pos) + c.position_coarse_weight * (1.0 - t_pos_coarse)
+    grip = c.gripper_weight * (1.0 - t_grip)
+    ori = c.orientation_weight * (1.0 - t_ori) + c.orientation_coarse_weight * (1.0 - t_ori_coarse)
+    credit = c.reached_credit * c.max_reward * reached
+    return RewardTerms(pos + grip + ori + credit, pos, grip, ori, credit)

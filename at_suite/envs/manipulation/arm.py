@@ -103,6 +103,12 @@ class ArmEnv(CoreMixin, ManipulationEnv):
         self._arm_qpos_idx = _read_only(np.array(robot._ref_joint_pos_indexes))
         self._arm_qvel_idx = _read_only(np.array(robot._ref_joint_vel_indexes))
         self._grip_qpos_idx = _read_only(np.array(robot._ref_gripper_joint_pos_indexes.get(arm, []), dtype=int))
+        self._joint_qpos_idx = _read_only(np.concatenate([self._arm_qpos_idx, self._grip_qpos_idx]))
+        # views into this simulation's MjData (stable while it lives; set again at every reset)
+        data = self.sim.data._data
+        self._data_qpos, self._data_qvel = data.qpos, data.qvel
+        self._eef_xpos = data.site_xpos[self._eef_site_id]
+        self._eef_xmat = data.site_xmat[self._eef_site_id].reshape(3, 3)
         self._pad_geoms = None
         gripper = robot.gripper.get(arm) if isinstance(robot.gripper, dict) else robot.gripper
         joint_types = [self.sim.model.jnt_type[self.sim.model.joint_name2id(j)] for j in getattr(gripper, "joints", [])]
@@ -246,8 +252,7 @@ class ArmEnv(CoreMixin, ManipulationEnv):
 
     def eef_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """End-effector (controlled site) position and rotation matrix in the robot base frame."""
-        return self.to_base(self.sim.data.site_xpos[self._eef_site_id],
-                            self.sim.data.site_xmat[self._eef_site_id].reshape(3, 3))
+        return self.to_base(self._eef_xpos, self._eef_xmat)
 
     def finger_qpos(self) -> np.ndarray:
         """Positions (m) of the two fingers from the gripper's centre line, left positive, right negative.
@@ -259,7 +264,7 @@ class ArmEnv(CoreMixin, ManipulationEnv):
             left, right, half_thickness = self._pad_geoms
             gap = float(np.linalg.norm(self.sim.data.geom_xpos[left] - self.sim.data.geom_xpos[right])) - half_thickness
             return np.array([0.5 * gap, -0.5 * gap])
-        return self.sim.data.qpos[self._grip_qpos_idx] if len(self._grip_qpos_idx) else np.zeros(2)
+        return self._data_qpos[self._grip_qpos_idx] if len(self._grip_qpos_idx) else np.zeros(2)
 
     def gripper_opening(self) -> float:
         """Distance between the fingers (m), from both fingers."""
@@ -267,7 +272,7 @@ class ArmEnv(CoreMixin, ManipulationEnv):
 
     def _joint_state(self) -> np.ndarray:
         """Arm and finger joint positions."""
-        return np.concatenate([self.sim.data.qpos[self._arm_qpos_idx], self.sim.data.qpos[self._grip_qpos_idx]])
+        return self._data_qpos[self._joint_qpos_idx]
 
 
 unregister(ArmEnv)

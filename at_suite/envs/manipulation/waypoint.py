@@ -287,8 +287,8 @@ class WaypointEnv(ArmEnv):
         state, self._step_state = self._step_state, None
         pos, rot, fingers = state if state is not None else (*self.eef_pose(), self.finger_qpos())
         return waypoint_observation(
-            self._obs_spec, joint_pos=self.sim.data.qpos[self._arm_qpos_idx].copy(),
-            joint_vel=self.sim.data.qvel[self._arm_qvel_idx].copy(), eef_pos=pos, eef_rot=rot,
+            self._obs_spec, joint_pos=self._data_qpos[self._arm_qpos_idx],
+            joint_vel=self._data_qvel[self._arm_qvel_idx], eef_pos=pos, eef_rot=rot,
             fingers=fingers, target=self.sequencer.current, progress=self.sequencer.progress,
             orientation_repr=self.orientation_repr)
 
