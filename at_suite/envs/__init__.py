@@ -26,6 +26,8 @@ Layout:
   the fast path is OSC only): touch three targets in a loop around two obstacles, touches from MuJoCo
   contacts; its pure task logic is :mod:`at_suite.tasks.sequential_reach`.
 - :mod:`.gymnasium_env`: the gymnasium adapter.
+- :mod:`.goal`: a waypoint env as a goal-conditioned gymnasium env (the goal dict read from the flat
+  observation, the waypoint reward of two goals, each waypoint a goal episode), for goal relabelling.
 
 A new env is listed in :data:`ENVS`; a base class that is not a task calls :func:`~.core.unregister`
 (robosuite's metaclass registers every subclass by its bare class name, so no class may share a stock
