@@ -203,3 +203,31 @@ def test_supported_default():
     env = make_env("Lift", "Panda")
     env.reset()
     assert supports_fast_control(env.robots[0])
+
+
+@pytest.mark.parametrize("lite_physics", [True, False])
+def test_step_physics_matches_the_substep_loop(lite_physics):
+    """``step_physics`` (one compiled loop) == robosuite's substep loop calling ``control`` each substep, bit
+    for bit, from a fresh reset (robosuite's stale first update) on."""
+    import mujoco
+
+    env_a = make_env("Door", "Panda", seed=7, lite_physics=lite_physics)
+    env_b = make_env("Door", "Panda", seed=7, lite_physics=lite_physics)
+    env_a.reset()
+    env_b.reset()
+    ctl_a, ctl_b = FastArmControl(env_a), FastArmControl(env_b)
+    assert ctl_b.compiled_substeps
+    m_a, d_a = env_a.sim.model._model, env_a.sim.data._data
+    n_sub = int(env_a.control_timestep / env_a.model_timestep)
+    rng = np.random.default_rng(11)
+    low, high = env_a.action_spec
+    for _ in range(15):
+        action = rng.uniform(1.5 * low, 1.5 * high)
+        for i in range(n_sub):
+            (mujoco.mj_step1 if lite_physics else mujoco.mj_forward)(m_a, d_a)
+            ctl_a.control(action, i == 0)
+            (mujoco.mj_step2 if lite_physics else mujoco.mj_step)(m_a, d_a)
+        ctl_b.step_physics(action, n_sub, lite_physics)
+        for field in ("qpos", "qvel", "ctrl", "qacc", "time"):
+            np.testing.assert_array_equal(getattr(d_a, field), getattr(env_b.sim.data._data, field), err_msg=field)
+        np.testing.assert_array_equal(ctl_a.torques, ctl_b.torques)
