@@ -33,6 +33,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from .. import geometry as geo
 from ..rewards import RewardConfig, waypoint_reward
 from ..templates import GRIPPER_OPEN
 from .arguments import EnvConfigError
@@ -89,15 +90,6 @@ def split_observation(flat: np.ndarray, spec: ObservationSpec) -> dict[str, np.n
             "desired_goal": np.clip(desired, -_FINGER_BOUND, _FINGER_BOUND).astype(np.float32)}
 
 
-def _rotations(v: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of rot6d vectors (Gram-Schmidt on the two columns)."""
-    a, b = v[..., :3], v[..., 3:6]
-    x = a / np.linalg.norm(a, axis=-1, keepdims=True)
-    b = b - np.sum(x * b, axis=-1, keepdims=True) * x
-    y = b / np.linalg.norm(b, axis=-1, keepdims=True)
-    return np.stack([x, y, np.cross(x, y)], axis=-1)
-
-
 def goal_errors(achieved: np.ndarray, desired: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Position (m), orientation (rad) and gripper (m, both fingers) errors between goals, vectorised.
 
@@ -108,7 +100,7 @@ def goal_errors(achieved: np.ndarray, desired: np.ndarray) -> tuple[np.ndarray, 
     a = np.asarray(achieved, dtype=np.float64)
     d = np.asarray(desired, dtype=np.float64)
     position = np.linalg.norm(a[..., 0:3] - d[..., 0:3], axis=-1)
-    diff = _rotations(a[..., 3:9]) - _rotations(d[..., 3:9])
+    diff = geo.rot6d_to_mat(a[..., 3:9]) - geo.rot6d_to_mat(d[..., 3:9])
     chord = np.sqrt(np.sum(diff * diff, axis=(-2, -1))) / np.sqrt(8.0)
     orientation = 2.0 * np.arcsin(np.clip(chord, 0.0, 1.0))
     gripper = _HALF_OPEN * np.sum(np.abs(a[..., 9:11] - d[..., 9:11]), axis=-1)
