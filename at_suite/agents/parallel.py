@@ -35,7 +35,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["EvaluationSpec", "WorkerError", "default_workers", "run_parallel", "START_METHOD"]
+__all__ = ["EvaluationSpec", "WorkerError", "default_workers", "run_parallel", "START_METHOD", "MIN_PARALLEL_S"]
 
 START_METHOD = "forkserver"
 """The multiprocessing start method of the workers."""
@@ -71,6 +71,27 @@ class EvaluationSpec:
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     policy: str = "agent"
     imports: tuple[str, ...] = ()
+
+    @classmethod
+    def for_task(cls, env: str, template: Any = None, action: str | None = None, policy: str = "agent", *,
+                 horizon: int | None = None, robot: str | None = None, env_kwargs: Mapping[str, Any] | None = None,
+                 imports: tuple[str, ...] = ()) -> "EvaluationSpec":
+        """The spec of ``at-suite run`` / ``evaluate``: ``env_kwargs`` plus the template (a loaded
+        template or a name) and action, ``horizon``, ``robots`` and the observation arguments that
+        ``policy`` needs (:func:`~at_suite.agents.policies.observation_kwargs`, which raises
+        :class:`~at_suite.agents.policies.PolicyLoadError` for a policy ``env`` cannot take)."""
+        from .policies import observation_kwargs
+
+        kwargs = dict(env_kwargs or {})
+        if template is not None:
+            kwargs.update(template=template, action=action)
+        if horizon is not None:
+            kwargs["horizon"] = horizon
+        if robot is not None:
+            kwargs["robots"] = robot
+        # a model decides the observation layout it needs; a named policy must be one of env's
+        kwargs.update(observation_kwargs(policy, env))
+        return cls(env=env, env_kwargs=kwargs, policy=policy, imports=tuple(imports))
 
     def make_env(self, render_mode: str | None = None):
         """The gymnasium env."""
@@ -187,6 +208,14 @@ def run_parallel(spec: EvaluationSpec, *, episodes: int, seed: int, workers: int
         done(i, payload)
         return True
 
+    def check_alive() -> None:
+        dead = [p for p in procs if p.exitcode not in (None, 0)]
+        if dead and not receive(None):  # an error it sent before it died is the better report
+            from .evaluation import EvaluationError
+
+            raise EvaluationError(f"workers: worker process {dead[0].pid} exited with code {dead[0].exitcode} "
+                                  f"({finished}/{episodes} episodes finished)")
+
     try:
         started = time.perf_counter()
         finished += 1
@@ -203,15 +232,11 @@ def run_parallel(spec: EvaluationSpec, *, episodes: int, seed: int, workers: int
             done(i, run_own(i))
             while receive(None):
                 pass
+            check_alive()
         while finished < episodes:
             if receive(_POLL_S):
                 continue
-            dead = [p for p in procs if p.exitcode not in (None, 0)]
-            if dead:
-                from .evaluation import EvaluationError
-
-                raise EvaluationError(f"workers: worker process {dead[0].pid} exited with code {dead[0].exitcode} "
-                                      f"({finished}/{episodes} episodes finished)")
+            check_alive()
             if all(p.exitcode is not None for p in procs) and not receive(1.0):
                 from .evaluation import EvaluationError
 

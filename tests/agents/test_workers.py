@@ -129,6 +129,20 @@ def test_an_error_in_a_worker_is_raised_with_its_traceback():
     assert mp.active_children() == []
 
 
+def test_a_worker_that_dies_is_an_evaluation_error(tmp_path):
+    (tmp_path / "dies.py").write_text("import os\nos._exit(3)\n")
+    spec = EvaluationSpec("Navigation", {}, "random", imports=(str(tmp_path / "dies.py"),))
+    env = spec.make_env()
+    try:
+        policy_for, name = spec.episode_policies(env, seed=0)
+        with pytest.raises(EvaluationError, match=r"workers: worker process \d+ exited with code 3"):
+            evaluate(env, _Parent(policy_for, 0.5), episodes=200, seed=0, policy_name=name, progress=False,
+                     workers=2, spec=spec)
+    finally:
+        env.close()
+    assert mp.active_children() == []
+
+
 def test_bad_worker_arguments_are_evaluation_errors():
     with pytest.raises(EvaluationError, match="workers: must be an integer >= 1, got 0"):
         evaluate(None, None, episodes=1, seed=0, policy_name="p", workers=0)
