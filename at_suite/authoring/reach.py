@@ -185,17 +185,15 @@ class _Solver:
     def solve(self, qpos: np.ndarray, q_start: np.ndarray, target: WaypointTarget) -> np.ndarray | None:
         """The first solution from ``q_start``, then from each restart, exact first; None when there is none."""
         world_pos, world_rot = self.env.to_world(target.position, target.rotation)
-        starts = (q_start, *self.exact.restarts)
-        for start in starts:
-            q = self.exact.solve(qpos, start, world_pos, world_rot)
-            if q is not None:
-                return q
+        q = self.exact.first(qpos, q_start, world_pos, world_rot)
+        if q is not None:
+            return q
         sequencer = self.env.sequencer
 
         def accept(position_error: float, orientation_error: float) -> bool:
             return sequencer.within_tolerance(WaypointErrors(position_error, orientation_error, 0.0), target)
 
-        for start in starts:
+        for start in (q_start, *self.exact.restarts):
             q = self.tolerant.solve(qpos, start, world_pos, world_rot, target.tolerance.orientation, accept)
             if q is not None:
                 return q
