@@ -376,8 +376,9 @@ def _add_execution_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", help="robot arm of an arm env, e.g. Panda, UR5e (default: the env's)")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no per-episode lines")
     p.add_argument("--workers", type=positive_int, metavar="N",
-                   help="processes that run the episodes at once (default: the number of cores); the results are "
-                        "those of --workers 1, each episode depending on its seed alone")
+                   help="processes that run the episodes at once (default: the number of cores; an evaluation "
+                        "shorter than about 10 s runs in one); the results are those of --workers 1, each episode "
+                        "depending on its seed alone")
 
 
 def _register_run(sub) -> None:
