@@ -230,3 +230,45 @@ def test_a_tracked_frame_follows_its_body_and_the_saved_waypoint_follows_it_in_t
         np.testing.assert_allclose(replay.targets[0].pose, base_T_ee, atol=1e-9)
     finally:
         replay.close()
+
+
+def test_teleop_keys_move_grip_and_add_then_closing_saves(env, tmp_path, monkeypatch):
+    """The teleop loop, driven by a stand-in for ``mujoco.viewer``'s window: the keys it would pass to
+    the key callback move the hand, toggle the gripper and add waypoints; closing the window saves."""
+    import mujoco.viewer
+
+    from at_suite.authoring import recorder as recorder_module
+
+    keys = [ord("U"), ord("U"), 257, ord("G"), ord("I"), 257]
+
+    class Window:
+        def __init__(self, model, data, key_callback):
+            self.key_callback, self.syncs = key_callback, 0
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def is_running(self):
+            if self.syncs < len(keys):
+                self.key_callback(keys[self.syncs])
+            return self.syncs <= len(keys)
+
+        def sync(self):
+            self.syncs += 1
+
+    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setattr(mujoco.viewer, "launch_passive", lambda m, d, key_callback: Window(m, d, key_callback))
+    rec = TemplateRecorder(env, frame="valve_body")
+    start = rec.eef_pose(BASE_FRAME)[:3, 3].copy()
+    gripper = rec.gripper
+    path = recorder_module.teleop(rec, tmp_path / "teleop.json", step=0.02)
+    assert path == tmp_path / "teleop.json" and path.is_file()
+    assert [wp.waypoint.label for wp in rec.waypoints] == ["#0", "#1"]
+    first, second = (geo.pose_position(rec.base_T_frame @ wp.waypoint.origin.matrix) for wp in rec.waypoints)
+    np.testing.assert_allclose(first - start, [0.0, 0.0, 0.04], atol=0.005)  # U twice: 2 x 2 cm up (base z)
+    np.testing.assert_allclose(second - first, [0.02, 0.0, 0.0], atol=0.005)  # I: 2 cm along base x
+    assert rec.waypoints[0].waypoint.gripper == gripper and rec.waypoints[1].waypoint.gripper != gripper  # G
+    assert [w.label for w in load(path).action("recorded").waypoints_spec] == ["#0", "#1"]
