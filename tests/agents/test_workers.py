@@ -69,6 +69,7 @@ def _compare(spec: EvaluationSpec, episodes: int, delay: float, seed: int = 0):
     return one
 
 
+@pytest.mark.slow
 def test_servo_on_waypoint_reach_gives_the_episodes_of_one_process():
     one = _compare(EvaluationSpec("WaypointReach", {"horizon": 20}, "servo"), episodes=40, delay=1.5, seed=3)
     assert len({e.final_position_error for e in one.episodes}) > 20, "different episodes"
