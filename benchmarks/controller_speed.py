@@ -2,8 +2,10 @@
 
 Both envs (same seed, control_freq 20, hard_reset False, no renderer) are stepped with the same random actions,
 interleaved in chunks so machine-load drift hits both equally.  Prints env steps/s for each and the ratio, the
-controller-only (``_pre_action``) time per env step and its ratio, and a breakdown of the remaining robosuite
-``env.step`` cost for the fast env.
+controller-only (``_pre_action``) time per env step and its ratio, the physics and control of one env step three
+ways (robosuite's substep loop calling ``FastArmControl.control``, ``FastArmControl.step_physics``'s compiled loop,
+raw ``mj_step`` with the control held), and a breakdown of the remaining robosuite ``env.step`` cost for the fast
+env.
 
     python benchmarks/controller_speed.py [--steps 400] [--chunk 50] [--env Door] [--robot Panda]
 """
@@ -58,6 +60,39 @@ def run_interleaved(env_s, env_f, actions, chunk):
     return ts, tf
 
 
+def physics_and_control(env_f, env_c, ctl_c, actions, chunk):
+    """Seconds per env step of (robosuite's substep loop with the fast controller installed, the compiled
+    ``step_physics`` loop, raw ``mj_step`` on a copy of the state with the control held), interleaved in chunks."""
+    import copy
+
+    import mujoco
+
+    m_f, d_f = env_f.sim.model._model, env_f.sim.data._data
+    m_c, d_c = env_c.sim.model._model, env_c.sim.data._data
+    nsub = int(env_f.control_timestep / env_f.model_timestep)
+    raw = copy.copy(d_c)
+    ctl_c.step_physics(actions[0], nsub, True)  # warm-up: compiles the loop
+    t_loop = t_compiled = t_raw = 0.0
+    for i in range(0, len(actions), chunk):
+        for a in actions[i:i + chunk]:
+            t = time.perf_counter()
+            for k in range(nsub):
+                mujoco.mj_step1(m_f, d_f)
+                env_f._pre_action(a, k == 0)
+                mujoco.mj_step2(m_f, d_f)
+            t_loop += time.perf_counter() - t
+        t = time.perf_counter()
+        for a in actions[i:i + chunk]:
+            ctl_c.step_physics(a, nsub, True)
+        t_compiled += time.perf_counter() - t
+        t = time.perf_counter()
+        for _ in range(len(actions[i:i + chunk]) * nsub):
+            mujoco.mj_step(m_c, raw)
+        t_raw += time.perf_counter() - t
+    n = len(actions)
+    return t_loop / n, t_compiled / n, t_raw / n
+
+
 def breakdown(env, actions):
     """Per env-step time of the pieces of robosuite's MujocoEnv.step (timers add a little overhead)."""
     acc = defaultdict(float)
@@ -89,8 +124,6 @@ def main(argv=None):
     p.add_argument("--no-breakdown", action="store_true")
     args = p.parse_args(argv)
 
-    import mujoco
-
     from at_suite.controllers import FastArmControl
 
     env_s = make_env(args.env, args.robot)
@@ -118,12 +151,11 @@ def main(argv=None):
     env_f._pre_action = pre_f
     n = len(actions)
 
-    # raw physics reference
-    m, d = env_f.sim.model._model, env_f.sim.data._data
-    t = time.perf_counter()
-    for _ in range(n * nsub // 4):
-        mujoco.mj_step(m, d)
-    t_raw = (time.perf_counter() - t) * 4 / n  # per env step
+    # physics and control of an env step: the Python substep loop, the compiled loop, raw mj_step
+    env_c = make_env(args.env, args.robot)
+    env_c.reset()
+    ctl_c = FastArmControl(env_c)
+    t_loop, t_compiled, t_raw = physics_and_control(env_f, env_c, ctl_c, actions, args.chunk)
 
     print(f"{args.env}/{args.robot}: {n} env steps x {nsub} substeps, interleaved in chunks of {args.chunk}")
     print(f"  full env.step   stock: {n / ts:8.1f} steps/s   fast: {n / tf:8.1f} steps/s   ratio: {ts / tf:5.2f}x")
@@ -132,7 +164,10 @@ def main(argv=None):
         f"  controller only stock: {cs * 1e3:8.3f} ms/step  fast: {cf * 1e3:8.3f} ms/step  "
         f"ratio: {cs / cf:5.1f}x   ({cs / nsub * 1e6:.1f} vs {cf / nsub * 1e6:.1f} us/substep)"
     )
-    print(f"  raw mj_step x{nsub}: {t_raw * 1e3:.3f} ms/step ({1 / t_raw:.0f} steps/s upper bound)")
+    print(f"  physics + control per env step: substep loop calling control {t_loop * 1e3:.3f} ms, "
+          f"compiled step_physics {t_compiled * 1e3:.3f} ms ({t_loop / t_compiled:.2f}x), "
+          f"raw mj_step x{nsub} {t_raw * 1e3:.3f} ms ({1 / t_raw:.0f} steps/s upper bound; "
+          f"compiled is {t_compiled / t_raw:.2f}x raw)")
 
     if not args.no_breakdown:
         total, parts = breakdown(env_f, actions[: max(50, n // 4)])

@@ -15,6 +15,12 @@ with all indices resolved once, preallocated buffers, MuJoCo functions called di
 per-substep numerical work (Jacobian column gather, mass-matrix block, site velocities, operational-space
 matrices, nullspace torques, gravity compensation, torque clipping, ``ctrl`` write) done in one numba kernel.
 
+:meth:`FastArmControl.step_physics` runs a whole control step's physics substeps (``mj_step1``, control,
+``mj_step2``, as robosuite's ``MujocoEnv.step`` loop) in one compiled loop that calls MuJoCo's C functions
+through :mod:`at_suite.controllers.native`: no Python per substep, the same calls in the same order, so the
+same result bit for bit. at_suite's arm envs step through it (``ArmEnv.step``); :meth:`FastArmControl.control`
+is the per-substep drop-in for robosuite's ``robot.control`` (:meth:`FastArmControl.install`).
+
 Semantics replicated on purpose (robosuite quirks included):
 
 * The goal is only updated when ``policy_step`` is True.  In ``'achieved'`` goal-update mode (robosuite's
@@ -475,6 +481,8 @@ class FastArmControl:
         ctl.reset()
         ...                                # in _pre_action, every substep:
         ctl.control(action, policy_step)
+        ...                                # or, in place of an env step's whole substep loop:
+        ctl.step_physics(action, n_substeps, env.lite_physics)
     """
 
     def __init__(self, env, robot_index: int = 0):
