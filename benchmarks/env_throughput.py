@@ -77,12 +77,14 @@ def build_envs(names: list[str], horizon: int, seed: int) -> list[tuple[str, obj
 
     from at_suite.envs import ENVS, WaypointEnv
 
-    envs = [("Door (stock robosuite)", suite.make("Door", robots="Panda", horizon=horizon, seed=seed, **COMMON))]
     for name in names:
         cls = ENVS.get(name)
         if cls is None or not issubclass(cls, WaypointEnv):
             waypoint = sorted(n for n, c in ENVS.items() if issubclass(c, WaypointEnv))
             raise SystemExit(f"--envs: {name!r} is not a waypoint env (one of {', '.join(waypoint)})")
+    envs = [("Door (stock robosuite)", suite.make("Door", robots="Panda", horizon=horizon, seed=seed, **COMMON))]
+    for name in names:
+        cls = ENVS[name]
         for fast in (False, True):
             label = f"{name} {'fast path' if fast else 'robosuite control'}"
             envs.append((label, cls(robots="Panda", fast_control=fast, horizon=horizon, seed=seed, **COMMON)))
