@@ -440,8 +440,6 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
     from at_suite.agents.evaluation import (EVAL_WALL_TIME_KEY, WORKERS_KEY, EvaluationInterrupted, evaluate,
                                             format_metrics)
     from at_suite.agents.parallel import EvaluationSpec, default_workers
-    from at_suite.agents.policies import observation_kwargs
-    from at_suite.envs.gymnasium_env import make_gymnasium_env
     from at_suite.outputs import check_writable, write_json_atomic
 
     if args.json is not None:  # before any episode: a bad path must not cost the run
@@ -450,19 +448,10 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
         check_writable(args.video, "--video", suffixes=VIDEO_SUFFIXES)
         if args.json is not None and Path(args.json).resolve() == Path(args.video).resolve():
             raise _UsageError(f"--video: {args.video} is also the --json file; give each its own path")
-    kwargs = {}
-    if template is not None:
-        kwargs.update(template=template, action=action)
-    if args.horizon is not None:
-        kwargs["horizon"] = args.horizon
-    if args.robot is not None:
-        kwargs["robots"] = args.robot
-    # a model decides the observation layout it needs; a named policy must be one of env_name's
-    kwargs.update(observation_kwargs(policy_spec, env_name))
     workers = getattr(args, "workers", None) or default_workers()
-    spec = EvaluationSpec(env=env_name, env_kwargs=kwargs, policy=policy_spec,
-                          imports=tuple(getattr(args, "imports", ())))
-    env = make_gymnasium_env(env_name, render_mode="rgb_array" if args.video else None, **kwargs)
+    spec = EvaluationSpec.for_task(env_name, template, action, policy_spec, horizon=args.horizon, robot=args.robot,
+                                   imports=tuple(getattr(args, "imports", ())))
+    env = spec.make_env(render_mode="rgb_array" if args.video else None)
     rc = EXIT_OK
     try:
         policy, policy_name = spec.episode_policies(env, seed=args.seed)
@@ -635,11 +624,14 @@ def _fmt_number(value, spec: str, scale: float = 1.0) -> str:
 
 
 def _register_plot(sub) -> None:
-    p = sub.add_parser("plot", help="plot a training run's learning curves",
+    p = sub.add_parser("plot", help="plot a training run's learning curves (or a sweep's results)",
                        description="Write learning-curve PNGs of a run directory (training episode return from "
                                    "the Monitor CSVs; evaluation success rate and return; success and collision rate "
-                                   "over training for a task that records collisions) to RUN_DIR/plots/.")
-    p.add_argument("run_dir", metavar="RUN_DIR", type=non_empty_path, help="run directory written by at-suite train")
+                                   "over training for a task that records collisions) to RUN_DIR/plots/; for a sweep "
+                                   "directory (at-suite sweep --out DIR), bars of its evaluation cells and learning "
+                                   "curves of its training trials.")
+    p.add_argument("run_dir", metavar="RUN_DIR", type=non_empty_path,
+                   help="run directory written by at-suite train, or a sweep directory written by at-suite sweep")
     p.set_defaults(func=cmd_plot)
 
 
@@ -649,6 +641,40 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
     for path in plot_run(args.run_dir):
         print(f"wrote {path}")
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------------ sweep
+
+def _register_sweep(sub) -> None:
+    p = sub.add_parser("sweep", help="run a sweep spec (evaluation cells, training trials) on Ray",
+                       description="Run the evaluation cells (Ray tasks) and training trials (Ray Tune) of a sweep "
+                                   "spec (see sweeps/*.yaml) and write each cell's record to DIR/cells/, each trial's "
+                                   "run directory to DIR/trials/, and the merged DIR/sweep.json and DIR/sweep.md. "
+                                   "Running it again skips finished cells and resumes unfinished trials. Exit status "
+                                   "1 when a cell or trial failed (the table shows its error). Needs "
+                                   "pip install 'at_suite[distributed]'.")
+    p.add_argument("spec", metavar="SPEC", type=non_empty_path, help="sweep spec (YAML/JSON)")
+    p.add_argument("--out", required=True, metavar="DIR", type=non_empty_path, help="the sweep's output directory")
+    p.add_argument("--address", metavar="ADDR",
+                   help="the Ray cluster to run on: 'auto' (the one this machine belongs to), 'ray://HOST:PORT' or "
+                        "HOST:PORT (default: start Ray here on every core)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no per-cell lines")
+    p.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``at-suite sweep SPEC --out DIR``."""
+    from at_suite.sweeps.driver import run_sweep
+    from at_suite.sweeps.spec import load_sweep
+
+    spec = load_sweep(args.spec)  # a bad spec is one line before Ray starts
+    result = run_sweep(spec, args.out, address=args.address, imports=tuple(args.imports), progress=not args.quiet)
+    print(f"wrote {result.json_path}")
+    print(f"wrote {result.md_path}")
+    if result.failed:
+        print(f"at-suite sweep: {result.failed} failed (see {result.md_path})", file=sys.stderr)
+        return 1
     return EXIT_OK
 
 
@@ -704,7 +730,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 #: Subcommand registration functions, in help order.
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _register_validate, _register_show, _register_run, _register_evaluate,
-    _register_train, _register_plot, _register_record,
+    _register_train, _register_plot, _register_record, _register_sweep,
 ]
 
 

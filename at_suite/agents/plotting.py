@@ -97,7 +97,15 @@ def _plot_outcomes(evals: list[dict], name: str, path: Path) -> None:
 
 def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
     """Write ``training_return.png``, ``evaluation.png`` and, for evaluations with ``collision_rate``,
-    ``outcomes.png`` (when there is data) to ``RUN_DIR/plots`` (or ``out_dir``)."""
+    ``outcomes.png`` (when there is data) to ``RUN_DIR/plots`` (or ``out_dir``). A sweep directory
+    (``at-suite sweep --out``: it holds ``sweep.json``) gets its cells' and trials' plots instead
+    (:func:`at_suite.sweeps.plots.plot_sweep`)."""
+    from ..sweeps.report import is_sweep_dir
+
+    if is_sweep_dir(run_dir):
+        from ..sweeps.plots import plot_sweep
+
+        return plot_sweep(run_dir, out_dir)
     import matplotlib
 
     matplotlib.use("Agg")
