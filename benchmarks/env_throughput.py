@@ -10,7 +10,10 @@ repetition times every configuration once, in a rotating order) so that machine-
 them alike; the table reports the median over repetitions and each configuration's ratio to stock ``Door``.
 
     python benchmarks/env_throughput.py [--envs BallValve WaypointDoor WaypointReach] [--steps 300]
-        [--repeats 5] [--warmup 20] [--json results.json]
+        [--repeats 5] [--warmup 20] [--clock wall|cpu] [--json results.json]
+
+``--clock cpu`` times with this thread's CPU time instead of elapsed time: on a machine shared with other
+jobs the rates are then those of the CPU time the benchmark got, steadier than elapsed time.
 """
 
 from __future__ import annotations
@@ -28,24 +31,26 @@ import numpy as np
 COMMON = dict(has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False, control_freq=20,
               hard_reset=False)
 DEFAULT_ENVS = ("BallValve", "WaypointDoor", "WaypointReach")
+CLOCKS = {"wall": time.perf_counter, "cpu": time.thread_time}
 
 
 class EnvRunner:
     """Times ``env.step`` over a sequence of actions (resets on episode end are not timed)."""
 
-    def __init__(self, env) -> None:
+    def __init__(self, env, clock=time.perf_counter) -> None:
         self.env = env
+        self.clock = clock
 
     def __call__(self, actions: np.ndarray) -> float:
-        env, total, i, n = self.env, 0.0, 0, len(actions)
+        env, total, i, n, clock = self.env, 0.0, 0, len(actions), self.clock
         while i < n:
-            t0 = time.perf_counter()
+            t0 = clock()
             while i < n:
                 _, _, done, _ = env.step(actions[i])
                 i += 1
                 if done:
                     break
-            total += time.perf_counter() - t0
+            total += clock() - t0
             if i < n and done:
                 env.reset()
         return total
@@ -55,9 +60,10 @@ class LimitRunner:
     """Times raw ``mj_step`` on a copy of an env's MuJoCo state, the control held constant: as many
     physics substeps per action as the env's step takes, from the same state every call."""
 
-    def __init__(self, env) -> None:
+    def __init__(self, env, clock=time.perf_counter) -> None:
         import mujoco
 
+        self.clock = clock
         self._mj_step = mujoco.mj_step
         self.model = env.sim.model._model
         self.start = copy.copy(env.sim.data._data)  # state and ctrl after the warm-up
@@ -65,10 +71,10 @@ class LimitRunner:
 
     def __call__(self, actions: np.ndarray) -> float:
         m, d, step, n = self.model, copy.copy(self.start), self._mj_step, len(actions) * self.substeps
-        t0 = time.perf_counter()
+        t0 = self.clock()
         for _ in range(n):
             step(m, d)
-        return time.perf_counter() - t0
+        return self.clock() - t0
 
 
 def build_envs(names: list[str], horizon: int, seed: int) -> list[tuple[str, object]]:
@@ -98,8 +104,11 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--repeats", type=int, default=5, help="interleaved repetitions (median reported)")
     p.add_argument("--warmup", type=int, default=20, help="untimed steps per configuration first")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--clock", choices=CLOCKS, default="wall",
+                   help="wall: elapsed time; cpu: this thread's CPU time (steadier on a shared machine)")
     p.add_argument("--json", type=Path, default=None, help="write the results to this JSON file")
     args = p.parse_args(argv)
+    clock = CLOCKS[args.clock]
     if args.steps < 1 or args.repeats < 1 or args.warmup < 0:
         p.error("--steps and --repeats must be >= 1, --warmup >= 0")
 
@@ -122,10 +131,12 @@ def main(argv: list[str] | None = None) -> dict:
     for env in envs:  # warm-up: numba kernels, caches
         EnvRunner(env)(warm)
     # rows: Door, its limit, then per waypoint env: robosuite control, fast path, limit
-    rows: list[tuple[str, object]] = [(built[0][0], EnvRunner(envs[0])), ("Door mj_step limit", LimitRunner(envs[0]))]
+    rows: list[tuple[str, object]] = [(built[0][0], EnvRunner(envs[0], clock)),
+                                      ("Door mj_step limit", LimitRunner(envs[0], clock))]
     for i, name in enumerate(args.envs):
         (label_s, env_s), (label_f, env_f) = built[1 + 2 * i], built[2 + 2 * i]
-        rows += [(label_s, EnvRunner(env_s)), (label_f, EnvRunner(env_f)), (f"{name} mj_step limit", LimitRunner(env_f))]
+        rows += [(label_s, EnvRunner(env_s, clock)), (label_f, EnvRunner(env_f, clock)),
+                 (f"{name} mj_step limit", LimitRunner(env_f, clock))]
     for _, run in rows:
         if isinstance(run, LimitRunner):
             run(warm)
@@ -141,7 +152,7 @@ def main(argv: list[str] | None = None) -> dict:
     med = [statistics.median(x) for x in rates]
     ref = med[0]
     results = {
-        "steps": args.steps, "repeats": args.repeats, "warmup": args.warmup, "seed": args.seed,
+        "steps": args.steps, "repeats": args.repeats, "warmup": args.warmup, "seed": args.seed, "clock": args.clock,
         "settings": {"robot": "Panda", "controller": "default (OSC_POSE arm)", **COMMON},
         "build_seconds": t_build,
         "python": sys.version.split()[0], "machine": platform.machine(), "processor": platform.processor(),
@@ -161,8 +172,8 @@ def main(argv: list[str] | None = None) -> dict:
         pass
 
     w = max(len(label) for label in labels)
-    print(f"env steps/s: {args.steps} steps x {args.repeats} interleaved repetitions (median, min-max), "
-          f"Panda, control_freq 20, no renderer; limit: raw mj_step, constant control")
+    print(f"env steps/s ({args.clock} clock): {args.steps} steps x {args.repeats} interleaved repetitions "
+          f"(median, min-max), Panda, control_freq 20, no renderer; limit: raw mj_step, constant control")
     print(f"{'configuration':{w}s}  {'steps/s':>9s}  {'min':>8s}  {'max':>8s}  {'vs Door':>7s}")
     for row in results["results"]:
         print(f"{row['env']:{w}s}  {row['steps_per_s_median']:9.1f}  {row['steps_per_s_min']:8.1f}  "

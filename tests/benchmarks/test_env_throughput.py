@@ -24,14 +24,15 @@ def bench():
 def test_short_run_rows_and_json(bench, tmp_path, capsys):
     out = tmp_path / "throughput.json"
     results = bench.main(["--envs", "WaypointReach", "--steps", "3", "--repeats", "1", "--warmup", "1",
-                          "--json", str(out)])
+                          "--clock", "cpu", "--json", str(out)])
     rows = [(r["env"], r["kind"]) for r in results["results"]]
     assert rows == [("Door (stock robosuite)", "env"), ("Door mj_step limit", "limit"),
                     ("WaypointReach robosuite control", "env"), ("WaypointReach fast path", "env"),
                     ("WaypointReach mj_step limit", "limit")]
     assert results["results"][0]["ratio_to_stock_door"] == 1.0
     assert all(r["steps_per_s_median"] > 0 for r in results["results"])
-    assert json.loads(out.read_text())["results"][4]["env"] == "WaypointReach mj_step limit"
+    written = json.loads(out.read_text())
+    assert written["clock"] == "cpu" and written["results"][4]["env"] == "WaypointReach mj_step limit"
     printed = capsys.readouterr().out
     assert "WaypointReach mj_step limit" in printed and "vs Door" in printed
 
