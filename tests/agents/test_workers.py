@@ -152,11 +152,13 @@ def test_bad_worker_arguments_are_evaluation_errors():
     assert default_workers() >= 1
 
 
+@pytest.mark.parametrize("command", [["evaluate", "--model", "random", "--env", "Navigation"],
+                                     ["run", "ball_valve", "--policy", "servo"]], ids=["evaluate", "run"])
 @pytest.mark.parametrize("value, message", [("0", "must be >= 1, got 0"), ("two", "expected an integer, got 'two'")])
-def test_the_workers_option_is_checked(value, message, capsys):
-    assert main(["evaluate", "--model", "random", "--env", "Navigation", "--workers", value]) == 2
+def test_the_workers_option_is_checked(command, value, message, capsys):
+    assert main([*command, "--workers", value]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [f"at-suite evaluate: argument --workers: {message} (see at-suite evaluate --help)"]
+    assert err == [f"at-suite {command[0]}: argument --workers: {message} (see at-suite {command[0]} --help)"]
 
 
 def test_a_short_evaluation_starts_no_worker():
