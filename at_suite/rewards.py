@@ -47,6 +47,12 @@ class RewardConfig:
     flat beyond ~30 cm and ``1 - tanh(5 theta)`` beyond ~35 deg, so far from the goal a policy sees
     no slope; a coarse term keeps one there. Off by default (weight 0).
 
+    ``settle``: ``settle_weight (1 - tanh(settle_scale * joint_speed))``, the arm's joint speed (rad/s,
+    the norm over the arm's joints) at the end of the step. The sequencer counts a waypoint reached only
+    with the arm settled; without this term nothing in the reward tells a learner to stop at the goal,
+    and a policy that dithers around it (an oscillation of a few mm) scores as well as one that holds
+    still. Off by default (weight 0).
+
     ``reached_credit``: in a multi-waypoint episode each waypoint already reached adds
     ``reached_credit * max_reward`` per step. Without it, reaching a waypoint *lowers* the reward (the
     next target is farther away), so a learner is taught to hover just outside the tolerance; with it
@@ -63,6 +69,8 @@ class RewardConfig:
     position_coarse_weight: float = 0.0
     orientation_coarse_scale: float = 1.0
     orientation_coarse_weight: float = 0.0
+    settle_scale: float = 5.0
+    settle_weight: float = 0.0
     reached_credit: float = 1.0
 
     def __post_init__(self) -> None:
@@ -78,7 +86,7 @@ class RewardConfig:
     def max_reward(self) -> float:
         """Per-step reward at zero error to the current waypoint (the reached-waypoint credit excluded)."""
         return (self.position_weight + self.position_coarse_weight + self.gripper_weight
-                + self.orientation_weight + self.orientation_coarse_weight)
+                + self.orientation_weight + self.orientation_coarse_weight + self.settle_weight)
 
     @classmethod
     def paper_eq10(cls) -> "RewardConfig":
@@ -102,7 +110,12 @@ class RewardConfig:
         return cls(**data)
 
     def to_dict(self) -> dict[str, float]:
-        return asdict(self)
+        """The fields as a dict; the settle term's are left out while it is off at its default scale (so
+        the records of configs without it are unchanged)."""
+        d = asdict(self)
+        if not self.settle_weight and self.settle_scale == RewardConfig.settle_scale:
+            del d["settle_weight"], d["settle_scale"]
+        return d
 
 
 @dataclass(frozen=True)
@@ -114,33 +127,37 @@ class RewardTerms:
     gripper: float | np.ndarray
     orientation: float | np.ndarray
     reached: float | np.ndarray = 0.0
+    settle: float | np.ndarray = 0.0
 
 
 def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.ndarray,
                     orientation_error: float | np.ndarray, config: RewardConfig = RewardConfig(),
-                    reached: int | np.ndarray = 0) -> RewardTerms:
-    """Weighted sum of tanh rewards for position (m), gripper (m) and orientation (rad) errors.
+                    reached: int | np.ndarray = 0, joint_speed: float | np.ndarray = 0.0) -> RewardTerms:
+    """Weighted sum of tanh rewards for position (m), gripper (m) and orientation (rad) errors, and the
+    arm's joint speed (rad/s; read only when ``config.settle_weight`` > 0).
 
     ``position`` and ``orientation`` in the result include their coarse terms; ``reached`` (the
     number of waypoints already reached) adds the credit term (see :class:`RewardConfig`).
     """
-    if all(isinstance(v, (float, int)) for v in (position_error, gripper_err, orientation_error, reached)):
+    if all(isinstance(v, (float, int)) for v in (position_error, gripper_err, orientation_error, reached, joint_speed)):
         return _waypoint_reward_one(float(position_error), float(gripper_err), float(orientation_error), config,
-                                    float(reached))
+                                    float(reached), float(joint_speed))
     pos = (config.position_weight * tanh_reward(position_error, config.position_scale)
            + config.position_coarse_weight * tanh_reward(position_error, config.position_coarse_scale))
     grip = config.gripper_weight * tanh_reward(gripper_err, config.gripper_scale)
     ori = (config.orientation_weight * tanh_reward(orientation_error, config.orientation_scale)
            + config.orientation_coarse_weight * tanh_reward(orientation_error, config.orientation_coarse_scale))
     credit = config.reached_credit * config.max_reward * np.asarray(reached, dtype=float)
-    total = pos + grip + ori + credit
+    settle = config.settle_weight * tanh_reward(joint_speed, config.settle_scale) if config.settle_weight \
+        else np.zeros_like(np.asarray(pos, dtype=float))
+    total = pos + grip + ori + credit + settle
     if np.ndim(total) == 0:
-        return RewardTerms(float(total), float(pos), float(grip), float(ori), float(credit))
-    return RewardTerms(total, pos, grip, ori, credit)
+        return RewardTerms(float(total), float(pos), float(grip), float(ori), float(credit), float(settle))
+    return RewardTerms(total, pos, grip, ori, credit, settle)
 
 
 def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_error: float, config: RewardConfig,
-                         reached: float) -> RewardTerms:
+                         reached: float, joint_speed: float = 0.0) -> RewardTerms:
     """:func:`waypoint_reward` of one state: the same operations in the same order on floats, the five
     tanh in one ``np.tanh`` call (numpy's, elementwise the same as one value at a time)."""
     c = config
@@ -151,4 +168,7 @@ def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_
     grip = c.gripper_weight * (1.0 - t_grip)
     ori = c.orientation_weight * (1.0 - t_ori) + c.orientation_coarse_weight * (1.0 - t_ori_coarse)
     credit = c.reached_credit * c.max_reward * reached
-    return RewardTerms(pos + grip + ori + credit, pos, grip, ori, credit)
+    if not c.settle_weight:
+        return RewardTerms(pos + grip + ori + credit, pos, grip, ori, credit)
+    settle = c.settle_weight * (1.0 - float(np.tanh(c.settle_scale * joint_speed)))
+    return RewardTerms(pos + grip + ori + credit + settle, pos, grip, ori, credit, settle)

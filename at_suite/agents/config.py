@@ -118,7 +118,7 @@ class TrainConfig:
     """Goal relabelling (:mod:`.her`; waypoint envs, off-policy algorithms); None: off."""
     learning: str = "rl"
     """How the actor learns (:data:`LEARNING`): given, it is checked against the guide; left out, it
-    is :func:`learning_of` the guide."""
+    is :func:`learning_of` the guide. :meth:`to_dict` leaves it out (it follows from the guide)."""
     init_from: str | None = None
     """A model (zip or run directory) whose policy weights start a new run; None: fresh weights."""
     guide: GuideConfig = field(default_factory=GuideConfig)
@@ -155,6 +155,9 @@ class TrainConfig:
         d["eval"] = asdict(self.eval)
         d["guide"] = asdict(self.guide)
         d["her"] = False if self.her is None else self.her.to_dict()
+        del d["learning"]  # derived from the guide (learning_of); each model's meta records it
+        if self.init_from is None:
+            del d["init_from"]
         if self.exploration.active:  # else left out: a config without the section has no exploration key
             d["exploration"] = self.exploration.to_dict()
         else:

@@ -5,7 +5,8 @@ sb3's buffer asks the first training env for ``compute_reward`` (``env_method``)
 trip per batch with subprocess envs, and a wrong answer when the overlapped learner
 (:mod:`.overlap`) samples while a worker is mid-step. :class:`GoalReplayBuffer` computes it here instead,
 with :func:`at_suite.envs.goal.goal_reward` of the run's reward config: the same function the env
-(:class:`~at_suite.envs.goal.GoalWaypointEnv`) pays its rewards with.
+(:class:`~at_suite.envs.goal.GoalWaypointEnv`) pays its rewards with. A relabelled goal asks for a still
+arm (joint speed 0), as every real goal does.
 """
 
 from __future__ import annotations
@@ -101,3 +102,12 @@ class GoalReplayBuffer(HerReplayBuffer):
 
     def set_env(self, env: Any) -> None:
         """Kept: the rewards never come from ``env``."""
+
+    def _sample_goals(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
+        """sb3's relabelled goals (achieved goals of the same episode), asking for a still arm as every
+        goal does: the joint speed of an achieved goal is not a goal."""
+        from ..envs.goal import SPEED_INDEX
+
+        goals = super()._sample_goals(batch_indices, env_indices)
+        goals[..., SPEED_INDEX] = 0.0
+        return goals

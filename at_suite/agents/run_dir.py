@@ -26,7 +26,7 @@ __all__ = ["RunDirLocked", "LOCK_NAME", "RESUMABLE_FIELDS", "locked", "config_ch
 
 LOCK_NAME = ".lock"
 
-RESUMABLE_FIELDS = ("total_steps", "eval.every_steps", "checkpoint_every_steps", "overlap", "learning")
+RESUMABLE_FIELDS = ("total_steps", "eval.every_steps", "checkpoint_every_steps", "overlap")
 """Config fields a resume may change: how long the run goes on, how often it evaluates and checkpoints,
 and whether gradient steps overlap env steps. Everything else defines the run (the saved model keeps it)."""
 

@@ -6,10 +6,12 @@ dict, a pure view of the flat vector (so a policy trained on the dict runs on th
 :class:`GoalConditionedPolicy`):
 
 - ``observation``: the arm's joint positions and velocities and the finger positions;
-- ``achieved_goal``: the hand's position (m, base frame), its rotation as rot6d, and each finger's
-  distance from the centre as a fraction of half the full opening (:data:`GOAL_COMPONENTS`);
+- ``achieved_goal``: the hand's position (m, base frame), its rotation as rot6d, each finger's
+  distance from the centre as a fraction of half the full opening, and the arm's joint speed (rad/s)
+  (:data:`GOAL_COMPONENTS`);
 - ``desired_goal``: the current waypoint's position, rot6d and each finger's goal (half the waypoint's
-  opening, as the same fraction).
+  opening, as the same fraction), and joint speed 0: every goal asks for the arm to be still there, as
+  the sequencer does (the reward's settle term; a relabelled goal asks for it too).
 
 :func:`goal_reward` is the env's waypoint reward (:func:`at_suite.rewards.waypoint_reward`) of the errors
 between an achieved and a desired goal, vectorised. It equals the env's reward exactly when the reward has
@@ -41,21 +43,25 @@ from .gymnasium_env import GymnasiumEnv
 from .observation import OBS_BOUNDS, ObservationSpec
 
 __all__ = ["GOAL_COMPONENTS", "GOAL_SIZE", "OBSERVATION_COMPONENTS", "GoalLayoutError", "check_goal_layout",
-           "split_observation", "goal_errors", "goal_reward", "goal_observation_space", "GoalWaypointEnv",
+           "SPEED_INDEX", "split_observation", "goal_errors", "goal_reward", "goal_observation_space", "GoalWaypointEnv",
            "GoalConditionedPolicy"]
 
-GOAL_COMPONENTS = (("position", 3), ("rot6d", 6), ("fingers", 2))
-"""The parts of an achieved or desired goal, in order: position (m, base frame), rotation (rot6d) and
-each finger's distance from the centre in units of ``GRIPPER_OPEN / 2`` (0 closed, 1 fully open)."""
+GOAL_COMPONENTS = (("position", 3), ("rot6d", 6), ("fingers", 2), ("joint_speed", 1))
+"""The parts of an achieved or desired goal, in order: position (m, base frame), rotation (rot6d),
+each finger's distance from the centre in units of ``GRIPPER_OPEN / 2`` (0 closed, 1 fully open) and
+the arm's joint speed (rad/s; 0 in every desired goal)."""
 
 GOAL_SIZE = sum(n for _, n in GOAL_COMPONENTS)
+SPEED_INDEX = GOAL_SIZE - 1
+"""Index of the joint speed in a goal vector."""
 
 OBSERVATION_COMPONENTS = ("joint_pos", "joint_vel", "gripper_qpos")
 """The flat observation's components that make the goal dict's ``observation``."""
 
-_REQUIRED = ("eef_pos", "eef_rot6d", "gripper_qpos", "target_pos", "target_rot6d", "gripper_error")
+_REQUIRED = ("joint_vel", "eef_pos", "eef_rot6d", "gripper_qpos", "target_pos", "target_rot6d", "gripper_error")
 _HALF_OPEN = GRIPPER_OPEN / 2
 _FINGER_BOUND = 5.0  # goal units; the flat observation's clip bounds give at most 4
+_SPEED_BOUND = 200.0  # rad/s; the flat observation's joint velocities are clipped to +-50 each
 
 
 class GoalLayoutError(EnvConfigError):
@@ -81,17 +87,21 @@ def split_observation(flat: np.ndarray, spec: ObservationSpec) -> dict[str, np.n
     s = spec.slices()
     fingers = np.abs(flat[..., s["gripper_qpos"]])  # full openings
     opening = flat[..., s["gripper_error"]][..., 0] + fingers.sum(axis=-1)  # the waypoint's, full openings
-    achieved = np.concatenate([flat[..., s["eef_pos"]], flat[..., s["eef_rot6d"]], 2.0 * fingers], axis=-1)
-    goal_fingers = np.repeat(opening[..., None], 2, axis=-1)  # each finger at half the opening
-    desired = np.concatenate([flat[..., s["target_pos"]], flat[..., s["target_rot6d"]], goal_fingers], axis=-1)
+    v = flat[..., s["joint_vel"]].astype(np.float64)
+    speed = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
+    achieved = np.concatenate([flat[..., s["eef_pos"]], flat[..., s["eef_rot6d"]],
+                               np.clip(2.0 * fingers, -_FINGER_BOUND, _FINGER_BOUND), speed], axis=-1)
+    goal_fingers = np.clip(np.repeat(opening[..., None], 2, axis=-1), -_FINGER_BOUND, _FINGER_BOUND)
+    desired = np.concatenate([flat[..., s["target_pos"]], flat[..., s["target_rot6d"]], goal_fingers,
+                              np.zeros_like(speed)], axis=-1)
     observation = np.concatenate([flat[..., s[name]] for name in OBSERVATION_COMPONENTS], axis=-1)
-    return {"observation": observation.astype(np.float32),
-            "achieved_goal": np.clip(achieved, -_FINGER_BOUND, _FINGER_BOUND).astype(np.float32),
-            "desired_goal": np.clip(desired, -_FINGER_BOUND, _FINGER_BOUND).astype(np.float32)}
+    return {"observation": observation.astype(np.float32), "achieved_goal": achieved.astype(np.float32),
+            "desired_goal": desired.astype(np.float32)}
 
 
 def goal_errors(achieved: np.ndarray, desired: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position (m), orientation (rad) and gripper (m, both fingers) errors between goals, vectorised.
+    """Position (m), orientation (rad) and gripper (m, both fingers) errors between goals, vectorised
+    (the joint speed is the achieved goal's own: :func:`goal_reward`).
 
     The gripper error is :func:`~at_suite.rewards.gripper_error`'s: each finger's distance from half the
     opening, summed. The angle is ``2 asin(|R_a - R_d|_F / sqrt 8)``, exact for rotation matrices and
@@ -109,9 +119,11 @@ def goal_errors(achieved: np.ndarray, desired: np.ndarray) -> tuple[np.ndarray, 
 
 def goal_reward(achieved: np.ndarray, desired: np.ndarray, config: RewardConfig) -> np.ndarray | float:
     """The waypoint reward (:func:`~at_suite.rewards.waypoint_reward`, no reached credit) of reaching
-    ``achieved`` when ``desired`` is asked for; vectorised over leading dimensions."""
+    ``achieved`` when ``desired`` is asked for; vectorised over leading dimensions. The settle term reads
+    the achieved joint speed (every goal asks for 0)."""
     position, orientation, gripper = goal_errors(achieved, desired)
-    return waypoint_reward(position, gripper, orientation, config, reached=0).total
+    speed = np.asarray(achieved, dtype=np.float64)[..., SPEED_INDEX]
+    return waypoint_reward(position, gripper, orientation, config, reached=0, joint_speed=speed).total
 
 
 def goal_observation_space(spec: ObservationSpec) -> spaces.Dict:
@@ -122,7 +134,7 @@ def goal_observation_space(spec: ObservationSpec) -> spaces.Dict:
     high = np.concatenate([np.full(n, spec.component_bounds(name)[1]) for name, n in spec.components
                            if name in OBSERVATION_COMPONENTS]).astype(np.float32)
     bound = {"position": OBS_BOUNDS["eef_pos"], "rot6d": OBS_BOUNDS["eef_rot6d"],
-             "fingers": (-_FINGER_BOUND, _FINGER_BOUND)}
+             "fingers": (-_FINGER_BOUND, _FINGER_BOUND), "joint_speed": (0.0, _SPEED_BOUND)}
     g_low = np.concatenate([np.full(n, bound[name][0]) for name, n in GOAL_COMPONENTS]).astype(np.float32)
     g_high = np.concatenate([np.full(n, bound[name][1]) for name, n in GOAL_COMPONENTS]).astype(np.float32)
     return spaces.Dict({"observation": spaces.Box(low, high, dtype=np.float32),

@@ -18,7 +18,7 @@ from at_suite.envs.gymnasium_env import make_gymnasium_env
 from at_suite.rewards import RewardConfig
 
 ROOT = Path(__file__).resolve().parents[2]
-REWARD = {"reached_credit": 0.0, "position_scale": 30.0}
+REWARD = {"reached_credit": 0.0, "position_scale": 30.0, "settle_weight": 0.5}
 
 
 def _spaces():
@@ -39,6 +39,7 @@ def _filled_buffer(rng, reward=REWARD, episodes=3, length=12):
         achieved = rng.uniform(-1, 1, GOAL_SIZE).astype(np.float32)
         for t in range(length):
             nxt = rng.uniform(-1, 1, GOAL_SIZE).astype(np.float32)
+            nxt[-1] = 0.0 if t % 2 else abs(nxt[-1])  # the joint speed: still at every other step
             obs = {"observation": rng.normal(size=(1, 4)).astype(np.float32), "achieved_goal": achieved[None],
                    "desired_goal": desired[None]}
             next_obs = {"observation": rng.normal(size=(1, 4)).astype(np.float32), "achieved_goal": nxt[None],
@@ -62,6 +63,16 @@ def test_relabelled_transitions_carry_the_recomputed_reward():
     np.testing.assert_allclose(batch.rewards.numpy()[:, 0], expected, atol=1e-5)
     # most of the batch is relabelled (n_sampled_goal 4: 80%), and some relabelled goals were reached exactly
     assert np.isclose(batch.rewards.numpy(), config.max_reward, atol=1e-5).any()
+
+
+def test_relabelled_goals_ask_for_a_still_arm():
+    from at_suite.envs.goal import SPEED_INDEX
+
+    rng = np.random.default_rng(2)
+    buf, _ = _filled_buffer(rng)
+    goals = buf._sample_goals(np.arange(20), np.zeros(20, dtype=int))
+    assert np.all(goals[:, SPEED_INDEX] == 0.0)
+    assert buf.next_observations["achieved_goal"][:36, 0, SPEED_INDEX].any()  # some achieved speeds were not 0
 
 
 def test_the_buffer_relabels_with_its_reward_after_pickling():
@@ -90,6 +101,8 @@ def test_a_her_config_loads_with_its_options():
     assert c.her == HerConfig(n_sampled_goal=2, goal_selection_strategy="final")
     assert c.learning == "rl"
     assert c.to_dict()["her"] == {"n_sampled_goal": 2, "goal_selection_strategy": "final", "goal_episodes": True}
+    assert "learning" not in c.to_dict() and "init_from" not in c.to_dict()  # derived / not set
+    assert load_config(_config(init_from="runs/x")).to_dict()["init_from"] == "runs/x"
     assert load_config(c.to_dict()) == c
     assert load_config(_config(her=False, reward={})).to_dict()["her"] is False
 

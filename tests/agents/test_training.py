@@ -162,7 +162,8 @@ def test_stop_signal_saves_like_ctrl_c_even_when_sigint_was_ignored(tmp_path, si
     ({"env": "Nope"}, "env"),
     ({"n_envs": 0}, "n_envs"),
     ({"hyperparameters": {"seed": 3}}, "hyperparameters.seed"),
-    ({"her": True}, "her"),
+    ({"her": True}, "reward.reached_credit"),
+    ({"her": {"n_sampled_goal": 0}, "reward": {"reached_credit": 0.0}}, "her.n_sampled_goal"),
 ])
 def test_invalid_config_rejected_naming_the_key(data, key):
     with pytest.raises(ConfigError) as e:

@@ -16,7 +16,7 @@ from at_suite.rewards import RewardConfig, gripper_error, waypoint_reward
 from at_suite.templates import GRIPPER_OPEN
 
 REWARD = {"reached_credit": 0.0, "position_scale": 30.0, "position_coarse_weight": 0.5, "orientation_weight": 1.0,
-          "orientation_coarse_weight": 0.5}
+          "orientation_coarse_weight": 0.5, "settle_weight": 0.5}
 
 
 def _random_rotations(rng, n):
@@ -25,7 +25,8 @@ def _random_rotations(rng, n):
 
 def _goals(rng, n):
     R = _random_rotations(rng, n)
-    return np.concatenate([rng.uniform(-1, 1, (n, 3)), geo.rot6d(R), rng.uniform(0, 1, (n, 2))], axis=1), R
+    return np.concatenate([rng.uniform(-1, 1, (n, 3)), geo.rot6d(R), rng.uniform(0, 1, (n, 2)),
+                           rng.uniform(0, 1, (n, 1))], axis=1), R
 
 
 def test_goal_errors_match_the_envs_error_functions():
@@ -53,7 +54,8 @@ def test_goal_reward_is_the_waypoint_reward_of_the_goal_errors_and_vectorised():
     d, _ = _goals(rng, 20)
     config = RewardConfig.from_dict(REWARD)
     pos, ori, grip = goal_errors(a, d)
-    expected = waypoint_reward(pos, grip, ori, config).total
+    expected = waypoint_reward(pos, grip, ori, config, joint_speed=a[:, 11]).total
+    assert not np.allclose(expected, waypoint_reward(pos, grip, ori, config).total)  # the settle term counts
     np.testing.assert_allclose(goal_reward(a, d, config), expected, atol=1e-12)
     assert goal_reward(a[3], d[3], config) == pytest.approx(expected[3], abs=1e-12)
 
@@ -61,6 +63,7 @@ def test_goal_reward_is_the_waypoint_reward_of_the_goal_errors_and_vectorised():
 def test_goal_reward_at_the_goal_is_the_max_reward():
     rng = np.random.default_rng(2)
     a, _ = _goals(rng, 1)
+    a[:, 11] = 0.0  # still
     config = RewardConfig.from_dict(REWARD)
     assert float(np.squeeze(goal_reward(a, a, config))) == pytest.approx(config.max_reward, abs=1e-9)
 
@@ -107,7 +110,10 @@ def test_the_desired_goal_holds_the_waypoint(flat_env):
     desired = split_observation(obs, flat_env.observation_spec)["desired_goal"]
     np.testing.assert_allclose(desired[:3], wp.position, atol=1e-6)
     np.testing.assert_allclose(geo.rot6d_to_mat(desired[3:9]), wp.rotation, atol=1e-6)
-    np.testing.assert_allclose(desired[9:], [wp.gripper / GRIPPER_OPEN] * 2, atol=1e-6)
+    np.testing.assert_allclose(desired[9:11], [wp.gripper / GRIPPER_OPEN] * 2, atol=1e-6)
+    assert desired[11] == 0.0  # a still arm
+    achieved = split_observation(obs, flat_env.observation_spec)["achieved_goal"]
+    assert achieved[11] == pytest.approx(inner.joint_speed(), rel=1e-5)
 
 
 @pytest.mark.slow

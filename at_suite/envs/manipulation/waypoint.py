@@ -297,8 +297,14 @@ class WaypointEnv(ArmEnv):
         """The waypoint reward's terms against the current target (``errors``: :meth:`waypoint_errors`,
         computed when not given)."""
         err = self.waypoint_errors() if errors is None else errors
+        speed = self.joint_speed() if self.reward_config.settle_weight else 0.0
         return waypoint_reward(err["position_error"], err["gripper_error"], err["orientation_error"],
-                               self.reward_config, reached=self.sequencer.reached)
+                               self.reward_config, reached=self.sequencer.reached, joint_speed=speed)
+
+    def joint_speed(self) -> float:
+        """The arm's joint speed now (rad/s, the norm over its joints): what the reward's settle term reads."""
+        v = self.sim.data.qvel[self._arm_qvel_idx]
+        return float(np.sqrt(v.dot(v)))
 
     def reward(self, action: np.ndarray | None = None) -> float:
         """Tanh waypoint reward against the current target (see :mod:`at_suite.rewards`)."""
@@ -327,6 +333,7 @@ class WaypointEnv(ArmEnv):
             "reward_gripper": terms.gripper,
             "reward_orientation": terms.orientation,
             "reward_reached": terms.reached,
+            "reward_settle": terms.settle,
             "sequencer_done": self.sequencer.done,
             "events": [(e.kind, e.from_index, e.to_index) for e in new_events],
         }
