@@ -21,6 +21,10 @@ reward:
   orientation_weight: 1.0
   orientation_coarse_weight: 0.5
   orientation_coarse_scale: 1.0
+  # the sequencer counts a waypoint reached only with the arm settled: pay for a still arm, or a policy
+  # that dithers a few mm around the goal scores as well as one that stops there
+  settle_weight: 0.5
+  settle_scale: 5.0
   reached_credit: 0.0
 algorithm: SAC
 learning: rl
