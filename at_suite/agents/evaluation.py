@@ -326,7 +326,7 @@ def evaluate(env: GymnasiumEnv, policy: Policy | Callable[[int], Policy], *, epi
             writer = imageio.get_writer(str(video_tmp), fps=max(1, env.metadata["render_fps"] // 2),
                                         macro_block_size=1)
         own = min(video_episodes, episodes) if writer is not None else 0  # the recorded episodes run here
-        workers = min(workers, episodes - own + 1)  # no more processes than episodes to share
+        workers = min(workers, 1 + episodes - max(own, 1))  # no more workers than episodes to share
         # disable=None: tqdm shows the bar only on a terminal (logs and pipes get the episode lines alone)
         bar = tqdm(total=episodes, desc=f"{env_name}:{action or ''}", unit="ep",
                    disable=None if progress else True, leave=False)
