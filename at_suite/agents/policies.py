@@ -61,7 +61,7 @@ servo's demonstrations seeded it, the reward drove it after; ``clone``: it clone
 SHIPPED_NAMES = ("rl", "rl-from-demos", "clone")
 """Model specs that name a shipped model by how it learned (:data:`SHIPPED_BY_LEARNING`)."""
 
-OBSERVATION_KWARGS = ("orientation_repr", "observation", "action_repr")
+OBSERVATION_KWARGS = ("orientation_repr", "observation", "action_repr", "distance_sensors")
 """The env arguments a model's meta may set (``observation_kwargs``): the ones that decide the observation
 layout or the action space (an env's ``POLICY_ARGUMENTS``)."""
 
@@ -202,7 +202,7 @@ class ModelMeta:
     """The registered env the model was trained on."""
     observation_layout: tuple[tuple[str, int], ...] | None = None
     """``(component, size)`` pairs of the observation the model reads."""
-    observation_kwargs: tuple[tuple[str, str], ...] = ()
+    observation_kwargs: tuple[tuple[str, str | bool], ...] = ()
     """Env arguments (:data:`OBSERVATION_KWARGS`) that give that layout, checked by the env's own checker."""
     policy_kwargs: Mapping[str, Any] | None = field(default=None, compare=False)
     """Keyword arguments of the policy network (``net_arch``...); ``None``: read from the zip's JSON."""
@@ -245,10 +245,10 @@ class ModelMeta:
             if key not in OBSERVATION_KWARGS:
                 raise bad(f"observation_kwargs.{key}", f"not an observation argument; expected "
                                                        f"{', '.join(OBSERVATION_KWARGS)}")
-            if not isinstance(value, str):
-                raise bad(f"observation_kwargs.{key}", f"expected a string, got {value!r}")
+            if not isinstance(value, (str, bool)):
+                raise bad(f"observation_kwargs.{key}", f"expected a string or true/false, got {value!r}")
         try:
-            check_observation_options(**{k: v for k, v in kwargs.items() if k != "action_repr"})
+            check_observation_options(**{k: v for k, v in kwargs.items() if k in ("orientation_repr", "observation")})
             if env is not None:
                 check_env_kwargs(env, kwargs)
         except EnvConfigError as e:  # its message starts with the argument's name

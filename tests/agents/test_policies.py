@@ -301,3 +301,12 @@ def test_a_file_named_like_a_learning_name_is_a_model_path(tmp_path, monkeypatch
     (tmp_path / "rl").mkdir()
     with pytest.raises(PolicyLoadError, match=r"^policy: no best_model.zip, final_model.zip"):
         resolve_model_path("rl", "Push")
+
+
+def test_a_boolean_observation_argument_is_recorded_and_checked(tmp_path):
+    from at_suite.agents.policies import ModelMeta
+
+    meta = ModelMeta.parse({"env": "SequentialReach", "observation_kwargs": {"distance_sensors": True}}, tmp_path / "m")
+    assert dict(meta.observation_kwargs) == {"distance_sensors": True}
+    with pytest.raises(PolicyLoadError, match=r"observation_kwargs.distance_sensors: expected a string or true/false"):
+        ModelMeta.parse({"env": "SequentialReach", "observation_kwargs": {"distance_sensors": 1.5}}, tmp_path / "m")

@@ -123,6 +123,7 @@ class SequentialReach(ArmEnv):
     """
 
     DEFAULT_TEMPLATE = None
+    POLICY_ARGUMENTS = {"distance_sensors": False}  # the privileged readings change the observation layout
     """No affordance template: the task has no waypoints."""
     template = None
     DEFAULT_HORIZON = 250
