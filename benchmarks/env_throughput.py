@@ -3,9 +3,10 @@ control and on the fast path, and each model's limit: raw ``mj_step`` with a con
 
 All environments are built in one process with the same settings (Panda, default OSC_POSE controller,
 control_freq 20, hard_reset False, no renderer, no camera observations) and stepped with the same seeded
-random actions. A limit row steps a copy of its env's MuJoCo state, taken after the warm-up, with
-``mj_step`` alone for as many physics substeps per env step, the control held at its value then (no
-controller, no observation, no reward: what the physics alone costs). Repetitions are interleaved (each
+random actions. A limit row steps a copy of its env's MuJoCo state one step after reset (a zero action:
+the controller holding the arm at its start), with ``mj_step`` alone for as many physics substeps per env
+step, the control held at that step's value (no controller, no observation, no reward: what the physics
+alone costs, the arm clear of contacts). Repetitions are interleaved (each
 repetition times every configuration once, in a rotating order) so that machine-load drift hits all of
 them alike; the table reports the median over repetitions and each configuration's ratio to stock ``Door``.
 
@@ -57,8 +58,8 @@ class EnvRunner:
 
 
 class LimitRunner:
-    """Times raw ``mj_step`` on a copy of an env's MuJoCo state, the control held constant: as many
-    physics substeps per action as the env's step takes, from the same state every call."""
+    """Times raw ``mj_step`` on a copy of an env's MuJoCo state (taken when this is built), the control
+    held constant: as many physics substeps per action as the env's step takes, from that state every call."""
 
     def __init__(self, env, clock=time.perf_counter) -> None:
         import mujoco
@@ -66,7 +67,7 @@ class LimitRunner:
         self.clock = clock
         self._mj_step = mujoco.mj_step
         self.model = env.sim.model._model
-        self.start = copy.copy(env.sim.data._data)  # state and ctrl after the warm-up
+        self.start = copy.copy(env.sim.data._data)  # state and ctrl now
         self.substeps = int(env.control_timestep / env.model_timestep)
 
     def __call__(self, actions: np.ndarray) -> float:
@@ -128,15 +129,17 @@ def main(argv: list[str] | None = None) -> dict:
     warm = rng.uniform(low, high, size=(args.warmup, len(low)))
     actions = rng.uniform(low, high, size=(args.repeats, args.steps, len(low)))
 
+    for env in envs:  # one step holding the arm where it is: the limit rows' state and control
+        env.step(np.zeros(len(low)))
+    limits = [LimitRunner(envs[0], clock)] + [LimitRunner(built[2 + 2 * i][1], clock) for i in range(len(args.envs))]
     for env in envs:  # warm-up: numba kernels, caches
         EnvRunner(env)(warm)
     # rows: Door, its limit, then per waypoint env: robosuite control, fast path, limit
-    rows: list[tuple[str, object]] = [(built[0][0], EnvRunner(envs[0], clock)),
-                                      ("Door mj_step limit", LimitRunner(envs[0], clock))]
+    rows: list[tuple[str, object]] = [(built[0][0], EnvRunner(envs[0], clock)), ("Door mj_step limit", limits[0])]
     for i, name in enumerate(args.envs):
         (label_s, env_s), (label_f, env_f) = built[1 + 2 * i], built[2 + 2 * i]
         rows += [(label_s, EnvRunner(env_s, clock)), (label_f, EnvRunner(env_f, clock)),
-                 (f"{name} mj_step limit", LimitRunner(env_f, clock))]
+                 (f"{name} mj_step limit", limits[1 + i])]
     for _, run in rows:
         if isinstance(run, LimitRunner):
             run(warm)
