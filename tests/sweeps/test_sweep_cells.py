@@ -24,15 +24,6 @@ evaluate:
 
 
 @pytest.fixture(scope="module")
-def ray_local():
-    import ray
-
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield ray
-    ray.shutdown()
-
-
-@pytest.fixture(scope="module")
 def sweep(ray_local, tmp_path_factory):
     base = tmp_path_factory.mktemp("sweep")
     spec = base / "tiny.yaml"
