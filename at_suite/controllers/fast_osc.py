@@ -17,7 +17,7 @@ matrices, nullspace torques, gravity compensation, torque clipping, ``ctrl`` wri
 
 :meth:`FastArmControl.step_physics` runs a whole control step's physics substeps (``mj_step1``, control,
 ``mj_step2``, as robosuite's ``MujocoEnv.step`` loop) in one compiled loop that calls MuJoCo's C functions
-through :mod:`at_suite.controllers.native`: no Python per substep, the same calls in the same order, so the
+through their addresses (:mod:`at_suite.controllers.native`): no Python per substep, the same calls in the same order, so the
 same result bit for bit. at_suite's arm envs step through it (``ArmEnv.step``); :meth:`FastArmControl.control`
 is the per-substep drop-in for robosuite's ``robot.control`` (:meth:`FastArmControl.install`).
 
@@ -401,47 +401,34 @@ def _osc_kernel(
         ctrl[grip_idx[g]] = grip_out[g]
 
 
-_SUBSTEP_LOOP = None
-
-
-def _substep_loop():
-    """The compiled physics-substep loop of one control step (built on first use: it calls MuJoCo's C
-    functions through :mod:`ctypes`, which numba cannot cache to disk); None without them."""
-    global _SUBSTEP_LOOP
-    if _SUBSTEP_LOOP is not None or native.FUNCTIONS is None:
-        return _SUBSTEP_LOOP
-    f = native.FUNCTIONS
-    mj_step, mj_step1, mj_step2, mj_forward = f.mj_step, f.mj_step1, f.mj_step2, f.mj_forward
-    mj_jacSite = f.mj_jacSite
-
-    @njit
-    def loop(m, d, nsub, first_live, lite, forward_each, qM, m_index, dof, qpos_idx, jacp, jacr, qpos, qvel,
-             qfrc_bias, site_xpos, site_xmat, sid, M, J, ref, q, qd, dwp, dwo, base_vel, kp, kd, q0, uncouple,
-             lo, hi, ctrl, act_idx, grip_out, grip_idx, tau, mats, vecs):
-        """robosuite's substep loop from the first substep's control on: the first substep's ``step1``
-        (or ``forward``) and goal update are the caller's. Each substep: [step1 | forward], the
-        controller's forward (``forward_each``), the site Jacobian, the OSC kernel, [step2 | step]."""
-        for i in range(nsub):
-            live = first_live or i > 0
-            if i > 0:
-                if lite:
-                    mj_step1(m, d)
-                else:
-                    mj_forward(m, d)
-                if forward_each:
-                    mj_forward(m, d)
-            if live:
-                mj_jacSite(m, d, jacp.ctypes.data, jacr.ctypes.data, sid)
-            _osc_kernel(live, qM, m_index, dof, qpos_idx, jacp, jacr, qpos, qvel, qfrc_bias, site_xpos, site_xmat,
-                        sid, M, J, ref, q, qd, dwp, dwo, base_vel, kp, kd, q0, uncouple, lo, hi, ctrl, act_idx,
-                        grip_out, grip_idx, tau, mats, vecs)
+@njit(cache=True)
+def _substep_loop(functions, m, d, nsub, first_live, lite, forward_each, jacp_address, jacr_address, qM, m_index,
+                  dof, qpos_idx, jacp, jacr, qpos, qvel, qfrc_bias, site_xpos, site_xmat, sid, M, J, ref, q, qd, dwp,
+                  dwo, base_vel, kp, kd, q0, uncouple, lo, hi, ctrl, act_idx, grip_out, grip_idx, tau, mats, vecs):
+    """robosuite's substep loop from the first substep's control on (the first substep's ``step1`` or
+    ``forward`` and the goal update are the caller's). Each substep: [step1 | forward], the controller's
+    forward (``forward_each``), the site Jacobian, the OSC kernel, [step2 | step]. ``functions``: the
+    addresses of ``mj_step``, ``mj_step1``, ``mj_step2``, ``mj_forward``, ``mj_jacSite``
+    (:data:`at_suite.controllers.native.ADDRESSES`); ``m``, ``d``, ``jacp_address``, ``jacr_address``: pointers."""
+    f_step, f_step1, f_step2, f_forward, f_jac = functions
+    for i in range(nsub):
+        live = first_live or i > 0
+        if i > 0:
             if lite:
-                mj_step2(m, d)
+                native.call_model_data(f_step1, m, d)
             else:
-                mj_step(m, d)
-
-    _SUBSTEP_LOOP = loop
-    return loop
+                native.call_model_data(f_forward, m, d)
+            if forward_each:
+                native.call_model_data(f_forward, m, d)
+        if live:
+            native.call_jac_site(f_jac, m, d, jacp_address, jacr_address, sid)
+        _osc_kernel(live, qM, m_index, dof, qpos_idx, jacp, jacr, qpos, qvel, qfrc_bias, site_xpos, site_xmat,
+                    sid, M, J, ref, q, qd, dwp, dwo, base_vel, kp, kd, q0, uncouple, lo, hi, ctrl, act_idx,
+                    grip_out, grip_idx, tau, mats, vecs)
+        if lite:
+            native.call_model_data(f_step2, m, d)
+        else:
+            native.call_model_data(f_step, m, d)
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -613,6 +600,7 @@ class FastArmControl:
         self._mats, self._vecs = _workspace(n)
         self._jacp = np.zeros((3, nv))
         self._jacr = np.zeros((3, nv))
+        self._jacp_address, self._jacr_address = self._jacp.ctypes.data, self._jacr.ctypes.data
         self._bjacp = np.zeros((3, nv))
         self._bjacr = np.zeros((3, nv))
         self._M = np.zeros((n, n))
@@ -814,7 +802,7 @@ class FastArmControl:
     def compiled_substeps(self) -> bool:
         """Whether :meth:`step_physics` runs the substeps in one compiled loop (MuJoCo's C library found,
         the arm's base welded to the world); else it calls :meth:`control` once per substep."""
-        return self._base_static and _substep_loop() is not None
+        return self._base_static and native.ADDRESSES is not None
 
     def step_physics(self, action: np.ndarray, n_substeps: int, lite_physics: bool = True) -> None:
         """One control step's physics, exactly as robosuite's ``MujocoEnv.step`` runs its substeps with
@@ -850,13 +838,13 @@ class FastArmControl:
         if live and self._forward_each:
             mujoco.mj_forward(m, d)
         self._set_goal(action)
-        _substep_loop()(
-            m._address, d._address, n_substeps, live, bool(lite_physics), self._forward_each,
-            self._qM, self._m_index, self._dof, self._qpos_idx, self._jacp, self._jacr, self._qpos, self._qvel,
-            self._qfrc_bias, self._site_xpos, self._site_xmat, self._sid, self._M, self._J, self._ref, self._q,
-            self._qd, self._dwp, self._dwo, self._base_vel, self._kp, self._kd, self._q0, self._uncouple,
-            self._lo, self._hi, self._ctrl, self._act_idx, self._grip_out, self._grip_idx, self._tau, self._mats,
-            self._vecs,
+        _substep_loop(
+            native.ADDRESSES, m._address, d._address, n_substeps, live, bool(lite_physics), self._forward_each,
+            self._jacp_address, self._jacr_address, self._qM, self._m_index, self._dof, self._qpos_idx,
+            self._jacp, self._jacr, self._qpos, self._qvel, self._qfrc_bias, self._site_xpos, self._site_xmat,
+            self._sid, self._M, self._J, self._ref, self._q, self._qd, self._dwp, self._dwo, self._base_vel,
+            self._kp, self._kd, self._q0, self._uncouple, self._lo, self._hi, self._ctrl, self._act_idx,
+            self._grip_out, self._grip_idx, self._tau, self._mats, self._vecs,
         )
         self._stale = False
 

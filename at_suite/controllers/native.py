@@ -1,14 +1,16 @@
-"""MuJoCo's C functions as ctypes function objects, callable from numba-compiled code.
+"""MuJoCo's C functions, called from numba-compiled code through their addresses.
 
 The ``mujoco`` Python package ships its shared library next to its bindings; loading that file again
 with :mod:`ctypes` gives the very library the bindings run (the dynamic loader hands back the loaded
-copy), so a numba kernel can call ``mj_step1`` / ``mj_step2`` and ``mj_jacSite`` on
-the bindings' own ``mjModel`` / ``mjData`` (their ``_address``) without a Python call per physics
-substep.
+copy), so a numba kernel can call ``mj_step1`` / ``mj_step2`` and ``mj_jacSite`` on the bindings' own
+``mjModel`` / ``mjData`` (their ``_address``) without a Python call per physics substep.
 
-Pointers are passed as ``size_t`` (an ``mjModel*``, ``mjData*`` or ``mjtNum*`` address: the bindings'
-``_address``, or ``array.ctypes.data`` inside a kernel). :data:`FUNCTIONS` is None, with the reason in
-:data:`UNAVAILABLE`, where the library cannot be found or loaded; callers then keep to the bindings.
+The functions' addresses (:data:`ADDRESSES`) are passed to the kernel as integers and called through
+:func:`call_model_data` and :func:`call_jac_site` (numba intrinsics): nothing process-specific is
+compiled in, so the kernel is cached on disk like the others. Pointers are integers too (an
+``mjModel*``, ``mjData*`` or ``mjtNum*`` address: the bindings' ``_address``, or ``array.ctypes.data``
+inside a kernel). :data:`ADDRESSES` is None, with the reason in :data:`UNAVAILABLE`, where the library
+cannot be found or loaded; callers then keep to the bindings.
 """
 
 from __future__ import annotations
@@ -19,18 +21,21 @@ import os
 from typing import NamedTuple
 
 import mujoco
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
 
-__all__ = ["MujocoFunctions", "FUNCTIONS", "UNAVAILABLE", "library_path"]
+__all__ = ["MujocoAddresses", "ADDRESSES", "UNAVAILABLE", "library_path", "call_model_data", "call_jac_site"]
 
 
-class MujocoFunctions(NamedTuple):
-    """The C functions a compiled control step calls (signatures as in ``mujoco.h``)."""
+class MujocoAddresses(NamedTuple):
+    """Addresses of the C functions a compiled control step calls (signatures as in ``mujoco.h``)."""
 
-    mj_step: object
-    mj_step1: object
-    mj_step2: object
-    mj_forward: object
-    mj_jacSite: object
+    mj_step: int  # void (const mjModel*, mjData*)
+    mj_step1: int
+    mj_step2: int
+    mj_forward: int
+    mj_jacSite: int  # void (const mjModel*, const mjData*, mjtNum* jacp, mjtNum* jacr, int site)
 
 
 def library_path() -> str | None:
@@ -45,7 +50,7 @@ def library_path() -> str | None:
     return None
 
 
-def _load() -> tuple[MujocoFunctions | None, str | None]:
+def _load() -> tuple[MujocoAddresses | None, str | None]:
     path = library_path()
     if path is None:
         return None, f"no MuJoCo shared library in {os.path.dirname(mujoco.__file__)}"
@@ -53,24 +58,43 @@ def _load() -> tuple[MujocoFunctions | None, str | None]:
         lib = ctypes.CDLL(path)
         if lib.mj_version() != mujoco.mj_version():
             return None, f"{path} is MuJoCo {lib.mj_version()}, the bindings run {mujoco.mj_version()}"
+        address = {name: ctypes.cast(getattr(lib, name), ctypes.c_void_p).value for name in MujocoAddresses._fields}
     except (OSError, AttributeError) as e:
         return None, f"cannot load {path}: {e}"
-    ptr, integer = ctypes.c_size_t, ctypes.c_int
-
-    def function(name: str, *argtypes):
-        f = getattr(lib, name)
-        f.argtypes = argtypes
-        f.restype = None
-        return f
-
-    return MujocoFunctions(
-        mj_step=function("mj_step", ptr, ptr),
-        mj_step1=function("mj_step1", ptr, ptr),
-        mj_step2=function("mj_step2", ptr, ptr),
-        mj_forward=function("mj_forward", ptr, ptr),
-        mj_jacSite=function("mj_jacSite", ptr, ptr, ptr, ptr, integer),  # (m, d, jacp, jacr, site)
-    ), None
+    return MujocoAddresses(**address), None
 
 
-FUNCTIONS, UNAVAILABLE = _load()
-"""The loaded functions (None where unavailable) and why not (None where available)."""
+ADDRESSES, UNAVAILABLE = _load()
+"""The functions' addresses (None where unavailable) and why not (None where available)."""
+
+
+_I64 = ir.IntType(64)
+
+
+@intrinsic
+def call_model_data(typingctx, function, model, data):
+    """``function(model, data)`` for a C function ``void f(const mjModel*, mjData*)`` at address ``function``
+    (all three integers)."""
+    sig = types.void(types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        f, m, d = args
+        fnty = ir.FunctionType(ir.VoidType(), [_I64, _I64])
+        builder.call(builder.inttoptr(f, fnty.as_pointer()), [m, d])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def call_jac_site(typingctx, function, model, data, jacp, jacr, site):
+    """``mj_jacSite(model, data, jacp, jacr, site)`` at address ``function`` (pointers as integers)."""
+    sig = types.void(types.intp, types.intp, types.intp, types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        f, m, d, p, r, s = args
+        fnty = ir.FunctionType(ir.VoidType(), [_I64, _I64, _I64, _I64, ir.IntType(32)])
+        builder.call(builder.inttoptr(f, fnty.as_pointer()), [m, d, p, r, builder.trunc(s, ir.IntType(32))])
+        return context.get_dummy_value()
+
+    return sig, codegen
