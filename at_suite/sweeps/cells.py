@@ -140,12 +140,10 @@ def ray_init(address: str | None = None, **kwargs: Any) -> bool:
     ray = require_ray()
     if ray.is_initialized():
         return False
-    options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": True}
-    options.update(kwargs)
-    if address is not None:
-        options.pop("num_cpus", None)
-        options["address"] = address
-    ray.init(**options)
+    if address is not None:  # the cluster's own settings hold: only what the caller asks for
+        ray.init(address=address, **{k: v for k, v in kwargs.items() if k != "num_cpus"})
+    else:
+        ray.init(**{"include_dashboard": False, **kwargs})
     return True
 
 

@@ -132,11 +132,11 @@ def train_trial(trial: Trial, out: str | Path, report=None) -> dict[str, Any]:
     return final
 
 
-def _trainable(config: dict[str, Any]) -> None:
-    """The Tune function trainable: ``config`` names the trial and carries it."""
+def _trainable(config: dict[str, Any], trials: dict[str, Trial], out: str) -> None:
+    """The Tune function trainable: ``config["trial"]`` names the trial of ``trials`` it trains."""
     from ray import tune
 
-    train_trial(config["trial"], config["out"], report=tune.report)
+    train_trial(trials[config["trial"]], out, report=tune.report)
 
 
 def run_trials(sweep: TrainSweep, out: str | Path, *, progress: bool = True) -> int:
@@ -154,20 +154,28 @@ def run_trials(sweep: TrainSweep, out: str | Path, *, progress: bool = True) -> 
     (out / TRIALS_DIR).mkdir(parents=True, exist_ok=True)
     for t in todo:
         _error_path(out, t).unlink(missing_ok=True)
-    trainable = tune.with_resources(_trainable, {"cpu": sweep.num_cpus, "gpu": sweep.num_gpus})
+    trainable = tune.with_resources(tune.with_parameters(_trainable, trials={t.name: t for t in todo}, out=str(out)),
+                                    {"cpu": sweep.num_cpus, "gpu": sweep.num_gpus})
     tuner = tune.Tuner(
         trainable,
-        param_space={"trial": tune.grid_search(list(todo)), "out": str(out)},
-        tune_config=tune.TuneConfig(num_samples=1),
+        param_space={"trial": tune.grid_search([t.name for t in todo])},
+        tune_config=tune.TuneConfig(num_samples=1, trial_name_creator=_trial_name,
+                                    trial_dirname_creator=_trial_name),
         run_config=tune.RunConfig(name="tune", storage_path=str(out), verbose=1 if progress else 0,
                                   failure_config=tune.FailureConfig(max_failures=0)),
     )
     results = tuner.fit()
+    by_name = {t.name: t for t in todo}
     for result in results:
-        trial = result.config["trial"]
+        trial = by_name[result.config["trial"]]
         if result.error is not None:
             write_json_atomic(_error_path(out, trial), {"error": _one_line(result.error)})
     return len(todo)
+
+
+def _trial_name(tune_trial) -> str:
+    """The Tune trial's name and folder under ``DIR/tune``: the sweep trial's name."""
+    return tune_trial.config["trial"]
 
 
 def _one_line(error: BaseException) -> str:
