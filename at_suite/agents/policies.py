@@ -486,8 +486,12 @@ def _load_network(path: Path, cls: type, meta: ModelMeta, device: str, spec: Obs
         kwargs["use_sde"] = use_sde
     low, high = meta.action_space or _zip_action_space(data.get("action_space"), bad)
     if meta.goal_conditioned:
-        from ..envs.goal import GoalLayoutError, goal_observation_space
+        from ..envs.goal import GoalLayoutError, goal_layout, goal_observation_space
 
+        recorded = read_meta(path).get("goal_layout")  # a meta without it: the weights' shapes decide
+        if recorded is not None and recorded != goal_layout():
+            raise bad(f"trained on goals {_fmt_layout(recorded)}, but at_suite's goals are "
+                      f"{_fmt_layout(goal_layout())}; train it anew")
         try:
             observation_space = goal_observation_space(spec)
         except GoalLayoutError as e:

@@ -44,7 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from ..envs import ObservationSpec, env_class
-from ..envs.goal import GoalConditionedPolicy
+from ..envs.goal import GoalConditionedPolicy, goal_layout
 from ..errors import ConfigError
 from ..interrupts import stop_signals_interrupt
 from .algorithms import algorithm_class
@@ -337,6 +337,7 @@ class RunState:
             "reward": None if config.reward is None else config.reward.to_dict(),
             "learning": config.learning,
             "goal_conditioned": config.her is not None,
+            **({"goal_layout": goal_layout()} if config.her is not None else {}),
         }
 
     def record_progress(self, steps: int) -> None:

@@ -42,7 +42,7 @@ from .arguments import EnvConfigError
 from .gymnasium_env import GymnasiumEnv
 from .observation import OBS_BOUNDS, ObservationSpec
 
-__all__ = ["GOAL_COMPONENTS", "GOAL_SIZE", "OBSERVATION_COMPONENTS", "GoalLayoutError", "check_goal_layout",
+__all__ = ["GOAL_COMPONENTS", "GOAL_SIZE", "goal_layout", "OBSERVATION_COMPONENTS", "GoalLayoutError", "check_goal_layout",
            "SPEED_INDEX", "split_observation", "goal_errors", "goal_reward", "goal_observation_space", "GoalWaypointEnv",
            "GoalConditionedPolicy"]
 
@@ -54,6 +54,11 @@ the arm's joint speed (rad/s; 0 in every desired goal)."""
 GOAL_SIZE = sum(n for _, n in GOAL_COMPONENTS)
 SPEED_INDEX = GOAL_SIZE - 1
 """Index of the joint speed in a goal vector."""
+
+
+def goal_layout() -> list[list[Any]]:
+    """:data:`GOAL_COMPONENTS` as JSON (``[[name, size], ...]``): what a goal-conditioned model's meta records."""
+    return [[name, n] for name, n in GOAL_COMPONENTS]
 
 OBSERVATION_COMPONENTS = ("joint_pos", "joint_vel", "gripper_qpos")
 """The flat observation's components that make the goal dict's ``observation``."""

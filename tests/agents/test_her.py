@@ -192,3 +192,23 @@ def test_init_from_starts_a_run_from_a_models_weights(her_run, tmp_path):
         train(_config(init_from=str(her_run / "final_model.zip"),
                       hyperparameters={"learning_starts": 200, "policy_kwargs": {"net_arch": [16]}}),
               tmp_path / "y", progress=False)
+
+
+@pytest.mark.slow
+def test_a_model_trained_on_other_goals_is_refused_naming_both(her_run, tmp_path):
+    import json
+    import shutil
+
+    from at_suite.agents.policies import PolicyLoadError, meta_path
+
+    model = tmp_path / "m.zip"
+    shutil.copy(her_run / "final_model.zip", model)
+    meta = json.loads(meta_path(her_run / "final_model.zip").read_text())
+    assert meta["goal_layout"][-1] == ["joint_speed", 1]
+    meta["goal_layout"] = [["position", 3], ["rot6d", 6], ["fingers", 2]]
+    meta_path(model).write_text(json.dumps(meta))
+    env = make_gymnasium_env("WaypointReach", reward_config=REWARD, horizon=20)
+    with pytest.raises(PolicyLoadError, match=r"trained on goals \[position:3, rot6d:6, fingers:2\], but at_suite's "
+                                              r"goals are \[position:3, rot6d:6, fingers:2, joint_speed:1\]"):
+        load_policy(model, env.observation_spec, env=env)
+    env.close()
