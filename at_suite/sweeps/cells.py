@@ -134,16 +134,17 @@ def run_chunk(cell: EvalCell, chunk: SeedRange, imports: Sequence[str] = (), thr
 # ------------------------------------------------------------------------------------------ driver side
 
 def ray_init(address: str | None = None, **kwargs: Any) -> bool:
-    """Connect to Ray unless connected already: a new local Ray on every core (``address`` None), or the
-    cluster at ``address`` (``auto``, ``ray://host:port``, ``host:port``). True when it connected here
-    (the caller then shuts it down)."""
+    """Connect to Ray unless connected already: a new local Ray on every core (``address`` None; ``kwargs``
+    such as ``num_cpus`` go to ``ray.init``), or the cluster at ``address`` (``auto``, ``ray://host:port``,
+    ``host:port``). True when it connected here (the caller then shuts it down)."""
     ray = require_ray()
     if ray.is_initialized():
         return False
     if address is not None:  # the cluster's own settings hold: only what the caller asks for
         ray.init(address=address, **{k: v for k, v in kwargs.items() if k != "num_cpus"})
     else:
-        ray.init(**{"include_dashboard": False, **kwargs})
+        # "local": a new Ray here, never one a `ray start` on this machine left running (or its stale address)
+        ray.init(**{"address": "local", "include_dashboard": False, **kwargs})
     return True
 
 

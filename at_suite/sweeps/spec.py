@@ -219,9 +219,10 @@ def _evaluate(value: Any, base: Path) -> EvalSweep:
 
 
 def _path_or_name(value: str, base: Path) -> str:
-    """A relative path that exists relative to the spec's folder, made so; a name stays a name."""
+    """A relative path that exists relative to the spec's folder, made absolute (the same cell whichever
+    folder the sweep is started from); a name stays a name."""
     candidate = base / value
-    return str(candidate) if not Path(value).is_absolute() and candidate.exists() else value
+    return str(candidate.resolve()) if not Path(value).is_absolute() and candidate.exists() else value
 
 
 def _cells(entry: Any, name: str, default_seeds: SeedRange, base: Path) -> list[EvalCell]:

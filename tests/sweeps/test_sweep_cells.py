@@ -74,3 +74,9 @@ def test_a_rerun_skips_the_finished_cells(sweep):
     assert result.failed == 1
     assert (out / "cells" / f"{load_sweep(spec).evaluate.cells[0].cell_id}.json").read_text() == finished
     json.loads((out / "sweep.json").read_text())
+
+
+def test_at_suite_plot_draws_a_sweep_directory(sweep):
+    spec, out, rc = sweep
+    assert main(["plot", str(out)]) == 0
+    assert (out / "plots" / "cells.png").stat().st_size > 0
