@@ -4,7 +4,8 @@ Runs the evaluation cells of a sweep spec (default ``sweeps/templates.yaml``; ``
 ``--cells`` shrink it) twice in one run: one after another in this process (each cell as one
 :func:`at_suite.sweeps.cells.run_chunk`, the code a Ray task runs) and as a local Ray sweep
 (:func:`at_suite.sweeps.cells.run_cells` on ``ray.init(num_cpus=--cpus)``, Ray's start-up timed apart),
-and prints both wall times and their ratio. Ray's overhead per task is the wall time of ``--empty``
+and prints both wall times and their ratio (and the share of a core the sequential run got: on a
+shared machine it is below 100%, and a parallel run finds no idle core to win time on). Ray's overhead per task is the wall time of ``--empty``
 empty tasks on the warm Ray divided by their number, set beside the mean time of a cell (a sweep on N
 machines scales by N while that overhead stays a small part of a cell). The load average is printed
 with the numbers: on a loaded machine both sides slow down.
@@ -36,11 +37,12 @@ def _cells(args):
     return dataclasses.replace(sweep, cells=tuple(cells), chunk=args.chunk or sweep.chunk)
 
 
-def sequential(sweep) -> tuple[float, list[float]]:
-    """Wall time of the cells one after another here, and each cell's."""
+def sequential(sweep) -> tuple[float, list[float], float]:
+    """Wall time of the cells one after another here, each cell's, and the CPU time this process got."""
     from at_suite.sweeps.cells import run_chunk
 
     per_cell = []
+    cpu = time.process_time()
     started = time.perf_counter()
     for cell in sweep.cells:
         t0 = time.perf_counter()
@@ -48,7 +50,7 @@ def sequential(sweep) -> tuple[float, list[float]]:
         if part["status"] != "ok":
             raise SystemExit(f"{cell.label}: {part['error']}")
         per_cell.append(time.perf_counter() - t0)
-    return time.perf_counter() - started, per_cell
+    return time.perf_counter() - started, per_cell, time.process_time() - cpu
 
 
 def empty_task_overhead(ray, n: int) -> float:
@@ -82,8 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     episodes = sum(c.seeds.episodes for c in sweep.cells)
     print(f"{len(sweep.cells)} cells, {episodes} episodes, chunk {sweep.chunk}; load average "
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", flush=True)
-    seq, per_cell = sequential(sweep)
-    print(f"one after another: {seq:.1f} s", flush=True)
+    seq, per_cell, seq_cpu = sequential(sweep)
+    print(f"one after another: {seq:.1f} s (this process got {seq_cpu / seq:.0%} of a core)", flush=True)
     t0 = time.perf_counter()
     ray.init(address="local", num_cpus=args.cpus, include_dashboard=False, log_to_driver=False)
     init = time.perf_counter() - t0
@@ -99,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     cell_mean = sum(per_cell) / len(per_cell)
     task_mean = cell_mean * len(sweep.cells) / run.tasks
     numbers = {"cells": len(sweep.cells), "episodes": episodes, "tasks": run.tasks, "cpus": args.cpus,
-               "load_average": os.getloadavg()[0], "sequential_s": seq, "ray_sweep_s": run.wall_time,
+               "load_average": os.getloadavg()[0], "sequential_s": seq, "sequential_cpu_s": seq_cpu, "ray_sweep_s": run.wall_time,
                "ray_init_s": init, "speedup": seq / run.wall_time, "cell_mean_s": cell_mean,
                "task_overhead_s": overhead, "overhead_fraction_of_task": overhead / task_mean}
     print(f"local Ray ({args.cpus} CPUs, {run.tasks} tasks): {run.wall_time:.1f} s (+ {init:.1f} s ray.init)")
