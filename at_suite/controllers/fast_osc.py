@@ -67,6 +67,7 @@ from numba import njit
 
 from ..errors import ConfigError
 from . import native
+from .cholesky import cholesky
 
 __all__ = [
     "FastArmControl",
@@ -174,19 +175,8 @@ def _spd_inv(A, L, Li, inv):
     """Inverse of a symmetric positive-definite matrix via Cholesky into ``inv`` (``L``, ``Li``: scratch of
     A's shape); returns False, ``inv`` undefined, when A is not numerically positive definite."""
     n = A.shape[0]
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not (s > 0.0):
-            return False
-        d = math.sqrt(s)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
+    if not cholesky(A, L):
+        return False
     for i in range(n):
         Li[i, i] = 1.0 / L[i, i]
         for j in range(i):

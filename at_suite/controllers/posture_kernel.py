@@ -16,6 +16,8 @@ import mujoco
 import numpy as np
 from numba import njit
 
+from .cholesky import cholesky
+
 __all__ = ["Chain", "chain_of", "fold_chain", "solve_starts"]
 
 
@@ -186,17 +188,7 @@ def _site_kinematics(q, fix_R, fix_p, jnt_axis, jnt_qpos0, arm_index, axes, anch
 def _cholesky_solve(A, b, L, y, x):
     """``x = A^-1 b`` for a symmetric positive-definite ``A`` (``L``, ``y``: scratch)."""
     n = A.shape[0]
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        d = math.sqrt(s)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
+    cholesky(A, L)  # A = J J^T + damping I: positive definite
     for i in range(n):
         s = b[i]
         for k in range(i):
