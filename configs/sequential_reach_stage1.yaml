@@ -6,8 +6,12 @@ env: SequentialReach
 env_kwargs:
   robots: Panda
   obstacles: false           # stage 1: targets only
+  # the original's fixed scene (DEFAULT_POSITIONS), never observed: the policy sees joints and hand
+  # position only, so it can learn where the objects are only if they stay put. With random placement
+  # (positions: null) a policy without memory or the privileged distance sensors cannot know where to go.
+  positions: default
   # the rest are the env's defaults (kept the same in stage 2, whose model starts from this one's weights):
-  # random placement every reset, 250 control steps (12.5 s at 20 Hz), the joint targets' ranges of
+  # 250 control steps (12.5 s at 20 Hz), the joint targets' ranges of
   # WORKSPACE_JOINT_RANGES (the hand in front of the arm over the table), joint positions and hand
   # position observed (no distance sensors), the original's reward constants
 algorithm: PPO

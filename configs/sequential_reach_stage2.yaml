@@ -7,6 +7,7 @@ env: SequentialReach
 env_kwargs:
   robots: Panda
   obstacles: true            # stage 2: the targets and the two yellow obstacles
+  positions: default         # the same fixed scene as stage 1
 init_from: runs/sequential_reach_stage1/best_model.zip
 algorithm: PPO
 hyperparameters:
