@@ -61,9 +61,14 @@ servo's demonstrations seeded it, the reward drove it after; ``clone``: it clone
 SHIPPED_NAMES = ("rl", "rl-from-demos", "clone")
 """Model specs that name a shipped model by how it learned (:data:`SHIPPED_BY_LEARNING`)."""
 
-OBSERVATION_KWARGS = ("orientation_repr", "observation", "action_repr", "distance_sensors")
+OBSERVATION_KWARGS = ("orientation_repr", "observation", "action_repr", "distance_sensors", "joint_ranges",
+                      "positions")
 """The env arguments a model's meta may set (``observation_kwargs``): the ones that decide the observation
-layout or the action space (an env's ``POLICY_ARGUMENTS``)."""
+layout, what an action means or the scene the policy learned (an env's ``POLICY_ARGUMENTS``)."""
+
+_STRUCTURED_KWARGS = ("joint_ranges", "positions")
+"""Of :data:`OBSERVATION_KWARGS`, those whose value may also be null, a list or an object (the env's own
+checker validates it); the others are a string or true/false."""
 
 
 class PolicyLoadError(ATSuiteError, ValueError):
@@ -202,7 +207,7 @@ class ModelMeta:
     """The registered env the model was trained on."""
     observation_layout: tuple[tuple[str, int], ...] | None = None
     """``(component, size)`` pairs of the observation the model reads."""
-    observation_kwargs: tuple[tuple[str, str | bool], ...] = ()
+    observation_kwargs: tuple[tuple[str, Any], ...] = ()
     """Env arguments (:data:`OBSERVATION_KWARGS`) that give that layout, checked by the env's own checker."""
     policy_kwargs: Mapping[str, Any] | None = field(default=None, compare=False)
     """Keyword arguments of the policy network (``net_arch``...); ``None``: read from the zip's JSON."""
@@ -245,7 +250,11 @@ class ModelMeta:
             if key not in OBSERVATION_KWARGS:
                 raise bad(f"observation_kwargs.{key}", f"not an observation argument; expected "
                                                        f"{', '.join(OBSERVATION_KWARGS)}")
-            if not isinstance(value, (str, bool)):
+            if key in _STRUCTURED_KWARGS:
+                if not (value is None or isinstance(value, (str, list, dict))):
+                    raise bad(f"observation_kwargs.{key}", f"expected null, a string, a list or an object, "
+                                                           f"got {value!r}")
+            elif not isinstance(value, (str, bool)):
                 raise bad(f"observation_kwargs.{key}", f"expected a string or true/false, got {value!r}")
         try:
             check_observation_options(**{k: v for k, v in kwargs.items() if k in ("orientation_repr", "observation")})

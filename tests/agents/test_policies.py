@@ -310,3 +310,22 @@ def test_a_boolean_observation_argument_is_recorded_and_checked(tmp_path):
     assert dict(meta.observation_kwargs) == {"distance_sensors": True}
     with pytest.raises(PolicyLoadError, match=r"observation_kwargs.distance_sensors: expected a string or true/false"):
         ModelMeta.parse({"env": "SequentialReach", "observation_kwargs": {"distance_sensors": 1.5}}, tmp_path / "m")
+
+
+def test_the_scene_and_joint_ranges_of_a_sequential_reach_model_are_recorded_and_checked(tmp_path):
+    """The fixed positions and joint ranges a policy learned come back to the env that runs it; the env's
+    own checker validates them."""
+    from at_suite.agents.policies import ModelMeta
+
+    kwargs = {"distance_sensors": False, "positions": "default", "joint_ranges": None}
+    meta = ModelMeta.parse({"env": "SequentialReach", "observation_kwargs": kwargs}, tmp_path / "m")
+    assert dict(meta.observation_kwargs) == kwargs
+    ranges = [[-1.0, 1.0]] * 7
+    meta = ModelMeta.parse({"env": "SequentialReach", "observation_kwargs": {"joint_ranges": ranges}}, tmp_path / "m")
+    assert dict(meta.observation_kwargs) == {"joint_ranges": ranges}
+    with pytest.raises(PolicyLoadError, match=r"observation_kwargs.positions: expected null, a string"):
+        ModelMeta.parse({"env": "SequentialReach", "observation_kwargs": {"positions": 3}}, tmp_path / "m")
+    with pytest.raises(PolicyLoadError, match=r"observation_kwargs.positions"):
+        ModelMeta.parse({"env": "SequentialReach", "observation_kwargs": {"positions": "nowhere"}}, tmp_path / "m")
+    with pytest.raises(PolicyLoadError, match=r"observation_kwargs.joint_ranges"):
+        ModelMeta.parse({"env": "SequentialReach", "observation_kwargs": {"joint_ranges": "wide"}}, tmp_path / "m")

@@ -279,8 +279,8 @@ def test_stage_configs_load_and_chain():
     two = load_config(CONFIGS / "sequential_reach_stage2.yaml")
     assert one.env == two.env == "SequentialReach" and one.algorithm == two.algorithm == "PPO"
     assert one.env_kwargs["obstacles"] is False and two.env_kwargs["obstacles"] is True
-    # stage 2 starts from stage 1's weights: the same observation and action meaning
+    # stage 2 starts from stage 1's weights: the same observation, action meaning and fixed scene
     assert {k: v for k, v in one.env_kwargs.items() if k != "obstacles"} == \
-        {k: v for k, v in two.env_kwargs.items() if k != "obstacles"} == {"robots": "Panda"}
+        {k: v for k, v in two.env_kwargs.items() if k != "obstacles"} == {"robots": "Panda", "positions": "default"}
     assert one.init_from is None
     assert two.init_from == "runs/sequential_reach_stage1/best_model.zip"

@@ -123,8 +123,11 @@ class SequentialReach(ArmEnv):
     """
 
     DEFAULT_TEMPLATE = None
-    POLICY_ARGUMENTS = {"distance_sensors": False}  # the privileged readings change the observation layout
     """No affordance template: the task has no waypoints."""
+    POLICY_ARGUMENTS = {"distance_sensors": False, "joint_ranges": None, "positions": None}
+    """Recorded in a trained model's meta and given back to the env that runs it: the privileged readings
+    change the observation layout, the joint ranges what an action means, and the fixed positions the
+    scene the policy learned (the objects are never observed)."""
     template = None
     DEFAULT_HORIZON = 250
     TASK_STATE_KEYS = {
