@@ -114,7 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="processes that run each row's episodes at once, as at-suite evaluate (default: the number "
                         "of cores); the results are those of --workers 1")
     p.add_argument("--out", default=str(DEFAULT_OUT), metavar="DIR",
-                   help=f"directory of {OUT_NAME}.md and {OUT_NAME}.json (default: the repository's benchmarks/results)")
+                   help=f"directory of {OUT_NAME}.md and {OUT_NAME}.json "
+                        "(default: the repository's benchmarks/results)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -130,13 +131,13 @@ def model_specs(args: argparse.Namespace) -> dict[str, str]:
     """Each row's policy spec: the ``--agent`` and ``--stage1`` models, ``"random"``; raises
     :class:`MissingModelError` naming the option and the path of a model that does not exist."""
     specs = {}
-    for row, option, default in (("agent", "--agent", DEFAULT_AGENT), ("stage1", "--stage1", DEFAULT_STAGE1)):
+    for row, option, default, stage in (("agent", "--agent", DEFAULT_AGENT, 2),
+                                        ("stage1", "--stage1", DEFAULT_STAGE1, 1)):
         given = getattr(args, row)
         path = _model(given)
         if not Path(path).exists():
-            hint = (f"; train it with configs/sequential_reach_stage{'2' if row == 'agent' else '1'}.yaml and pass "
-                    f"{option} runs/sequential_reach_stage{'2' if row == 'agent' else '1'}"
-                    if given == str(default) else "")
+            hint = (f"; train it with configs/sequential_reach_stage{stage}.yaml and pass "
+                    f"{option} runs/sequential_reach_stage{stage}" if given == str(default) else "")
             raise MissingModelError(f"{option}: no model at {given}{hint}")
         specs[row] = path
     specs["random"] = "random"
@@ -177,7 +178,8 @@ class Row:
         summary = result.to_dict()
         summary.pop("per_episode")
         summary.update({WORKERS_KEY: result.workers, EVAL_WALL_TIME_KEY: time.perf_counter() - t0,
-                        "max_steps": self.env.unwrapped.robosuite_env.horizon, "env_kwargs": dict(self.spec.env_kwargs)})
+                        "max_steps": self.env.unwrapped.robosuite_env.horizon,
+                        "env_kwargs": dict(self.spec.env_kwargs)})
         return summary
 
     def close(self) -> None:
