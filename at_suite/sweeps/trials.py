@@ -8,19 +8,25 @@ again skips the trials whose ``run.json`` says finished and continues every othe
 directory's newest checkpoint (``train(..., resume=run_dir)``); a trial whose run directory holds nothing
 to resume from starts over. A trial that raises is recorded in ``DIR/trials/<name>.error.json`` (its
 error), which the report shows; the next run tries it again.
+
+Progress: the driver draws one bar over the trials (:class:`TrialProgress`), in training steps (the
+trials' summed ``total_steps``), advanced by the ``steps`` each trial reports at its evaluations, with
+the trials finished before counted whole and unfinished ones by their steps done from the start, and
+prints one line per trial that ends (:func:`trial_line`). Ray Tune's own status table stays off.
 """
 
 from __future__ import annotations
 
 import json
 import os
+from collections.abc import Collection, Mapping
 from pathlib import Path
 from typing import Any
 
 from . import require_ray
 from .spec import Trial, TrainSweep
 
-__all__ = ["TRIALS_DIR", "run_trials", "trial_dir", "trial_summary", "train_trial"]
+__all__ = ["TRIALS_DIR", "TrialProgress", "run_trials", "trial_dir", "trial_line", "trial_summary", "train_trial"]
 
 TRIALS_DIR = "trials"
 
@@ -66,8 +72,111 @@ def trial_summary(out: str | Path, trial: Trial) -> dict[str, Any]:
     return entry
 
 
+class TrialProgress:
+    """The driver's count over a sweep's trials, for its progress bar.
+
+    ``totals`` maps each trial's name to its ``total_steps`` (None when unknown); ``done`` to the steps it
+    had done before this run (an unfinished trial's ``run.json``), ``ended`` names the trials finished
+    before. :attr:`unit` is ``step`` when every total is known, else ``trial``; :attr:`total` is the summed
+    steps (or the number of trials) and :attr:`position` what is counted so far: a trial counts the
+    largest ``steps`` it reported (at most its total), and a trial that ended (finished or failed) its whole
+    total (one, by trial).
+    """
+
+    def __init__(self, totals: Mapping[str, int | None], done: Mapping[str, int] | None = None,
+                 ended: Collection[str] = ()):
+        self.totals = dict(totals)
+        self.by_steps = all(isinstance(v, int) and v > 0 for v in self.totals.values())
+        self.counted = dict.fromkeys(self.totals, 0)
+        for name, steps in (done or {}).items():
+            self._count(name, steps if self.by_steps else 0)
+        for name in ended:
+            self.end(name)
+
+    @property
+    def unit(self) -> str:
+        return "step" if self.by_steps else "trial"
+
+    @property
+    def total(self) -> int:
+        return sum(self.totals.values()) if self.by_steps else len(self.totals)
+
+    @property
+    def position(self) -> int:
+        return sum(self.counted.values())
+
+    def _whole(self, name: str) -> int:
+        return self.totals[name] if self.by_steps else 1
+
+    def _count(self, name: str, value: int) -> int:
+        old = self.counted[name]
+        self.counted[name] = max(old, min(int(value), self._whole(name)))
+        return self.counted[name] - old
+
+    def report(self, name: str, result: Mapping[str, Any]) -> int:
+        """Count a result trial ``name`` reported (its ``steps``; ``done`` ends it); how far :attr:`position`
+        moved."""
+        if result.get("done"):
+            return self.end(name)
+        steps = result.get("steps")
+        if not self.by_steps or isinstance(steps, bool) or not isinstance(steps, (int, float)):
+            return 0
+        return self._count(name, int(steps))
+
+    def end(self, name: str) -> int:
+        """Count trial ``name`` whole (it ended); how far :attr:`position` moved."""
+        return self._count(name, self._whole(name))
+
+
+def trial_line(entry: Mapping[str, Any]) -> str:
+    """One line on a trial from its :func:`trial_summary` entry (printed when it ends)."""
+    name, ev = entry["name"], entry.get("evaluation") or {}
+    if entry["status"] == "failed":
+        return f"{name}: FAILED ({entry.get('error')})"
+    if entry["status"] != "ok":
+        return f"{name}: {entry['status']} at {entry.get('steps_done', 0)} steps"
+    if "success_rate" not in ev or "return_mean" not in ev:
+        return f"{name}: done, {entry.get('steps_done', 0)} steps"
+    return (f"{name}: success {ev['success_rate']:.0%}, return {ev['return_mean']:.1f} "
+            f"+- {ev.get('return_std', 0.0):.1f} ({entry.get('steps_done', 0)} steps)")
+
+
+def _progress_callback(tune, count: TrialProgress, bar, out: Path, trials: Mapping[str, Trial]):
+    """A Tune callback (on the driver) that advances ``bar`` as the trials report and prints a line per
+    trial that ends. Tune pickles its callbacks with the experiment's state: the copy has no bar."""
+    from tqdm.auto import tqdm
+
+    class Progress(tune.Callback):
+        def __init__(self, count, bar, out, trials):
+            self.count, self.bar, self.out, self.trials = count, bar, out, trials
+
+        def __getstate__(self):
+            return {**self.__dict__, "bar": None}
+
+        def _advance(self, moved: int) -> None:
+            if self.bar is not None:
+                self.bar.update(moved)
+
+        def on_trial_result(self, iteration, trials, trial, result, **info):
+            self._advance(self.count.report(trial.config["trial"], result))
+
+        def on_trial_complete(self, iteration, trials, trial, **info):
+            name = trial.config["trial"]
+            self._advance(self.count.end(name))
+            tqdm.write(trial_line(trial_summary(self.out, self.trials[name])))
+
+        def on_trial_error(self, iteration, trials, trial, **info):
+            name = trial.config["trial"]
+            self._advance(self.count.end(name))
+            text = [line.strip() for line in str(trial.get_error() or "").splitlines() if line.strip()]
+            tqdm.write(trial_line({"name": name, "status": "failed", "error": text[-1] if text else "see DIR/tune"}))
+
+    return Progress(count, bar, out, trials)
+
+
 class _Report:
-    """Reports the newest entry of ``evaluations.json`` to Tune whenever the file changes."""
+    """Reports the newest entry of ``evaluations.json`` to Tune whenever the file changes (its numbers,
+    and ``steps``: the training steps at that evaluation)."""
 
     def __init__(self, run_dir: Path, report):
         self.path = run_dir / "evaluations.json"
@@ -87,7 +196,9 @@ class _Report:
         except (OSError, json.JSONDecodeError):
             return
         if evaluations:
-            self.report(_metrics(evaluations[-1]))
+            from ..agents.evaluation import STEP_KEY
+
+            self.report({**_metrics(evaluations[-1]), "steps": evaluations[-1][STEP_KEY]})
 
 
 def _metrics(summary: dict[str, Any]) -> dict[str, Any]:
@@ -126,9 +237,10 @@ def train_trial(trial: Trial, out: str | Path, report=None) -> dict[str, Any]:
                 train(dict(trial.config), run_dir, restart=True, progress=False, callbacks=callbacks)
         else:
             train(dict(trial.config), run_dir, progress=False, callbacks=callbacks)
-    final = (_run_record(run_dir) or {}).get("final_evaluation") or {}
+    run = _run_record(run_dir) or {}
+    final = run.get("final_evaluation") or {}
     if report is not None:
-        report({**_metrics(final), "done": True})
+        report({**_metrics(final), "steps": run.get("steps_done", 0), "done": True})
     return final
 
 
@@ -139,9 +251,14 @@ def _trainable(config: dict[str, Any], trials: dict[str, Trial], out: str) -> No
     train_trial(trials[config["trial"]], out, report=tune.report)
 
 
-def run_trials(sweep: TrainSweep, out: str | Path, *, progress: bool = True) -> int:
+def run_trials(sweep: TrainSweep, out: str | Path, *, progress: bool = True,
+               callbacks: Collection[Any] = ()) -> int:
     """Run the trials of ``sweep`` not finished in ``out`` as Tune trials (on the Ray this process is
-    connected to); the number started. Each trial's failure is written to its ``.error.json``."""
+    connected to); the number started. Each trial's failure is written to its ``.error.json``.
+    ``progress``: a bar over the trials' steps (on a terminal) and a line per trial that ends.
+    ``callbacks``: more Ray Tune callbacks for the driver (tests use one to kill a trial)."""
+    from tqdm.auto import tqdm
+
     from ..outputs import write_json_atomic
 
     out = Path(out).resolve()
@@ -154,18 +271,32 @@ def run_trials(sweep: TrainSweep, out: str | Path, *, progress: bool = True) -> 
     (out / TRIALS_DIR).mkdir(parents=True, exist_ok=True)
     for t in todo:
         _error_path(out, t).unlink(missing_ok=True)
-    trainable = tune.with_resources(tune.with_parameters(_trainable, trials={t.name: t for t in todo}, out=str(out)),
+    by_name = {t.name: t for t in todo}
+    callbacks = list(callbacks)
+    bar = None
+    if progress:
+        count = TrialProgress({t.name: t.config.get("total_steps") for t in sweep.trials},
+                              done={t.name: (_run_record(trial_dir(out, t)) or {}).get("steps_done", 0)
+                                    for t in todo},
+                              ended=[t.name for t in sweep.trials if t.name not in by_name])
+        bar = tqdm(total=count.total, initial=count.position, desc="trials", unit=count.unit,
+                   unit_scale=count.by_steps, disable=None)
+        callbacks.append(_progress_callback(tune, count, bar, out, by_name))
+    trainable = tune.with_resources(tune.with_parameters(_trainable, trials=by_name, out=str(out)),
                                     {"cpu": sweep.num_cpus, "gpu": sweep.num_gpus})
     tuner = tune.Tuner(
         trainable,
         param_space={"trial": tune.grid_search([t.name for t in todo])},
         tune_config=tune.TuneConfig(num_samples=1, trial_name_creator=_trial_name,
                                     trial_dirname_creator=_trial_name),
-        run_config=tune.RunConfig(name="tune", storage_path=str(out), verbose=1 if progress else 0,
+        run_config=tune.RunConfig(name="tune", storage_path=str(out), verbose=0, callbacks=callbacks,
                                   failure_config=tune.FailureConfig(max_failures=0)),
     )
-    results = tuner.fit()
-    by_name = {t.name: t for t in todo}
+    try:
+        results = tuner.fit()
+    finally:
+        if bar is not None:
+            bar.close()
     for result in results:
         trial = by_name[result.config["trial"]]
         if result.error is not None:
