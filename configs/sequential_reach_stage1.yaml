@@ -10,6 +10,9 @@ env_kwargs:
   # position only, so it can learn where the objects are only if they stay put. With random placement
   # (positions: null) a policy without memory or the privileged distance sensors cannot know where to go.
   positions: default
+  # actions in [-1, 1], mapped onto each joint's range: a zero action (a new policy's mean) is the middle
+  # of the ranges, the hand over the targets; with [0, 1] it would be every range's low end, behind the base
+  action_range: [-1.0, 1.0]
   # the rest are the env's defaults (kept the same in stage 2, whose model starts from this one's weights):
   # 250 control steps (12.5 s at 20 Hz), the joint targets' ranges of
   # WORKSPACE_JOINT_RANGES (the hand in front of the arm over the table), joint positions and hand
@@ -24,6 +27,7 @@ hyperparameters:
   ent_coef: 0.0
   policy_kwargs:
     net_arch: [256, 256]
+    log_std_init: -0.5       # an initial action spread of 0.6 over [-1, 1]: about 1 sample in 10 clipped
 total_steps: 600000          # the original's training length
 seed: 0
 n_envs: 2

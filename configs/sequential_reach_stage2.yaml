@@ -8,6 +8,7 @@ env_kwargs:
   robots: Panda
   obstacles: true            # stage 2: the targets and the two yellow obstacles
   positions: default         # the same fixed scene as stage 1
+  action_range: [-1.0, 1.0]  # the same actions as stage 1
 init_from: runs/sequential_reach_stage1/best_model.zip
 algorithm: PPO
 hyperparameters:
@@ -19,6 +20,7 @@ hyperparameters:
   ent_coef: 0.0
   policy_kwargs:
     net_arch: [256, 256]
+    log_std_init: -0.5       # an initial action spread of 0.6 over [-1, 1]: about 1 sample in 10 clipped
 total_steps: 600000
 seed: 1
 n_envs: 2

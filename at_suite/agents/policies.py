@@ -62,11 +62,11 @@ SHIPPED_NAMES = ("rl", "rl-from-demos", "clone")
 """Model specs that name a shipped model by how it learned (:data:`SHIPPED_BY_LEARNING`)."""
 
 OBSERVATION_KWARGS = ("orientation_repr", "observation", "action_repr", "distance_sensors", "joint_ranges",
-                      "positions")
+                      "action_range", "positions")
 """The env arguments a model's meta may set (``observation_kwargs``): the ones that decide the observation
 layout, what an action means or the scene the policy learned (an env's ``POLICY_ARGUMENTS``)."""
 
-_STRUCTURED_KWARGS = ("joint_ranges", "positions")
+_STRUCTURED_KWARGS = ("joint_ranges", "action_range", "positions")
 """Of :data:`OBSERVATION_KWARGS`, those whose value may also be null, a list or an object (the env's own
 checker validates it); the others are a string or true/false."""
 

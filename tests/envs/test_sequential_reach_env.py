@@ -281,6 +281,24 @@ def test_stage_configs_load_and_chain():
     assert one.env_kwargs["obstacles"] is False and two.env_kwargs["obstacles"] is True
     # stage 2 starts from stage 1's weights: the same observation, action meaning and fixed scene
     assert {k: v for k, v in one.env_kwargs.items() if k != "obstacles"} == \
-        {k: v for k, v in two.env_kwargs.items() if k != "obstacles"} == {"robots": "Panda", "positions": "default"}
+        {k: v for k, v in two.env_kwargs.items() if k != "obstacles"} == {"robots": "Panda", "positions": "default", "action_range": [-1.0, 1.0]}
     assert one.init_from is None
     assert two.init_from == "runs/sequential_reach_stage1/best_model.zip"
+
+
+def test_action_range_maps_onto_the_joint_ranges():
+    """``action_range=(-1, 1)``: -1, 0 and 1 are each joint's low end, middle and high end, the declared
+    Box follows, and a value outside the range is refused."""
+    e = suite.make("SequentialReach", robots="Panda", obstacles=False, positions="default", action_range=(-1, 1),
+                   has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False)
+    lo, hi = e.action_spec
+    assert np.all(lo == -1.0) and np.all(hi == 1.0)
+    ranges = np.asarray(WORKSPACE_JOINT_RANGES["Panda"])
+    np.testing.assert_allclose(e.joint_targets(np.full(7, -1.0)), ranges[:, 0])
+    np.testing.assert_allclose(e.joint_targets(np.zeros(7)), ranges.mean(axis=1))
+    np.testing.assert_allclose(e.joint_targets(np.ones(7)), ranges[:, 1])
+    e.reset()
+    with pytest.raises(ActionError, match=r"expected joint targets in \[-1, 1\]"):
+        e.step(np.full(7, 1.5))
+    with pytest.raises(EnvConfigError, match="action_range"):
+        suite.make("SequentialReach", robots="Panda", action_range=(1, 1))

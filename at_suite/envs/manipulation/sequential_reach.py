@@ -66,12 +66,14 @@ class SequentialReach(ArmEnv):
     the loop green → red → blue → green ...; stage 1 of the curriculum has no obstacles
     (``obstacles=False``).
 
-    **Action.** The arm's joint position targets, one value per arm joint in [0, 1], scaled to each
+    **Action.** The arm's joint position targets, one value per arm joint in [0, 1] (or in
+    ``action_range``, mapped affinely onto [0, 1]: ``(-1, 1)`` puts a zero action at the middle of each
+    joint's range, where a learner's initial policy acts), scaled to each
     joint's range (``joint_ranges``; default, for the Panda, a box of its joint space that keeps the hand
     in front of the arm over the table, :data:`WORKSPACE_JOINT_RANGES`; for another robot its joint limits):
     ``target = low + a * (high - low)`` (:func:`~at_suite.tasks.sequential_reach.joint_targets`). They go
     to robosuite's ``JOINT_POSITION`` controller with absolute input (gain ``kp``, critically damped,
-    with gravity compensation); the gripper is held closed. A value outside [0, 1], a non-finite value or
+    with gravity compensation); the gripper is held closed. A value outside the action range, a non-finite value or
     a wrong size raises :class:`~at_suite.envs.core.ActionError`.
 
     **Observation.** ``obs["at-state"]``: ``joint_pos`` (the arm's joint positions, rad) and
@@ -113,7 +115,8 @@ class SequentialReach(ArmEnv):
     ``target_region``, ``obstacle_region``, ``min_target_separation``, ``min_gap``, ``random_yaw`` and
     ``max_tries`` (:class:`~at_suite.tasks.sequential_reach.PlacementConfig`); ``joint_ranges``: one
     ``(low, high)`` per arm joint (rad), inside the joint limits, ``"limits"`` (the joint limits) or None
-    (the default: the robot's :data:`WORKSPACE_JOINT_RANGES`, else its joint limits); ``kp``: the joint
+    (the default: the robot's :data:`WORKSPACE_JOINT_RANGES`, else its joint limits); ``action_range``:
+    the ``(low, high)`` interval of each action value (default ``(0, 1)``); ``kp``: the joint
     controller's gain (default 150); ``fast_joint_control`` (default True): robosuite's controller sets the
     goal and the gripper's command at each control step's first physics substep and the env computes the
     same torques at the others, with less overhead (False: robosuite's controller at every substep); ``distance_sensors`` and ``sensor_range`` (m, default 0.5);
@@ -124,10 +127,11 @@ class SequentialReach(ArmEnv):
 
     DEFAULT_TEMPLATE = None
     """No affordance template: the task has no waypoints."""
-    POLICY_ARGUMENTS = {"distance_sensors": False, "joint_ranges": None, "positions": None}
+    POLICY_ARGUMENTS = {"distance_sensors": False, "joint_ranges": None, "action_range": [0.0, 1.0],
+                        "positions": None}
     """Recorded in a trained model's meta and given back to the env that runs it: the privileged readings
-    change the observation layout, the joint ranges what an action means, and the fixed positions the
-    scene the policy learned (the objects are never observed)."""
+    change the observation layout, the joint ranges and the action range what an action means, and the
+    fixed positions the scene the policy learned (the objects are never observed)."""
     template = None
     DEFAULT_HORIZON = 250
     TASK_STATE_KEYS = {
@@ -151,6 +155,7 @@ class SequentialReach(ArmEnv):
         random_yaw: bool = _PLACEMENT.random_yaw,
         max_tries: int = _PLACEMENT.max_tries,
         joint_ranges: str | Sequence[Sequence[float]] | None = None,
+        action_range: Sequence[float] = (0.0, 1.0),
         kp: float = 150.0,
         fast_joint_control: bool = True,
         distance_sensors: bool = False,
@@ -186,6 +191,7 @@ class SequentialReach(ArmEnv):
         if joint_ranges is None:
             joint_ranges = WORKSPACE_JOINT_RANGES.get(check_robot(robots))
         self.joint_ranges = self._check_joint_ranges(joint_ranges)
+        self.action_range = self._check_action_range(action_range)
         self.kp = check_positive("kp", kp)
         self.fast_joint_control = check_flag("fast_joint_control", fast_joint_control)
         self.distance_sensors = check_flag("distance_sensors", distance_sensors)
@@ -208,6 +214,17 @@ class SequentialReach(ArmEnv):
                       "qpos_limits": None, "interpolation": None, "ramp_ratio": 0.2}
         super().__init__(robots, fast_control=False, controller_configs=controller,
                          terminate_on_success=terminate_on_success, **kwargs)
+
+    @staticmethod
+    def _check_action_range(action_range: Any) -> tuple[float, float]:
+        """``(low, high)``: two finite numbers, low < high."""
+        try:
+            low, high = (float(v) for v in action_range)
+        except (TypeError, ValueError):
+            raise EnvConfigError(f"action_range: expected (low, high), got {action_range!r}") from None
+        if not (math.isfinite(low) and math.isfinite(high) and low < high):
+            raise EnvConfigError(f"action_range: expected finite low < high, got {action_range!r}")
+        return low, high
 
     @staticmethod
     def _check_joint_ranges(joint_ranges: Any) -> np.ndarray | None:
@@ -366,20 +383,26 @@ class SequentialReach(ArmEnv):
     # -- action ---------------------------------------------------------------------------------
     @property
     def action_spec(self) -> tuple[np.ndarray, np.ndarray]:
-        """One value in [0, 1] per arm joint."""
+        """One value in ``action_range`` (default [0, 1]) per arm joint."""
         n = len(self.robots[0].robot_joints)
-        return np.zeros(n), np.ones(n)
+        low, high = self.action_range
+        return np.full(n, low), np.full(n, high)
 
     def check_action(self, action: np.ndarray) -> None:
-        """:class:`ActionError` unless ``action`` is one finite value in [0, 1] per arm joint."""
+        """:class:`ActionError` unless ``action`` is one finite value in ``action_range`` per arm joint."""
         super().check_action(action)
         a = np.asarray(action, dtype=float)
-        if np.any(a < 0.0) or np.any(a > 1.0):
-            raise ActionError(f"action: expected joint targets in [0, 1], got {a.tolist()}; the step was not taken")
+        low, high = self.action_range
+        if np.any(a < low) or np.any(a > high):
+            raise ActionError(f"action: expected joint targets in [{low:g}, {high:g}], got {a.tolist()}; "
+                              f"the step was not taken")
 
     def joint_targets(self, action: Any) -> np.ndarray:
-        """The joint position targets (rad) of a normalised action: each joint's range scaled."""
-        return joint_targets(action, self._ranges[:, 0], self._ranges[:, 1])
+        """The joint position targets (rad) of an action: mapped from ``action_range`` to [0, 1], then each
+        joint's range scaled."""
+        low, high = self.action_range
+        unit = np.clip((np.asarray(action, dtype=float) - low) / (high - low), 0.0, 1.0)
+        return joint_targets(unit, self._ranges[:, 0], self._ranges[:, 1])
 
     def _pre_action(self, action: np.ndarray, policy_step: bool = False) -> None:
         """The joint targets of ``action`` and a closed gripper, through robosuite's controllers: at every
