@@ -64,6 +64,8 @@ from typing import Optional
 import mujoco
 import numpy as np
 from numba import njit
+from numba.core.registry import CPUDispatcher
+from robosuite.utils.transform_utils import quat2mat as _robosuite_quat2mat
 
 from ..errors import ConfigError
 from . import native
@@ -77,10 +79,15 @@ __all__ = [
     "install_fast_control",
 ]
 
+# robosuite's own quat2mat (compiled by robosuite unless its macros turn numba off), callable from a kernel
+_quat2mat = _robosuite_quat2mat if isinstance(_robosuite_quat2mat, CPUDispatcher) else njit(_robosuite_quat2mat)
 # robosuite.utils.control_utils.nullspace_torques default gains
 _NULL_KP = 10.0
 # above this 1-norm condition number the Cholesky inverse is replaced by robosuite's exact np.linalg.pinv
 _COND_FALLBACK = 1e10
+_ZERO3, _EYE3, _EYE4 = np.zeros(3), np.eye(3), np.eye(4)
+for _a in (_ZERO3, _EYE3, _EYE4):
+    _a.flags.writeable = False
 
 
 class FastControlUnsupported(ConfigError):
@@ -392,6 +399,88 @@ def _osc_kernel(
 
 
 @njit(cache=True)
+def _goal_kernel(action, a0, in_min, in_max, in_t, scale, out_t, ref_pos, ref_ori, base_frame, achieved, has_goal,
+                 origin_pos, origin_ori, origin_inv, goal_pos, goal_ori, dwp, dwo):
+    """The arm's part of robosuite's ``CompositeController.set_goal`` (OSC_POSE, delta input): the action
+    clipped and scaled, the goal in the controller's frame (``goal_pos``, ``goal_ori``: updated in place;
+    ``has_goal`` False: started from the current pose, as robosuite's first goal) and in the world
+    (``dwp``, ``dwo``). The same operations as :meth:`FastArmControl._set_goal` ran on numpy before: the
+    4x4 and 3x3 products through ``np.dot`` (BLAS), the delta rotation through robosuite's own compiled
+    ``quat2mat`` (float32 inside)."""
+    scaled = np.empty(6)
+    for i in range(6):
+        x = action[a0 + i]
+        if x < in_min[i]:  # np.minimum(np.maximum(x, lo), hi): NaN stays NaN
+            x = in_min[i]
+        if x > in_max[i]:
+            x = in_max[i]
+        scaled[i] = (x - in_t[i]) * scale[i] + out_t[i]
+    if base_frame:
+        pose = np.eye(4)
+        for r in range(3):
+            pose[r, 3] = ref_pos[r]
+        cur = np.dot(origin_inv, pose)[:3, 3].copy()
+        for r in range(3):
+            for c in range(3):
+                pose[r, c] = ref_ori[r, c]
+        cur_ori = np.dot(origin_inv, pose)[:3, :3].copy()
+    else:
+        cur = ref_pos.copy()
+        cur_ori = ref_ori.copy()
+    if not has_goal:
+        goal_pos[:] = cur
+        goal_ori[:, :] = cur_ori
+    dori = scaled[3:6].copy()
+    angle = math.sqrt(np.dot(dori, dori))  # robosuite's axisangle2quat: np.linalg.norm, then cos / sin
+    quat = np.zeros(4)
+    if angle == 0.0:  # math.isclose(angle, 0.0)
+        quat[3] = 1.0
+    else:
+        quat[3] = np.cos(angle / 2.0)
+        sin_half = np.sin(angle / 2.0)
+        for r in range(3):
+            quat[r] = (dori[r] / angle) * sin_half
+    rot = _quat2mat(quat)
+    start = cur_ori if achieved else goal_ori.copy()
+    new_ori = np.dot(rot, np.ascontiguousarray(start))
+    for r in range(3):
+        goal_pos[r] = (cur[r] if achieved else goal_pos[r]) + scaled[r]
+    goal_ori[:, :] = new_ori
+    if base_frame:
+        wp = np.dot(origin_ori, goal_pos)
+        for r in range(3):
+            dwp[r] = origin_pos[r] + wp[r]
+        dwo[:, :] = np.dot(origin_ori, goal_ori)
+    else:
+        dwp[:] = goal_pos
+        dwo[:, :] = goal_ori
+
+
+@njit(cache=True)
+def _grip_kernel(ga, scaling, g_const, g_map, out):
+    """The gripper's part of ``set_goal`` (SimpleGripController, no interpolator) into ``out``: the formatted
+    action ``ga`` clipped and scaled (``g_const`` rows: input min, max, centre, scale, output centre, per
+    action entry) when ``scaling``, mapped to the actuators' control range (``g_map`` rows: bias, weight, low,
+    high, per actuator; ``ga`` of one entry or one per actuator, numpy's broadcasting)."""
+    single = ga.shape[0] == 1
+    for j in range(out.shape[0]):
+        k = 0 if single else j
+        x = ga[k]
+        if scaling:
+            if x < g_const[0, k]:  # np.minimum(np.maximum(.)): NaN stays NaN
+                x = g_const[0, k]
+            if x > g_const[1, k]:
+                x = g_const[1, k]
+            x = (x - g_const[2, k]) * g_const[3, k] + g_const[4, k]
+            x = g_map[0, j] + g_map[1, j] * x
+        if x < g_map[2, j]:
+            x = g_map[2, j]
+        if x > g_map[3, j]:
+            x = g_map[3, j]
+        out[j] = x
+
+
+@njit(cache=True)
 def _substep_loop(functions, m, d, nsub, first_live, lite, forward_each, jacp_address, jacr_address, qM, m_index,
                   dof, qpos_idx, jacp, jacr, qpos, qvel, qfrc_bias, site_xpos, site_xmat, sid, M, J, ref, q, qd, dwp,
                   dwo, base_vel, kp, kd, q0, uncouple, lo, hi, ctrl, act_idx, grip_out, grip_idx, tau, mats, vecs):
@@ -469,8 +558,6 @@ class FastArmControl:
         reason = unsupported_reason(robot)
         if reason is not None:
             raise FastControlUnsupported(f"FastArmControl does not support this setup: {reason}")
-        self.goal_pos = None
-        self.goal_ori = None
         self.torques = None
         self.reset()
 
@@ -533,8 +620,12 @@ class FastArmControl:
         self._scale = abs(self._out_max - self._out_min) / abs(self._in_max - self._in_min)
         self._out_t = (self._out_max + self._out_min) / 2.0
         self._in_t = (self._in_max + self._in_min) / 2.0
-        self.goal_pos = None if c.goal_pos is None else np.array(c.goal_pos, dtype=np.float64)
-        self.goal_ori = None if c.goal_ori is None else np.array(c.goal_ori, dtype=np.float64)
+        for name in ("_in_min", "_in_max", "_scale", "_out_t", "_in_t"):  # per arm input, for _goal_kernel
+            setattr(self, name, np.ascontiguousarray(np.broadcast_to(getattr(self, name), (6,)), dtype=np.float64))
+        # the goal in the controller's frame (robosuite's goal_pos / goal_ori; none before its first set_goal)
+        self._has_goal = c.goal_pos is not None and c.goal_ori is not None
+        self._goal_pos = np.array(c.goal_pos, dtype=np.float64) if self._has_goal else np.zeros(3)
+        self._goal_ori = np.array(c.goal_ori, dtype=np.float64) if self._has_goal else np.eye(3)
 
         # --- gripper ---
         gname = robot.get_gripper_name(arm)
@@ -566,6 +657,13 @@ class FastArmControl:
             if goal_qvel is None or np.shape(goal_qvel) != (g.control_dim,):
                 goal_qvel = self._grip_scale(np.zeros(g.control_dim)) if self._g_scaling else np.zeros(g.control_dim)
             self._grip_out = self._grip_output(np.array(goal_qvel, dtype=np.float64))
+            cdim, ng = int(g.control_dim), len(self._grip_idx)
+            self._g_kernel = cdim in (1, ng)  # else numpy's broadcasting rules: the numpy path below
+            if self._g_kernel:
+                self._g_const = np.array([np.broadcast_to(x, (cdim,)) for x in (
+                    self._g_in_min, self._g_in_max, self._g_in_t, self._g_scale, self._g_out_t)], dtype=np.float64)
+                self._g_map = np.array([np.broadcast_to(x, (ng,)) for x in (
+                    self._g_bias, self._g_weight, self._g_lo, self._g_hi)], dtype=np.float64)
         else:
             self._grip_idx = np.zeros(0, dtype=np.int64)
             self._grip_out = np.zeros(0)
@@ -579,6 +677,8 @@ class FastArmControl:
         self._site_xpos = d.site_xpos
         self._site_xmat = d.site_xmat
         self._ctrl = d.ctrl
+        self._eef_pos_view = d.site_xpos[self._sid]
+        self._eef_mat_view = d.site_xmat[self._sid].reshape(3, 3)
 
         # --- where mj_fullM takes each entry of the arm's mass matrix block from (-1: a structural zero) ---
         numbered = np.arange(1, m.nM + 1, dtype=np.float64)
@@ -616,7 +716,7 @@ class FastArmControl:
             self._q[:] = c.joint_pos
             self._qd[:] = c.joint_vel
         # world-frame goal for the (possible) control call before any policy step
-        if self.goal_pos is not None and self.goal_ori is not None:
+        if self._has_goal:
             self._update_world_goal()
 
     # ------------------------------------------------------------------------------------------------------------
@@ -654,11 +754,11 @@ class FastArmControl:
     def _update_world_goal(self):
         if self._ref_frame == "base":
             origin_pos, origin_ori = self._origin()
-            self._dwp[:] = origin_pos + np.dot(origin_ori, self.goal_pos)
-            self._dwo[:] = np.dot(origin_ori, self.goal_ori)
+            self._dwp[:] = origin_pos + np.dot(origin_ori, self._goal_pos)
+            self._dwo[:] = np.dot(origin_ori, self._goal_ori)
         else:
-            self._dwp[:] = self.goal_pos
-            self._dwo[:] = self.goal_ori
+            self._dwp[:] = self._goal_pos
+            self._dwo[:] = self._goal_ori
 
     def _update_base_vel(self):
         if self._base_static:
@@ -668,55 +768,42 @@ class FastArmControl:
         self._base_vel[3:] = self._bjacr @ self._qvel
 
     def _set_goal(self, action):
-        """Replicates CompositeController.set_goal for the arm (OSC_POSE delta) and the gripper."""
-        import robosuite.utils.transform_utils as T
-
+        """Replicates CompositeController.set_goal for the arm (OSC_POSE delta: :func:`_goal_kernel`) and the
+        gripper."""
+        action = np.asarray(action, dtype=np.float64)
         if self._stale:
-            ref_pos = self._ref[0:3].copy()
-            ref_ori = self._ref[3:12].reshape(3, 3).copy()
+            ref_pos, ref_ori = self._ref[0:3], self._ref[3:12].reshape(3, 3)
         else:
-            ref_pos = np.array(self._site_xpos[self._sid])
-            ref_ori = np.array(self._site_xmat[self._sid].reshape(3, 3))
-
-        # np.minimum(np.maximum(.)) == np.clip(.) elementwise (incl. NaN propagation), ~4x cheaper
-        delta = np.minimum(np.maximum(action[self._arm_slice], self._in_min), self._in_max)
-        scaled = (delta - self._in_t) * self._scale + self._out_t
-        dpos = scaled[0:3]
-        dori = scaled[3:6]
-
-        if self._ref_frame == "base":
+            ref_pos, ref_ori = self._eef_pos_view, self._eef_mat_view
+        base_frame = self._ref_frame == "base"
+        if base_frame:
             origin_pos, origin_ori = self._origin()
             origin_inv = self._origin_inv(origin_pos, origin_ori)
-        mode = self._goal_mode
-        # --- position ---
-        if self.goal_pos is None or mode == "achieved":
-            if self._ref_frame == "base":
-                world_frame = np.eye(4)
-                world_frame[:3, 3] = ref_pos
-                cur = T.pose_in_A_to_pose_in_B(world_frame, origin_inv)[:3, 3]
-            else:
-                cur = ref_pos
-            if self.goal_pos is None:
-                self.goal_pos = np.array(cur)
-        goal_pos = (cur + dpos) if mode == "achieved" else (self.goal_pos + dpos)
-        # --- orientation ---
-        if self.goal_ori is None or mode == "achieved":
-            if self._ref_frame == "base":
-                cur_ori = T.pose_in_A_to_pose_in_B(T.make_pose(ref_pos, ref_ori), origin_inv)[:3, :3]
-            else:
-                cur_ori = ref_ori
-            if self.goal_ori is None:
-                self.goal_ori = np.array(cur_ori)
-        rot = T.quat2mat(_axisangle2quat(dori))  # float32 inside, exactly like robosuite
-        goal_ori = np.dot(rot, cur_ori) if mode == "achieved" else np.dot(rot, self.goal_ori)
-        self.goal_pos = goal_pos
-        self.goal_ori = goal_ori
-        self._update_world_goal()
+        else:
+            origin_pos, origin_ori, origin_inv = _ZERO3, _EYE3, _EYE4  # not read
+        _goal_kernel(action, self._arm_slice.start, self._in_min, self._in_max, self._in_t, self._scale, self._out_t,
+                     ref_pos, ref_ori, base_frame, self._goal_mode == "achieved", self._has_goal, origin_pos,
+                     origin_ori, origin_inv, self._goal_pos, self._goal_ori, self._dwp, self._dwo)
+        self._has_goal = True
 
         if self._has_grip:
             ga = self._gripper.format_action(action[self._grip_slice])
-            desired = self._grip_scale(ga) if self._g_scaling else np.array(ga)
-            self._grip_out = self._grip_output(desired)
+            if self._g_kernel:
+                _grip_kernel(np.asarray(ga, dtype=np.float64), self._g_scaling, self._g_const, self._g_map,
+                             self._grip_out)
+            else:
+                desired = self._grip_scale(ga) if self._g_scaling else np.array(ga)
+                self._grip_out[:] = self._grip_output(desired)
+
+    @property
+    def goal_pos(self) -> np.ndarray | None:
+        """The OSC goal position in the controller's frame (a copy; None before the first goal)."""
+        return self._goal_pos.copy() if self._has_goal else None
+
+    @property
+    def goal_ori(self) -> np.ndarray | None:
+        """The OSC goal orientation (rotation matrix) in the controller's frame (a copy; None before the first goal)."""
+        return self._goal_ori.copy() if self._has_goal else None
 
     @property
     def nullspace_target(self) -> np.ndarray:
