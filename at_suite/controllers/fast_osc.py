@@ -399,10 +399,10 @@ def _osc_kernel(
 
 
 @njit(cache=True)
-def _goal_kernel(action, a0, in_min, in_max, in_t, scale, out_t, ref_pos, ref_ori, base_frame, achieved, has_goal,
-                 origin_pos, origin_ori, origin_inv, goal_pos, goal_ori, dwp, dwo):
+def _goal_kernel(action, a0, arm_const, ref_pos, ref_ori, base_frame, achieved, has_goal, origin_pos, origin_ori,
+                 origin_inv, goal_pos, goal_ori, dwp, dwo):
     """The arm's part of robosuite's ``CompositeController.set_goal`` (OSC_POSE, delta input): the action
-    clipped and scaled, the goal in the controller's frame (``goal_pos``, ``goal_ori``: updated in place;
+    clipped and scaled (``arm_const`` rows: input min, max, centre, scale, output centre, per arm input), the goal in the controller's frame (``goal_pos``, ``goal_ori``: updated in place;
     ``has_goal`` False: started from the current pose, as robosuite's first goal) and in the world
     (``dwp``, ``dwo``). The same operations as :meth:`FastArmControl._set_goal` ran on numpy before: the
     4x4 and 3x3 products through ``np.dot`` (BLAS), the delta rotation through robosuite's own compiled
@@ -410,11 +410,11 @@ def _goal_kernel(action, a0, in_min, in_max, in_t, scale, out_t, ref_pos, ref_or
     scaled = np.empty(6)
     for i in range(6):
         x = action[a0 + i]
-        if x < in_min[i]:  # np.minimum(np.maximum(x, lo), hi): NaN stays NaN
-            x = in_min[i]
-        if x > in_max[i]:
-            x = in_max[i]
-        scaled[i] = (x - in_t[i]) * scale[i] + out_t[i]
+        if x < arm_const[0, i]:  # np.minimum(np.maximum(x, lo), hi): NaN stays NaN
+            x = arm_const[0, i]
+        if x > arm_const[1, i]:
+            x = arm_const[1, i]
+        scaled[i] = (x - arm_const[2, i]) * arm_const[3, i] + arm_const[4, i]
     if base_frame:
         pose = np.eye(4)
         for r in range(3):
@@ -483,22 +483,34 @@ def _grip_kernel(ga, scaling, g_const, g_map, out):
 @njit(cache=True)
 def _substep_loop(functions, m, d, nsub, first_live, lite, forward_each, jacp_address, jacr_address, qM, m_index,
                   dof, qpos_idx, jacp, jacr, qpos, qvel, qfrc_bias, site_xpos, site_xmat, sid, M, J, ref, q, qd, dwp,
-                  dwo, base_vel, kp, kd, q0, uncouple, lo, hi, ctrl, act_idx, grip_out, grip_idx, tau, mats, vecs):
-    """robosuite's substep loop from the first substep's control on (the first substep's ``step1`` or
-    ``forward`` and the goal update are the caller's). Each substep: [step1 | forward], the controller's
-    forward (``forward_each``), the site Jacobian, the OSC kernel, [step2 | step]. ``functions``: the
-    addresses of ``mj_step``, ``mj_step1``, ``mj_step2``, ``mj_forward``, ``mj_jacSite``
-    (:data:`at_suite.controllers.native.ADDRESSES`); ``m``, ``d``, ``jacp_address``, ``jacr_address``: pointers."""
+                  dwo, base_vel, kp, kd, q0, uncouple, lo, hi, ctrl, act_idx, grip_out, grip_idx, tau, mats, vecs,
+                  action, a0, arm_const, base_frame, achieved, has_goal, origin_pos, origin_ori, origin_inv, goal_pos,
+                  goal_ori, ga, g_kernel, g_scaling, g_const, g_map):
+    """robosuite's substep loop with ``control(action, policy_step)`` as ``_pre_action``. Each substep:
+    [step1 | forward], the controller's forward (``forward_each``, from the first substep on when
+    ``first_live``), on the first substep the goal update (:func:`_goal_kernel`; the gripper command
+    from the formatted gripper action ``ga`` by :func:`_grip_kernel` when ``g_kernel``, else left as it is),
+    the site Jacobian, the OSC kernel, [step2 | step]. ``functions``: the addresses of ``mj_step``,
+    ``mj_step1``, ``mj_step2``, ``mj_forward``, ``mj_jacSite`` (:data:`at_suite.controllers.native.ADDRESSES`);
+    ``m``, ``d``, ``jacp_address``, ``jacr_address``: pointers."""
     f_step, f_step1, f_step2, f_forward, f_jac = functions
     for i in range(nsub):
         live = first_live or i > 0
-        if i > 0:
-            if lite:
-                native.call_model_data(f_step1, m, d)
+        if lite:
+            native.call_model_data(f_step1, m, d)
+        else:
+            native.call_model_data(f_forward, m, d)
+        if forward_each and live:
+            native.call_model_data(f_forward, m, d)
+        if i == 0:
+            if first_live:
+                ref_pos, ref_ori = site_xpos[sid], site_xmat[sid].reshape((3, 3))
             else:
-                native.call_model_data(f_forward, m, d)
-            if forward_each:
-                native.call_model_data(f_forward, m, d)
+                ref_pos, ref_ori = ref[0:3], ref[3:12].reshape((3, 3))
+            _goal_kernel(action, a0, arm_const, ref_pos, ref_ori, base_frame, achieved, has_goal, origin_pos,
+                         origin_ori, origin_inv, goal_pos, goal_ori, dwp, dwo)
+            if g_kernel:
+                _grip_kernel(ga, g_scaling, g_const, g_map, grip_out)
         if live:
             native.call_jac_site(f_jac, m, d, jacp_address, jacr_address, sid)
         _osc_kernel(live, qM, m_index, dof, qpos_idx, jacp, jacr, qpos, qvel, qfrc_bias, site_xpos, site_xmat,
@@ -620,14 +632,16 @@ class FastArmControl:
         self._scale = abs(self._out_max - self._out_min) / abs(self._in_max - self._in_min)
         self._out_t = (self._out_max + self._out_min) / 2.0
         self._in_t = (self._in_max + self._in_min) / 2.0
-        for name in ("_in_min", "_in_max", "_scale", "_out_t", "_in_t"):  # per arm input, for _goal_kernel
-            setattr(self, name, np.ascontiguousarray(np.broadcast_to(getattr(self, name), (6,)), dtype=np.float64))
+        self._arm_const = np.array([np.broadcast_to(x, (6,)) for x in (  # per arm input, for _goal_kernel
+            self._in_min, self._in_max, self._in_t, self._scale, self._out_t)], dtype=np.float64)
         # the goal in the controller's frame (robosuite's goal_pos / goal_ori; none before its first set_goal)
         self._has_goal = c.goal_pos is not None and c.goal_ori is not None
         self._goal_pos = np.array(c.goal_pos, dtype=np.float64) if self._has_goal else np.zeros(3)
         self._goal_ori = np.array(c.goal_ori, dtype=np.float64) if self._has_goal else np.eye(3)
 
         # --- gripper ---
+        self._g_kernel, self._g_scaling = False, False  # (no gripper: nothing to command)
+        self._g_const, self._g_map = np.zeros((5, 1)), np.zeros((4, 0))
         gname = robot.get_gripper_name(arm)
         self._has_grip = gname in robot.part_controllers and bool(robot._enabled_parts.get(gname, False))
         if self._has_grip:
@@ -781,8 +795,7 @@ class FastArmControl:
             origin_inv = self._origin_inv(origin_pos, origin_ori)
         else:
             origin_pos, origin_ori, origin_inv = _ZERO3, _EYE3, _EYE4  # not read
-        _goal_kernel(action, self._arm_slice.start, self._in_min, self._in_max, self._in_t, self._scale, self._out_t,
-                     ref_pos, ref_ori, base_frame, self._goal_mode == "achieved", self._has_goal, origin_pos,
+        _goal_kernel(action, self._arm_slice.start, self._arm_const, ref_pos, ref_ori, base_frame, self._goal_mode == "achieved", self._has_goal, origin_pos,
                      origin_ori, origin_inv, self._goal_pos, self._goal_ori, self._dwp, self._dwo)
         self._has_goal = True
 
@@ -885,8 +898,9 @@ class FastArmControl:
         """One control step's physics, exactly as robosuite's ``MujocoEnv.step`` runs its substeps with
         ``control(action, policy_step)`` as ``_pre_action`` (``policy_step`` on the first substep only):
         each substep ``mj_step1``, control, ``mj_step2`` (``lite_physics``; else ``mj_forward``, control,
-        ``mj_step``). The goal update runs here, the substeps in one compiled loop
-        (:attr:`compiled_substeps`); the same calls in the same order, so the same result."""
+        ``mj_step``). The gripper model formats its action here (robosuite's Python, its state); the substeps,
+        the goal update on the first, run in one compiled loop (:attr:`compiled_substeps`): the same calls in the
+        same order, so the same result."""
         if len(action) != self._action_dim:
             raise AssertionError(
                 f"environment got invalid action dimension -- expected {self._action_dim}, got {len(action)}"
@@ -907,22 +921,33 @@ class FastArmControl:
             return
         if n_substeps < 1:
             return
-        if lite_physics:
-            mujoco.mj_step1(m, d)
+        action = np.asarray(action, dtype=np.float64)
+        base_frame = self._ref_frame == "base"
+        if base_frame:
+            origin_pos, origin_ori = self._origin()
+            origin_inv = self._origin_inv(origin_pos, origin_ori)
         else:
-            mujoco.mj_forward(m, d)
-        live = not self._stale
-        if live and self._forward_each:
-            mujoco.mj_forward(m, d)
-        self._set_goal(action)
+            origin_pos, origin_ori, origin_inv = _ZERO3, _EYE3, _EYE4  # not read
+        g_kernel = self._has_grip and self._g_kernel
+        if self._has_grip:  # robosuite's gripper model formats the action (its state, e.g. current_action)
+            ga = np.asarray(self._gripper.format_action(action[self._grip_slice]), dtype=np.float64)
+            if not g_kernel:
+                desired = self._grip_scale(ga) if self._g_scaling else np.array(ga)
+                self._grip_out[:] = self._grip_output(desired)
+        else:
+            ga = _ZERO3
         _substep_loop(
-            native.ADDRESSES, m._address, d._address, n_substeps, live, bool(lite_physics), self._forward_each,
-            self._jacp_address, self._jacr_address, self._qM, self._m_index, self._dof, self._qpos_idx,
-            self._jacp, self._jacr, self._qpos, self._qvel, self._qfrc_bias, self._site_xpos, self._site_xmat,
-            self._sid, self._M, self._J, self._ref, self._q, self._qd, self._dwp, self._dwo, self._base_vel,
-            self._kp, self._kd, self._q0, self._uncouple, self._lo, self._hi, self._ctrl, self._act_idx,
-            self._grip_out, self._grip_idx, self._tau, self._mats, self._vecs,
+            native.ADDRESSES, m._address, d._address, n_substeps, not self._stale, bool(lite_physics),
+            self._forward_each, self._jacp_address, self._jacr_address, self._qM, self._m_index, self._dof,
+            self._qpos_idx, self._jacp, self._jacr, self._qpos, self._qvel, self._qfrc_bias, self._site_xpos,
+            self._site_xmat, self._sid, self._M, self._J, self._ref, self._q, self._qd, self._dwp, self._dwo,
+            self._base_vel, self._kp, self._kd, self._q0, self._uncouple, self._lo, self._hi, self._ctrl,
+            self._act_idx, self._grip_out, self._grip_idx, self._tau, self._mats, self._vecs,
+            action, self._arm_slice.start, self._arm_const, base_frame, self._goal_mode == "achieved",
+            self._has_goal, origin_pos, origin_ori, origin_inv, self._goal_pos, self._goal_ori,
+            ga, g_kernel, self._g_scaling, self._g_const, self._g_map,
         )
+        self._has_goal = True
         self._stale = False
 
     # ------------------------------------------------------------------------------------------------------------
