@@ -25,9 +25,14 @@ hyperparameters:
   batch_size: 256
   n_epochs: 10
   ent_coef: 0.0
+  # state-dependent exploration (gSDE): noise that is a function of the state, redrawn every 4 steps, so
+  # the hand explores along smooth paths; independent noise per step makes it jitter on a target's surface
+  # and touch it again and again (each re-touch -70), and the policy learns to keep off the targets
+  use_sde: true
+  sde_sample_freq: 4
   policy_kwargs:
     net_arch: [256, 256]
-    log_std_init: -0.5       # an initial action spread of 0.6 over [-1, 1]: about 1 sample in 10 clipped
+    log_std_init: -2.0
 total_steps: 600000          # the original's training length
 seed: 0
 n_envs: 2
