@@ -2,21 +2,24 @@
 
 Each trial trains into its own run directory ``DIR/trials/<trial name>``: checkpoints, ``run.json``,
 ``evaluations.json`` and the models exactly as ``at-suite train --out`` writes them. A trial reports to
-Tune at every periodic evaluation (an sb3 callback, :class:`TuneReport`, that sees ``evaluations.json``
-grow) and once at the end with the final evaluation. Resume is the package's own: running the sweep
-again skips the trials whose ``run.json`` says finished and continues every other one from its run
-directory's newest checkpoint (``train(..., resume=run_dir)``); a trial whose run directory holds nothing
-to resume from starts over. A trial that raises is recorded in ``DIR/trials/<name>.error.json`` (its
-error), which the report shows; the next run tries it again.
+Tune at every periodic evaluation (an sb3 callback, ``TuneReport``, that sees ``evaluations.json``
+grow: the evaluation's numbers and ``steps``) and once at the end with the final evaluation (``done``).
+Resume is the package's own, not ``Tuner.restore``: running the sweep again skips the trials whose
+``run.json`` says finished and continues every other one from its run directory's newest checkpoint
+(``train(..., resume=run_dir)``); a trial whose run directory holds nothing to resume from starts over.
+A trial that raises or whose process dies is not retried within the run (``max_failures=0``); its error
+is recorded in ``DIR/trials/<name>.error.json``, which the report shows, and the next run tries it again.
 
 Progress: the driver draws one bar over the trials (:class:`TrialProgress`), in training steps (the
 trials' summed ``total_steps``), advanced by the ``steps`` each trial reports at its evaluations, with
 the trials finished before counted whole and unfinished ones by their steps done from the start, and
-prints one line per trial that ends (:func:`trial_line`). Ray Tune's own status table stays off.
+prints one line per trial that ends (:func:`trial_line`). Ray Tune's own output stays off, and Ctrl-C
+raises ``KeyboardInterrupt`` on the driver (:data:`_TUNE_ENV`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from collections.abc import Collection, Mapping
@@ -279,8 +282,7 @@ def run_trials(sweep: TrainSweep, out: str | Path, *, progress: bool = True,
                               done={t.name: (_run_record(trial_dir(out, t)) or {}).get("steps_done", 0)
                                     for t in todo},
                               ended=[t.name for t in sweep.trials if t.name not in by_name])
-        bar = tqdm(total=count.total, initial=count.position, desc="trials", unit=count.unit,
-                   unit_scale=count.by_steps, disable=None)
+        bar = tqdm(total=count.total, initial=count.position, desc="trials", unit=count.unit, disable=None)
         callbacks.append(_progress_callback(tune, count, bar, out, by_name))
     trainable = tune.with_resources(tune.with_parameters(_trainable, trials=by_name, out=str(out)),
                                     {"cpu": sweep.num_cpus, "gpu": sweep.num_gpus})
@@ -293,7 +295,8 @@ def run_trials(sweep: TrainSweep, out: str | Path, *, progress: bool = True,
                                   failure_config=tune.FailureConfig(max_failures=0)),
     )
     try:
-        results = tuner.fit()
+        with _tune_env():
+            results = tuner.fit()
     finally:
         if bar is not None:
             bar.close()
@@ -302,6 +305,33 @@ def run_trials(sweep: TrainSweep, out: str | Path, *, progress: bool = True,
         if result.error is not None:
             write_json_atomic(_error_path(out, trial), {"error": _one_line(result.error)})
     return len(todo)
+
+
+_TUNE_ENV = {"RAY_AIR_NEW_OUTPUT": "0", "TUNE_DISABLE_SIGINT_HANDLER": "1"}
+"""Tune's settings while our tuner runs: its legacy output engine, which ``verbose=0`` silences whole
+(the new one prints a header at every verbosity), and no SIGINT handler of its own, so that Ctrl-C stops
+the sweep as it stops the cells (``KeyboardInterrupt``) instead of ending the Tune run normally. Its
+run's INFO log lines are held back too (warnings pass)."""
+
+
+@contextlib.contextmanager
+def _tune_env():
+    import logging
+
+    before = {k: os.environ.get(k) for k in _TUNE_ENV}
+    os.environ.update(_TUNE_ENV)
+    log = logging.getLogger("ray.tune.tune")
+    level = log.level
+    log.setLevel(max(level, logging.WARNING))
+    try:
+        yield
+    finally:
+        log.setLevel(level)
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _trial_name(tune_trial) -> str:
