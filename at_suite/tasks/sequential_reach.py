@@ -59,6 +59,7 @@ __all__ = [
     "SequentialReachRewardConfig",
     "SequentialReachSamplingError",
     "TouchEvent",
+    "TouchGate",
     "TouchLoop",
     "box_distance",
     "episode_metrics",
@@ -351,6 +352,44 @@ class TouchLoop:
         else:
             self._progress = None
         return completed, clean
+
+
+class TouchGate:
+    """Which contact starts are touches (pure; no simulator).
+
+    A contact between the hand and an object can break and begin again while the hand rests on it
+    (exploration noise, the arm settling): that is the same touch, not a new one. After an object's
+    counted touch, the next contact start with it counts only once the hand has been at least
+    ``rearm_distance`` (m) from that touch's position; contact starts before that are ignored. A
+    deliberate return to the same object (the hand left and came back) counts, and the loop's reward
+    scores it as a re-touch. ``rearm_distance`` 0 counts every contact start.
+
+    :meth:`update` takes the hand's position and the objects whose contact began this step, every control
+    step (also steps without a contact start: they re-arm), and returns those that count, in order.
+    """
+
+    def __init__(self, rearm_distance: float) -> None:
+        if isinstance(rearm_distance, bool) or not isinstance(rearm_distance, (int, float)) \
+                or not math.isfinite(rearm_distance) or rearm_distance < 0:
+            raise SequentialReachConfigError(f"touch_rearm_distance: expected a finite distance >= 0 (m), "
+                                             f"got {rearm_distance!r}")
+        self.rearm_distance = float(rearm_distance)
+        self.reset()
+
+    def reset(self) -> None:
+        """Every object armed: a new episode."""
+        self._held: dict[str, np.ndarray] = {}  # object -> position of its counted touch, until re-armed
+
+    def update(self, hand: Any, begun: Sequence[str]) -> list[str]:
+        """The objects of ``begun`` whose contact start is a touch, given the hand position ``hand``."""
+        hand = np.asarray(hand, dtype=float)
+        for name in [n for n, pos in self._held.items() if np.linalg.norm(hand - pos) >= self.rearm_distance]:
+            del self._held[name]
+        counted = [n for n in begun if n not in self._held]
+        if self.rearm_distance > 0:
+            for name in counted:
+                self._held[name] = hand.copy()
+        return counted
 
 
 def proximity_reward(target_readings: Any, obstacle_readings: Any,

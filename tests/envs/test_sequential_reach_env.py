@@ -17,7 +17,7 @@ import robosuite as suite
 from at_suite.envs import EnvConfigError, gym_id
 from at_suite.envs.core import ActionError
 from at_suite.envs.manipulation.sequential_reach import WORKSPACE_JOINT_RANGES, SequentialReach
-from at_suite.tasks.sequential_reach import DEFAULT_POSITIONS, LOOP, OBSTACLES
+from at_suite.tasks.sequential_reach import DEFAULT_POSITIONS, LOOP, OBSTACLES, TouchGate
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 
@@ -85,8 +85,23 @@ def test_contact_with_an_arm_link_is_no_touch(env):
     assert env.contacts() == frozenset()  # but not the hand
 
 
+def test_a_contact_that_begins_again_under_a_resting_hand_is_the_same_touch(env):
+    env.reset()
+    a = hold(env)
+    old = put_under_hand(env, "green")
+    _, _, _, info = env.step(a)
+    assert info["touched"] == ("green",)
+    put_back(env, "green", old)
+    env.step(a)  # the contact breaks
+    old = put_under_hand(env, "green")
+    _, _, _, info = env.step(a)  # and begins again, the hand where it was
+    assert env.contacts() == {"green"} and info["touched"] == () and info["touch_sequence"] == ("green",)
+    put_back(env, "green", old)
+
+
 def test_loop_through_the_env_succeeds(env):
     env.reset()
+    env.touch_gate = TouchGate(0.0)  # the objects come to the hand, which never moves: every contact counts
     a = hold(env)
     for name in ("green", "red", "blue", "green"):
         old = put_under_hand(env, name)
@@ -98,6 +113,7 @@ def test_loop_through_the_env_succeeds(env):
     assert info["cycles"] == 1 and info["clean_cycles"] == 1 and info["is_success"] is True
     assert info["terminated"] is False  # the loop goes on (terminate_on_success is off)
     assert env.episode_metrics([info])["cycles"] == 1.0
+    env.touch_gate = TouchGate(env.touch_rearm_distance)
 
 
 # --------------------------------------------------------------------------- action
@@ -181,6 +197,7 @@ def test_action_checked(env):
     ({"fast_control": True}, "fast_control"),
     ({"obstacles": "no"}, "obstacles"),
     ({"fast_joint_control": 1}, "fast_joint_control"),
+    ({"touch_rearm_distance": -0.1}, "touch_rearm_distance"),
 ])
 def test_arguments_checked(kwargs, match):
     with pytest.raises(EnvConfigError, match=match):

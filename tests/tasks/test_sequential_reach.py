@@ -378,3 +378,41 @@ class TestMetrics:
     def test_every_metric_has_a_format(self):
         keys = set(episode_metrics([_info()])) | set(summarise_metrics([episode_metrics([_info()])], [False]))
         assert keys <= set(SEQUENTIAL_REACH_METRIC_FORMATS)
+
+
+# --------------------------------------------------------------------------- touch gate
+def test_touch_gate_counts_a_first_contact_and_ignores_flicker_until_the_hand_leaves():
+    from at_suite.tasks.sequential_reach import TouchGate
+
+    gate = TouchGate(0.1)
+    on = np.array([0.4, -0.3, 0.05])
+    assert gate.update(on, ["green"]) == ["green"]
+    # the contact breaks and begins again a few mm away: the same touch
+    assert gate.update(on + [0.004, 0.0, 0.0], []) == []
+    assert gate.update(on + [0.002, 0.003, 0.0], ["green"]) == []
+    # another object is armed meanwhile
+    assert gate.update(on, ["red"]) == ["red"]
+    # the hand leaves 10 cm and comes back: a new touch (the loop scores it as a re-touch)
+    assert gate.update(on + [0.0, 0.0, 0.1], []) == []
+    assert gate.update(on, ["green"]) == ["green"]
+    # red is re-armed too, having been 10 cm away; reset arms everything
+    gate.update(on + [0.0, 0.0, 0.05], [])
+    gate.reset()
+    assert gate.update(on + [0.0, 0.0, 0.05], ["green", "red"]) == ["green", "red"]
+
+
+def test_touch_gate_with_zero_distance_counts_every_contact_start():
+    from at_suite.tasks.sequential_reach import TouchGate
+
+    gate = TouchGate(0.0)
+    p = np.zeros(3)
+    assert gate.update(p, ["green"]) == ["green"]
+    assert gate.update(p, ["green"]) == ["green"]
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), "far", True])
+def test_touch_gate_rejects_a_bad_distance(bad):
+    from at_suite.tasks.sequential_reach import SequentialReachConfigError, TouchGate
+
+    with pytest.raises(SequentialReachConfigError, match="touch_rearm_distance"):
+        TouchGate(bad)

@@ -20,7 +20,8 @@ from robosuite.models.objects import BoxObject
 from ... import geometry as geo
 from ...tasks.sequential_reach import (DEFAULT_POSITIONS, LOOP, OBSTACLES, SEQUENTIAL_REACH_METRIC_FORMATS,
                                        PlacementConfig, SequentialReachConfigError, SequentialReachLayout,
-                                       SequentialReachRewardConfig, TouchLoop, box_distance, episode_metrics,
+                                       SequentialReachRewardConfig, TouchGate, TouchLoop, box_distance,
+                                       episode_metrics,
                                        fixed_layout, joint_targets, proximity_reward, sample_layout,
                                        sensor_readings, summarise_metrics)
 from ...templates.success import TaskStateKey
@@ -62,7 +63,10 @@ class SequentialReach(ArmEnv):
     ``obstacle_region``, no two objects closer than ``min_gap`` (bounding circles), each turned by a
     random yaw (``random_yaw``); or, with ``positions``, at fixed positions. The policy is never told
     where they are: a *touch* is the first control step of a MuJoCo contact between a geom of the robot's
-    hand (the gripper's bodies: palm and fingers) and an object's geom, not a distance test. The task is
+    hand (the gripper's bodies: palm and fingers) and an object's geom, not a distance test, once the hand
+    has been ``touch_rearm_distance`` (default 0.1 m) from where it last touched that object
+    (:class:`~at_suite.tasks.sequential_reach.TouchGate`: a contact that breaks and begins again while the
+    hand rests on an object is the same touch; 0 counts every contact start). The task is
     the loop green → red → blue → green ...; stage 1 of the curriculum has no obstacles
     (``obstacles=False``).
 
@@ -116,7 +120,8 @@ class SequentialReach(ArmEnv):
     ``max_tries`` (:class:`~at_suite.tasks.sequential_reach.PlacementConfig`); ``joint_ranges``: one
     ``(low, high)`` per arm joint (rad), inside the joint limits, ``"limits"`` (the joint limits) or None
     (the default: the robot's :data:`WORKSPACE_JOINT_RANGES`, else its joint limits); ``action_range``:
-    the ``(low, high)`` interval of each action value (default ``(0, 1)``); ``kp``: the joint
+    the ``(low, high)`` interval of each action value (default ``(0, 1)``); ``touch_rearm_distance`` (m,
+    >= 0, default 0.1); ``kp``: the joint
     controller's gain (default 150); ``fast_joint_control`` (default True): robosuite's controller sets the
     goal and the gripper's command at each control step's first physics substep and the env computes the
     same torques at the others, with less overhead (False: robosuite's controller at every substep); ``distance_sensors`` and ``sensor_range`` (m, default 0.5);
@@ -156,6 +161,7 @@ class SequentialReach(ArmEnv):
         max_tries: int = _PLACEMENT.max_tries,
         joint_ranges: str | Sequence[Sequence[float]] | None = None,
         action_range: Sequence[float] = (0.0, 1.0),
+        touch_rearm_distance: float = 0.1,
         kp: float = 150.0,
         fast_joint_control: bool = True,
         distance_sensors: bool = False,
@@ -202,6 +208,11 @@ class SequentialReach(ArmEnv):
                 raise EnvConfigError("max_episode_steps: give max_episode_steps or horizon, not both")
             kwargs["horizon"] = check_positive_int("max_episode_steps", max_episode_steps, "control steps")
         self.loop = TouchLoop(self.reward_config, LOOP, OBSTACLES)
+        try:
+            self.touch_gate = TouchGate(touch_rearm_distance)
+            self.touch_rearm_distance = self.touch_gate.rearm_distance
+        except SequentialReachConfigError as e:
+            raise EnvConfigError(str(e)) from None
         self.layout: SequentialReachLayout | None = None
         self._in_contact: frozenset[str] = frozenset()
         self._step_info: dict[str, Any] = {}
@@ -320,6 +331,7 @@ class SequentialReach(ArmEnv):
         self._mass_out = np.zeros(self.mj_model.nv)
         self._goal = self.sim.data.qpos[self.arm_qpos_indexes].copy()
         self.loop.reset()
+        self.touch_gate.reset()
         self._in_contact = self.contacts()
         self._step_info = {"touched": (), "touch_sequence": (), "touch_reward": 0.0, "obstacle_contact": False}
         self._robot_action = None
@@ -433,9 +445,9 @@ class SequentialReach(ArmEnv):
     # -- reward and info ------------------------------------------------------------------------
     def _step_task(self, action: np.ndarray) -> tuple[float, dict[str, Any]]:
         now = self.contacts()
-        begun = [n for n in self._object_names if n in now and n not in self._in_contact]
-        self._in_contact = now
         hand = self.hand_position()
+        begun = self.touch_gate.update(hand, [n for n in self._object_names if n in now and n not in self._in_contact])
+        self._in_contact = now
         touch_reward = 0.0
         for name in begun:
             r, _ = self.loop.update(hand, name)
