@@ -14,7 +14,7 @@ from typing import Protocol
 import numpy as np
 
 from .errors import ATSuiteError, ConfigError
-from .geometry import norm, quat_angle_between
+from .geometry import mat_to_quat, norm, quat_angle_between
 from .rewards import gripper_error
 
 __all__ = ["WaypointLike", "WaypointErrors", "SequencerEvent", "WaypointSequencer", "WaypointIndexError"]
@@ -140,13 +140,29 @@ class WaypointSequencer:
     def update(self, ee_pos: np.ndarray, ee_quat: np.ndarray, finger_qpos: np.ndarray,
                joint_pos: np.ndarray) -> bool:
         """Feed one control step's state; returns True when the current waypoint was just reached."""
+        if not self._settle(joint_pos):
+            return False
+        return self._reach(ee_pos, ee_quat, finger_qpos)
+
+    def update_rotation(self, ee_pos: np.ndarray, ee_rot: np.ndarray, finger_qpos: np.ndarray,
+                        joint_pos: np.ndarray) -> bool:
+        """:meth:`update` with the end effector's rotation matrix in place of its quaternion (converted by
+        :func:`~at_suite.geometry.mat_to_quat` only when the errors are checked: the arm settled, not done)."""
+        if not self._settle(joint_pos):
+            return False
+        return self._reach(ee_pos, mat_to_quat(ee_rot), finger_qpos)
+
+    def _settle(self, joint_pos: np.ndarray) -> bool:
+        """Count the update and remember the joints; whether the errors are to be checked (settled, not done)."""
         self._updates += 1
         joints = np.asarray(joint_pos, dtype=float).copy()
         settled = (self._last_joints is not None and self._last_joints.shape == joints.shape
                    and norm(joints - self._last_joints) < self.settle_tolerance)
         self._last_joints = joints
-        if self._done or not settled:
-            return False
+        return settled and not self._done
+
+    def _reach(self, ee_pos: np.ndarray, ee_quat: np.ndarray, finger_qpos: np.ndarray) -> bool:
+        """Advance when the current waypoint's tolerances are met; whether they were."""
         if not self.within_tolerance(self.errors(ee_pos, ee_quat, finger_qpos)):
             return False
         last = len(self._waypoints) - 1

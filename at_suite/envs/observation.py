@@ -130,12 +130,13 @@ def waypoint_observation_spec(n_arm: int, observation: str = "full", orientation
 
 def waypoint_observation(spec: ObservationSpec, *, joint_pos: np.ndarray, joint_vel: np.ndarray, eef_pos: np.ndarray,
                          eef_rot: np.ndarray, fingers: np.ndarray, target: WaypointTarget, progress: float,
-                         orientation_repr: str = "rot6d") -> OrderedDict:
+                         orientation_repr: str = "rot6d", rot_error: np.ndarray | None = None) -> OrderedDict:
     """Every waypoint observation component (base frame), and their concatenation in ``spec``'s order
     under :data:`OBS_KEY`.
 
     ``fingers``: the two finger positions (m, left positive); ``target``: the current waypoint;
-    ``progress``: the fraction of the episode's waypoints reached.
+    ``progress``: the fraction of the episode's waypoints reached; ``rot_error``: the rotation error
+    ``geometry.rotation_error_base(eef_rot, target.rotation)`` where the caller has it (else computed here).
     """
     R_goal = target.rotation
     obs = OrderedDict()
@@ -148,7 +149,7 @@ def waypoint_observation(spec: ObservationSpec, *, joint_pos: np.ndarray, joint_
     obs[f"target_{orientation_repr}"] = geo.rot6d(R_goal) if orientation_repr == "rot6d" else geo.mat_to_quat(R_goal)
     obs["target_gripper"] = np.array([1.0 if target.gripper_closed else -1.0])
     obs["pos_error"] = (target.position - eef_pos) * POS_ERROR_SCALE
-    obs["rot_error"] = geo.rotation_error_base(eef_rot, R_goal)
+    obs["rot_error"] = geo.rotation_error_base(eef_rot, R_goal) if rot_error is None else rot_error
     obs["gripper_error"] = np.array([(target.gripper - np.sum(np.abs(fingers))) * GRIPPER_SCALE])
     obs["progress"] = np.array([progress])
     obs[OBS_KEY] = np.concatenate([obs[name] for name in spec.names])

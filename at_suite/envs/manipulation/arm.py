@@ -121,6 +121,9 @@ class ArmEnv(CoreMixin, ManipulationEnv):
         self.world_T_base = geo.make_pose(self.sim.data.xpos[base_id],
                                           rotation=self.sim.data.xmat[base_id].reshape(3, 3))
         self.base_T_world = geo.invert(self.world_T_base)
+        # the same, contiguous, for the compiled pose errors (pose_kernel.pose_errors)
+        self._base_R = np.ascontiguousarray(self.base_T_world[:3, :3])
+        self._base_p = self.base_T_world[:3, 3].copy()
 
     # -- reset and control ----------------------------------------------------------------------
     def _reset_internal(self) -> None:

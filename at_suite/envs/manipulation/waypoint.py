@@ -26,6 +26,7 @@ from ..arguments import EnvConfigError, check_choice, check_positive
 from ..core import unregister
 from ..observation import ObservationSpec, check_observation_options, waypoint_observation, waypoint_observation_spec
 from .arm import ArmEnv
+from .pose_kernel import finish_angle, finish_rotation_error, pose_errors
 from .template_action import (DEFAULT_BODY_TOLERANCE, BodyPoseError, body_pose_error, check_anchor, check_bodies,
                               check_body_tolerance, check_placement_noise, load_template_action, sample_placement_error)
 
@@ -124,7 +125,7 @@ class WaypointEnv(ArmEnv):
         self.sequencer: WaypointSequencer | None = None
         self.targets: tuple[WaypointTarget, ...] = ()
         self._events_seen = 0
-        self._step_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._step_state: tuple | None = None
         super().__init__(robots, **kwargs)
 
     # -- task identity --------------------------------------------------------------------------
@@ -283,14 +284,21 @@ class WaypointEnv(ArmEnv):
         return waypoint_observation_spec(len(self._arm_qpos_idx), self.observation, self.orientation_repr)
 
     def _get_observations(self, force_update: bool = False) -> OrderedDict:
-        # the step's end-effector pose and fingers, read once by _step_task (the state is the same)
+        # the step's end-effector pose and fingers, read once by _step_task (the state is the same), and the
+        # rotation error to its target while that is still the current one
         state, self._step_state = self._step_state, None
-        pos, rot, fingers = state if state is not None else (*self.eef_pose(), self.finger_qpos())
+        target, rot_error = self.sequencer.current, None
+        if state is None:
+            pos, rot, fingers = (*self.eef_pose(), self.finger_qpos())
+        else:
+            pos, rot, fingers, state_target, q_error, sin_half = state
+            if state_target is target:
+                rot_error = finish_rotation_error(q_error, sin_half)
         return waypoint_observation(
             self._obs_spec, joint_pos=self._data_qpos[self._arm_qpos_idx],
             joint_vel=self._data_qvel[self._arm_qvel_idx], eef_pos=pos, eef_rot=rot,
-            fingers=fingers, target=self.sequencer.current, progress=self.sequencer.progress,
-            orientation_repr=self.orientation_repr)
+            fingers=fingers, target=target, progress=self.sequencer.progress,
+            orientation_repr=self.orientation_repr, rot_error=rot_error)
 
     # -- reward and info ------------------------------------------------------------------------
     def reward_terms(self, errors: Mapping[str, float] | None = None) -> RewardTerms:
@@ -314,14 +322,21 @@ class WaypointEnv(ArmEnv):
         """The reward against the waypoint current during the step, then the sequencer's advance."""
         if self._tracking:
             self.update_tracked_targets()
-        pos, rot = self.eef_pose()  # once: the errors, the reward and the sequencer read the same state
+        # once: the errors, the reward, the sequencer and the observation read the same state
+        wp = self.sequencer.current
+        pos, rot, position_error, cos_half, q_error, sin_half = pose_errors(
+            self._base_R, self._base_p, self._eef_xpos, self._eef_xmat, wp.position, wp.rotation)
         fingers = self.finger_qpos()
-        errors = self.waypoint_errors((pos, rot), fingers)
+        errors = {  # waypoint_errors((pos, rot), fingers), the pose's part compiled (the same values)
+            "position_error": position_error,
+            "orientation_error": finish_angle(cos_half),
+            "gripper_error": float(gripper_error(fingers, wp.gripper)),
+        }
         terms = self.reward_terms(errors)
         index_before = self.sequencer.index
-        self.sequencer.update(pos, geo.mat_to_quat(rot), fingers, self._joint_state())
+        self.sequencer.update_rotation(pos, rot, fingers, self._joint_state())
         self._update_posture()
-        self._step_state = (pos, rot, fingers)  # for this step's observation (_get_observations, once)
+        self._step_state = (pos, rot, fingers, wp, q_error, sin_half)  # for this step's observation (once)
         new_events = self.sequencer.events[self._events_seen:]
         self._events_seen = len(self.sequencer.events)
         info = {
