@@ -8,7 +8,10 @@ the controller holding the arm at its start), with ``mj_step`` alone for as many
 step, the control held at that step's value (no controller, no observation, no reward: what the physics
 alone costs, the arm clear of contacts). Repetitions are interleaved (each
 repetition times every configuration once, in a rotating order) so that machine-load drift hits all of
-them alike; the table reports the median over repetitions and each configuration's ratio to stock ``Door``.
+them alike; the table reports the median over repetitions, each configuration's ratio to stock ``Door`` and
+each env row's share of its model's limit (the median over repetitions of the two rates' ratio within a
+repetition: on a loaded machine the Python-heavy stock ``Door`` slows more than raw ``mj_step``, so the ratio to
+``Door`` rises with load while the share of the limit falls; the share is what is left to gain).
 
     python benchmarks/env_throughput.py [--envs BallValve WaypointDoor WaypointReach] [--steps 300]
         [--repeats 5] [--warmup 20] [--clock wall|cpu] [--json results.json]
@@ -136,10 +139,12 @@ def main(argv: list[str] | None = None) -> dict:
         EnvRunner(env)(warm)
     # rows: Door, its limit, then per waypoint env: robosuite control, fast path, limit
     rows: list[tuple[str, object]] = [(built[0][0], EnvRunner(envs[0], clock)), ("Door mj_step limit", limits[0])]
+    limit_of = [1, None]  # each env row's limit row
     for i, name in enumerate(args.envs):
         (label_s, env_s), (label_f, env_f) = built[1 + 2 * i], built[2 + 2 * i]
         rows += [(label_s, EnvRunner(env_s, clock)), (label_f, EnvRunner(env_f, clock)),
                  (f"{name} mj_step limit", limits[1 + i])]
+        limit_of += [len(rows) - 1, len(rows) - 1, None]
     for _, run in rows:
         if isinstance(run, LimitRunner):
             run(warm)
@@ -154,6 +159,8 @@ def main(argv: list[str] | None = None) -> dict:
 
     med = [statistics.median(x) for x in rates]
     ref = med[0]
+    share = [None if j is None else statistics.median(a / b for a, b in zip(x, rates[j]))
+             for x, j in zip(rates, limit_of)]
     results = {
         "steps": args.steps, "repeats": args.repeats, "warmup": args.warmup, "seed": args.seed, "clock": args.clock,
         "settings": {"robot": "Panda", "controller": "default (OSC_POSE arm)", **COMMON},
@@ -162,8 +169,8 @@ def main(argv: list[str] | None = None) -> dict:
         "results": [
             {"env": label, "kind": "limit" if isinstance(run, LimitRunner) else "env",
              "steps_per_s_median": m, "steps_per_s_min": min(x), "steps_per_s_max": max(x),
-             "ratio_to_stock_door": m / ref, "steps_per_s_all": x}
-            for (label, run), m, x in zip(rows, med, rates)
+             "ratio_to_stock_door": m / ref, "share_of_limit": f, "steps_per_s_all": x}
+            for (label, run), m, x, f in zip(rows, med, rates, share)
         ],
     }
     try:
@@ -177,10 +184,11 @@ def main(argv: list[str] | None = None) -> dict:
     w = max(len(label) for label in labels)
     print(f"env steps/s ({args.clock} clock): {args.steps} steps x {args.repeats} interleaved repetitions "
           f"(median, min-max), Panda, control_freq 20, no renderer; limit: raw mj_step, constant control")
-    print(f"{'configuration':{w}s}  {'steps/s':>9s}  {'min':>8s}  {'max':>8s}  {'vs Door':>7s}")
+    print(f"{'configuration':{w}s}  {'steps/s':>9s}  {'min':>8s}  {'max':>8s}  {'vs Door':>7s}  {'of limit':>8s}")
     for row in results["results"]:
+        f = row["share_of_limit"]
         print(f"{row['env']:{w}s}  {row['steps_per_s_median']:9.1f}  {row['steps_per_s_min']:8.1f}  "
-              f"{row['steps_per_s_max']:8.1f}  {row['ratio_to_stock_door']:6.2f}x")
+              f"{row['steps_per_s_max']:8.1f}  {row['ratio_to_stock_door']:6.2f}x  {'' if f is None else f'{f:8.0%}'}")
     if args.json is not None:
         from at_suite.outputs import write_json_atomic
 
