@@ -64,9 +64,11 @@ class SequentialReach(ArmEnv):
     random yaw (``random_yaw``); or, with ``positions``, at fixed positions. The policy is never told
     where they are: a *touch* is the first control step of a MuJoCo contact between a geom of the robot's
     hand (the gripper's bodies: palm and fingers) and an object's geom, not a distance test, once the hand
-    has been ``touch_rearm_distance`` (default 0.1 m) from where it last touched that object
-    (:class:`~at_suite.tasks.sequential_reach.TouchGate`: a contact that breaks and begins again while the
-    hand rests on an object is the same touch; 0 counts every contact start). The task is
+    has been ``touch_rearm_distance`` (default 0.3 m, the reward's re-touch radius) from where it last
+    touched that object (:class:`~at_suite.tasks.sequential_reach.TouchGate`: a contact that breaks and
+    begins again while the hand lingers at an object is the same touch, and only a return from beyond the
+    re-touch radius is a re-touch, as when the original's arm went back to its start pose after every
+    touch; 0 counts every contact start). The task is
     the loop green → red → blue → green ...; stage 1 of the curriculum has no obstacles
     (``obstacles=False``).
 
@@ -121,7 +123,7 @@ class SequentialReach(ArmEnv):
     ``(low, high)`` per arm joint (rad), inside the joint limits, ``"limits"`` (the joint limits) or None
     (the default: the robot's :data:`WORKSPACE_JOINT_RANGES`, else its joint limits); ``action_range``:
     the ``(low, high)`` interval of each action value (default ``(0, 1)``); ``touch_rearm_distance`` (m,
-    >= 0, default 0.1); ``kp``: the joint
+    >= 0, default 0.3); ``kp``: the joint
     controller's gain (default 150); ``fast_joint_control`` (default True): robosuite's controller sets the
     goal and the gripper's command at each control step's first physics substep and the env computes the
     same torques at the others, with less overhead (False: robosuite's controller at every substep); ``distance_sensors`` and ``sensor_range`` (m, default 0.5);
@@ -161,7 +163,7 @@ class SequentialReach(ArmEnv):
         max_tries: int = _PLACEMENT.max_tries,
         joint_ranges: str | Sequence[Sequence[float]] | None = None,
         action_range: Sequence[float] = (0.0, 1.0),
-        touch_rearm_distance: float = 0.1,
+        touch_rearm_distance: float = 0.3,
         kp: float = 150.0,
         fast_joint_control: bool = True,
         distance_sensors: bool = False,
