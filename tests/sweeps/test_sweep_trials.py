@@ -55,6 +55,8 @@ def test_a_200_step_trial_trains_reports_to_tune_and_is_skipped_on_a_rerun(ray_l
     final = run["final_evaluation"]
     assert f"tiny_seed0: success {final['success_rate']:.0%}, return {final['return_mean']:.1f}" in printed.out
     assert "trials: 100%" in printed.err and "200/200" in printed.err  # the bar, in steps
+    assert "Configuration for experiment" not in printed.out + printed.err  # Tune's own output is off
+    assert "Trial status" not in printed.out + printed.err
     doc = json.loads((out / "sweep.json").read_text())
     assert [t["status"] for t in doc["trials"]] == ["ok"]
     assert "| tiny_seed0 | 200 |" in (out / "sweep.md").read_text()
