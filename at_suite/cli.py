@@ -659,7 +659,7 @@ def _register_sweep(sub) -> None:
     p.add_argument("--address", metavar="ADDR",
                    help="the Ray cluster to run on: 'auto' (the one this machine belongs to), 'ray://HOST:PORT' or "
                         "HOST:PORT (default: start Ray here on every core)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar and no per-cell lines")
+    p.add_argument("--quiet", action="store_true", help="no progress bars and no per-cell or per-trial lines")
     p.set_defaults(func=cmd_sweep)
 
 
