@@ -23,8 +23,9 @@ reward:
   orientation_coarse_scale: 1.0
   # the sequencer counts a waypoint reached only with the arm settled: pay for a still arm, or a policy
   # that dithers a few mm around the goal scores as well as one that stops there
-  settle_weight: 0.5
-  settle_scale: 5.0
+  # (1 - tanh(20 speed)): 0.04 at the settle threshold (0.005 rad per step, 0.1 rad/s), 0.62 at 0.02 rad/s
+  settle_weight: 1.0
+  settle_scale: 20.0
   reached_credit: 0.0
 algorithm: SAC
 learning: rl
