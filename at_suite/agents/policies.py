@@ -45,14 +45,18 @@ __all__ = ["PolicyLoadError", "zip_weights", "SHIPPED_BY_LEARNING", "SHIPPED_NAM
 SHIPPED_AGENT = Path(__file__).resolve().parent / "shipped" / "waypoint_agent.zip"
 """The waypoint agent shipped with the package (trained on WaypointReach): ``"agent"`` of the waypoint envs."""
 
-SHIPPED_AGENTS: Mapping[str, Path] = {"Push": SHIPPED_AGENT.parent / "push" / "push_agent.zip",
-                                      "Navigation": SHIPPED_AGENT.parent / "navigation" / "navigation_agent.zip"}
+SHIPPED_AGENTS: Mapping[str, Path] = {
+    "Push": SHIPPED_AGENT.parent / "push" / "push_agent.zip",
+    "Navigation": SHIPPED_AGENT.parent / "navigation" / "navigation_agent.zip",
+    "SequentialReach": SHIPPED_AGENT.parent / "sequential_reach" / "sequential_reach_agent.zip",
+}
 """The shipped agent of each env that has its own (``"agent"`` elsewhere is :data:`SHIPPED_AGENT`)."""
 
 SHIPPED_BY_LEARNING: Mapping[str, Mapping[str, Path]] = {
     "waypoint": {"clone": SHIPPED_AGENT},
     "Push": {"rl": SHIPPED_AGENTS["Push"]},
     "Navigation": {"rl": SHIPPED_AGENTS["Navigation"]},
+    "SequentialReach": {"rl": SHIPPED_AGENTS["SequentialReach"]},
 }
 """The shipped models by how their actor learned (``rl``: from the reward alone; ``rl-from-demos``: the
 servo's demonstrations seeded it, the reward drove it after; ``clone``: it cloned the servo), per env

@@ -287,7 +287,8 @@ def test_shipped_models_are_named_by_how_they_learned():
     assert resolve_model_path("clone") == SHIPPED_AGENT
     assert resolve_model_path("rl", "Push") == SHIPPED_AGENTS["Push"]
     assert resolve_model_path("rl", "Navigation") == SHIPPED_AGENTS["Navigation"]
-    for env in ("WaypointReach", "Push", "Navigation"):
+    assert resolve_model_path("rl", "SequentialReach") == SHIPPED_AGENTS["SequentialReach"]
+    for env in ("WaypointReach", "Push", "Navigation", "SequentialReach"):
         for learning, path in shipped_by_learning(env).items():
             assert model_meta(path).learning == learning  # each shipped meta records how it learned
     with pytest.raises(PolicyLoadError, match=r"^policy: no shipped 'clone' model for Push \(shipped: 'rl', and 'agent'"):
