@@ -33,7 +33,8 @@ from typing import Any
 if str(Path(__file__).resolve().parent) not in sys.path:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _compare import EXIT_INTERRUPTED, EXIT_INVALID, add_output_arguments, benchmark_main  # noqa: E402,F401
+from _compare import (EXIT_INTERRUPTED, EXIT_INVALID, add_output_arguments, benchmark_main,  # noqa: E402,F401
+                      check_models)
 
 ENV = "WaypointReach"
 HORIZON_PER_WAYPOINT = 100
@@ -80,11 +81,7 @@ def row(model: str, waypoints: int, seed: int, args: argparse.Namespace) -> dict
 
 
 def run(args: argparse.Namespace) -> list[dict[str, Any]]:
-    from at_suite.agents.policies import resolve_model_path
-    from at_suite.agents.policies import POLICY_NAMES
-
-    if args.model not in POLICY_NAMES:
-        resolve_model_path(args.model, ENV)  # a missing model fails before any episode
+    check_models([args.model], ENV)  # a missing model or a bad meta fails before any episode
     return [row(args.model, w, s, args) for w in args.waypoints for s in args.seeds]
 
 
