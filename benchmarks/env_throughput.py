@@ -8,7 +8,8 @@ the controller holding the arm at its start), with ``mj_step`` alone for as many
 step, the control held at that step's value (no controller, no observation, no reward: what the physics
 alone costs, the arm clear of contacts). Repetitions are interleaved (each
 repetition times every configuration once, in a rotating order) so that machine-load drift hits all of
-them alike; the table reports the median over repetitions, each configuration's ratio to stock ``Door`` and
+them alike; the table reports the median over repetitions, each configuration's ratio to stock ``Door`` (the
+ratio of the medians, and ``paired``: the median over repetitions of the ratio within a repetition) and
 each env row's share of its model's limit (the median over repetitions of the two rates' ratio within a
 repetition: on a loaded machine the Python-heavy stock ``Door`` slows more than raw ``mj_step``, so the ratio to
 ``Door`` rises with load while the share of the limit falls; the share is what is left to gain).
@@ -161,6 +162,7 @@ def main(argv: list[str] | None = None) -> dict:
     ref = med[0]
     share = [None if j is None else statistics.median(a / b for a, b in zip(x, rates[j]))
              for x, j in zip(rates, limit_of)]
+    paired = [statistics.median(a / b for a, b in zip(x, rates[0])) for x in rates]
     results = {
         "steps": args.steps, "repeats": args.repeats, "warmup": args.warmup, "seed": args.seed, "clock": args.clock,
         "settings": {"robot": "Panda", "controller": "default (OSC_POSE arm)", **COMMON},
@@ -169,8 +171,9 @@ def main(argv: list[str] | None = None) -> dict:
         "results": [
             {"env": label, "kind": "limit" if isinstance(run, LimitRunner) else "env",
              "steps_per_s_median": m, "steps_per_s_min": min(x), "steps_per_s_max": max(x),
-             "ratio_to_stock_door": m / ref, "share_of_limit": f, "steps_per_s_all": x}
-            for (label, run), m, x, f in zip(rows, med, rates, share)
+             "ratio_to_stock_door": m / ref, "ratio_to_stock_door_paired": pr, "share_of_limit": f,
+             "steps_per_s_all": x}
+            for (label, run), m, x, f, pr in zip(rows, med, rates, share, paired)
         ],
     }
     try:
@@ -184,11 +187,13 @@ def main(argv: list[str] | None = None) -> dict:
     w = max(len(label) for label in labels)
     print(f"env steps/s ({args.clock} clock): {args.steps} steps x {args.repeats} interleaved repetitions "
           f"(median, min-max), Panda, control_freq 20, no renderer; limit: raw mj_step, constant control")
-    print(f"{'configuration':{w}s}  {'steps/s':>9s}  {'min':>8s}  {'max':>8s}  {'vs Door':>7s}  {'of limit':>8s}")
+    print(f"{'configuration':{w}s}  {'steps/s':>9s}  {'min':>8s}  {'max':>8s}  {'vs Door':>7s}  {'paired':>7s}  "
+          f"{'of limit':>8s}")
     for row in results["results"]:
         f = row["share_of_limit"]
         print(f"{row['env']:{w}s}  {row['steps_per_s_median']:9.1f}  {row['steps_per_s_min']:8.1f}  "
-              f"{row['steps_per_s_max']:8.1f}  {row['ratio_to_stock_door']:6.2f}x  {'' if f is None else f'{f:8.0%}'}")
+              f"{row['steps_per_s_max']:8.1f}  {row['ratio_to_stock_door']:6.2f}x  "
+              f"{row['ratio_to_stock_door_paired']:6.2f}x  {'' if f is None else f'{f:8.0%}'}")
     if args.json is not None:
         from at_suite.outputs import write_json_atomic
 

@@ -30,6 +30,7 @@ def test_short_run_rows_and_json(bench, tmp_path, capsys):
                     ("WaypointReach robosuite control", "env"), ("WaypointReach fast path", "env"),
                     ("WaypointReach mj_step limit", "limit")]
     assert results["results"][0]["ratio_to_stock_door"] == 1.0
+    assert results["results"][0]["ratio_to_stock_door_paired"] == 1.0
     assert all(r["steps_per_s_median"] > 0 for r in results["results"])
     written = json.loads(out.read_text())
     assert written["clock"] == "cpu" and written["results"][4]["env"] == "WaypointReach mj_step limit"
