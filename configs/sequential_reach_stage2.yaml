@@ -26,7 +26,7 @@ hyperparameters:
   policy_kwargs:
     net_arch: [256, 256]
     log_std_init: -2.0
-total_steps: 600000
+total_steps: 1200000
 seed: 1
 n_envs: 2
 eval:
