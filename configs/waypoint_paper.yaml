@@ -1,12 +1,13 @@
 # The seed paper's setting, learned from the reward alone: SAC with goal relabelling (hindsight experience
-# replay) on WaypointReach with the paper's Eq. 11 reward (position and gripper, orientation not rewarded,
-# no reached-waypoint credit). The same agent runs the templates unchanged for the paper's table
-# (benchmarks/template_success.py --reward paper).
+# replay) on single-waypoint WaypointReach episodes (one reach from the start pose, 100 steps, as the
+# paper trained and as benchmarks/paper_setting.py scores) with the paper's Eq. 11 reward (position and
+# gripper, orientation not rewarded, no reached-waypoint credit). The same agent runs the templates
+# unchanged for the paper's table (benchmarks/template_success.py --reward paper).
 #   at-suite train --config configs/waypoint_paper.yaml --out runs/waypoint_paper
 env: WaypointReach
 env_kwargs:
-  n_waypoints: 3
-  horizon: 300
+  n_waypoints: 1
+  horizon: 100
   # goals are read from the full layout with rot6d targets (at_suite.envs.goal); orientation is in the
   # goal but neither rewarded nor checked for success
   orientation_repr: rot6d
