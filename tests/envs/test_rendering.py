@@ -33,3 +33,16 @@ def test_run_video_writes_a_playable_mp4(tmp_path):
     frames = [np.frombuffer(f, dtype=np.uint8).reshape(h, w, 3) for f in reader]
     assert (w, h) == (256, 256) and len(frames) >= 10
     assert frames[0].std() > 10
+
+
+@pytest.mark.slow
+def test_evaluate_video_of_a_sequential_reach_episode(tmp_path):
+    video = tmp_path / "sequential_reach.mp4"
+    assert main(["evaluate", "--env", "SequentialReach", "--model", "random", "--episodes", "1", "--seed", "20000",
+                 "--horizon", "20", "--workers", "1", "--video", str(video), "--quiet"]) == 0
+    reader = imageio_ffmpeg.read_frames(str(video))
+    meta = next(reader)
+    w, h = meta["size"]
+    frames = [np.frombuffer(f, dtype=np.uint8).reshape(h, w, 3) for f in reader]
+    assert len(frames) >= 10 and frames[0].std() > 10
+    assert np.abs(frames[-1].astype(int) - frames[0].astype(int)).mean() > 0.5  # the arm moved
