@@ -38,9 +38,9 @@ from .checkpoints import latest_checkpoint
 from .servo import ServoPolicy
 
 __all__ = ["PolicyLoadError", "zip_weights", "SHIPPED_BY_LEARNING", "SHIPPED_NAMES", "shipped_by_learning",
-           "SHIPPED_AGENT", "SHIPPED_AGENTS", "shipped_agent", "ModelMeta", "TrainedPolicy", "load_policy", "meta_path",
-           "read_meta", "model_meta", "resolve_model_path", "observation_kwargs", "named_policies",
-           "POLICY_NAMES"]
+           "SHIPPED_AGENT", "SHIPPED_AGENTS", "SHIPPED_RL_WAYPOINT", "shipped_agent", "ModelMeta", "TrainedPolicy",
+           "load_policy", "meta_path", "read_meta", "model_meta", "resolve_model_path", "observation_kwargs",
+           "named_policies", "POLICY_NAMES"]
 
 SHIPPED_AGENT = Path(__file__).resolve().parent / "shipped" / "waypoint_agent.zip"
 """The waypoint agent shipped with the package (trained on WaypointReach): ``"agent"`` of the waypoint envs."""
@@ -52,8 +52,12 @@ SHIPPED_AGENTS: Mapping[str, Path] = {
 }
 """The shipped agent of each env that has its own (``"agent"`` elsewhere is :data:`SHIPPED_AGENT`)."""
 
+SHIPPED_RL_WAYPOINT = SHIPPED_AGENT.parent / "waypoint_rl" / "waypoint_rl_agent.zip"
+"""The waypoint envs' ``"rl"`` model: SAC with goal relabelling on the seed paper's setting (position and
+gripper rewarded, orientation neither rewarded nor checked; ``configs/waypoint_paper.yaml``)."""
+
 SHIPPED_BY_LEARNING: Mapping[str, Mapping[str, Path]] = {
-    "waypoint": {"clone": SHIPPED_AGENT},
+    "waypoint": {"clone": SHIPPED_AGENT, "rl": SHIPPED_RL_WAYPOINT},
     "Push": {"rl": SHIPPED_AGENTS["Push"]},
     "Navigation": {"rl": SHIPPED_AGENTS["Navigation"]},
     "SequentialReach": {"rl": SHIPPED_AGENTS["SequentialReach"]},

@@ -280,11 +280,13 @@ def test_a_push_model_records_and_gets_its_action_form(tmp_path):
 
 
 def test_shipped_models_are_named_by_how_they_learned():
-    from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_AGENTS, model_meta, resolve_model_path,
-                                          shipped_by_learning)
+    from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_AGENTS, SHIPPED_RL_WAYPOINT, model_meta,
+                                          resolve_model_path, shipped_by_learning)
 
     assert resolve_model_path("clone", "WaypointReach") == SHIPPED_AGENT
     assert resolve_model_path("clone") == SHIPPED_AGENT
+    assert resolve_model_path("rl", "WaypointReach") == resolve_model_path("rl", "BallValve") == SHIPPED_RL_WAYPOINT
+    assert resolve_model_path("agent", "WaypointReach") == SHIPPED_AGENT  # the best measured: the clone
     assert resolve_model_path("rl", "Push") == SHIPPED_AGENTS["Push"]
     assert resolve_model_path("rl", "Navigation") == SHIPPED_AGENTS["Navigation"]
     assert resolve_model_path("rl", "SequentialReach") == SHIPPED_AGENTS["SequentialReach"]
