@@ -137,13 +137,22 @@ def _plot(runs: list[tuple[str, Path]], path: Path) -> None:
     from at_suite.agents.plotting import load_evaluations, load_monitor, smooth
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    # one colour per variant, one line style per seed; the legend names each variant once
+    variants = list(dict.fromkeys(name.split("_seed")[0] for name, _ in runs))
+    styles, seen = ("-", "--", ":", "-."), {}
     for name, run_dir in runs:
+        variant = name.split("_seed")[0]
+        color = f"C{variants.index(variant) % 10}"
+        style = styles[seen.get(variant, 0) % len(styles)]
+        label = variant if variant not in seen else None
+        seen[variant] = seen.get(variant, 0) + 1
         evals = load_evaluations(run_dir)
         if evals:
-            a1.plot([e["step"] for e in evals], [e["success_rate"] for e in evals], "o-", label=name)
+            a1.plot([e["step"] for e in evals], [e["success_rate"] for e in evals], marker="o", linestyle=style,
+                    color=color, label=label)
         steps, returns, _ = load_monitor(run_dir)
         if len(steps):
-            a2.plot(steps, smooth(returns, max(1, len(returns) // 20)), label=name)
+            a2.plot(steps, smooth(returns, max(1, len(returns) // 20)), linestyle=style, color=color, label=label)
     a1.set(xlabel="training steps", ylabel="success rate (held-out seeds)", ylim=(-0.05, 1.05))
     a2.set(xlabel="training steps", ylabel="training episode return (smoothed, own reward)")
     for a in (a1, a2):
