@@ -15,6 +15,7 @@ import argparse
 import math
 import sys
 from collections.abc import Callable, Sequence
+from typing import Any
 from pathlib import Path
 
 __all__ = ["main", "build_parser", "COMMANDS", "cmd_validate", "cmd_show", "cmd_run", "cmd_evaluate"]
@@ -48,6 +49,29 @@ def _int_at_least(minimum: int, kind: str) -> Callable[[str], int]:
 positive_int = _int_at_least(1, "positive_int")
 #: ``type=`` of integer options that may be 0 (``--seed``).
 non_negative_int = _int_at_least(0, "non_negative_int")
+
+
+#: Env arguments that have their own option (or come from the template), refused in ``--env-kwarg``.
+_OWN_OPTION_KWARGS = {"template": "TEMPLATE / --template", "action": "--action", "horizon": "--horizon",
+                      "robots": "--robot", "render_mode": "--video"}
+
+
+def env_kwarg(text: str) -> tuple[str, Any]:
+    """``type=`` of ``--env-kwarg KEY=VALUE``: the value is read as YAML (``3``, ``0.79``, ``null``,
+    ``[0.1, 0.2]``, ``false``; anything else stays a string)."""
+    import yaml
+
+    key, sep, value = text.partition("=")
+    key = key.strip()
+    if not sep or not key.isidentifier():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE with KEY an argument name, got {text!r}")
+    if key in _OWN_OPTION_KWARGS:
+        raise argparse.ArgumentTypeError(f"{key}: give it with {_OWN_OPTION_KWARGS[key]}")
+    try:
+        parsed = yaml.safe_load(value) if value.strip() else value
+    except yaml.YAMLError:
+        parsed = value
+    return key, parsed
 
 
 def fraction(text: str) -> float:
@@ -374,6 +398,10 @@ def _add_execution_args(p: argparse.ArgumentParser) -> None:
                    help="episodes recorded with --video (default 1)")
     p.add_argument("--horizon", type=positive_int, help="episode length in steps (default: the env's)")
     p.add_argument("--robot", help="robot arm of an arm env, e.g. Panda, UR5e (default: the env's)")
+    p.add_argument("--env-kwarg", dest="env_kwargs", type=env_kwarg, action="append", default=[],
+                   metavar="KEY=VALUE",
+                   help="an argument of the env, repeatable, the value read as YAML: e.g. --env-kwarg n_waypoints=1 "
+                        "--env-kwarg orientation_tolerance=null (a model's observation arguments are its own)")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no per-episode lines")
     p.add_argument("--workers", type=positive_int, metavar="N",
                    help="processes that run the episodes at once (default: the number of cores; an evaluation "
@@ -440,6 +468,7 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
     from at_suite.agents.evaluation import (EVAL_WALL_TIME_KEY, WORKERS_KEY, EvaluationInterrupted, evaluate,
                                             format_metrics)
     from at_suite.agents.parallel import EvaluationSpec, default_workers
+    from at_suite.envs import EnvConfigError
     from at_suite.outputs import check_writable, write_json_atomic
 
     if args.json is not None:  # before any episode: a bad path must not cost the run
@@ -449,9 +478,18 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
         if args.json is not None and Path(args.json).resolve() == Path(args.video).resolve():
             raise _UsageError(f"--video: {args.video} is also the --json file; give each its own path")
     workers = getattr(args, "workers", None) or default_workers()
+    env_kwargs = dict(getattr(args, "env_kwargs", None) or ())
     spec = EvaluationSpec.for_task(env_name, template, action, policy_spec, horizon=args.horizon, robot=args.robot,
-                                   imports=tuple(getattr(args, "imports", ())))
-    env = spec.make_env(render_mode="rgb_array" if args.video else None)
+                                   env_kwargs=env_kwargs, imports=tuple(getattr(args, "imports", ())))
+    for key, value in env_kwargs.items():
+        if spec.env_kwargs[key] != value:  # the model's observation layout wins; say so rather than ignore it
+            raise _UsageError(f"--env-kwarg {key}: {policy_spec} needs {key}={spec.env_kwargs[key]!r}")
+    try:
+        env = spec.make_env(render_mode="rgb_array" if args.video else None)
+    except EnvConfigError as e:
+        if str(e).split(":", 1)[0] in env_kwargs:  # the user's --env-kwarg, named as the option
+            raise _UsageError(f"--env-kwarg {e}") from None
+        raise
     rc = EXIT_OK
     try:
         policy, policy_name = spec.episode_policies(env, seed=args.seed)

@@ -365,6 +365,54 @@ def test_arguments_out_of_range_are_argparse_errors(argv, message, monkeypatch, 
     assert _one_error_line(capsys) == f"at-suite {argv[0]}: {message} (see at-suite {argv[0]} --help)"
 
 
+@pytest.mark.parametrize("argv, message", [
+    ([*_EVALUATE, "--env-kwarg", "horizon=50"], "argument --env-kwarg: horizon: give it with --horizon"),
+    ([*_EVALUATE, "--env-kwarg", "robots=UR5e"], "argument --env-kwarg: robots: give it with --robot"),
+    ([*_RUN, "--env-kwarg", "template=door"], "argument --env-kwarg: template: give it with TEMPLATE / --template"),
+    ([*_EVALUATE, "--env-kwarg", "n_waypoints"],
+     "argument --env-kwarg: expected KEY=VALUE with KEY an argument name, got 'n_waypoints'"),
+    ([*_EVALUATE, "--env-kwarg", "=3"], "argument --env-kwarg: expected KEY=VALUE with KEY an argument name, got '=3'"),
+])
+def test_bad_env_kwargs_are_argparse_errors(argv, message, monkeypatch, capsys):
+    _no_env(monkeypatch)
+    assert main(argv) == 2
+    assert _one_error_line(capsys) == f"at-suite {argv[0]}: {message} (see at-suite {argv[0]} --help)"
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("n_waypoints=1", ("n_waypoints", 1)), ("orientation_tolerance=null", ("orientation_tolerance", None)),
+    ("orientation_cone=0.79", ("orientation_cone", 0.79)), ("terminate_on_success=true", ("terminate_on_success", True)),
+    ("workspace=[[0, 1], [0, 1], [1, 2]]", ("workspace", [[0, 1], [0, 1], [1, 2]])),
+    ("observation=full", ("observation", "full")), ("label=", ("label", "")), ("note=a: b: c", ("note", "a: b: c")),
+])
+def test_env_kwarg_values_are_read_as_yaml(text, expected):
+    from at_suite.cli import env_kwarg
+
+    assert env_kwarg(text) == expected
+
+
+@pytest.mark.parametrize("kwarg, message", [
+    ("n_waypoint=1", "--env-kwarg n_waypoint: unknown argument of WaypointReach"),
+    ("n_waypoints=x", "--env-kwarg n_waypoints: expected a positive integer, got 'x'"),
+])
+def test_env_kwargs_the_env_refuses_are_named_as_the_option(kwarg, message, capsys):
+    argv = ["evaluate", "--model", "servo", "--env", "WaypointReach", "--episodes", "1", "--quiet", "--workers=1"]
+    assert main([*argv, "--env-kwarg", kwarg]) == 2
+    assert _one_error_line(capsys) == f"at-suite evaluate: {message}"
+
+
+def test_env_kwargs_reach_the_env_and_a_models_layout_wins_loudly(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    argv = ["evaluate", "--model", "servo", "--env", "WaypointReach", "--episodes", "1", "--quiet", "--workers=1"]
+    assert main([*argv, "--env-kwarg", "n_waypoints=2", "--horizon", "5", "--json", str(out)]) == 0
+    episode = json.loads(out.read_text())["per_episode"][0]
+    assert (episode["n_waypoints"], episode["steps"]) == (2, 5)
+    capsys.readouterr()
+    model = ["evaluate", "--model", "rl", "--env", "WaypointReach", "--episodes", "1", "--quiet", "--workers=1"]
+    assert main([*model, "--env-kwarg", "observation=relative"]) == 2
+    assert _one_error_line(capsys) == "at-suite evaluate: --env-kwarg observation: rl needs observation='full'"
+
+
 def test_a_lone_surrogate_is_refused_at_load_not_when_printed(tmp_path, capsys):
     d = _valid()
     d["name"] = "\ud800"
