@@ -64,6 +64,20 @@ class EvalConfig:
     every_steps: int = 20_000
     episodes: int = 20
     seed: int = 10_000
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    """Env arguments of the evaluation env over the training ones (``{**env_kwargs, **eval.env_kwargs}``):
+    e.g. a policy trained on single reaches evaluated, and its best model chosen, on chains of them. Those
+    that decide the observation layout or the reward are refused (the policy must read the evaluation env)."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "env_kwargs", freeze(self.env_kwargs))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dicts; ``env_kwargs`` left out while empty (the records of runs without it are unchanged)."""
+        d = {"every_steps": self.every_steps, "episodes": self.episodes, "seed": self.seed}
+        if self.env_kwargs:
+            d["env_kwargs"] = thaw(self.env_kwargs)
+        return d
 
 
 @dataclass(frozen=True)
@@ -146,13 +160,17 @@ class TrainConfig:
             return thaw(self.env_kwargs)
         return {**thaw(self.env_kwargs), "reward_config": self.reward.to_dict()}
 
+    def eval_env_kwargs(self) -> dict[str, Any]:
+        """:meth:`env_construction_kwargs` of the evaluation env: with ``eval.env_kwargs`` over them."""
+        return {**self.env_construction_kwargs(), **thaw(self.eval.env_kwargs)}
+
     def to_dict(self) -> dict[str, Any]:
         """Plain, JSON-ready dicts and lists (a fresh copy: mutating it does not touch the config)."""
         d = {f.name: getattr(self, f.name) for f in fields(self)}
         d["env_kwargs"] = thaw(self.env_kwargs)
         d["hyperparameters"] = thaw(self.hyperparameters)
         d["reward"] = None if self.reward is None else self.reward.to_dict()
-        d["eval"] = asdict(self.eval)
+        d["eval"] = self.eval.to_dict()
         d["guide"] = asdict(self.guide)
         d["her"] = False if self.her is None else self.her.to_dict()
         del d["learning"]  # derived from the guide (learning_of); each model's meta records it
@@ -263,6 +281,31 @@ def _check_env(env: Any, kwargs: dict[str, Any]) -> None:
         check_env_kwargs(env, kwargs)
     except ConfigError as e:  # the message starts with the argument's name
         raise ConfigError(f"env_kwargs.{e}") from None
+
+
+EVAL_FIXED_KWARGS = ("reward_config", "template", "action", "has_renderer", "has_offscreen_renderer",
+                     "use_camera_obs", "robots", "controller_configs")
+"""Env arguments ``eval.env_kwargs`` may not set, besides the observation ones
+(:data:`~at_suite.agents.policies.OBSERVATION_KWARGS`): the evaluation env must be one the policy reads
+and acts in, with the training reward."""
+
+
+def _eval_env_kwargs(env: str, env_kwargs: Mapping[str, Any], src: Any) -> dict[str, Any]:
+    """``eval.env_kwargs``, checked by the env's own checks merged over the training ``env_kwargs``."""
+    from ..envs import check_env_kwargs
+    from .policies import OBSERVATION_KWARGS
+
+    given = _mapping(src, "eval.env_kwargs")
+    for k in given:
+        if k in OBSERVATION_KWARGS or k in EVAL_FIXED_KWARGS:
+            raise ConfigError(f"eval.env_kwargs.{k}: the evaluation env takes the training one's (the policy "
+                              f"must read and act in it)")
+    if given:
+        try:
+            check_env_kwargs(env, {**env_kwargs, **given})
+        except ConfigError as e:  # the message starts with the argument's name
+            raise ConfigError(f"eval.env_kwargs.{e}") from None
+    return copy.deepcopy(dict(given))
 
 
 def _resolve_hyperparameters(algorithm: str, given: dict[str, Any], n_envs: int) -> dict[str, Any]:
@@ -429,7 +472,8 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     ev = _section(data, "eval", EvalConfig, lambda d: EvalConfig(
         every_steps=_int(d.get("every_steps", EvalConfig.every_steps), "eval.every_steps", 0),
         episodes=_int(d.get("episodes", EvalConfig.episodes), "eval.episodes", 1),
-        seed=_int(d.get("seed", EvalConfig.seed), "eval.seed", 0)))
+        seed=_int(d.get("seed", EvalConfig.seed), "eval.seed", 0),
+        env_kwargs=_eval_env_kwargs(env, env_kwargs, d.get("env_kwargs"))))
     if ev.seed + ev.episodes >= EVAL_SEED_LIMIT:
         raise ConfigError(f"eval.seed: eval.seed + eval.episodes must be below {EVAL_SEED_LIMIT}, got "
                           f"{ev.seed} + {ev.episodes} (training envs use seeds from {EVAL_SEED_LIMIT} up)")

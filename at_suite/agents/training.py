@@ -689,7 +689,7 @@ def _train(config: TrainConfig, out_dir: Path, start: ResumePoint, in_place: boo
         _warn(message)
     base_seed = train_seed(config.seed, start.steps)  # a resumed run does not replay its episodes
     _set_threads(config.n_envs)
-    eval_env = make_gymnasium_env(config.env, **config.env_construction_kwargs())
+    eval_env = make_gymnasium_env(config.env, **config.eval_env_kwargs())
     venv = run = model = None
     interrupted = False
     try:

@@ -179,11 +179,39 @@ def test_invalid_config_rejected_naming_the_key(data, key):
     ({"env": "WaypointDoor", "env_kwargs": {"n_waypoints": 2}}, "env_kwargs.n_waypoints"),
     ({"env_kwargs": {"reward_config": {}}}, "env_kwargs.reward_config"),
     ({"env_kwargs": {"has_renderer": True}}, "env_kwargs.has_renderer"),
+    ({"eval": {"env_kwargs": {"n_waypoint": 3}}}, "eval.env_kwargs.n_waypoint"),
+    ({"eval": {"env_kwargs": {"n_waypoints": 0}}}, "eval.env_kwargs.n_waypoints"),
+    ({"eval": {"env_kwargs": {"observation": "relative"}}}, "eval.env_kwargs.observation"),
+    ({"eval": {"env_kwargs": {"orientation_repr": "quat"}}}, "eval.env_kwargs.orientation_repr"),
+    ({"eval": {"env_kwargs": {"reward_config": {}}}}, "eval.env_kwargs.reward_config"),
+    ({"eval": {"env_kwargs": {"robots": "UR5e"}}}, "eval.env_kwargs.robots"),
+    ({"eval": {"env_kwargs": [1]}}, "eval.env_kwargs"),
 ])
 def test_config_env_kwargs_are_checked_by_the_env_at_load(data, key):
     with pytest.raises(ConfigError) as e:
         load_config(data)
     assert str(e.value).startswith(f"{key}:"), str(e.value)
+
+
+def test_eval_env_kwargs_override_the_training_ones_for_evaluation_only():
+    cfg = load_config({**_tiny_dict(), "eval": {"episodes": 2, "env_kwargs": {"n_waypoints": 3, "horizon": 150}}})
+    assert cfg.env_construction_kwargs()["n_waypoints"] == 1 and cfg.env_construction_kwargs()["horizon"] == 50
+    evaluation = cfg.eval_env_kwargs()
+    assert (evaluation["n_waypoints"], evaluation["horizon"]) == (3, 150)
+    assert evaluation["reward_config"] == cfg.env_construction_kwargs()["reward_config"]
+    assert load_config(cfg.to_dict()) == cfg  # round trip
+    assert "env_kwargs" not in load_config(_tiny_dict()).to_dict()["eval"]  # records of runs without it unchanged
+
+
+def test_periodic_evaluation_runs_on_the_eval_env_kwargs(tmp_path):
+    data = _fast(total_steps=40, eval={"every_steps": 20, "episodes": 1, "seed": 10_000,
+                                       "env_kwargs": {"n_waypoints": 2, "horizon": 7}})
+    train(data, tmp_path / "run", progress=False)
+    evals = json.loads((tmp_path / "run" / "evaluations.json").read_text())
+    assert [e["step"] for e in evals] == [20, 40]
+    assert all(e["steps_mean"] == 7 for e in evals)  # the evaluation env's horizon; training episodes last 50
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["eval"]["env_kwargs"] == \
+        {"n_waypoints": 2, "horizon": 7}
 
 
 def test_unknown_algorithm_message_lists_choices():
