@@ -51,7 +51,9 @@ class RewardConfig:
     the norm over the arm's joints) at the end of the step. The sequencer counts a waypoint reached only
     with the arm settled; without this term nothing in the reward tells a learner to stop at the goal,
     and a policy that dithers around it (an oscillation of a few mm) scores as well as one that holds
-    still. Off by default (weight 0).
+    still. Off by default (weight 0). ``settle_gate_scale`` > 0 multiplies it by ``1 - tanh(settle_gate_scale
+    * position_error)``: stillness then pays near the goal only. Ungated (0, the default), a learner that
+    stalls a few cm away collects the whole settle term there.
 
     ``reached_credit``: in a multi-waypoint episode each waypoint already reached adds
     ``reached_credit * max_reward`` per step. Without it, reaching a waypoint *lowers* the reward (the
@@ -71,6 +73,7 @@ class RewardConfig:
     orientation_coarse_weight: float = 0.0
     settle_scale: float = 5.0
     settle_weight: float = 0.0
+    settle_gate_scale: float = 0.0
     reached_credit: float = 1.0
 
     def __post_init__(self) -> None:
@@ -115,6 +118,8 @@ class RewardConfig:
         d = asdict(self)
         if not self.settle_weight and self.settle_scale == RewardConfig.settle_scale:
             del d["settle_weight"], d["settle_scale"]
+        if not self.settle_gate_scale:
+            del d["settle_gate_scale"]
         return d
 
 
@@ -150,6 +155,8 @@ def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.
     credit = config.reached_credit * config.max_reward * np.asarray(reached, dtype=float)
     settle = config.settle_weight * tanh_reward(joint_speed, config.settle_scale) if config.settle_weight \
         else np.zeros_like(np.asarray(pos, dtype=float))
+    if config.settle_weight and config.settle_gate_scale:
+        settle = settle * tanh_reward(position_error, config.settle_gate_scale)
     total = pos + grip + ori + credit + settle
     if np.ndim(total) == 0:
         return RewardTerms(float(total), float(pos), float(grip), float(ori), float(credit), float(settle))
@@ -171,4 +178,6 @@ def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_
     if not c.settle_weight:
         return RewardTerms(pos + grip + ori + credit, pos, grip, ori, credit)
     settle = c.settle_weight * (1.0 - float(np.tanh(c.settle_scale * joint_speed)))
+    if c.settle_gate_scale:
+        settle = settle * (1.0 - float(np.tanh(c.settle_gate_scale * position_error)))
     return RewardTerms(pos + grip + ori + credit + settle, pos, grip, ori, credit, settle)

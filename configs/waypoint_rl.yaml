@@ -26,6 +26,9 @@ reward:
   # (1 - tanh(20 speed)): 0.04 at the settle threshold (0.005 rad per step, 0.1 rad/s), 0.62 at 0.02 rad/s
   settle_weight: 1.0
   settle_scale: 20.0
+  # times (1 - tanh(30 e_p)), the fine position term: stillness pays near the goal only (0.71 at 1 cm,
+  # 0.46 at 2 cm, 0.09 at 5 cm), so an arm stalled a few cm away does not collect it
+  settle_gate_scale: 30.0
   reached_credit: 0.0
 algorithm: SAC
 learning: rl

@@ -251,6 +251,32 @@ class TestWaypointReward:
         expected = 2.0 * (1 - math.tanh(0.6)) + 0.5 * (1 - math.tanh(0.2)) + 0.7 * (1 - math.tanh(1.35))
         assert waypoint_reward(ep, eg, th, c).total == pytest.approx(expected, rel=1e-12)
 
+    def test_gated_settle_hand_computed_and_vectorised(self):
+        c = RewardConfig(settle_weight=1.0, settle_scale=20.0, settle_gate_scale=30.0)
+        ep, eg, th, speed = 0.0233, 0.001, 0.05, 0.002
+        settle = (1 - math.tanh(20 * speed)) * (1 - math.tanh(30 * ep))
+        r = waypoint_reward(ep, eg, th, c, joint_speed=speed)
+        assert r.settle == pytest.approx(settle, rel=1e-12)
+        assert r.total == pytest.approx(r.position + r.gripper + r.orientation + settle, rel=1e-12)
+        v = waypoint_reward(np.array([ep, 0.0, 0.3]), np.full(3, eg), np.full(3, th), c, joint_speed=np.full(3, speed))
+        np.testing.assert_allclose(v.settle, [settle, 1 - math.tanh(20 * speed), (1 - math.tanh(20 * speed))
+                                              * (1 - math.tanh(9.0))], rtol=1e-12, atol=1e-15)
+        assert v.total[0] == pytest.approx(r.total, rel=1e-12)
+
+    def test_gated_settle_pays_stillness_near_the_goal_only(self):
+        ungated = RewardConfig(settle_weight=1.0, settle_scale=20.0)
+        gated = RewardConfig(settle_weight=1.0, settle_scale=20.0, settle_gate_scale=30.0)
+        far, near = 0.25, 0.005
+        assert waypoint_reward(far, 0.0, 0.0, ungated).settle == 1.0  # still, 25 cm away: the whole term
+        assert waypoint_reward(far, 0.0, 0.0, gated).settle < 1e-3
+        assert waypoint_reward(near, 0.0, 0.0, gated).settle > 0.85
+        assert waypoint_reward(0.0, 0.0, 0.0, gated).total == pytest.approx(gated.max_reward, rel=1e-12)
+
+    def test_the_gate_is_left_out_of_to_dict_while_off(self):
+        assert "settle_gate_scale" not in RewardConfig(settle_weight=1.0).to_dict()
+        c = RewardConfig(settle_weight=1.0, settle_gate_scale=30.0)
+        assert c.to_dict()["settle_gate_scale"] == 30.0 and RewardConfig.from_dict(c.to_dict()) == c
+
     def test_vectorised(self):
         ep = np.array([0.0, 0.05, 0.1])
         eg = np.array([0.0, 0.01, 0.02])

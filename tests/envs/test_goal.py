@@ -16,7 +16,7 @@ from at_suite.rewards import RewardConfig, gripper_error, waypoint_reward
 from at_suite.templates import GRIPPER_OPEN
 
 REWARD = {"reached_credit": 0.0, "position_scale": 30.0, "position_coarse_weight": 0.5, "orientation_weight": 1.0,
-          "orientation_coarse_weight": 0.5, "settle_weight": 0.5}
+          "orientation_coarse_weight": 0.5, "settle_weight": 0.5, "settle_gate_scale": 30.0}
 
 
 def _random_rotations(rng, n):
@@ -52,6 +52,7 @@ def test_goal_reward_is_the_waypoint_reward_of_the_goal_errors_and_vectorised():
     rng = np.random.default_rng(1)
     a, _ = _goals(rng, 20)
     d, _ = _goals(rng, 20)
+    d[:, :3] = a[:, :3] + rng.normal(0.0, 0.02, (20, 3))  # within the settle term's gate
     config = RewardConfig.from_dict(REWARD)
     pos, ori, grip = goal_errors(a, d)
     expected = waypoint_reward(pos, grip, ori, config, joint_speed=a[:, 11]).total
