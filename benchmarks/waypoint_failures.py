@@ -1,0 +1,148 @@
+"""How a policy fails on WaypointReach: each failed episode's end state, in one of three kinds.
+
+Runs a policy (a model, ``agent``, ``rl``, ``servo``, ...) on N episodes of WaypointReach (its defaults:
+the target distribution, 3 waypoints, 45 deg cone; ``--env-kwarg`` and ``--horizon`` change them) and, for every failed
+episode, reads the last step:
+
+- ``not settled``: inside every tolerance of the current waypoint, the arm still moving (joint motion
+  over the last step at or above the env's ``settle_tolerance``);
+- ``stalled``: outside a tolerance with the arm still: the action asks for motion the arm does not make
+  (the arm actuators at their torque limit are listed);
+- ``moving``: outside a tolerance with the arm moving (still on its way, or oscillating);
+and, per episode, the waypoint it ended on and the final errors.
+
+    python benchmarks/waypoint_failures.py --model runs/waypoint_rl_v3/best_model.zip --episodes 100 --seed 1000 [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import sys
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+import at_suite  # noqa: F401  (registers the envs)
+from at_suite.agents.policies import load_policy, observation_kwargs
+from at_suite.cli import env_kwarg
+from at_suite.envs.gymnasium_env import make_gymnasium_env
+from at_suite.outputs import write_json_atomic
+
+KINDS = ("not settled", "stalled", "moving")
+
+
+@dataclass(frozen=True)
+class EndState:
+    """The last step of a failed episode."""
+
+    seed: int
+    waypoint: int
+    position_error: float
+    orientation_error: float
+    gripper_error: float
+    joint_motion: float
+    """Norm of the arm's joint change over the last step (rad)."""
+    inside: bool
+    """Inside every tolerance of the waypoint it ended on."""
+    saturated: tuple[int, ...]
+    """Arm joints (1-based) whose actuator was at its torque limit at the last step."""
+
+    def kind(self, settle_tolerance: float) -> str:
+        """:data:`KINDS`: what kept the waypoint from counting."""
+        if self.inside:
+            return "not settled"
+        return "stalled" if self.joint_motion < settle_tolerance else "moving"
+
+
+def classify(position_error: float, orientation_error: float, gripper_error: float, tolerance, joint_motion: float,
+             settle_tolerance: float) -> str:
+    """The kind of an end state from its errors, the waypoint's :class:`~at_suite.sequencer.Tolerance`
+    and the last step's joint motion (pure: the rule :meth:`EndState.kind` applies)."""
+    inside = _inside(position_error, orientation_error, gripper_error, tolerance)
+    return EndState(0, 0, position_error, orientation_error, gripper_error, joint_motion, inside, ()).kind(
+        settle_tolerance)
+
+
+def _inside(position_error: float, orientation_error: float, gripper_error: float, tolerance) -> bool:
+    return (position_error <= tolerance.position
+            and (tolerance.orientation is None or orientation_error <= tolerance.orientation)
+            and (tolerance.gripper is None or gripper_error <= tolerance.gripper))
+
+
+def run_episode(gym_env, policy, seed: int) -> tuple[bool, EndState]:
+    """One episode of ``policy``; whether it succeeded and its :class:`EndState`."""
+    env = gym_env.unwrapped.robosuite_env
+    qpos = env.arm_qpos_indexes
+    data, model = env.sim.data._data, env.sim.model._model
+    actuators = np.array(env.robots[0]._ref_arm_joint_actuator_indexes)
+    obs, info = gym_env.reset(seed=seed)
+    q_before = data.qpos[qpos].copy()
+    done = False
+    while not done:
+        q_before = data.qpos[qpos].copy()
+        action = policy.predict(obs, deterministic=True)[0] if hasattr(policy, "predict") else policy(obs)
+        obs, _, terminated, truncated, info = gym_env.step(action)
+        done = terminated or truncated
+    lo, hi = model.actuator_ctrlrange[actuators].T
+    ctrl = data.ctrl[actuators]
+    saturated = tuple(int(i) + 1 for i in np.flatnonzero((ctrl <= lo + 1e-9) | (ctrl >= hi - 1e-9)))
+    index = min(int(info["waypoint_index"]), len(env.targets) - 1)
+    tolerance = env.targets[index].tolerance
+    state = EndState(seed=seed, waypoint=index, position_error=float(info["position_error"]),
+                     orientation_error=float(info["orientation_error"]), gripper_error=float(info["gripper_error"]),
+                     joint_motion=float(np.linalg.norm(data.qpos[qpos] - q_before)),
+                     inside=_inside(info["position_error"], info["orientation_error"], info["gripper_error"], tolerance),
+                     saturated=saturated)
+    return bool(info["is_success"]), state
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", required=True, help="model zip or run directory, 'agent', 'rl', 'servo', ...")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=1000)
+    parser.add_argument("--env-kwarg", dest="env_kwargs", type=env_kwarg, action="append", default=[],
+                        metavar="KEY=VALUE", help="an argument of WaypointReach, repeatable (values read as YAML)")
+    parser.add_argument("--horizon", type=int, help="episode length in steps (default: the env's)")
+    parser.add_argument("--json", help="write the failed episodes and the counts here")
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes: must be >= 1, got {args.episodes}")
+
+    horizon = {} if args.horizon is None else {"horizon": args.horizon}
+    gym_env = make_gymnasium_env("WaypointReach", **dict(args.env_kwargs), **horizon,
+                                 **observation_kwargs(args.model, "WaypointReach"))
+    settle_tolerance = gym_env.unwrapped.robosuite_env.settle_tolerance
+    policy, name = load_policy(args.model, gym_env.observation_spec, env=gym_env, seed=args.seed)
+    print("| seed | waypoint | kind | position error (mm) | orientation error (deg) | gripper error (mm) | "
+          "joint motion (rad / step) | joints at torque limit |")
+    print("|---|---|---|---|---|---|---|---|")
+    failures, counts = [], collections.Counter()
+    try:
+        for seed in range(args.seed, args.seed + args.episodes):
+            success, state = run_episode(gym_env, policy, seed)
+            if success:
+                continue
+            kind = state.kind(settle_tolerance)
+            counts[kind] += 1
+            failures.append({**asdict(state), "kind": kind})
+            print(f"| {seed} | {state.waypoint} | {kind} | {1000 * state.position_error:.1f} | "
+                  f"{np.degrees(state.orientation_error):.1f} | {1000 * state.gripper_error:.1f} | "
+                  f"{state.joint_motion:.4f} | {', '.join(map(str, state.saturated)) or '-'} |", flush=True)
+    finally:
+        gym_env.close()
+    n_fail = len(failures)
+    print(f"\n{name}: {args.episodes - n_fail}/{args.episodes} succeeded (seeds {args.seed}-"
+          f"{args.seed + args.episodes - 1}); failures: " + (", ".join(f"{k} {counts[k]}" for k in KINDS) or "none"))
+    if args.json:
+        write_json_atomic(args.json, {"policy": name, "seed": args.seed, "episodes": args.episodes,
+                                      "env_kwargs": {**dict(args.env_kwargs), **horizon}, "settle_tolerance": settle_tolerance,
+                                      "successes": args.episodes - n_fail, "counts": {k: counts[k] for k in KINDS},
+                                      "failures": failures})
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
