@@ -59,7 +59,7 @@ def run_sweep(spec: SweepSpec | str | Path, out: str | Path, *, address: str | N
         if spec.train is not None:
             from .trials import run_trials
 
-            trials_run = run_trials(spec.train, out, progress=progress)
+            trials_run = run_trials(spec.train, out, imports=imports, progress=progress)
     finally:
         json_path, md_path = write_report(spec, out)
         if own:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -225,10 +225,16 @@ def tune_callback(run_dir: Path, report):
     return TuneReport()
 
 
-def train_trial(trial: Trial, out: str | Path, report=None) -> dict[str, Any]:
-    """Train (or resume, or read back) ``trial`` in ``DIR/trials/<name>``; its final evaluation."""
+def train_trial(trial: Trial, out: str | Path, report=None, imports: Sequence[str] = ()) -> dict[str, Any]:
+    """Train (or resume, or read back) ``trial`` in ``DIR/trials/<name>``; its final evaluation.
+    ``imports``: modules or ``.py`` files imported first (``--import``: the code that registers a user's env)."""
     from ..agents.training import train
     from ..errors import ConfigError
+
+    if imports:
+        from ..cli import _import_user_code
+
+        _import_user_code(imports)
 
     run_dir = trial_dir(out, trial)
     callbacks = [tune_callback(run_dir, report)] if report is not None else []
@@ -247,19 +253,20 @@ def train_trial(trial: Trial, out: str | Path, report=None) -> dict[str, Any]:
     return final
 
 
-def _trainable(config: dict[str, Any], trials: dict[str, Trial], out: str) -> None:
+def _trainable(config: dict[str, Any], trials: dict[str, Trial], out: str, imports: Sequence[str] = ()) -> None:
     """The Tune function trainable: ``config["trial"]`` names the trial of ``trials`` it trains."""
     from ray import tune
 
-    train_trial(trials[config["trial"]], out, report=tune.report)
+    train_trial(trials[config["trial"]], out, report=tune.report, imports=imports)
 
 
-def run_trials(sweep: TrainSweep, out: str | Path, *, progress: bool = True,
+def run_trials(sweep: TrainSweep, out: str | Path, *, imports: Sequence[str] = (), progress: bool = True,
                callbacks: Collection[Any] = ()) -> int:
     """Run the trials of ``sweep`` not finished in ``out`` as Tune trials (on the Ray this process is
     connected to); the number started. Each trial's failure is written to its ``.error.json``.
     ``progress``: a bar over the trials' steps (on a terminal) and a line per trial that ends.
-    ``callbacks``: more Ray Tune callbacks for the driver (tests use one to kill a trial)."""
+    ``callbacks``: more Ray Tune callbacks for the driver (tests use one to kill a trial); ``imports``:
+    modules or ``.py`` files each trial imports first (``--import``)."""
     from tqdm.auto import tqdm
 
     from ..outputs import write_json_atomic
@@ -284,7 +291,8 @@ def run_trials(sweep: TrainSweep, out: str | Path, *, progress: bool = True,
                               ended=[t.name for t in sweep.trials if t.name not in by_name])
         bar = tqdm(total=count.total, initial=count.position, desc="trials", unit=count.unit, disable=None)
         callbacks.append(_progress_callback(tune, count, bar, out, by_name))
-    trainable = tune.with_resources(tune.with_parameters(_trainable, trials=by_name, out=str(out)),
+    trainable = tune.with_resources(tune.with_parameters(_trainable, trials=by_name, out=str(out),
+                                                         imports=tuple(imports)),
                                     {"cpu": sweep.num_cpus, "gpu": sweep.num_gpus})
     tuner = tune.Tuner(
         trainable,
