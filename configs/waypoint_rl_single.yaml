@@ -1,5 +1,6 @@
-# configs/waypoint_rl.yaml on single-waypoint WaypointReach episodes (one reach from the start pose,
-# 100 steps), as configs/waypoint_paper.yaml trains; everything else is that config's.
+# A pure-RL waypoint agent on single-waypoint WaypointReach episodes (one reach from the start pose,
+# 100 steps, as configs/waypoint_paper.yaml trains): SAC with goal relabelling, from the env's tanh
+# reward alone, with configs/waypoint_rl.yaml's terms but an ungated settle term.
 #   at-suite train --config configs/waypoint_rl_single.yaml --out runs/waypoint_rl_single
 env: WaypointReach
 env_kwargs:
