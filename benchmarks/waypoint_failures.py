@@ -28,8 +28,17 @@ from at_suite.agents.policies import load_policy, observation_kwargs
 from at_suite.cli import env_kwarg
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 from at_suite.outputs import write_json_atomic
+from at_suite.sequencer import WaypointErrors
 
 KINDS = ("not settled", "stalled", "moving")
+
+
+def end_kind(inside: bool, joint_motion: float, settle_tolerance: float) -> str:
+    """:data:`KINDS`: what kept the waypoint from counting, from whether the errors were inside its
+    tolerances and the last step's joint motion (rad)."""
+    if inside:
+        return "not settled"
+    return "stalled" if joint_motion < settle_tolerance else "moving"
 
 
 @dataclass(frozen=True)
@@ -44,30 +53,9 @@ class EndState:
     joint_motion: float
     """Norm of the arm's joint change over the last step (rad)."""
     inside: bool
-    """Inside every tolerance of the waypoint it ended on."""
+    """Inside every tolerance of the waypoint it ended on (the sequencer's own check)."""
     saturated: tuple[int, ...]
     """Arm joints (1-based) whose actuator was at its torque limit at the last step."""
-
-    def kind(self, settle_tolerance: float) -> str:
-        """:data:`KINDS`: what kept the waypoint from counting."""
-        if self.inside:
-            return "not settled"
-        return "stalled" if self.joint_motion < settle_tolerance else "moving"
-
-
-def classify(position_error: float, orientation_error: float, gripper_error: float, tolerance, joint_motion: float,
-             settle_tolerance: float) -> str:
-    """The kind of an end state from its errors, the waypoint's :class:`~at_suite.sequencer.Tolerance`
-    and the last step's joint motion (pure: the rule :meth:`EndState.kind` applies)."""
-    inside = _inside(position_error, orientation_error, gripper_error, tolerance)
-    return EndState(0, 0, position_error, orientation_error, gripper_error, joint_motion, inside, ()).kind(
-        settle_tolerance)
-
-
-def _inside(position_error: float, orientation_error: float, gripper_error: float, tolerance) -> bool:
-    return (position_error <= tolerance.position
-            and (tolerance.orientation is None or orientation_error <= tolerance.orientation)
-            and (tolerance.gripper is None or gripper_error <= tolerance.gripper))
 
 
 def run_episode(gym_env, policy, seed: int) -> tuple[bool, EndState]:
@@ -77,23 +65,21 @@ def run_episode(gym_env, policy, seed: int) -> tuple[bool, EndState]:
     data, model = env.sim.data._data, env.sim.model._model
     actuators = np.array(env.robots[0]._ref_arm_joint_actuator_indexes)
     obs, info = gym_env.reset(seed=seed)
-    q_before = data.qpos[qpos].copy()
     done = False
     while not done:
         q_before = data.qpos[qpos].copy()
-        action = policy.predict(obs, deterministic=True)[0] if hasattr(policy, "predict") else policy(obs)
-        obs, _, terminated, truncated, info = gym_env.step(action)
+        obs, _, terminated, truncated, info = gym_env.step(policy.predict(obs, deterministic=True)[0])
         done = terminated or truncated
     lo, hi = model.actuator_ctrlrange[actuators].T
     ctrl = data.ctrl[actuators]
     saturated = tuple(int(i) + 1 for i in np.flatnonzero((ctrl <= lo + 1e-9) | (ctrl >= hi - 1e-9)))
     index = min(int(info["waypoint_index"]), len(env.targets) - 1)
-    tolerance = env.targets[index].tolerance
-    state = EndState(seed=seed, waypoint=index, position_error=float(info["position_error"]),
-                     orientation_error=float(info["orientation_error"]), gripper_error=float(info["gripper_error"]),
+    errors = WaypointErrors(float(info["position_error"]), float(info["orientation_error"]),
+                            float(info["gripper_error"]))
+    state = EndState(seed=seed, waypoint=index, position_error=errors.position,
+                     orientation_error=errors.orientation, gripper_error=errors.gripper,
                      joint_motion=float(np.linalg.norm(data.qpos[qpos] - q_before)),
-                     inside=_inside(info["position_error"], info["orientation_error"], info["gripper_error"], tolerance),
-                     saturated=saturated)
+                     inside=env.sequencer.within_tolerance(errors, env.targets[index]), saturated=saturated)
     return bool(info["is_success"]), state
 
 
@@ -124,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             success, state = run_episode(gym_env, policy, seed)
             if success:
                 continue
-            kind = state.kind(settle_tolerance)
+            kind = end_kind(state.inside, state.joint_motion, settle_tolerance)
             counts[kind] += 1
             failures.append({**asdict(state), "kind": kind})
             print(f"| {seed} | {state.waypoint} | {kind} | {1000 * state.position_error:.1f} | "

@@ -262,7 +262,7 @@ def _has_reward_config(env: str) -> bool:
     return issubclass(env_class(env), WaypointEnv)
 
 
-def _check_env(env: Any, kwargs: dict[str, Any]) -> None:
+def _check_env(env: Any, kwargs: dict[str, Any], prefix: str = "env_kwargs") -> None:
     """The env name and its arguments, by the env's own checks (no simulation is built).
 
     A training config sets the reward with its top-level ``reward`` and trains without a template,
@@ -273,26 +273,24 @@ def _check_env(env: Any, kwargs: dict[str, Any]) -> None:
     env_class(env)  # EnvConfigError, a ConfigError: "env: unknown environment ..."
     for k in ("reward_config",):
         if k in kwargs:
-            raise ConfigError(f"env_kwargs.{k}: set the reward with the top-level 'reward' mapping")
+            raise ConfigError(f"{prefix}.{k}: set the reward with the top-level 'reward' mapping")
     for k in ("template", "action", "has_renderer", "has_offscreen_renderer", "use_camera_obs"):
         if k in kwargs:
-            raise ConfigError(f"env_kwargs.{k}: not allowed in a training config")
+            raise ConfigError(f"{prefix}.{k}: not allowed in a training config")
     try:
         check_env_kwargs(env, kwargs)
     except ConfigError as e:  # the message starts with the argument's name
-        raise ConfigError(f"env_kwargs.{e}") from None
+        raise ConfigError(f"{prefix}.{e}") from None
 
 
-EVAL_FIXED_KWARGS = ("reward_config", "template", "action", "has_renderer", "has_offscreen_renderer",
-                     "use_camera_obs", "robots", "controller_configs")
+EVAL_FIXED_KWARGS = ("robots", "controller_configs")
 """Env arguments ``eval.env_kwargs`` may not set, besides the observation ones
-(:data:`~at_suite.agents.policies.OBSERVATION_KWARGS`): the evaluation env must be one the policy reads
-and acts in, with the training reward."""
+(:data:`~at_suite.agents.policies.OBSERVATION_KWARGS`) and those no training env takes
+(:func:`_check_env`): the evaluation env must be one the policy reads and acts in."""
 
 
 def _eval_env_kwargs(env: str, env_kwargs: Mapping[str, Any], src: Any) -> dict[str, Any]:
-    """``eval.env_kwargs``, checked by the env's own checks merged over the training ``env_kwargs``."""
-    from ..envs import check_env_kwargs
+    """``eval.env_kwargs``, checked as the training ``env_kwargs`` are (:func:`_check_env`), merged over them."""
     from .policies import OBSERVATION_KWARGS
 
     given = _mapping(src, "eval.env_kwargs")
@@ -301,10 +299,7 @@ def _eval_env_kwargs(env: str, env_kwargs: Mapping[str, Any], src: Any) -> dict[
             raise ConfigError(f"eval.env_kwargs.{k}: the evaluation env takes the training one's (the policy "
                               f"must read and act in it)")
     if given:
-        try:
-            check_env_kwargs(env, {**env_kwargs, **given})
-        except ConfigError as e:  # the message starts with the argument's name
-            raise ConfigError(f"eval.env_kwargs.{e}") from None
+        _check_env(env, {**env_kwargs, **given}, prefix="eval.env_kwargs")
     return copy.deepcopy(dict(given))
 
 

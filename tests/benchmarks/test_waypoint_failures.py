@@ -24,25 +24,16 @@ def bench():
     sys.modules.pop(spec.name, None)
 
 
-@pytest.mark.parametrize("errors, motion, kind", [
-    ((0.01, 0.05, 0.001), 0.01, "not settled"),   # inside every tolerance, moving
-    ((0.023, 0.05, 0.001), 0.0, "stalled"),       # 2.3 cm away, still
-    ((0.023, 0.05, 0.001), 0.01, "moving"),
-    ((0.01, 0.2, 0.001), 0.0, "stalled"),         # orientation outside
-    ((0.01, 0.05, 0.03), 0.0, "stalled"),         # gripper outside
+@pytest.mark.parametrize("inside, motion, kind", [
+    (True, 0.01, "not settled"),   # inside every tolerance, moving
+    (True, 0.0, "not settled"),    # inside and still: the sequencer would have counted it; never a failure here
+    (False, 0.0, "stalled"),       # outside, still
+    (False, 0.004, "stalled"),     # under the settle tolerance
+    (False, 0.005, "moving"),      # at it: moving, as the sequencer sees it
+    (False, 0.01, "moving"),
 ])
-def test_end_state_kinds(bench, errors, motion, kind):
-    from at_suite.templates import Tolerance
-
-    tolerance = Tolerance(position=0.02, orientation=np.deg2rad(5), gripper=0.01)
-    assert bench.classify(*errors, tolerance, motion, settle_tolerance=0.005) == kind
-
-
-def test_unchecked_tolerances_do_not_count(bench):
-    from at_suite.templates import Tolerance
-
-    loose = Tolerance(position=0.02, orientation=None, gripper=None)
-    assert bench.classify(0.01, 3.0, 0.05, loose, 0.01, settle_tolerance=0.005) == "not settled"
+def test_end_state_kinds(bench, inside, motion, kind):
+    assert bench.end_kind(inside, motion, settle_tolerance=0.005) == kind
 
 
 def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys):
@@ -65,6 +56,7 @@ def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys):
     assert data["successes"] == 2 - len(failed) and len(data["failures"]) == len(failed) > 0
     for row, episode in zip(data["failures"], failed):
         assert row["seed"] == episode.seed and row["kind"] in bench.KINDS
+        assert row["kind"] == bench.end_kind(row["inside"], row["joint_motion"], data["settle_tolerance"])
         assert row["position_error"] == pytest.approx(episode.final_position_error, abs=1e-9)
     assert sum(data["counts"].values()) == len(failed)
     assert f"{2 - len(failed)}/2 succeeded" in capsys.readouterr().out
