@@ -104,6 +104,11 @@ class GuideConfig:
     after: str = "rl"
     """What the actor follows once the learner acts (after ``steps``): ``rl``, the algorithm's loss plus
     the TD3+BC term; ``clone``, cloning alone (with ``labels: guide``: DAgger)."""
+    q_filter: bool = False
+    """With cloning and ``after: rl``: the TD3+BC term counts only the samples whose guided action the
+    critic values above the actor's, ``Q(s, a_guide) > Q(s, pi(s))`` (Nair et al. 2018's Q-filter), so
+    the actor may leave the guide where the critic finds it better than the guide. :meth:`TrainConfig.to_dict`
+    leaves it out while False (the records of runs without it are unchanged)."""
 
 
 @dataclass(frozen=True)
@@ -172,6 +177,8 @@ class TrainConfig:
         d["reward"] = None if self.reward is None else self.reward.to_dict()
         d["eval"] = self.eval.to_dict()
         d["guide"] = asdict(self.guide)
+        if not self.guide.q_filter:
+            del d["guide"]["q_filter"]
         d["her"] = False if self.her is None else self.her.to_dict()
         del d["learning"]  # derived from the guide (learning_of); each model's meta records it
         if self.init_from is None:
@@ -355,15 +362,22 @@ def _guide_config(d: dict[str, Any]) -> GuideConfig:
     labels = _choice(d.get("labels", GuideConfig.labels), "guide.labels", GUIDE_LABELS)
     after = _choice(d.get("after", GuideConfig.after), "guide.after", GUIDE_AFTER)
     actor_lr = _number(d.get("actor_learning_rate", GuideConfig.actor_learning_rate), "guide.actor_learning_rate", 0.0, 1.0)
+    q_filter = d.get("q_filter", GuideConfig.q_filter)
+    if not isinstance(q_filter, bool):
+        raise ConfigError(f"guide.q_filter: expected true or false, got {q_filter!r}")
     for key, value, default in (("labels", labels, GuideConfig.labels), ("after", after, GuideConfig.after),
-                                ("actor_learning_rate", actor_lr, GuideConfig.actor_learning_rate)):
+                                ("actor_learning_rate", actor_lr, GuideConfig.actor_learning_rate),
+                                ("q_filter", q_filter, GuideConfig.q_filter)):
         if value != default and bc_lr == 0:
             raise ConfigError(f"guide.{key}: {value!r} is a cloning option; it needs guide.bc_learning_rate > 0")
+    if q_filter and (after != "rl" or beta > 0):
+        raise ConfigError("guide.q_filter: it filters the TD3+BC term, which only runs with guide.after: rl "
+                          "and without guide.advantage_beta")
     return GuideConfig(steps=steps,
                        noise=_number(d.get("noise", GuideConfig.noise), "guide.noise", 0.0, 2.0),
                        bc_learning_rate=bc_lr, advantage_beta=beta,
                        bc_alpha=_number(d.get("bc_alpha", GuideConfig.bc_alpha), "guide.bc_alpha", 1e-6, 1e6),
-                       actor_learning_rate=actor_lr, labels=labels, after=after)
+                       actor_learning_rate=actor_lr, labels=labels, after=after, q_filter=q_filter)
 
 
 def _check_guide(guide: GuideConfig, algorithm: str, hyper: Mapping[str, Any]) -> None:

@@ -23,6 +23,9 @@ The actor, three ways (``bc_learning_rate``, ``advantage_beta``):
   ``(mean |Q| / bc_alpha) * MSE(mean action, guided action)`` in the same step, at
   ``actor_learning_rate`` if set. A small ``bc_alpha`` keeps the actor near the guide, where the
   critic's values are backed by data; a large one lets it chase the critic's over-valued actions.
+  With ``q_filter`` the term counts only the samples where the critic values the guide's action above
+  the actor's (:func:`q_filter_mask`): where the guide fails (a wrist driven into its limit) and the
+  actor found better, the term lets it go.
 * advantage-weighted cloning (``advantage_beta > 0``, AWAC): every stored action is cloned with weight
   ``exp(beta A / std A)``, ``A = Q(s, a) - Q(s, mean action)``, clipped at 20; the actor never
   follows the algorithm's loss.
@@ -56,7 +59,7 @@ from .config import GuideConfig
 from .exploration import ExplorationMixin
 from .overlap import OverlapMixin
 
-__all__ = ["BehaviourPolicy", "Guidance", "GuidedMixin", "GuidedSAC", "GuidedTD3"]
+__all__ = ["BehaviourPolicy", "Guidance", "GuidedMixin", "GuidedSAC", "GuidedTD3", "q_filter_mask"]
 
 _ACTION_CLIP = 0.999
 """Cloned actions are clipped inside (-1, 1): the servo's gripper command is exactly +-1, where the
@@ -232,10 +235,24 @@ class Guidance:
         obs, target = self.batch(rows, batch_size)
         mean_action = model.policy._predict(obs, deterministic=True)
         with th.no_grad():
-            q_scale = th.min(th.cat(model.critic(obs, mean_action), dim=1), dim=1).values.abs().mean()
-        mse = th.nn.functional.mse_loss(mean_action, target)
+            q_pi = th.min(th.cat(model.critic(obs, mean_action), dim=1), dim=1).values
+            q_scale = q_pi.abs().mean()
+            if self.config.q_filter:
+                q_guide = th.min(th.cat(model.critic(obs, target), dim=1), dim=1).values
+                keep = q_filter_mask(q_guide, q_pi)
+                model.logger.record("train/q_filter_kept", float(keep.float().mean().item()))
+            else:
+                keep = None
+        per_sample = ((mean_action - target) ** 2).mean(dim=1)
+        mse = (per_sample * keep).mean() if keep is not None else per_sample.mean()
         (q_scale / self.config.bc_alpha * mse).backward()
         model.logger.record("train/td3bc_mse", float(mse.item()))
+
+
+def q_filter_mask(q_guide: Any, q_actor: Any) -> Any:
+    """1.0 where the critic values the guide's action above the actor's (the samples the filtered
+    TD3+BC term clones), else 0.0; ties count as the actor's."""
+    return (q_guide > q_actor).to(q_guide.dtype)
 
 
 def _set_learning_rate(optimizer: Any, lr: float) -> None:

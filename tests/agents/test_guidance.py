@@ -246,3 +246,44 @@ def test_actor_learning_rate_applies_once_the_learner_acts():
     assert model.actor.optimizer.param_groups[0]["lr"] == 0.0  # cloning only
     model.learn(20, reset_num_timesteps=False)
     assert model.actor.optimizer.param_groups[0]["lr"] == 1e-5 and model.critic.optimizer.param_groups[0]["lr"] == 1e-3
+
+
+def test_q_filter_mask_keeps_the_samples_where_the_guide_is_valued_higher():
+    import torch as th
+
+    from at_suite.agents.guidance import q_filter_mask
+
+    mask = q_filter_mask(th.tensor([1.0, 0.0, 2.0, -1.0]), th.tensor([0.5, 0.0, 3.0, -2.0]))
+    assert mask.tolist() == [1.0, 0.0, 0.0, 1.0]  # a tie counts as the actor's
+
+
+def test_q_filter_is_a_td3bc_option_recorded_only_when_on():
+    cloning = {"steps": 5000, "bc_learning_rate": 1e-3}
+    assert "q_filter" not in load_config({"guide": cloning}).to_dict()["guide"]
+    cfg = load_config({"guide": {**cloning, "q_filter": True}})
+    assert cfg.guide.q_filter is True and cfg.to_dict()["guide"]["q_filter"] is True
+    assert load_config(cfg.to_dict()).guide == cfg.guide
+    with pytest.raises(ConfigError, match=r"^guide\.q_filter: expected true or false, got 'yes'"):
+        load_config({"guide": {**cloning, "q_filter": "yes"}})
+    with pytest.raises(ConfigError, match=r"^guide\.q_filter: True is a cloning option"):
+        load_config({"guide": {"steps": 5000, "q_filter": True}})
+    for other in ({"after": "clone"}, {"advantage_beta": 1.0}):
+        with pytest.raises(ConfigError, match=r"^guide\.q_filter: it filters the TD3\+BC term"):
+            load_config({"guide": {**cloning, **other, "q_filter": True}})
+
+
+@pytest.mark.parametrize("guide_action, pulled", [(2.0, True), (-2.0, False)])  # Pendulum's action bounds
+def test_the_q_filtered_td3bc_term_pulls_only_where_the_critic_prefers_the_guide(guide_action, pulled):
+    import torch as th
+
+    model = _model(SAC, lambda obs: np.zeros((len(obs), 1)), steps=30, noise=0.1, seed=0, bc_learning_rate=1e-3,
+                   labels="guide", q_filter=True)
+    model.learn(40)
+    model.critic.forward = lambda obs, act: (act.sum(dim=1, keepdim=True) + 10.0,) * 2  # larger actions are better
+    model.guidance.behaviour_policy = lambda obs: np.full((len(obs), 1), guide_action)  # scaled: +-1, past any tanh
+    model.actor.optimizer.zero_grad()
+    model.guidance.td3bc_gradient(16)
+    grad = sum(float(p.grad.abs().sum()) for p in model.actor.parameters() if p.grad is not None)
+    assert (grad > 0) is pulled
+    kept = model.logger.name_to_value["train/q_filter_kept"]
+    assert kept == (1.0 if pulled else 0.0)
