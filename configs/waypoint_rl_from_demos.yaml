@@ -1,9 +1,7 @@
 # An RL agent seeded by the servo: the shipped clone's networks (actor and critic) start it, the servo
 # (plus Gaussian noise 0.1) acts for the first 5k steps to fill a fresh replay buffer, and from then on
-# the agent acts and its actor follows SAC's loss plus the TD3+BC term towards the servo's action at
-# every stored state, Q-filtered: the term counts only the states where the critic values the servo's
-# action above the actor's (GuideConfig.q_filter), so the actor may leave the servo where the critic
-# finds it better (the servo's failures end with a joint at its limit: benchmarks/servo_failures.py).
+# the agent acts and its actor follows SAC's loss plus the TD3+BC term towards the servo's noise-free
+# action at every stored state.
 #   at-suite train --config configs/waypoint_rl_from_demos.yaml --out runs/waypoint_rl_from_demos
 env: WaypointReach
 env_kwargs:
@@ -38,12 +36,12 @@ hyperparameters:
   ent_coef: auto_0.01  # held at the clone's coefficient (the tuner never runs with cloning)
   policy_kwargs:
     net_arch: [256, 256]
-total_steps: 100000
+total_steps: 60000
 seed: 1
 n_envs: 2
 # best model chosen on the target distribution (45 deg cone), 100 episodes on seeds 10000-10099
 eval:
-  every_steps: 10000
+  every_steps: 20000
   episodes: 100
   seed: 10000
   env_kwargs:
@@ -56,4 +54,3 @@ guide:
   bc_learning_rate: 0.001
   bc_alpha: 0.25     # ten times TD3+BC's own pull towards the servo (experiments.md: the v11 probes)
   labels: guide
-  q_filter: true
