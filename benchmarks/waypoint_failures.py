@@ -1,8 +1,9 @@
-"""How a policy fails on WaypointReach: each failed episode's end state, in one of three kinds.
+"""How a policy fails on a waypoint env: each failed episode's end state, in one of three kinds.
 
-Runs a policy (a model, ``agent``, ``rl``, ``servo``, ...) on N episodes of WaypointReach (its defaults:
-the target distribution, 3 waypoints, 45 deg cone; ``--env-kwarg`` and ``--horizon`` change them) and, for every failed
-episode, reads the last step:
+Runs a policy (a model, ``agent``, ``rl``, ``servo``, ...) on N episodes of a waypoint env (by default
+WaypointReach at its defaults: the target distribution, 3 waypoints, 45 deg cone; ``--env`` and
+``--action`` pick a template's env and action, ``--env-kwarg`` and ``--horizon`` change the env) and,
+for every failed episode, reads the last step:
 
 - ``not settled``: inside every tolerance of the current waypoint, the arm still moving (joint motion
   over the last step at or above the env's ``settle_tolerance``);
@@ -12,6 +13,7 @@ episode, reads the last step:
 and, per episode, the waypoint it ended on and the final errors.
 
     python benchmarks/waypoint_failures.py --model runs/waypoint_rl_v3/best_model.zip --episodes 100 --seed 1000 [--json FILE]
+    python benchmarks/waypoint_failures.py --model rl --env WaypointDoor --episodes 20 --seed 100
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 import at_suite  # noqa: F401  (registers the envs)
+from at_suite.errors import ATSuiteError
 from at_suite.agents.policies import load_policy, observation_kwargs
 from at_suite.cli import env_kwarg
 from at_suite.envs.gymnasium_env import make_gymnasium_env
@@ -88,17 +91,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--model", required=True, help="model zip or run directory, 'agent', 'rl', 'servo', ...")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=1000)
+    parser.add_argument("--env", default="WaypointReach", help="a waypoint env (default WaypointReach)")
+    parser.add_argument("--action", help="the template action (default: the env's template's first)")
     parser.add_argument("--env-kwarg", dest="env_kwargs", type=env_kwarg, action="append", default=[],
-                        metavar="KEY=VALUE", help="an argument of WaypointReach, repeatable (values read as YAML)")
+                        metavar="KEY=VALUE", help="an argument of the env, repeatable (values read as YAML)")
     parser.add_argument("--horizon", type=int, help="episode length in steps (default: the env's)")
     parser.add_argument("--json", help="write the failed episodes and the counts here")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes: must be >= 1, got {args.episodes}")
 
-    horizon = {} if args.horizon is None else {"horizon": args.horizon}
-    gym_env = make_gymnasium_env("WaypointReach", **dict(args.env_kwargs), **horizon,
-                                 **observation_kwargs(args.model, "WaypointReach"))
+    options = {} if args.horizon is None else {"horizon": args.horizon}
+    if args.action is not None:
+        options["action"] = args.action
+    try:
+        gym_env = make_gymnasium_env(args.env, **dict(args.env_kwargs), **options,
+                                     **observation_kwargs(args.model, args.env))
+    except ATSuiteError as e:
+        parser.error(str(e))
+    if not hasattr(gym_env.unwrapped.robosuite_env, "sequencer"):
+        gym_env.close()
+        parser.error(f"--env: {args.env} has no waypoints")
     settle_tolerance = gym_env.unwrapped.robosuite_env.settle_tolerance
     policy, name = load_policy(args.model, gym_env.observation_spec, env=gym_env, seed=args.seed)
     print("| seed | waypoint | kind | position error (mm) | orientation error (deg) | gripper error (mm) | "
@@ -122,8 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n{name}: {args.episodes - n_fail}/{args.episodes} succeeded (seeds {args.seed}-"
           f"{args.seed + args.episodes - 1}); failures: " + (", ".join(f"{k} {counts[k]}" for k in KINDS) or "none"))
     if args.json:
-        write_json_atomic(args.json, {"policy": name, "seed": args.seed, "episodes": args.episodes,
-                                      "env_kwargs": {**dict(args.env_kwargs), **horizon}, "settle_tolerance": settle_tolerance,
+        write_json_atomic(args.json, {"policy": name, "env": args.env, "seed": args.seed, "episodes": args.episodes,
+                                      "env_kwargs": {**dict(args.env_kwargs), **options}, "settle_tolerance": settle_tolerance,
                                       "successes": args.episodes - n_fail, "counts": {k: counts[k] for k in KINDS},
                                       "failures": failures})
         print(f"wrote {args.json}")

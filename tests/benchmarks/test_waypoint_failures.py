@@ -60,3 +60,19 @@ def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys):
         assert row["position_error"] == pytest.approx(episode.final_position_error, abs=1e-9)
     assert sum(data["counts"].values()) == len(failed)
     assert f"{2 - len(failed)}/2 succeeded" in capsys.readouterr().out
+
+
+def test_a_template_env_and_action_are_read_and_a_non_waypoint_env_refused(bench, tmp_path, capsys):
+    out = tmp_path / "f.json"
+    argv = ["--model", "servo", "--env", "BallValve", "--action", "grasp_turn", "--episodes", "1", "--seed", "100",
+            "--horizon", "10", "--json", str(out)]
+    assert bench.main(argv) == 0
+    data = json.loads(out.read_text())
+    assert (data["env"], data["env_kwargs"]) == ("BallValve", {"horizon": 10, "action": "grasp_turn"})
+    assert data["successes"] == 0 and data["failures"][0]["waypoint"] == 0  # 10 steps reach no waypoint
+    with pytest.raises(SystemExit):
+        bench.main(["--model", "servo", "--env", "BallValve", "--action", "nope", "--episodes", "1"])
+    assert "unknown action 'nope'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        bench.main(["--model", "random", "--env", "Push", "--episodes", "1"])
+    assert "--env: Push has no waypoints" in capsys.readouterr().err
