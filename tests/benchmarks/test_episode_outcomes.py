@@ -1,0 +1,63 @@
+"""benchmarks/episode_outcomes.py: the per-seed comparison (pure), and one short real run whose rows
+agree with at-suite's own evaluation of the same episodes."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location("episode_outcomes", ROOT / "benchmarks" / "episode_outcomes.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    yield module
+    sys.modules.pop(spec.name, None)
+
+
+def test_outcome_diff_sorts_seeds_into_solved_lost_and_both_failed(bench):
+    base = {3: False, 1: True, 2: False, 4: True, 5: False}
+    other = {1: False, 2: True, 3: False, 4: True, 5: True}
+    diff = bench.outcome_diff(base, other)
+    assert (diff.solved, diff.lost, diff.both_failed) == ((2, 5), (1,), (3,))
+    with pytest.raises(ValueError, match="different seeds"):
+        bench.outcome_diff(base, {1: True})
+
+
+def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys):
+    from at_suite.agents.evaluation import evaluate
+    from at_suite.agents.parallel import EvaluationSpec
+
+    out = tmp_path / "o.json"
+    argv = ["--policies", "servo", "clone", "--episodes", "2", "--seed", "1000", "--env", "WaypointReach",
+            "--quiet", "--json", str(out)]
+    assert bench.main(argv) == 0
+    data = json.loads(out.read_text())
+    assert [p["policy"] for p in data["policies"]] == ["servo", "clone"]  # the baseline once, first
+    spec = EvaluationSpec.for_task("WaypointReach", policy="servo")
+    env = spec.make_env()
+    try:
+        policy, _ = spec.episode_policies(env, seed=1000)
+        result = evaluate(env, policy, episodes=2, seed=1000, policy_name="servo", progress=False, workers=1,
+                          spec=spec)
+    finally:
+        env.close()
+    assert data["policies"][0]["failed_seeds"] == [e.seed for e in result.episodes if not e.success]
+    clone_failed = set(data["policies"][1]["failed_seeds"])
+    servo_failed = set(data["policies"][0]["failed_seeds"])
+    against = data["against_baseline"][0]
+    assert set(against["solved"]) == servo_failed - clone_failed and set(against["lost"]) == clone_failed - servo_failed
+    assert "clone: " in capsys.readouterr().out
+
+
+def test_an_unknown_policy_fails_before_any_episode(bench, capsys):
+    assert bench.main(["--policies", "no_such_model.zip", "--episodes", "1"]) == 2
+    assert "no_such_model.zip" in capsys.readouterr().err
