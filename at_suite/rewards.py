@@ -15,7 +15,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["tanh_reward", "gripper_error", "RewardConfig", "RewardTerms", "waypoint_reward"]
+__all__ = ["tanh_reward", "gripper_error", "RewardConfig", "RewardTerms", "waypoint_reward", "in_success_region"]
 
 
 def tanh_reward(error: float | np.ndarray, scale: float) -> float | np.ndarray:
@@ -59,6 +59,12 @@ class RewardConfig:
     ``reached_credit * max_reward`` per step. Without it, reaching a waypoint *lowers* the reward (the
     next target is farther away), so a learner is taught to hover just outside the tolerance; with it
     (1, the default) advancing never costs reward and finishing pays the most.
+
+    ``success_bonus``: paid per step while the state meets the success region, errors within
+    ``success_position`` (m), ``success_orientation`` (rad) and ``success_gripper`` (m) and the joint
+    speed under ``success_speed`` (rad/s): the sequencer's reaching test (tolerances, arm settled) read
+    from the state, so a goal-relabelled reward pays it too. The defaults are WaypointReach's tolerances
+    and its settle tolerance (0.005 rad per step) at 20 control steps per second. Off by default (0).
     """
 
     position_scale: float = 10.0
@@ -75,6 +81,11 @@ class RewardConfig:
     settle_weight: float = 0.0
     settle_gate_scale: float = 0.0
     reached_credit: float = 1.0
+    success_bonus: float = 0.0
+    success_position: float = 0.02
+    success_orientation: float = float(np.deg2rad(5.0))
+    success_gripper: float = 0.01
+    success_speed: float = 0.1
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -89,7 +100,7 @@ class RewardConfig:
     def max_reward(self) -> float:
         """Per-step reward at zero error to the current waypoint (the reached-waypoint credit excluded)."""
         return (self.position_weight + self.position_coarse_weight + self.gripper_weight
-                + self.orientation_weight + self.orientation_coarse_weight + self.settle_weight)
+                + self.orientation_weight + self.orientation_coarse_weight + self.settle_weight + self.success_bonus)
 
     @classmethod
     def paper_eq10(cls) -> "RewardConfig":
@@ -120,7 +131,14 @@ class RewardConfig:
             del d["settle_weight"], d["settle_scale"]
         if not self.settle_gate_scale:
             del d["settle_gate_scale"]
+        if not self.success_bonus and all(getattr(self, k) == getattr(RewardConfig, k) for k in _SUCCESS_REGION):
+            del d["success_bonus"]
+            for k in _SUCCESS_REGION:
+                del d[k]
         return d
+
+
+_SUCCESS_REGION = ("success_position", "success_orientation", "success_gripper", "success_speed")
 
 
 @dataclass(frozen=True)
@@ -133,13 +151,15 @@ class RewardTerms:
     orientation: float | np.ndarray
     reached: float | np.ndarray = 0.0
     settle: float | np.ndarray = 0.0
+    success: float | np.ndarray = 0.0
 
 
 def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.ndarray,
                     orientation_error: float | np.ndarray, config: RewardConfig = RewardConfig(),
                     reached: int | np.ndarray = 0, joint_speed: float | np.ndarray = 0.0) -> RewardTerms:
     """Weighted sum of tanh rewards for position (m), gripper (m) and orientation (rad) errors, and the
-    arm's joint speed (rad/s; read only when ``config.settle_weight`` > 0).
+    arm's joint speed (rad/s; read only when ``config.settle_weight`` or ``config.success_bonus`` > 0);
+    plus the success bonus inside the success region.
 
     ``position`` and ``orientation`` in the result include their coarse terms; ``reached`` (the
     number of waypoints already reached) adds the credit term (see :class:`RewardConfig`).
@@ -157,10 +177,25 @@ def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.
         else np.zeros_like(np.asarray(pos, dtype=float))
     if config.settle_weight and config.settle_gate_scale:
         settle = settle * tanh_reward(position_error, config.settle_gate_scale)
-    total = pos + grip + ori + credit + settle
+    success = config.success_bonus * in_success_region(position_error, orientation_error, gripper_err, joint_speed,
+                                                       config) if config.success_bonus \
+        else np.zeros_like(np.asarray(pos, dtype=float))
+    total = pos + grip + ori + credit + settle + success
     if np.ndim(total) == 0:
-        return RewardTerms(float(total), float(pos), float(grip), float(ori), float(credit), float(settle))
-    return RewardTerms(total, pos, grip, ori, credit, settle)
+        return RewardTerms(float(total), float(pos), float(grip), float(ori), float(credit), float(settle),
+                           float(success))
+    return RewardTerms(total, pos, grip, ori, credit, settle, success)
+
+
+def in_success_region(position_error: float | np.ndarray, orientation_error: float | np.ndarray,
+                      gripper_err: float | np.ndarray, joint_speed: float | np.ndarray,
+                      config: RewardConfig) -> np.ndarray:
+    """1.0 where every error is within ``config``'s success region and the joint speed under its
+    ``success_speed``, else 0.0 (a NaN error is outside); vectorised."""
+    c = config
+    inside = ((np.asarray(position_error) <= c.success_position) & (np.asarray(orientation_error) <= c.success_orientation)
+              & (np.asarray(gripper_err) <= c.success_gripper) & (np.asarray(joint_speed) < c.success_speed))
+    return inside.astype(float)
 
 
 def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_error: float, config: RewardConfig,
@@ -175,9 +210,15 @@ def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_
     grip = c.gripper_weight * (1.0 - t_grip)
     ori = c.orientation_weight * (1.0 - t_ori) + c.orientation_coarse_weight * (1.0 - t_ori_coarse)
     credit = c.reached_credit * c.max_reward * reached
-    if not c.settle_weight:
+    if not c.settle_weight and not c.success_bonus:
         return RewardTerms(pos + grip + ori + credit, pos, grip, ori, credit)
-    settle = c.settle_weight * (1.0 - float(np.tanh(c.settle_scale * joint_speed)))
-    if c.settle_gate_scale:
-        settle = settle * (1.0 - float(np.tanh(c.settle_gate_scale * position_error)))
-    return RewardTerms(pos + grip + ori + credit + settle, pos, grip, ori, credit, settle)
+    settle = 0.0
+    if c.settle_weight:
+        settle = c.settle_weight * (1.0 - float(np.tanh(c.settle_scale * joint_speed)))
+        if c.settle_gate_scale:
+            settle = settle * (1.0 - float(np.tanh(c.settle_gate_scale * position_error)))
+    success = 0.0
+    if c.success_bonus and (position_error <= c.success_position and orientation_error <= c.success_orientation
+                            and gripper_err <= c.success_gripper and joint_speed < c.success_speed):
+        success = c.success_bonus * 1.0
+    return RewardTerms(pos + grip + ori + credit + settle + success, pos, grip, ori, credit, settle, success)

@@ -33,6 +33,34 @@ class TestTanhReward:
     def test_larger_scale_is_stricter(self):
         assert tanh_reward(0.05, 20.0) < tanh_reward(0.05, 10.0)
 
+    def test_success_bonus_pays_inside_the_region_only_and_vectorised_equals_scalar(self):
+        c = RewardConfig(success_bonus=2.0)
+        tol_p, tol_o, tol_g, tol_s = c.success_position, c.success_orientation, c.success_gripper, c.success_speed
+        cases = [  # (position, gripper, orientation, speed) -> bonus paid
+            ((0.0, 0.0, 0.0, 0.0), True), ((tol_p, tol_g, tol_o, 0.0), True),  # the region's edges count
+            ((tol_p + 1e-9, 0.0, 0.0, 0.0), False), ((0.0, tol_g + 1e-9, 0.0, 0.0), False),
+            ((0.0, 0.0, tol_o + 1e-9, 0.0), False), ((0.0, 0.0, 0.0, tol_s), False),  # speed strictly under
+            ((float("nan"), 0.0, 0.0, 0.0), False)]
+        for (ep, eg, th, speed), paid in cases:
+            r = waypoint_reward(ep, eg, th, c, joint_speed=speed)
+            assert r.success == (2.0 if paid else 0.0), (ep, eg, th, speed)
+            if paid:
+                assert r.total == pytest.approx(r.position + r.gripper + r.orientation + 2.0, rel=1e-12)
+        arrays = [np.array([case[0][k] for case in cases]) for k in range(4)]
+        v = waypoint_reward(*arrays[:3], c, joint_speed=arrays[3])
+        assert v.success.tolist() == [2.0 if paid else 0.0 for _, paid in cases]
+        scalar = [waypoint_reward(*case[:3], c, joint_speed=case[3]).total for case, _ in cases]
+        np.testing.assert_array_equal(v.total[1:-1], scalar[1:-1])  # NaN rows aside
+        assert waypoint_reward(0.0, 0.0, 0.0, c).total == pytest.approx(c.max_reward, rel=1e-12)
+
+    def test_success_region_is_left_out_of_to_dict_while_off(self):
+        d = RewardConfig().to_dict()
+        assert not any(k.startswith("success_") for k in d)
+        c = RewardConfig(success_bonus=1.0, success_speed=0.2)
+        assert c.to_dict()["success_speed"] == 0.2 and RewardConfig.from_dict(c.to_dict()) == c
+        with pytest.raises(ConfigError, match=r"^reward\.success_position: must be >= 0"):
+            RewardConfig(success_position=-0.01)
+
     def test_vectorised(self):
         e = np.array([[0.0, 0.1], [0.2, 0.3]])
         r = tanh_reward(e, 5.0)

@@ -12,11 +12,12 @@ from at_suite.agents.servo import ServoPolicy
 from at_suite.envs.goal import (GOAL_SIZE, GoalConditionedPolicy, GoalLayoutError, GoalWaypointEnv, goal_errors,
                                 goal_reward, split_observation)
 from at_suite.envs.gymnasium_env import make_gymnasium_env
-from at_suite.rewards import RewardConfig, gripper_error, waypoint_reward
+from at_suite.rewards import RewardConfig, gripper_error, in_success_region, waypoint_reward
 from at_suite.templates import GRIPPER_OPEN
 
 REWARD = {"reached_credit": 0.0, "position_scale": 30.0, "position_coarse_weight": 0.5, "orientation_weight": 1.0,
-          "orientation_coarse_weight": 0.5, "settle_weight": 0.5, "settle_gate_scale": 30.0}
+          "orientation_coarse_weight": 0.5, "settle_weight": 0.5, "settle_gate_scale": 30.0,
+          "success_bonus": 1.0}
 
 
 def _random_rotations(rng, n):
@@ -97,10 +98,14 @@ def test_compute_reward_equals_the_envs_reward_on_the_same_goals(flat_env):
     config = RewardConfig.from_dict(REWARD)
     steps = _servo_rollout(flat_env, seed=3, steps=90)
     assert max(info["waypoints_reached"] for *_, info in steps) >= 1  # the goal changes along the episode
+    bonus_paid = []
     for obs, nxt, reward, _ in steps:
         achieved = split_observation(nxt, flat_env.observation_spec)["achieved_goal"]
         desired = split_observation(obs, flat_env.observation_spec)["desired_goal"]
         assert float(goal_reward(achieved, desired, config)) == pytest.approx(reward, abs=2e-5)
+        pos, ori, grip = goal_errors(achieved, desired)
+        bonus_paid.append(bool(in_success_region(pos, ori, grip, achieved[11], config)))
+    assert any(bonus_paid) and not all(bonus_paid)  # the success bonus is paid on some steps, not all
 
 
 @pytest.mark.slow

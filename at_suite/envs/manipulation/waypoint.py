@@ -305,12 +305,13 @@ class WaypointEnv(ArmEnv):
         """The waypoint reward's terms against the current target (``errors``: :meth:`waypoint_errors`,
         computed when not given)."""
         err = self.waypoint_errors() if errors is None else errors
-        speed = self.joint_speed() if self.reward_config.settle_weight else 0.0
+        speed = self.joint_speed() if self.reward_config.settle_weight or self.reward_config.success_bonus else 0.0
         return waypoint_reward(err["position_error"], err["gripper_error"], err["orientation_error"],
                                self.reward_config, reached=self.sequencer.reached, joint_speed=speed)
 
     def joint_speed(self) -> float:
-        """The arm's joint speed now (rad/s, the norm over its joints): what the reward's settle term reads."""
+        """The arm's joint speed now (rad/s, the norm over its joints): what the reward's settle term and
+        success bonus read."""
         v = self.sim.data.qvel[self._arm_qvel_idx]
         return float(np.sqrt(v.dot(v)))
 
