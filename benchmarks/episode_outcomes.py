@@ -20,6 +20,8 @@ from typing import Any
 if str(Path(__file__).resolve().parent) not in sys.path:  # _compare.py, also when this file is loaded by path
     sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from at_suite.cli import env_kwarg  # noqa: E402
+
 from _compare import (add_episode_arguments, add_output_arguments, benchmark_main, check_models,  # noqa: E402
                       evaluate_summary, run_with_bar, unique_models)
 
@@ -57,7 +59,8 @@ def _run(args: argparse.Namespace) -> list[dict[str, Any]]:
                 outcomes[int(episode.seed)] = bool(episode.success)
                 on_episode(i, episode)
 
-            summary = evaluate_summary(args.env, spec, episodes=args.episodes, seed=args.seed, on_episode=record)
+            summary = evaluate_summary(args.env, spec, episodes=args.episodes, seed=args.seed, on_episode=record,
+                                       env_kwargs=dict(args.env_kwargs))
             return {"spec": spec, "policy": summary["policy"], "success_rate": summary["success_rate"],
                     "outcomes": outcomes}
         return run
@@ -93,7 +96,8 @@ def _table(rows: list[dict[str, Any]], args: argparse.Namespace, command: str) -
 
 
 def _payload(rows: list[dict[str, Any]], args: argparse.Namespace, command: str, wall_time: float) -> dict[str, Any]:
-    return {"command": command, "env": args.env, "seed": args.seed, "episodes": args.episodes,
+    return {"command": command, "env": args.env, "env_kwargs": dict(args.env_kwargs), "seed": args.seed,
+            "episodes": args.episodes,
             "baseline": rows[0]["policy"], "wall_time": wall_time,
             "policies": [{"spec": row["spec"], "policy": row["policy"], "success_rate": row["success_rate"],
                           "failed_seeds": sorted(s for s, ok in row["outcomes"].items() if not ok)} for row in rows],
@@ -107,6 +111,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="named policies ('clone', 'rl', ...) or model paths compared with the baseline")
     parser.add_argument("--baseline", default="servo", help="the policy compared against (default servo)")
     parser.add_argument("--env", default="WaypointReach", help="registered env (default WaypointReach)")
+    parser.add_argument("--env-kwarg", dest="env_kwargs", type=env_kwarg, action="append", default=[],
+                        metavar="KEY=VALUE", help="an argument of the env, repeatable (values read as YAML)")
     add_episode_arguments(parser, default_seed=1000)
     add_output_arguments(parser)
     return benchmark_main(prog="episode_outcomes", script="benchmarks/episode_outcomes.py", parser=parser,

@@ -38,11 +38,12 @@ def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys):
 
     out = tmp_path / "o.json"
     argv = ["--policies", "servo", "clone", "--episodes", "2", "--seed", "1000", "--env", "WaypointReach",
-            "--quiet", "--json", str(out)]
+            "--env-kwarg", "orientation_cone=1.7453", "--quiet", "--json", str(out)]
     assert bench.main(argv) == 0
     data = json.loads(out.read_text())
     assert [p["policy"] for p in data["policies"]] == ["servo", "clone"]  # the baseline once, first
-    spec = EvaluationSpec.for_task("WaypointReach", policy="servo")
+    assert data["env_kwargs"] == {"orientation_cone": 1.7453}
+    spec = EvaluationSpec.for_task("WaypointReach", policy="servo", env_kwargs={"orientation_cone": 1.7453})
     env = spec.make_env()
     try:
         policy, _ = spec.episode_policies(env, seed=1000)
