@@ -25,7 +25,8 @@ The actor, three ways (``bc_learning_rate``, ``advantage_beta``):
   critic's values are backed by data; a large one lets it chase the critic's over-valued actions.
   With ``q_filter`` the term counts only the samples where the critic values the guide's action above
   the actor's (:func:`q_filter_mask`): where the guide fails (a wrist driven into its limit) and the
-  actor found better, the term lets it go.
+  actor found better, the term lets it go. An actor that ascends the critic sits near a maximum of
+  ``Q(s, .)``, so the filter may keep few samples (``train/q_filter_kept`` logs the fraction).
 * advantage-weighted cloning (``advantage_beta > 0``, AWAC): every stored action is cloned with weight
   ``exp(beta A / std A)``, ``A = Q(s, a) - Q(s, mean action)``, clipped at 20; the actor never
   follows the algorithm's loss.
