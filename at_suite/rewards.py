@@ -60,11 +60,14 @@ class RewardConfig:
     next target is farther away), so a learner is taught to hover just outside the tolerance; with it
     (1, the default) advancing never costs reward and finishing pays the most.
 
-    ``success_bonus``: paid per step while the state meets the success region, errors within
+    ``success_bonus``: paid per step while the state is in the success region, errors within
     ``success_position`` (m), ``success_orientation`` (rad) and ``success_gripper`` (m) and the joint
-    speed under ``success_speed`` (rad/s): the sequencer's reaching test (tolerances, arm settled) read
-    from the state, so a goal-relabelled reward pays it too. The defaults are WaypointReach's tolerances
-    and its settle tolerance (0.005 rad per step) at 20 control steps per second. Off by default (0).
+    speed at the end of the step under ``success_speed`` (rad/s). It stands in for the sequencer's
+    reaching test (tolerances, joint motion over the step under the settle tolerance) as a function of
+    the state alone, so a goal-relabelled reward pays it too; the two can differ for an arm that is
+    slowing down. The defaults are WaypointReach's default tolerances and its settle tolerance (0.005
+    rad per step) at 20 control steps per second; the region is one for all waypoints (a template's
+    own tolerances are not read). Off by default (0).
     """
 
     position_scale: float = 10.0
@@ -124,8 +127,9 @@ class RewardConfig:
         return cls(**data)
 
     def to_dict(self) -> dict[str, float]:
-        """The fields as a dict; the settle term's are left out while it is off at its default scale (so
-        the records of configs without it are unchanged)."""
+        """The fields as a dict; the settle term's are left out while it is off at its default scale, and
+        the success bonus's while it is off with its region at the defaults (so the records of configs
+        without them are unchanged)."""
         d = asdict(self)
         if not self.settle_weight and self.settle_scale == RewardConfig.settle_scale:
             del d["settle_weight"], d["settle_scale"]
@@ -177,9 +181,9 @@ def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.
         else np.zeros_like(np.asarray(pos, dtype=float))
     if config.settle_weight and config.settle_gate_scale:
         settle = settle * tanh_reward(position_error, config.settle_gate_scale)
-    success = config.success_bonus * in_success_region(position_error, orientation_error, gripper_err, joint_speed,
-                                                       config) if config.success_bonus \
-        else np.zeros_like(np.asarray(pos, dtype=float))
+    success = config.success_bonus * np.asarray(in_success_region(
+        np.asarray(position_error), np.asarray(orientation_error), np.asarray(gripper_err), np.asarray(joint_speed),
+        config), dtype=float) if config.success_bonus else np.zeros_like(np.asarray(pos, dtype=float))
     total = pos + grip + ori + credit + settle + success
     if np.ndim(total) == 0:
         return RewardTerms(float(total), float(pos), float(grip), float(ori), float(credit), float(settle),
@@ -189,13 +193,13 @@ def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.
 
 def in_success_region(position_error: float | np.ndarray, orientation_error: float | np.ndarray,
                       gripper_err: float | np.ndarray, joint_speed: float | np.ndarray,
-                      config: RewardConfig) -> np.ndarray:
-    """1.0 where every error is within ``config``'s success region and the joint speed under its
-    ``success_speed``, else 0.0 (a NaN error is outside); vectorised."""
+                      config: RewardConfig) -> bool | np.ndarray:
+    """Whether every error is within ``config``'s success region and the joint speed under its
+    ``success_speed``: a bool for floats, a bool array for arrays (a NaN error is outside: every
+    comparison is ``<=`` or ``<``, as in :meth:`~at_suite.sequencer.WaypointSequencer.within_tolerance`)."""
     c = config
-    inside = ((np.asarray(position_error) <= c.success_position) & (np.asarray(orientation_error) <= c.success_orientation)
-              & (np.asarray(gripper_err) <= c.success_gripper) & (np.asarray(joint_speed) < c.success_speed))
-    return inside.astype(float)
+    return ((position_error <= c.success_position) & (orientation_error <= c.success_orientation)
+            & (gripper_err <= c.success_gripper) & (joint_speed < c.success_speed))
 
 
 def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_error: float, config: RewardConfig,
@@ -217,8 +221,6 @@ def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_
         settle = c.settle_weight * (1.0 - float(np.tanh(c.settle_scale * joint_speed)))
         if c.settle_gate_scale:
             settle = settle * (1.0 - float(np.tanh(c.settle_gate_scale * position_error)))
-    success = 0.0
-    if c.success_bonus and (position_error <= c.success_position and orientation_error <= c.success_orientation
-                            and gripper_err <= c.success_gripper and joint_speed < c.success_speed):
-        success = c.success_bonus * 1.0
+    success = c.success_bonus if c.success_bonus and in_success_region(
+        position_error, orientation_error, gripper_err, joint_speed, c) else 0.0
     return RewardTerms(pos + grip + ori + credit + settle + success, pos, grip, ori, credit, settle, success)

@@ -61,6 +61,8 @@ def _run(args: argparse.Namespace) -> list[dict[str, Any]]:
 
             summary = evaluate_summary(args.env, spec, episodes=args.episodes, seed=args.seed, on_episode=record,
                                        env_kwargs=dict(args.env_kwargs))
+            if len(outcomes) != args.episodes:
+                raise RuntimeError(f"episode_outcomes: {spec} reported {len(outcomes)} of {args.episodes} episodes")
             return {"spec": spec, "policy": summary["policy"], "success_rate": summary["success_rate"],
                     "outcomes": outcomes}
         return run

@@ -50,7 +50,7 @@ class TestTanhReward:
         v = waypoint_reward(*arrays[:3], c, joint_speed=arrays[3])
         assert v.success.tolist() == [2.0 if paid else 0.0 for _, paid in cases]
         scalar = [waypoint_reward(*case[:3], c, joint_speed=case[3]).total for case, _ in cases]
-        np.testing.assert_array_equal(v.total[1:-1], scalar[1:-1])  # NaN rows aside
+        np.testing.assert_array_equal(v.total, scalar)  # the NaN row's NaN too
         assert waypoint_reward(0.0, 0.0, 0.0, c).total == pytest.approx(c.max_reward, rel=1e-12)
 
     def test_success_region_is_left_out_of_to_dict_while_off(self):

@@ -241,13 +241,14 @@ class Guidance:
             if self.config.q_filter:
                 q_guide = th.min(th.cat(model.critic(obs, target), dim=1), dim=1).values
                 keep = q_filter_mask(q_guide, q_pi)
-                model.logger.record("train/q_filter_kept", float(keep.float().mean().item()))
+                model.logger.record_mean("train/q_filter_kept", float(keep.mean().item()))
             else:
                 keep = None
         per_sample = ((mean_action - target) ** 2).mean(dim=1)
-        mse = (per_sample * keep).mean() if keep is not None else per_sample.mean()
-        (q_scale / self.config.bc_alpha * mse).backward()
-        model.logger.record("train/td3bc_mse", float(mse.item()))
+        # filtered: the batch mean with the dropped samples as zeros, so the pull weakens with the kept fraction
+        loss = (per_sample * keep).mean() if keep is not None else per_sample.mean()
+        (q_scale / self.config.bc_alpha * loss).backward()
+        model.logger.record_mean("train/td3bc_mse", float(per_sample.mean().item()))  # unfiltered: comparable across runs
 
 
 def q_filter_mask(q_guide: Any, q_actor: Any) -> Any:

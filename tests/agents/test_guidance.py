@@ -281,6 +281,8 @@ def test_the_q_filtered_td3bc_term_pulls_only_where_the_critic_prefers_the_guide
     model.learn(40)
     model.critic.forward = lambda obs, act: (act.sum(dim=1, keepdim=True) + 10.0,) * 2  # larger actions are better
     model.guidance.behaviour_policy = lambda obs: np.full((len(obs), 1), guide_action)  # scaled: +-1, past any tanh
+    for store in (model.logger.name_to_value, model.logger.name_to_count):  # the means of the run's own calls
+        store.pop("train/q_filter_kept", None)
     model.actor.optimizer.zero_grad()
     model.guidance.td3bc_gradient(16)
     grad = sum(float(p.grad.abs().sum()) for p in model.actor.parameters() if p.grad is not None)

@@ -37,26 +37,28 @@ def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys):
     from at_suite.agents.parallel import EvaluationSpec
 
     out = tmp_path / "o.json"
-    argv = ["--policies", "servo", "clone", "--episodes", "2", "--seed", "1000", "--env", "WaypointReach",
-            "--env-kwarg", "orientation_cone=1.7453", "--quiet", "--json", str(out)]
+    # seeds 1071-1072 of the target distribution: the servo fails 1072 (a joint at its limit), the clone not
+    argv = ["--policies", "servo", "clone", "--episodes", "2", "--seed", "1071", "--env-kwarg",
+            "orientation_cone=0.7854", "--quiet", "--json", str(out)]
     assert bench.main(argv) == 0
     data = json.loads(out.read_text())
     assert [p["policy"] for p in data["policies"]] == ["servo", "clone"]  # the baseline once, first
-    assert data["env_kwargs"] == {"orientation_cone": 1.7453}
-    spec = EvaluationSpec.for_task("WaypointReach", policy="servo", env_kwargs={"orientation_cone": 1.7453})
+    assert data["env_kwargs"] == {"orientation_cone": 0.7854}
+    spec = EvaluationSpec.for_task("WaypointReach", policy="servo", env_kwargs={"orientation_cone": 0.7854})
     env = spec.make_env()
     try:
-        policy, _ = spec.episode_policies(env, seed=1000)
-        result = evaluate(env, policy, episodes=2, seed=1000, policy_name="servo", progress=False, workers=1,
+        policy, _ = spec.episode_policies(env, seed=1071)
+        result = evaluate(env, policy, episodes=2, seed=1071, policy_name="servo", progress=False, workers=1,
                           spec=spec)
     finally:
         env.close()
-    assert data["policies"][0]["failed_seeds"] == [e.seed for e in result.episodes if not e.success]
-    clone_failed = set(data["policies"][1]["failed_seeds"])
-    servo_failed = set(data["policies"][0]["failed_seeds"])
-    against = data["against_baseline"][0]
-    assert set(against["solved"]) == servo_failed - clone_failed and set(against["lost"]) == clone_failed - servo_failed
-    assert "clone: " in capsys.readouterr().out
+    servo = data["policies"][0]
+    assert servo["failed_seeds"] == [e.seed for e in result.episodes if not e.success] == [1072]
+    assert servo["success_rate"] == result.success_rate == 0.5
+    assert data["policies"][1]["failed_seeds"] == []
+    assert data["against_baseline"][0] == {"policy": "clone", "solved": [1072], "lost": [], "both_failed": []}
+    printed = capsys.readouterr().out
+    assert "| 1072 | **fail** | ok |" in printed and "clone: 100%; solves 1 of the baseline's 1 failures (1072)" in printed
 
 
 def test_an_unknown_policy_fails_before_any_episode(bench, capsys):

@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env
 from at_suite import geometry as geo
 from at_suite.agents.servo import ServoPolicy
 from at_suite.envs.goal import (GOAL_SIZE, GoalConditionedPolicy, GoalLayoutError, GoalWaypointEnv, goal_errors,
-                                goal_reward, split_observation)
+                                SPEED_INDEX, goal_reward, split_observation)
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 from at_suite.rewards import RewardConfig, gripper_error, in_success_region, waypoint_reward
 from at_suite.templates import GRIPPER_OPEN
@@ -104,7 +104,7 @@ def test_compute_reward_equals_the_envs_reward_on_the_same_goals(flat_env):
         desired = split_observation(obs, flat_env.observation_spec)["desired_goal"]
         assert float(goal_reward(achieved, desired, config)) == pytest.approx(reward, abs=2e-5)
         pos, ori, grip = goal_errors(achieved, desired)
-        bonus_paid.append(bool(in_success_region(pos, ori, grip, achieved[11], config)))
+        bonus_paid.append(bool(in_success_region(pos, ori, grip, achieved[SPEED_INDEX], config)))
     assert any(bonus_paid) and not all(bonus_paid)  # the success bonus is paid on some steps, not all
 
 

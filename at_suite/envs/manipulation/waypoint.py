@@ -350,6 +350,7 @@ class WaypointEnv(ArmEnv):
             "reward_orientation": terms.orientation,
             "reward_reached": terms.reached,
             "reward_settle": terms.settle,
+            "reward_success": terms.success,
             "sequencer_done": self.sequencer.done,
             "events": [(e.kind, e.from_index, e.to_index) for e in new_events],
         }
