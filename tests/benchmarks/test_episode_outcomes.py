@@ -3,24 +3,14 @@ agree with at-suite's own evaluation of the same episodes."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-
 
 @pytest.fixture(scope="module")
-def bench():
-    spec = importlib.util.spec_from_file_location("episode_outcomes", ROOT / "benchmarks" / "episode_outcomes.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclasses look their module up
-    spec.loader.exec_module(module)
-    yield module
-    sys.modules.pop(spec.name, None)
+def bench(load_benchmark):
+    return load_benchmark("episode_outcomes")
 
 
 def test_outcome_diff_sorts_seeds_into_solved_lost_and_both_failed(bench):
