@@ -28,3 +28,25 @@ def load_benchmark():
     yield load
     for name in loaded:
         sys.modules.pop(name, None)
+
+
+@pytest.fixture(scope="session")
+def reference_episodes():
+    """``run(policy, seed, episodes, **spec)``: at-suite's own evaluation of ``policy`` on WaypointReach
+    (``spec``: :meth:`~at_suite.agents.parallel.EvaluationSpec.for_task`'s keywords), its episode results:
+    what a benchmark's rows are checked against."""
+    from at_suite.agents.evaluation import evaluate
+    from at_suite.agents.parallel import EvaluationSpec
+
+    def run(policy: str, seed: int, episodes: int, **spec_kwargs):
+        spec = EvaluationSpec.for_task("WaypointReach", policy=policy, **spec_kwargs)
+        env = spec.make_env()
+        try:
+            actor, _ = spec.episode_policies(env, seed=seed)
+            result = evaluate(env, actor, episodes=episodes, seed=seed, policy_name=policy, progress=False,
+                              workers=1, spec=spec)
+        finally:
+            env.close()
+        return result.episodes
+
+    return run

@@ -22,10 +22,7 @@ def test_outcome_diff_sorts_seeds_into_solved_lost_and_both_failed(bench):
         bench.outcome_diff(base, {1: True})
 
 
-def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys):
-    from at_suite.agents.evaluation import evaluate
-    from at_suite.agents.parallel import EvaluationSpec
-
+def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys, reference_episodes):
     out = tmp_path / "o.json"
     # seeds 1071-1072 of the target distribution: the servo fails 1072 (a joint at its limit), the clone not
     argv = ["--policies", "servo", "clone", "--episodes", "2", "--seed", "1071", "--env-kwarg",
@@ -34,17 +31,10 @@ def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys):
     data = json.loads(out.read_text())
     assert [p["policy"] for p in data["policies"]] == ["servo", "clone"]  # the baseline once, first
     assert data["env_kwargs"] == {"orientation_cone": 0.7854}
-    spec = EvaluationSpec.for_task("WaypointReach", policy="servo", env_kwargs={"orientation_cone": 0.7854})
-    env = spec.make_env()
-    try:
-        policy, _ = spec.episode_policies(env, seed=1071)
-        result = evaluate(env, policy, episodes=2, seed=1071, policy_name="servo", progress=False, workers=1,
-                          spec=spec)
-    finally:
-        env.close()
+    episodes = reference_episodes("servo", seed=1071, episodes=2, env_kwargs={"orientation_cone": 0.7854})
     servo = data["policies"][0]
-    assert servo["failed_seeds"] == [e.seed for e in result.episodes if not e.success] == [1072]
-    assert servo["success_rate"] == result.success_rate == 0.5
+    assert servo["failed_seeds"] == [e.seed for e in episodes if not e.success] == [1072]
+    assert servo["success_rate"] == 0.5
     assert data["policies"][1]["failed_seeds"] == []
     assert data["against_baseline"][0] == {"policy": "clone", "solved": [1072], "lost": [], "both_failed": []}
     printed = capsys.readouterr().out

@@ -25,23 +25,13 @@ def test_end_state_kinds(bench, inside, motion, kind):
     assert bench.end_kind(inside, motion, settle_tolerance=0.005) == kind
 
 
-def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys):
-    from at_suite.agents.evaluation import evaluate
-    from at_suite.agents.parallel import EvaluationSpec
-
+def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys, reference_episodes):
     out = tmp_path / "f.json"
     argv = ["--model", "servo", "--episodes", "2", "--seed", "1000", "--horizon", "30", "--json", str(out)]
     assert bench.main(argv) == 0
     data = json.loads(out.read_text())
-    spec = EvaluationSpec.for_task("WaypointReach", policy="servo", horizon=30)
-    env = spec.make_env()
-    try:
-        policy, _ = spec.episode_policies(env, seed=1000)
-        result = evaluate(env, policy, episodes=2, seed=1000, policy_name="servo", progress=False, workers=1,
-                          spec=spec)
-    finally:
-        env.close()
-    failed = [e for e in result.episodes if not e.success]
+    episodes = reference_episodes("servo", seed=1000, episodes=2, horizon=30)
+    failed = [e for e in episodes if not e.success]
     assert data["successes"] == 2 - len(failed) and len(data["failures"]) == len(failed) > 0
     for row, episode in zip(data["failures"], failed):
         assert row["seed"] == episode.seed and row["kind"] in bench.KINDS
