@@ -10,7 +10,9 @@ for every failed episode, reads the last step:
 - ``stalled``: outside a tolerance with the arm still: the action asks for motion the arm does not make
   (the arm actuators at their torque limit are listed);
 - ``moving``: outside a tolerance with the arm moving (still on its way, or oscillating);
-and, per episode, the waypoint it ended on and the final errors.
+and, per episode, the waypoint it ended on, the final errors, and how the policy acted while inside the
+tolerances (the steps there, the mean absolute arm action and its mean change from step to step: a
+policy that settles asks for small, steady actions there).
 
     python benchmarks/waypoint_failures.py --model runs/waypoint_rl_v3/best_model.zip --episodes 100 --seed 1000 [--json FILE]
     python benchmarks/waypoint_failures.py --model rl --env WaypointDoor --episodes 20 --seed 100
@@ -59,6 +61,12 @@ class EndState:
     """Inside every tolerance of the waypoint it ended on (the sequencer's own check)."""
     saturated: tuple[int, ...]
     """Arm joints (1-based) whose actuator was at its torque limit at the last step."""
+    inside_steps: int
+    """Steps of the episode that ended inside every tolerance of their waypoint."""
+    action_inside: float
+    """Mean absolute arm action (the 6 pose components, action units) over those steps; NaN if none."""
+    action_change_inside: float
+    """Mean norm of the arm action's change between consecutive such steps; NaN if fewer than two."""
 
 
 def run_episode(gym_env, policy, seed: int) -> tuple[bool, EndState]:
@@ -69,10 +77,23 @@ def run_episode(gym_env, policy, seed: int) -> tuple[bool, EndState]:
     actuators = np.array(env.robots[0]._ref_arm_joint_actuator_indexes)
     obs, info = gym_env.reset(seed=seed)
     done = False
+    inside_actions, changes, previous = [], [], None  # previous: the last inside step's arm action
     while not done:
         q_before = data.qpos[qpos].copy()
-        obs, _, terminated, truncated, info = gym_env.step(policy.predict(obs, deterministic=True)[0])
+        action = np.asarray(policy.predict(obs, deterministic=True)[0], dtype=float)
+        obs, _, terminated, truncated, info = gym_env.step(action)
         done = terminated or truncated
+        index = min(int(info["waypoint_index"]), len(env.targets) - 1)  # the waypoint the errors are to
+        step_errors = WaypointErrors(float(info["position_error"]), float(info["orientation_error"]),
+                                     float(info["gripper_error"]))
+        if env.sequencer.within_tolerance(step_errors, env.targets[index]):
+            arm = action[:6]
+            inside_actions.append(float(np.abs(arm).mean()))
+            if previous is not None:
+                changes.append(float(np.linalg.norm(arm - previous)))
+            previous = arm
+        else:
+            previous = None
     lo, hi = model.actuator_ctrlrange[actuators].T
     ctrl = data.ctrl[actuators]
     saturated = tuple(int(i) + 1 for i in np.flatnonzero((ctrl <= lo + 1e-9) | (ctrl >= hi - 1e-9)))
@@ -82,7 +103,10 @@ def run_episode(gym_env, policy, seed: int) -> tuple[bool, EndState]:
     state = EndState(seed=seed, waypoint=index, position_error=errors.position,
                      orientation_error=errors.orientation, gripper_error=errors.gripper,
                      joint_motion=float(np.linalg.norm(data.qpos[qpos] - q_before)),
-                     inside=env.sequencer.within_tolerance(errors, env.targets[index]), saturated=saturated)
+                     inside=env.sequencer.within_tolerance(errors, env.targets[index]), saturated=saturated,
+                     inside_steps=len(inside_actions),
+                     action_inside=float(np.mean(inside_actions)) if inside_actions else float("nan"),
+                     action_change_inside=float(np.mean(changes)) if changes else float("nan"))
     return bool(info["is_success"]), state
 
 
@@ -115,8 +139,9 @@ def main(argv: list[str] | None = None) -> int:
     settle_tolerance = gym_env.unwrapped.robosuite_env.settle_tolerance
     policy, name = load_policy(args.model, gym_env.observation_spec, env=gym_env, seed=args.seed)
     print("| seed | waypoint | kind | position error (mm) | orientation error (deg) | gripper error (mm) | "
-          "joint motion (rad / step) | joints at torque limit |")
-    print("|---|---|---|---|---|---|---|---|")
+          "joint motion (rad / step) | joints at torque limit | steps inside | mean abs action inside | "
+          "action change inside |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     failures, counts = [], collections.Counter()
     try:
         for seed in range(args.seed, args.seed + args.episodes):
@@ -128,7 +153,8 @@ def main(argv: list[str] | None = None) -> int:
             failures.append({**asdict(state), "kind": kind})
             print(f"| {seed} | {state.waypoint} | {kind} | {1000 * state.position_error:.1f} | "
                   f"{np.degrees(state.orientation_error):.1f} | {1000 * state.gripper_error:.1f} | "
-                  f"{state.joint_motion:.4f} | {', '.join(map(str, state.saturated)) or '-'} |", flush=True)
+                  f"{state.joint_motion:.4f} | {', '.join(map(str, state.saturated)) or '-'} | {state.inside_steps} | "
+                  f"{state.action_inside:.3f} | {state.action_change_inside:.3f} |", flush=True)
     finally:
         gym_env.close()
     n_fail = len(failures)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 
@@ -37,6 +38,11 @@ def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys, referen
         assert row["seed"] == episode.seed and row["kind"] in bench.KINDS
         assert row["kind"] == bench.end_kind(row["inside"], row["joint_motion"], data["settle_tolerance"])
         assert row["position_error"] == pytest.approx(episode.final_position_error, abs=1e-9)
+        assert 0 <= row["inside_steps"] <= 30
+        if row["inside_steps"]:  # actions are in [-1, 1]: a mean of absolute values is too
+            assert 0.0 <= row["action_inside"] <= 1.0
+        else:
+            assert np.isnan(row["action_inside"]) and np.isnan(row["action_change_inside"])
     assert sum(data["counts"].values()) == len(failed)
     assert f"{2 - len(failed)}/2 succeeded" in capsys.readouterr().out
 
