@@ -84,9 +84,10 @@ def run_episode(gym_env, policy, seed: int) -> tuple[bool, EndState]:
         obs, _, terminated, truncated, info = gym_env.step(action)
         done = terminated or truncated
         index = min(int(info["waypoint_index"]), len(env.targets) - 1)  # the waypoint the errors are to
-        step_errors = WaypointErrors(float(info["position_error"]), float(info["orientation_error"]),
-                                     float(info["gripper_error"]))
-        if env.sequencer.within_tolerance(step_errors, env.targets[index]):
+        errors = WaypointErrors(float(info["position_error"]), float(info["orientation_error"]),
+                                float(info["gripper_error"]))
+        inside = env.sequencer.within_tolerance(errors, env.targets[index])
+        if inside:
             arm = action[:6]
             inside_actions.append(float(np.abs(arm).mean()))
             if previous is not None:
@@ -97,13 +98,10 @@ def run_episode(gym_env, policy, seed: int) -> tuple[bool, EndState]:
     lo, hi = model.actuator_ctrlrange[actuators].T
     ctrl = data.ctrl[actuators]
     saturated = tuple(int(i) + 1 for i in np.flatnonzero((ctrl <= lo + 1e-9) | (ctrl >= hi - 1e-9)))
-    index = min(int(info["waypoint_index"]), len(env.targets) - 1)
-    errors = WaypointErrors(float(info["position_error"]), float(info["orientation_error"]),
-                            float(info["gripper_error"]))
-    state = EndState(seed=seed, waypoint=index, position_error=errors.position,
+    state = EndState(seed=seed, waypoint=index, position_error=errors.position,  # the last step's
                      orientation_error=errors.orientation, gripper_error=errors.gripper,
                      joint_motion=float(np.linalg.norm(data.qpos[qpos] - q_before)),
-                     inside=env.sequencer.within_tolerance(errors, env.targets[index]), saturated=saturated,
+                     inside=inside, saturated=saturated,
                      inside_steps=len(inside_actions),
                      action_inside=float(np.mean(inside_actions)) if inside_actions else float("nan"),
                      action_change_inside=float(np.mean(changes)) if changes else float("nan"))

@@ -29,9 +29,10 @@ reward:
   # times (1 - tanh(30 e_p)), the fine position term: stillness pays near the goal only (0.71 at 1 cm,
   # 0.46 at 2 cm, 0.09 at 5 cm), so an arm stalled a few cm away does not collect it
   settle_gate_scale: 30.0
-  # 2 per step inside the sequencer's test (2 cm, 5 deg, gripper 1 cm, joint speed under 0.1 rad/s, the
-  # reward's defaults): an arm that dithers inside the tolerances (the dense terms pay it nearly their
-  # maximum) earns it only by settling
+  # 2 per step inside the reward's success region (its defaults: WaypointReach's tolerances, 2 cm, 5 deg,
+  # gripper 1 cm, and the joint speed under 0.1 rad/s in place of the sequencer's joint motion per step):
+  # an arm that dithers inside the tolerances (the dense terms pay it nearly their maximum) earns it
+  # only by holding still
   success_bonus: 2.0
   reached_credit: 0.0
 algorithm: SAC
