@@ -15,7 +15,8 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["tanh_reward", "gripper_error", "RewardConfig", "RewardTerms", "waypoint_reward", "in_success_region"]
+__all__ = ["tanh_reward", "gripper_error", "action_effort", "RewardConfig", "RewardTerms", "waypoint_reward",
+           "in_success_region"]
 
 
 def tanh_reward(error: float | np.ndarray, scale: float) -> float | np.ndarray:
@@ -37,6 +38,14 @@ def gripper_error(finger_qpos: np.ndarray, goal_opening: float | np.ndarray) -> 
         return np.float64(abs(abs(left) - half) + abs(abs(right) - half))
     half = 0.5 * np.asarray(goal_opening, dtype=float)
     return np.abs(np.abs(q[..., 0]) - half) + np.abs(np.abs(q[..., 1]) - half)
+
+
+def action_effort(arm_action: np.ndarray) -> float | np.ndarray:
+    """The mean over the last axis of the squared arm action, each component clipped to [-1, 1] (the
+    controller's input range): 0 for a zero action, 1 for a saturated one. Vectorised over leading axes."""
+    a = np.clip(np.asarray(arm_action, dtype=np.float64), -1.0, 1.0)
+    effort = np.mean(a * a, axis=-1)
+    return float(effort) if np.ndim(effort) == 0 else effort
 
 
 @dataclass(frozen=True)
@@ -68,6 +77,12 @@ class RewardConfig:
     slowing down. The defaults are WaypointReach's default tolerances and its settle tolerance (0.005
     rad per step) at 20 control steps per second; the region is one for all waypoints (a template's
     own tolerances are not read). Off by default (0).
+
+    ``action_weight``: a cost ``action_weight * effort`` per step, ``effort`` the step's
+    :func:`action_effort` (the mean squared arm action; the gripper's action is not charged). It is a
+    function of the action alone, so a relabelled transition keeps it: the env reports the effort in
+    ``info["action_effort"]`` and a goal-relabelling buffer recomputes it from the stored action. Off by
+    default (0).
     """
 
     position_scale: float = 10.0
@@ -89,6 +104,7 @@ class RewardConfig:
     success_orientation: float = float(np.deg2rad(5.0))
     success_gripper: float = 0.01
     success_speed: float = 0.1
+    action_weight: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -101,7 +117,8 @@ class RewardConfig:
 
     @property
     def max_reward(self) -> float:
-        """Per-step reward at zero error to the current waypoint (the reached-waypoint credit excluded)."""
+        """Per-step reward at zero error to the current waypoint and a zero action (the reached-waypoint
+        credit excluded)."""
         return (self.position_weight + self.position_coarse_weight + self.gripper_weight
                 + self.orientation_weight + self.orientation_coarse_weight + self.settle_weight + self.success_bonus)
 
@@ -129,7 +146,7 @@ class RewardConfig:
     def to_dict(self) -> dict[str, float]:
         """The fields as a dict; the settle term's are left out while it is off at its default scale, and
         the success bonus's while it is off with its region at the defaults (so the records of configs
-        without them are unchanged)."""
+        without them are unchanged), and the action cost's while it is off."""
         d = asdict(self)
         if not self.settle_weight and self.settle_scale == RewardConfig.settle_scale:
             del d["settle_weight"], d["settle_scale"]
@@ -139,6 +156,8 @@ class RewardConfig:
             del d["success_bonus"]
             for k in _SUCCESS_REGION:
                 del d[k]
+        if not self.action_weight:
+            del d["action_weight"]
         return d
 
 
@@ -156,21 +175,26 @@ class RewardTerms:
     reached: float | np.ndarray = 0.0
     settle: float | np.ndarray = 0.0
     success: float | np.ndarray = 0.0
+    action: float | np.ndarray = 0.0
+    """The action cost, ``-action_weight * effort`` (<= 0)."""
 
 
 def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.ndarray,
                     orientation_error: float | np.ndarray, config: RewardConfig = RewardConfig(),
-                    reached: int | np.ndarray = 0, joint_speed: float | np.ndarray = 0.0) -> RewardTerms:
+                    reached: int | np.ndarray = 0, joint_speed: float | np.ndarray = 0.0,
+                    effort: float | np.ndarray = 0.0) -> RewardTerms:
     """Weighted sum of tanh rewards for position (m), gripper (m) and orientation (rad) errors, and the
     arm's joint speed (rad/s; read only when ``config.settle_weight`` or ``config.success_bonus`` > 0);
-    plus the success bonus inside the success region.
+    plus the success bonus inside the success region, less the action cost of ``effort``
+    (:func:`action_effort`; read only when ``config.action_weight`` > 0).
 
     ``position`` and ``orientation`` in the result include their coarse terms; ``reached`` (the
     number of waypoints already reached) adds the credit term (see :class:`RewardConfig`).
     """
-    if all(isinstance(v, (float, int)) for v in (position_error, gripper_err, orientation_error, reached, joint_speed)):
+    if all(isinstance(v, (float, int))
+           for v in (position_error, gripper_err, orientation_error, reached, joint_speed, effort)):
         return _waypoint_reward_one(float(position_error), float(gripper_err), float(orientation_error), config,
-                                    float(reached), float(joint_speed))
+                                    float(reached), float(joint_speed), float(effort))
     pos = (config.position_weight * tanh_reward(position_error, config.position_scale)
            + config.position_coarse_weight * tanh_reward(position_error, config.position_coarse_scale))
     grip = config.gripper_weight * tanh_reward(gripper_err, config.gripper_scale)
@@ -184,11 +208,13 @@ def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.
     success = config.success_bonus * np.asarray(in_success_region(
         np.asarray(position_error), np.asarray(orientation_error), np.asarray(gripper_err), np.asarray(joint_speed),
         config), dtype=float) if config.success_bonus else np.zeros_like(np.asarray(pos, dtype=float))
-    total = pos + grip + ori + credit + settle + success
+    cost = -config.action_weight * np.asarray(effort, dtype=float) if config.action_weight \
+        else np.zeros_like(np.asarray(pos, dtype=float))
+    total = pos + grip + ori + credit + settle + success + cost
     if np.ndim(total) == 0:
         return RewardTerms(float(total), float(pos), float(grip), float(ori), float(credit), float(settle),
-                           float(success))
-    return RewardTerms(total, pos, grip, ori, credit, settle, success)
+                           float(success), float(cost))
+    return RewardTerms(total, pos, grip, ori, credit, settle, success, np.broadcast_to(cost, np.shape(total)))
 
 
 def in_success_region(position_error: float | np.ndarray, orientation_error: float | np.ndarray,
@@ -203,7 +229,7 @@ def in_success_region(position_error: float | np.ndarray, orientation_error: flo
 
 
 def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_error: float, config: RewardConfig,
-                         reached: float, joint_speed: float = 0.0) -> RewardTerms:
+                         reached: float, joint_speed: float = 0.0, effort: float = 0.0) -> RewardTerms:
     """:func:`waypoint_reward` of one state: the same operations in the same order on floats, the five
     tanh in one ``np.tanh`` call (numpy's, elementwise the same as one value at a time)."""
     c = config
@@ -214,7 +240,7 @@ def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_
     grip = c.gripper_weight * (1.0 - t_grip)
     ori = c.orientation_weight * (1.0 - t_ori) + c.orientation_coarse_weight * (1.0 - t_ori_coarse)
     credit = c.reached_credit * c.max_reward * reached
-    if not c.settle_weight and not c.success_bonus:
+    if not c.settle_weight and not c.success_bonus and not c.action_weight:
         return RewardTerms(pos + grip + ori + credit, pos, grip, ori, credit)
     settle = 0.0
     if c.settle_weight:
@@ -223,4 +249,6 @@ def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_
             settle = settle * (1.0 - float(np.tanh(c.settle_gate_scale * position_error)))
     success = c.success_bonus if c.success_bonus and in_success_region(
         position_error, orientation_error, gripper_err, joint_speed, c) else 0.0
-    return RewardTerms(pos + grip + ori + credit + settle + success, pos, grip, ori, credit, settle, success)
+    cost = -c.action_weight * effort if c.action_weight else 0.0
+    return RewardTerms(pos + grip + ori + credit + settle + success + cost, pos, grip, ori, credit, settle, success,
+                       cost)

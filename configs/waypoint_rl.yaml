@@ -34,6 +34,9 @@ reward:
   # an arm that dithers inside the tolerances (the dense terms pay it nearly their maximum) earns it
   # only by holding still
   success_bonus: 2.0
+  # minus 1 x the mean squared arm action per step (the gripper's is not charged): a still arm costs
+  # nothing, and an arm that reverses its action at every step around the goal pays in the step it acts
+  action_weight: 1.0
   reached_credit: 0.0
 algorithm: SAC
 learning: rl

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from at_suite.errors import ConfigError
-from at_suite.rewards import RewardConfig, RewardTerms, gripper_error, tanh_reward, waypoint_reward
+from at_suite.rewards import RewardConfig, RewardTerms, action_effort, gripper_error, tanh_reward, waypoint_reward
 
 
 # --------------------------------------------------------------------------- tanh_reward
@@ -60,6 +60,34 @@ class TestTanhReward:
         assert c.to_dict()["success_speed"] == 0.2 and RewardConfig.from_dict(c.to_dict()) == c
         with pytest.raises(ConfigError, match=r"^reward\.success_position: must be >= 0"):
             RewardConfig(success_position=-0.01)
+
+    def test_action_cost_charges_the_effort_and_vectorised_equals_scalar(self):
+        assert action_effort(np.zeros(6)) == 0.0
+        assert action_effort([1.0, -1.0, 0.0, 0.0, 0.0, 0.0]) == pytest.approx(2.0 / 6.0, rel=1e-15)
+        assert action_effort([3.0, -2.0]) == 1.0  # clipped to the controller's range
+        batch = np.array([[0.5, 0.5], [0.0, 1.0], [0.2, -0.4]])
+        np.testing.assert_array_equal(action_effort(batch), [action_effort(row) for row in batch])
+        c = RewardConfig(action_weight=2.0, settle_weight=1.0, success_bonus=1.0)
+        free = RewardConfig(settle_weight=1.0, success_bonus=1.0)
+        errors = (np.array([0.0, 0.01, 0.3]), np.array([0.0, 0.002, 0.04]), np.array([0.0, 0.05, 1.2]))
+        speed, effort = np.array([0.0, 0.05, 1.0]), np.array([0.0, 0.25, 1.0])
+        v = waypoint_reward(*errors, c, joint_speed=speed, effort=effort)
+        np.testing.assert_array_equal(v.action, -2.0 * effort)
+        np.testing.assert_allclose(v.total, waypoint_reward(*errors, free, joint_speed=speed).total - 2.0 * effort,
+                                   rtol=0, atol=1e-15)
+        scalar = [waypoint_reward(float(errors[0][i]), float(errors[1][i]), float(errors[2][i]), c,
+                                  joint_speed=float(speed[i]), effort=float(effort[i])) for i in range(3)]
+        np.testing.assert_array_equal(v.total, [t.total for t in scalar])
+        np.testing.assert_array_equal(v.action, [t.action for t in scalar])
+        assert waypoint_reward(0.0, 0.0, 0.0, c, effort=0.0).total == pytest.approx(c.max_reward, rel=1e-12)
+        assert waypoint_reward(0.0, 0.0, 0.0, free, effort=1.0).total == waypoint_reward(0.0, 0.0, 0.0, free).total
+
+    def test_action_cost_is_left_out_of_to_dict_while_off(self):
+        assert "action_weight" not in RewardConfig().to_dict()
+        c = RewardConfig(action_weight=0.5)
+        assert c.to_dict()["action_weight"] == 0.5 and RewardConfig.from_dict(c.to_dict()) == c
+        with pytest.raises(ConfigError, match=r"^reward\.action_weight: must be >= 0"):
+            RewardConfig(action_weight=-1.0)
 
     def test_vectorised(self):
         e = np.array([[0.0, 0.1], [0.2, 0.3]])

@@ -6,7 +6,9 @@ trip per batch with subprocess envs, and a wrong answer when the overlapped lear
 (:mod:`.overlap`) samples while a worker is mid-step. :class:`GoalReplayBuffer` computes it here instead,
 with :func:`at_suite.envs.goal.goal_reward` of the run's reward config: the same function the env
 (:class:`~at_suite.envs.goal.GoalWaypointEnv`) pays its rewards with. A relabelled goal asks for a still
-arm (joint speed 0), as every real goal does.
+arm (joint speed 0), as every real goal does. With an action cost (``reward.action_weight``), the cost of
+a relabelled transition is computed from the action stored with it: it is a function of the action
+alone, the same whichever goal the transition is given.
 """
 
 from __future__ import annotations
@@ -72,6 +74,7 @@ class _LocalRewards:
 
     def __init__(self, config: RewardConfig) -> None:
         self.config = config
+        self.effort: float | np.ndarray = 0.0  # the batch's action efforts, set by the buffer around each call
 
     def env_method(self, method_name: str, achieved_goal: np.ndarray, desired_goal: np.ndarray, infos: Any,
                    indices: Any = None) -> list[np.ndarray]:
@@ -79,7 +82,7 @@ class _LocalRewards:
 
         if method_name != "compute_reward":
             raise AttributeError(f"GoalReplayBuffer: only compute_reward is computed locally, not {method_name}")
-        return [np.asarray(goal_reward(achieved_goal, desired_goal, self.config), dtype=np.float32)]
+        return [np.asarray(goal_reward(achieved_goal, desired_goal, self.config, self.effort), dtype=np.float32)]
 
 
 class GoalReplayBuffer(HerReplayBuffer):
@@ -87,14 +90,22 @@ class GoalReplayBuffer(HerReplayBuffer):
     ``reward`` (a :class:`~at_suite.rewards.RewardConfig`'s fields), computed in this process.
 
     ``env`` (which sb3 passes) is not called; the reward config is pickled with the buffer, so a resumed
-    run relabels with the same reward.
+    run relabels with the same reward. ``arm_action``: ``(start, stop)`` of the arm's part of the action,
+    which the action cost charges (needed when ``reward`` has one: the env's
+    :attr:`~at_suite.envs.goal.GoalWaypointEnv.arm_action_slice`).
     """
 
-    def __init__(self, *args: Any, reward: dict[str, float] | None = None, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, reward: dict[str, float] | None = None,
+                 arm_action: tuple[int, int] | list[int] | None = None, **kwargs: Any) -> None:
         kwargs["env"] = None
         super().__init__(*args, **kwargs)
         self.reward = dict(reward or {})
-        self.env = _LocalRewards(RewardConfig.from_dict(self.reward))
+        config = RewardConfig.from_dict(self.reward)
+        if config.action_weight and arm_action is None:
+            raise ConfigError("GoalReplayBuffer: reward.action_weight > 0 needs arm_action, the arm's part of the "
+                              "action")
+        self.arm_action = None if arm_action is None else (int(arm_action[0]), int(arm_action[1]))
+        self.env = _LocalRewards(config)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         super().__setstate__(state)
@@ -102,6 +113,27 @@ class GoalReplayBuffer(HerReplayBuffer):
 
     def set_env(self, env: Any) -> None:
         """Kept: the rewards never come from ``env``."""
+
+    def _get_virtual_samples(self, batch_indices: np.ndarray, env_indices: np.ndarray, env: Any = None):
+        local = self.env
+        if local.config.action_weight:
+            local.effort = self._stored_effort(batch_indices, env_indices)
+        try:
+            return super()._get_virtual_samples(batch_indices, env_indices, env)
+        finally:
+            local.effort = 0.0
+
+    def _stored_effort(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
+        """The action effort of stored transitions, of the action the env was given: sb3 stores the
+        policy's action in [-1, 1] and steps the env with it unscaled to the action space (sb3's
+        ``unscale_action``, the same float32 operations)."""
+        from ..rewards import action_effort
+
+        scaled = self.actions[batch_indices, env_indices]
+        low, high = self.action_space.low, self.action_space.high
+        action = low + (0.5 * (scaled + 1.0) * (high - low))
+        start, stop = self.arm_action
+        return np.asarray(action_effort(action[..., start:stop]), dtype=np.float64)
 
     def _sample_goals(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
         """sb3's relabelled goals (achieved goals of the same episode), asking for a still arm as every

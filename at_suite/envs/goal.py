@@ -43,7 +43,7 @@ from .gymnasium_env import GymnasiumEnv
 from .observation import OBS_BOUNDS, ObservationSpec
 
 __all__ = ["GOAL_COMPONENTS", "GOAL_SIZE", "goal_layout", "OBSERVATION_COMPONENTS", "GoalLayoutError", "check_goal_layout",
-           "SPEED_INDEX", "split_observation", "goal_errors", "goal_reward", "goal_observation_space", "GoalWaypointEnv",
+           "SPEED_INDEX", "split_observation", "goal_errors", "goal_reward", "info_effort", "goal_observation_space", "GoalWaypointEnv",
            "GoalConditionedPolicy"]
 
 GOAL_COMPONENTS = (("position", 3), ("rot6d", 6), ("fingers", 2), ("joint_speed", 1))
@@ -122,13 +122,42 @@ def goal_errors(achieved: np.ndarray, desired: np.ndarray) -> tuple[np.ndarray, 
     return position, orientation, gripper
 
 
-def goal_reward(achieved: np.ndarray, desired: np.ndarray, config: RewardConfig) -> np.ndarray | float:
+def goal_reward(achieved: np.ndarray, desired: np.ndarray, config: RewardConfig,
+                effort: float | np.ndarray = 0.0) -> np.ndarray | float:
     """The waypoint reward (:func:`~at_suite.rewards.waypoint_reward`, no reached credit) of reaching
-    ``achieved`` when ``desired`` is asked for; vectorised over leading dimensions. The settle term reads
-    the achieved joint speed (every goal asks for 0)."""
+    ``achieved`` when ``desired`` is asked for, with the step's action ``effort``
+    (:func:`~at_suite.rewards.action_effort`, for the action cost); vectorised over leading dimensions.
+    The settle term reads the achieved joint speed (every goal asks for 0)."""
     position, orientation, gripper = goal_errors(achieved, desired)
     speed = np.asarray(achieved, dtype=np.float64)[..., SPEED_INDEX]
-    return waypoint_reward(position, gripper, orientation, config, reached=0, joint_speed=speed).total
+    return waypoint_reward(position, gripper, orientation, config, reached=0, joint_speed=speed,
+                           effort=effort).total
+
+
+def info_effort(info: Any, config: RewardConfig, n: int | None = None) -> float | np.ndarray:
+    """The action effort a step's ``info`` reports (``info["action_effort"]``), or each of a sequence of
+    infos (an array of ``n``); 0 while ``config`` has no action cost. :class:`GoalLayoutError` when the
+    cost is on and an info lacks it."""
+    if not config.action_weight:
+        return 0.0
+    if isinstance(info, dict):
+        infos, one = [info], True
+    elif info is None:
+        infos, one = [], True
+    else:
+        infos, one = list(info), False
+    try:
+        efforts = [float(i["action_effort"]) for i in infos]
+    except (KeyError, TypeError):
+        efforts = None
+    if efforts is None or (one and not efforts):
+        raise GoalLayoutError("compute_reward: reward.action_weight > 0 charges the step's action; pass the "
+                              "step's info (with 'action_effort') as info")
+    if one:
+        return efforts[0]
+    if n is not None and len(efforts) != n:
+        raise GoalLayoutError(f"compute_reward: {len(efforts)} infos for {n} goals")
+    return np.asarray(efforts, dtype=np.float64)
 
 
 def goal_observation_space(spec: ObservationSpec) -> spaces.Dict:
@@ -182,8 +211,18 @@ class GoalWaypointEnv(gymnasium.Wrapper):
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray:
         """:func:`goal_reward` under this env's reward config (the signature gymnasium-robotics and
-        stable-baselines3's ``HerReplayBuffer`` call)."""
-        return np.asarray(goal_reward(achieved_goal, desired_goal, self.reward_config), dtype=np.float64)
+        stable-baselines3's ``HerReplayBuffer`` call). With an action cost, ``info`` is the step's info
+        (or a sequence of them, one per goal): the effort it reports is charged (:func:`info_effort`)."""
+        n = None if np.ndim(achieved_goal) < 2 else int(np.prod(np.shape(achieved_goal)[:-1]))
+        effort = info_effort(info, self.reward_config, n)
+        if n is not None and np.ndim(effort):
+            effort = np.reshape(effort, np.shape(achieved_goal)[:-1])
+        return np.asarray(goal_reward(achieved_goal, desired_goal, self.reward_config, effort), dtype=np.float64)
+
+    @property
+    def arm_action_slice(self) -> tuple[int, int]:
+        """``(start, stop)`` of the arm's part of the action (what the action cost charges)."""
+        return self.env.unwrapped.robosuite_env.arm_action_slice
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         if seed is None and options is None and self._continue and self._obs is not None:
@@ -202,7 +241,7 @@ class GoalWaypointEnv(gymnasium.Wrapper):
         flat, _, terminated, truncated, info = self.env.step(action)
         obs = split_observation(flat, self.spec_flat)
         self._obs = obs
-        reward = float(self.compute_reward(obs["achieved_goal"], asked))
+        reward = float(self.compute_reward(obs["achieved_goal"], asked, info))
         reached = info["waypoints_reached"] > reached_before
         info = {**info, "task_success": info["is_success"]}
         if not self.goal_episodes:

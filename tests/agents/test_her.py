@@ -15,7 +15,7 @@ from at_suite.agents.policies import load_policy, model_meta
 from at_suite.agents.training import train
 from at_suite.envs.goal import GOAL_SIZE, GoalConditionedPolicy, goal_reward
 from at_suite.envs.gymnasium_env import make_gymnasium_env
-from at_suite.rewards import RewardConfig
+from at_suite.rewards import RewardConfig, action_effort
 
 ROOT = Path(__file__).resolve().parents[2]
 REWARD = {"reached_credit": 0.0, "position_scale": 30.0, "settle_weight": 0.5}
@@ -29,10 +29,12 @@ def _spaces():
         spaces.Box(-1.0, 1.0, (2,), np.float32)
 
 
-def _filled_buffer(rng, reward=REWARD, episodes=3, length=12):
+def _filled_buffer(rng, reward=REWARD, episodes=3, length=12, arm_action=None):
+    """A buffer of random goal episodes whose stored rewards are the env's: the goal reward, less the
+    action cost of the arm's part (``arm_action``) of the action the env was given."""
     obs_space, act_space = _spaces()
     buf = GoalReplayBuffer(500, obs_space, act_space, env=None, n_envs=1, n_sampled_goal=4,
-                           goal_selection_strategy="future", reward=reward)
+                           goal_selection_strategy="future", reward=reward, arm_action=arm_action)
     config = RewardConfig.from_dict(reward)
     for _ in range(episodes):
         desired = rng.uniform(-1, 1, GOAL_SIZE).astype(np.float32)
@@ -44,10 +46,11 @@ def _filled_buffer(rng, reward=REWARD, episodes=3, length=12):
                    "desired_goal": desired[None]}
             next_obs = {"observation": rng.normal(size=(1, 4)).astype(np.float32), "achieved_goal": nxt[None],
                         "desired_goal": desired[None]}
-            r = np.array([goal_reward(nxt, desired, config)], np.float32)
+            action = rng.uniform(-1, 1, (1, 2)).astype(np.float32)
+            effort = action_effort(action[0, slice(*arm_action)].astype(np.float64)) if arm_action else 0.0
+            r = np.array([goal_reward(nxt, desired, config, effort)], np.float32)
             done = np.array([t == length - 1])
-            buf.add(obs, next_obs, rng.uniform(-1, 1, (1, 2)).astype(np.float32), r, done,
-                    [{"TimeLimit.truncated": bool(done[0])}])
+            buf.add(obs, next_obs, action, r, done, [{"TimeLimit.truncated": bool(done[0])}])
             achieved = nxt
     return buf, config
 
@@ -63,6 +66,27 @@ def test_relabelled_transitions_carry_the_recomputed_reward():
     np.testing.assert_allclose(batch.rewards.numpy()[:, 0], expected, atol=1e-5)
     # most of the batch is relabelled (n_sampled_goal 4: 80%), and some relabelled goals were reached exactly
     assert np.isclose(batch.rewards.numpy(), config.max_reward, atol=1e-5).any()
+
+
+def test_relabelled_transitions_carry_the_action_cost_of_their_stored_action():
+    rng = np.random.default_rng(3)
+    reward = {**REWARD, "action_weight": 3.0}
+    buf, config = _filled_buffer(rng, reward=reward, arm_action=(0, 1))
+    assert buf.env.config.action_weight == 3.0
+    batch = buf.sample(256)
+    achieved = batch.next_observations["achieved_goal"].numpy()
+    desired = batch.observations["desired_goal"].numpy()
+    effort = action_effort(batch.actions.numpy()[:, :1].astype(np.float64))  # the first component only
+    assert effort.min() < 0.05 and effort.max() > 0.5
+    np.testing.assert_allclose(batch.rewards.numpy()[:, 0], goal_reward(achieved, desired, config, effort),
+                               atol=1e-5)
+    free = goal_reward(achieved, desired, RewardConfig.from_dict(REWARD))
+    assert np.abs(batch.rewards.numpy()[:, 0] - free).max() > 1.0  # the cost is in every sample, real or not
+    assert np.asarray(buf.env.effort).shape == ()  # no batch's efforts left behind
+    again = pickle.loads(pickle.dumps(buf))
+    assert again.arm_action == (0, 1)
+    with pytest.raises(ConfigError, match=r"^GoalReplayBuffer: reward.action_weight > 0 needs arm_action"):
+        _filled_buffer(rng, reward=reward)
 
 
 def test_relabelled_goals_ask_for_a_still_arm():
@@ -163,6 +187,24 @@ def test_a_her_run_saves_a_goal_conditioned_pure_rl_model(her_run):
     action, _ = policy.predict(obs, deterministic=True)
     assert action.shape == (7,) and np.all(np.abs(action) <= 1)
     env.close()
+
+
+@pytest.mark.slow
+def test_a_her_run_with_an_action_cost_stores_the_rewards_it_relabels_with(tmp_path):
+    """End to end: the rewards the env paid (stored with each real transition) are the buffer's own
+    recomputation from the stored goals and action, so relabelled rewards are the env's."""
+    out = tmp_path / "cost"
+    reward = {**REWARD, "action_weight": 0.5}
+    train(_config(total_steps=300, reward=reward), out, progress=False)
+    buf = pickle.loads((out / "final_model.replay_buffer.pkl").read_bytes())
+    assert buf.arm_action == (0, 6) and buf.env.config.action_weight == 0.5
+    n = buf.pos
+    index, envs = np.repeat(np.arange(n), 2), np.tile([0, 1], n)
+    effort = buf._stored_effort(index, envs)
+    assert effort.max() > 0.05
+    recomputed = goal_reward(buf.next_observations["achieved_goal"][index, envs],
+                             buf.observations["desired_goal"][index, envs], RewardConfig.from_dict(reward), effort)
+    np.testing.assert_allclose(buf.rewards[index, envs], recomputed, rtol=0, atol=2e-5)
 
 
 @pytest.mark.slow

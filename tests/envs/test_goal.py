@@ -109,6 +109,34 @@ def test_compute_reward_equals_the_envs_reward_on_the_same_goals(flat_env):
 
 
 @pytest.mark.slow
+def test_an_action_cost_is_reported_in_info_and_charged_by_compute_reward():
+    from at_suite.rewards import action_effort
+
+    reward = {**REWARD, "action_weight": 2.0}
+    env = GoalWaypointEnv(make_gymnasium_env("WaypointReach", reward_config=reward, horizon=30))
+    assert env.arm_action_slice == (0, 6)
+    obs, _ = env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    achieved, desired, infos = [], [], []
+    for _ in range(5):
+        action = rng.uniform(-1, 1, 7).astype(np.float32)
+        action[6] = 1.0  # a saturated gripper action is not charged
+        nxt, reward_paid, _, _, info = env.step(action)
+        assert info["action_effort"] == action_effort(action[:6].astype(np.float64))
+        assert info["reward_action"] == -2.0 * info["action_effort"]
+        assert reward_paid == float(env.compute_reward(nxt["achieved_goal"], obs["desired_goal"], info))
+        achieved.append(nxt["achieved_goal"]), desired.append(obs["desired_goal"]), infos.append(info)
+        obs = nxt
+    batch = env.compute_reward(np.stack(achieved), np.stack(desired), np.array(infos, dtype=object))
+    np.testing.assert_array_equal(batch, [env.compute_reward(a, d, i) for a, d, i in zip(achieved, desired, infos)])
+    with pytest.raises(GoalLayoutError, match=r"^compute_reward: reward.action_weight > 0 charges the step's action"):
+        env.compute_reward(achieved[0], desired[0], {})
+    with pytest.raises(GoalLayoutError, match=r"^compute_reward: 5 infos for 2 goals"):
+        env.compute_reward(np.stack(achieved[:2]), np.stack(desired[:2]), infos)
+    env.close()
+
+
+@pytest.mark.slow
 def test_the_desired_goal_holds_the_waypoint(flat_env):
     obs, _ = flat_env.reset(seed=4)
     inner = flat_env.robosuite_env

@@ -104,6 +104,9 @@ class ArmEnv(CoreMixin, ManipulationEnv):
         self._arm_qvel_idx = _read_only(np.array(robot._ref_joint_vel_indexes))
         self._grip_qpos_idx = _read_only(np.array(robot._ref_gripper_joint_pos_indexes.get(arm, []), dtype=int))
         self._joint_qpos_idx = _read_only(np.concatenate([self._arm_qpos_idx, self._grip_qpos_idx]))
+        split = getattr(robot.composite_controller, "_action_split_indexes", {}).get(arm)
+        self._arm_action = tuple(int(i) for i in split) if split is not None \
+            else (0, int(robot.part_controllers[arm].control_dim))
         # views into this simulation's MjData (stable while it lives; set again at every reset)
         data = self.sim.data._data
         self._data_qpos, self._data_qvel = data.qpos, data.qvel
@@ -230,6 +233,11 @@ class ArmEnv(CoreMixin, ManipulationEnv):
     def arm_qvel_indexes(self) -> np.ndarray:
         """``qvel`` indexes of the arm joints (read-only)."""
         return self._arm_qvel_idx
+
+    @property
+    def arm_action_slice(self) -> tuple[int, int]:
+        """``(start, stop)`` of the arm's part of the action (the gripper's is not in it)."""
+        return self._arm_action
 
     @property
     def gripper_qpos_indexes(self) -> np.ndarray:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ... import geometry as geo
-from ...rewards import RewardConfig, RewardTerms, gripper_error, waypoint_reward
+from ...rewards import RewardConfig, RewardTerms, action_effort, gripper_error, waypoint_reward
 from ...sequencer import WaypointSequencer
 from ...templates import AffordanceTemplate, WaypointTarget
 from ...templates.loader import dump_success
@@ -301,13 +301,20 @@ class WaypointEnv(ArmEnv):
             orientation_repr=self.orientation_repr, rot_error=rot_error)
 
     # -- reward and info ------------------------------------------------------------------------
-    def reward_terms(self, errors: Mapping[str, float] | None = None) -> RewardTerms:
+    def reward_terms(self, errors: Mapping[str, float] | None = None, effort: float = 0.0) -> RewardTerms:
         """The waypoint reward's terms against the current target (``errors``: :meth:`waypoint_errors`,
-        computed when not given)."""
+        computed when not given; ``effort``: the step's :meth:`action_effort`)."""
         err = self.waypoint_errors() if errors is None else errors
         speed = self.joint_speed() if self.reward_config.settle_weight or self.reward_config.success_bonus else 0.0
         return waypoint_reward(err["position_error"], err["gripper_error"], err["orientation_error"],
-                               self.reward_config, reached=self.sequencer.reached, joint_speed=speed)
+                               self.reward_config, reached=self.sequencer.reached, joint_speed=speed, effort=effort)
+
+    def action_effort(self, action: np.ndarray | None) -> float:
+        """:func:`~at_suite.rewards.action_effort` of ``action``'s arm part (0 for None)."""
+        if action is None:
+            return 0.0
+        start, stop = self.arm_action_slice
+        return action_effort(np.asarray(action, dtype=np.float64)[start:stop])
 
     def joint_speed(self) -> float:
         """The arm's joint speed now (rad/s, the norm over its joints): what the reward's settle term and
@@ -316,8 +323,9 @@ class WaypointEnv(ArmEnv):
         return float(np.sqrt(v.dot(v)))
 
     def reward(self, action: np.ndarray | None = None) -> float:
-        """Tanh waypoint reward against the current target (see :mod:`at_suite.rewards`)."""
-        return self.reward_terms().total
+        """Tanh waypoint reward against the current target, less the cost of ``action`` (see
+        :mod:`at_suite.rewards`)."""
+        return self.reward_terms(effort=self.action_effort(action)).total
 
     def _step_task(self, action: np.ndarray) -> tuple[float, dict[str, Any]]:
         """The reward against the waypoint current during the step, then the sequencer's advance."""
@@ -333,7 +341,8 @@ class WaypointEnv(ArmEnv):
             "orientation_error": finish_angle(cos_half),
             "gripper_error": float(gripper_error(fingers, wp.gripper)),
         }
-        terms = self.reward_terms(errors)
+        effort = self.action_effort(action)
+        terms = self.reward_terms(errors, effort)
         index_before = self.sequencer.index
         self.sequencer.update_rotation(pos, rot, fingers, self._joint_state())
         self._update_posture()
@@ -351,6 +360,8 @@ class WaypointEnv(ArmEnv):
             "reward_reached": terms.reached,
             "reward_settle": terms.settle,
             "reward_success": terms.success,
+            "reward_action": terms.action,
+            "action_effort": effort,
             "sequencer_done": self.sequencer.done,
             "events": [(e.kind, e.from_index, e.to_index) for e in new_events],
         }
