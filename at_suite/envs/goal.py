@@ -17,7 +17,9 @@ dict, a pure view of the flat vector (so a policy trained on the dict runs on th
 between an achieved and a desired goal, vectorised. It equals the env's reward exactly when the reward has
 no reached-waypoint credit (``reached_credit = 0``: the credit counts waypoints, which no goal shows), so
 :class:`GoalWaypointEnv` refuses a reward with credit: a relabelled transition carries the reward the env
-would have paid for that goal.
+would have paid for that goal. A reward with an action cost (``action_weight``) also charges the step's
+action, which no goal shows: :meth:`GoalWaypointEnv.compute_reward` reads its effort from the step's
+``info`` (``action_effort``), and the same for every goal the transition is given.
 
 :class:`GoalWaypointEnv` wraps the gymnasium adapter of a :class:`~.manipulation.waypoint.WaypointEnv`.
 With ``goal_episodes=True`` (the default) each waypoint is its own episode: when the sequencer reaches
