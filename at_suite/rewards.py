@@ -214,7 +214,7 @@ def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.
     if np.ndim(total) == 0:
         return RewardTerms(float(total), float(pos), float(grip), float(ori), float(credit), float(settle),
                            float(success), float(cost))
-    return RewardTerms(total, pos, grip, ori, credit, settle, success, np.broadcast_to(cost, np.shape(total)))
+    return RewardTerms(total, pos, grip, ori, credit, settle, success, cost)
 
 
 def in_success_region(position_error: float | np.ndarray, orientation_error: float | np.ndarray,

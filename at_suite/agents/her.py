@@ -6,9 +6,9 @@ trip per batch with subprocess envs, and a wrong answer when the overlapped lear
 (:mod:`.overlap`) samples while a worker is mid-step. :class:`GoalReplayBuffer` computes it here instead,
 with :func:`at_suite.envs.goal.goal_reward` of the run's reward config: the same function the env
 (:class:`~at_suite.envs.goal.GoalWaypointEnv`) pays its rewards with. A relabelled goal asks for a still
-arm (joint speed 0), as every real goal does. With an action cost (``reward.action_weight``), the cost of
-a relabelled transition is computed from the action stored with it: it is a function of the action
-alone, the same whichever goal the transition is given.
+arm (joint speed 0), as every real goal does. With an action cost (``reward.action_weight``), the buffer keeps
+each transition's action effort as the env reported it (``info["action_effort"]``): the cost is a
+function of the action alone, the same whichever goal the transition is given.
 """
 
 from __future__ import annotations
@@ -90,50 +90,45 @@ class GoalReplayBuffer(HerReplayBuffer):
     ``reward`` (a :class:`~at_suite.rewards.RewardConfig`'s fields), computed in this process.
 
     ``env`` (which sb3 passes) is not called; the reward config is pickled with the buffer, so a resumed
-    run relabels with the same reward. ``arm_action``: ``(start, stop)`` of the arm's part of the action,
-    which the action cost charges (needed when ``reward`` has one: the env's
-    :attr:`~at_suite.envs.goal.GoalWaypointEnv.arm_action_slice`).
+    run relabels with the same reward. With an action cost, each transition's ``info["action_effort"]``
+    (what the env charged) is kept beside it and charged again whatever goal it is given.
     """
 
-    def __init__(self, *args: Any, reward: dict[str, float] | None = None,
-                 arm_action: tuple[int, int] | list[int] | None = None, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, reward: dict[str, float] | None = None, **kwargs: Any) -> None:
         kwargs["env"] = None
         super().__init__(*args, **kwargs)
         self.reward = dict(reward or {})
         config = RewardConfig.from_dict(self.reward)
-        if config.action_weight and arm_action is None:
-            raise ConfigError("GoalReplayBuffer: reward.action_weight > 0 needs arm_action, the arm's part of the "
-                              "action")
-        self.arm_action = None if arm_action is None else (int(arm_action[0]), int(arm_action[1]))
+        self.efforts = np.zeros((self.buffer_size, self.n_envs), dtype=np.float64) if config.action_weight else None
         self.env = _LocalRewards(config)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         super().__setstate__(state)
         self.env = _LocalRewards(RewardConfig.from_dict(self.reward))
+        if "efforts" not in state:  # pickled without the array
+            self.efforts = _efforts_of_stored_actions(self) if self.env.config.action_weight else None
+
+    def add(self, obs: dict[str, np.ndarray], next_obs: dict[str, np.ndarray], action: np.ndarray,
+            reward: np.ndarray, done: np.ndarray, infos: list[dict[str, Any]]) -> None:
+        if self.efforts is not None:
+            try:
+                self.efforts[self.pos] = [float(info["action_effort"]) for info in infos]
+            except (KeyError, TypeError):
+                raise ConfigError("GoalReplayBuffer: reward.action_weight > 0 charges each step's action; the env's "
+                                  "step info must report it as 'action_effort'") from None
+        super().add(obs, next_obs, action, reward, done, infos)
 
     def set_env(self, env: Any) -> None:
         """Kept: the rewards never come from ``env``."""
 
     def _get_virtual_samples(self, batch_indices: np.ndarray, env_indices: np.ndarray, env: Any = None):
         local = self.env
-        if local.config.action_weight:
-            local.effort = self._stored_effort(batch_indices, env_indices)
+        if self.efforts is not None:
+            local.effort = self.efforts[batch_indices, env_indices]
         try:
             return super()._get_virtual_samples(batch_indices, env_indices, env)
         finally:
             local.effort = 0.0
-
-    def _stored_effort(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
-        """The action effort of stored transitions, of the action the env was given: sb3 stores the
-        policy's action in [-1, 1] and steps the env with it unscaled to the action space (sb3's
-        ``unscale_action``, the same float32 operations)."""
-        from ..rewards import action_effort
-
-        scaled = self.actions[batch_indices, env_indices]
-        low, high = self.action_space.low, self.action_space.high
-        action = low + (0.5 * (scaled + 1.0) * (high - low))
-        start, stop = self.arm_action
-        return np.asarray(action_effort(action[..., start:stop]), dtype=np.float64)
 
     def _sample_goals(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
         """sb3's relabelled goals (achieved goals of the same episode), asking for a still arm as every
@@ -143,3 +138,18 @@ class GoalReplayBuffer(HerReplayBuffer):
         goals = super()._sample_goals(batch_indices, env_indices)
         goals[..., SPEED_INDEX] = 0.0
         return goals
+
+
+def _efforts_of_stored_actions(buffer: GoalReplayBuffer) -> np.ndarray:
+    """The action efforts of a buffer pickled before it kept them (it kept ``arm_action``, the arm's part of
+    the action, instead), from its stored actions as sb3's SAC stepped the env with them (``unscale_action``,
+    the same float32 operations); :class:`ConfigError` for a buffer with neither."""
+    from ..rewards import action_effort
+
+    arm = getattr(buffer, "arm_action", None)
+    if arm is None:
+        raise ConfigError("GoalReplayBuffer: this pickled buffer has an action cost but neither the efforts nor the "
+                          "arm's action slice to recompute them")
+    low, high = buffer.action_space.low, buffer.action_space.high
+    action = low + (0.5 * (buffer.actions + 1.0) * (high - low))
+    return np.asarray(action_effort(action[..., arm[0]:arm[1]]), dtype=np.float64)

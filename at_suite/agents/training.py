@@ -445,11 +445,9 @@ def _make_learner(config: TrainConfig, out_dir: Path, venv, start: ResumePoint, 
         policy = "MlpPolicy"
         if config.her is not None:
             policy = "MultiInputPolicy"
-            buffer = {"n_sampled_goal": config.her.n_sampled_goal,
-                      "goal_selection_strategy": config.her.goal_selection_strategy, "reward": config.reward.to_dict()}
-            if config.reward.action_weight:
-                buffer["arm_action"] = tuple(venv.get_attr("arm_action_slice", indices=[0])[0])
-            hyper.update(replay_buffer_class=GoalReplayBuffer, replay_buffer_kwargs=buffer)
+            hyper.update(replay_buffer_class=GoalReplayBuffer, replay_buffer_kwargs={
+                "n_sampled_goal": config.her.n_sampled_goal,
+                "goal_selection_strategy": config.her.goal_selection_strategy, "reward": config.reward.to_dict()})
         model = cls(policy, venv, seed=config.seed, verbose=0, **common, **hyper)
         if config.init_from is not None:
             init_weights(model, config.init_from, config.env)

@@ -137,8 +137,9 @@ def goal_reward(achieved: np.ndarray, desired: np.ndarray, config: RewardConfig,
 
 
 def info_effort(info: Any, config: RewardConfig, n: int | None = None) -> float | np.ndarray:
-    """The action effort a step's ``info`` reports (``info["action_effort"]``), or each of a sequence of
-    infos (an array of ``n``); 0 while ``config`` has no action cost. :class:`GoalLayoutError` when the
+    """The action effort a step's ``info`` reports (``info["action_effort"]``; one dict's effort is charged
+    to every goal it comes with), or each of a sequence of infos (an array of ``n``, one per goal); 0 while
+    ``config`` has no action cost. :class:`GoalLayoutError` when the
     cost is on and an info lacks it."""
     if not config.action_weight:
         return 0.0

@@ -29,12 +29,13 @@ def _spaces():
         spaces.Box(-1.0, 1.0, (2,), np.float32)
 
 
-def _filled_buffer(rng, reward=REWARD, episodes=3, length=12, arm_action=None):
+def _filled_buffer(rng, reward=REWARD, episodes=3, length=12):
     """A buffer of random goal episodes whose stored rewards are the env's: the goal reward, less the
-    action cost of the arm's part (``arm_action``) of the action the env was given."""
+    action cost of the effort each step's info reports (the first action component's, as an env whose arm
+    is that component reports it)."""
     obs_space, act_space = _spaces()
     buf = GoalReplayBuffer(500, obs_space, act_space, env=None, n_envs=1, n_sampled_goal=4,
-                           goal_selection_strategy="future", reward=reward, arm_action=arm_action)
+                           goal_selection_strategy="future", reward=reward)
     config = RewardConfig.from_dict(reward)
     for _ in range(episodes):
         desired = rng.uniform(-1, 1, GOAL_SIZE).astype(np.float32)
@@ -47,10 +48,10 @@ def _filled_buffer(rng, reward=REWARD, episodes=3, length=12, arm_action=None):
             next_obs = {"observation": rng.normal(size=(1, 4)).astype(np.float32), "achieved_goal": nxt[None],
                         "desired_goal": desired[None]}
             action = rng.uniform(-1, 1, (1, 2)).astype(np.float32)
-            effort = action_effort(action[0, slice(*arm_action)].astype(np.float64)) if arm_action else 0.0
+            effort = action_effort(action[0, :1].astype(np.float64))
             r = np.array([goal_reward(nxt, desired, config, effort)], np.float32)
             done = np.array([t == length - 1])
-            buf.add(obs, next_obs, action, r, done, [{"TimeLimit.truncated": bool(done[0])}])
+            buf.add(obs, next_obs, action, r, done, [{"TimeLimit.truncated": bool(done[0]), "action_effort": effort}])
             achieved = nxt
     return buf, config
 
@@ -68,25 +69,46 @@ def test_relabelled_transitions_carry_the_recomputed_reward():
     assert np.isclose(batch.rewards.numpy(), config.max_reward, atol=1e-5).any()
 
 
-def test_relabelled_transitions_carry_the_action_cost_of_their_stored_action():
+def test_relabelled_transitions_carry_the_action_cost_the_env_reported():
     rng = np.random.default_rng(3)
     reward = {**REWARD, "action_weight": 3.0}
-    buf, config = _filled_buffer(rng, reward=reward, arm_action=(0, 1))
-    assert buf.env.config.action_weight == 3.0
+    buf, config = _filled_buffer(rng, reward=reward)
     batch = buf.sample(256)
     achieved = batch.next_observations["achieved_goal"].numpy()
     desired = batch.observations["desired_goal"].numpy()
-    effort = action_effort(batch.actions.numpy()[:, :1].astype(np.float64))  # the first component only
+    effort = action_effort(batch.actions.numpy()[:, :1].astype(np.float64))  # what the infos reported
     assert effort.min() < 0.05 and effort.max() > 0.5
-    np.testing.assert_allclose(batch.rewards.numpy()[:, 0], goal_reward(achieved, desired, config, effort),
-                               atol=1e-5)
+    expected = goal_reward(achieved, desired, config, effort).astype(np.float32)
+    np.testing.assert_array_equal(batch.rewards.numpy()[:, 0], expected)  # real and relabelled alike
     free = goal_reward(achieved, desired, RewardConfig.from_dict(REWARD))
-    assert np.abs(batch.rewards.numpy()[:, 0] - free).max() > 1.0  # the cost is in every sample, real or not
+    assert np.abs(batch.rewards.numpy()[:, 0] - free).max() > 1.0
     assert np.asarray(buf.env.effort).shape == ()  # no batch's efforts left behind
-    again = pickle.loads(pickle.dumps(buf))
-    assert again.arm_action == (0, 1)
-    with pytest.raises(ConfigError, match=r"^GoalReplayBuffer: reward.action_weight > 0 needs arm_action"):
-        _filled_buffer(rng, reward=reward)
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(buf)).efforts, buf.efforts)
+
+
+def test_a_buffer_pickled_without_efforts_recomputes_them_from_its_actions():
+    rng = np.random.default_rng(4)
+    buf, _ = _filled_buffer(rng, reward={**REWARD, "action_weight": 1.0})
+    state = buf.__getstate__()
+    low, high = buf.action_space.low, buf.action_space.high
+    stepped = low + (0.5 * (buf.actions + 1.0) * (high - low))  # what SAC stepped the env with
+    state.pop("efforts")
+    state["arm_action"] = (0, 1)
+    old = GoalReplayBuffer.__new__(GoalReplayBuffer)
+    old.__setstate__(state)
+    np.testing.assert_array_equal(old.efforts, action_effort(stepped[..., :1].astype(np.float64)))
+    state.pop("arm_action")
+    with pytest.raises(ConfigError, match=r"^GoalReplayBuffer: this pickled buffer has an action cost but neither"):
+        GoalReplayBuffer.__new__(GoalReplayBuffer).__setstate__(state)
+
+
+def test_a_step_without_its_effort_is_refused_by_a_buffer_with_an_action_cost():
+    obs_space, act_space = _spaces()
+    buf = GoalReplayBuffer(50, obs_space, act_space, env=None, n_envs=1, reward={**REWARD, "action_weight": 1.0})
+    o = {k: np.zeros((1, *space.shape), np.float32) for k, space in obs_space.spaces.items()}
+    with pytest.raises(ConfigError, match=r"the env's step info must report it as 'action_effort'"):
+        buf.add(o, o, np.zeros((1, 2), np.float32), np.zeros(1, np.float32), np.array([False]), [{}])
+    assert GoalReplayBuffer(50, obs_space, act_space, env=None, n_envs=1, reward=REWARD).efforts is None
 
 
 def test_relabelled_goals_ask_for_a_still_arm():
@@ -197,11 +219,15 @@ def test_a_her_run_with_an_action_cost_stores_the_rewards_it_relabels_with(tmp_p
     reward = {**REWARD, "action_weight": 0.5}
     train(_config(total_steps=300, reward=reward), out, progress=False)
     buf = pickle.loads((out / "final_model.replay_buffer.pkl").read_bytes())
-    assert buf.arm_action == (0, 6) and buf.env.config.action_weight == 0.5
+    assert buf.env.config.action_weight == 0.5
     n = buf.pos
     index, envs = np.repeat(np.arange(n), 2), np.tile([0, 1], n)
-    effort = buf._stored_effort(index, envs)
+    effort = buf.efforts[index, envs]
+    low, high = buf.action_space.low, buf.action_space.high
+    stepped = low + (0.5 * (buf.actions[index, envs] + 1.0) * (high - low))  # sb3's unscale_action
+    np.testing.assert_array_equal(effort, action_effort(stepped[:, :6].astype(np.float64)))  # the arm's 6 only
     assert effort.max() > 0.05
+    # the goals are float32 (the env's reward is of the float64 state): equal to float32 rounding
     recomputed = goal_reward(buf.next_observations["achieved_goal"][index, envs],
                              buf.observations["desired_goal"][index, envs], RewardConfig.from_dict(reward), effort)
     np.testing.assert_allclose(buf.rewards[index, envs], recomputed, rtol=0, atol=2e-5)

@@ -124,6 +124,8 @@ def test_an_action_cost_is_reported_in_info_and_charged_by_compute_reward():
         nxt, reward_paid, _, _, info = env.step(action)
         assert info["action_effort"] == action_effort(action[:6].astype(np.float64))
         assert info["reward_action"] == -2.0 * info["action_effort"]
+        inner = env.unwrapped.robosuite_env  # robosuite's reward(action): the same cost
+        assert inner.reward(action) - inner.reward(None) == pytest.approx(-2.0 * info["action_effort"], abs=1e-12)
         assert reward_paid == float(env.compute_reward(nxt["achieved_goal"], obs["desired_goal"], info))
         achieved.append(nxt["achieved_goal"]), desired.append(obs["desired_goal"]), infos.append(info)
         obs = nxt
