@@ -3,7 +3,8 @@ scalar it logged, read from the run directories (nothing is evaluated or trained
 
 Prints one Markdown row per evaluation step with each run's success rate (and, with ``--column``, another
 field of its ``evaluations.json`` records), then, for each ``--tag``, the scalar's last logged value at or
-before each step the run was evaluated at. ``--plot FILE`` writes the success rates as curves (PNG).
+before each step the run was evaluated at, and its minimum, median and maximum over every value the run
+logged. ``--plot FILE`` writes the success rates as curves (PNG).
 
     python benchmarks/compare_runs.py runs/waypoint_rl_v3 runs/waypoint_rl_v6 [--tag train/ent_coef] [--plot F.png]
 """
@@ -86,6 +87,20 @@ def table(runs: Mapping[str, Mapping[int, dict]], columns: Sequence[str],
     return "\n".join(lines)
 
 
+def scalar_summary(scalars: Mapping[str, Mapping[str, Sequence[tuple[int, float]]]]) -> list[str]:
+    """Per tag and run: ``min / median / max`` over every logged value, and how many there were."""
+    import numpy as np
+
+    lines = []
+    for tag, per_run in scalars.items():
+        for name, series in per_run.items():
+            if series:
+                v = np.array([x for _, x in series])
+                lines.append(f"{tag} {name}: min {v.min():.4g}, median {np.median(v):.4g}, max {v.max():.4g} "
+                             f"over {len(v)} values (steps {series[0][0]}-{series[-1][0]})")
+    return lines
+
+
 def plot(runs: Mapping[str, Mapping[int, dict]], path: Path) -> None:
     """Each run's evaluation success rate against training steps, one PNG."""
     import matplotlib
@@ -130,6 +145,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"compare_runs.py: --tag {tag}: no run logged it", file=sys.stderr)
             return EXIT_INVALID
     print(table(runs, ["success_rate", *args.column], scalars))
+    for line in scalar_summary(scalars):
+        print(line)
     if args.plot is not None:
         plot(runs, args.plot)
         print(f"wrote {args.plot}")

@@ -37,6 +37,8 @@ def test_runs_are_tabled_by_step_with_their_scalars_and_plotted(tmp_path, load_b
                        "| a train/x | b train/x |")
     assert rows[2] == "| 10 | 0% | 0.5 | 50% | - | 1 | 7 |"
     assert rows[3] == "| 20 | 25% | 1.5 | - | - | 3 | - |"  # b was not evaluated at 20: no scalar either
+    assert rows[4] == "train/x a: min 1, median 2, max 3 over 3 values (steps 5-20)"
+    assert rows[5] == "train/x b: min 7, median 8, max 9 over 2 values (steps 10-30)"
     assert png.stat().st_size > 1000
 
 
