@@ -81,8 +81,8 @@ class RewardConfig:
     ``action_weight``: a cost ``action_weight * effort`` per step, ``effort`` the step's
     :func:`action_effort` (the mean squared arm action; the gripper's action is not charged). It is a
     function of the action alone, so a relabelled transition keeps it: the env reports the effort in
-    ``info["action_effort"]`` and a goal-relabelling buffer recomputes it from the stored action. Off by
-    default (0).
+    ``info["action_effort"]`` (while the cost is on) and a goal-relabelling buffer keeps it with the
+    transition. Off by default (0).
     """
 
     position_scale: float = 10.0

@@ -143,19 +143,12 @@ def info_effort(info: Any, config: RewardConfig, n: int | None = None) -> float 
     cost is on and an info lacks it."""
     if not config.action_weight:
         return 0.0
-    if isinstance(info, dict):
-        infos, one = [info], True
-    elif info is None:
-        infos, one = [], True
-    else:
-        infos, one = list(info), False
+    one = isinstance(info, dict)
     try:
-        efforts = [float(i["action_effort"]) for i in infos]
-    except (KeyError, TypeError):
-        efforts = None
-    if efforts is None or (one and not efforts):
+        efforts = [float(i["action_effort"]) for i in ([info] if one else info)]
+    except (KeyError, TypeError):  # no info, or one without the effort
         raise GoalLayoutError("compute_reward: reward.action_weight > 0 charges the step's action; pass the "
-                              "step's info (with 'action_effort') as info")
+                              "step's info (with 'action_effort') as info") from None
     if one:
         return efforts[0]
     if n is not None and len(efforts) != n:
@@ -221,11 +214,6 @@ class GoalWaypointEnv(gymnasium.Wrapper):
         if n is not None and np.ndim(effort):
             effort = np.reshape(effort, np.shape(achieved_goal)[:-1])
         return np.asarray(goal_reward(achieved_goal, desired_goal, self.reward_config, effort), dtype=np.float64)
-
-    @property
-    def arm_action_slice(self) -> tuple[int, int]:
-        """``(start, stop)`` of the arm's part of the action (what the action cost charges)."""
-        return self.env.unwrapped.robosuite_env.arm_action_slice
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         if seed is None and options is None and self._continue and self._obs is not None:

@@ -109,12 +109,13 @@ def test_compute_reward_equals_the_envs_reward_on_the_same_goals(flat_env):
 
 
 @pytest.mark.slow
-def test_an_action_cost_is_reported_in_info_and_charged_by_compute_reward():
+def test_an_action_cost_is_reported_in_info_and_charged_by_compute_reward(flat_env):
     from at_suite.rewards import action_effort
 
     reward = {**REWARD, "action_weight": 2.0}
     env = GoalWaypointEnv(make_gymnasium_env("WaypointReach", reward_config=reward, horizon=30))
-    assert env.arm_action_slice == (0, 6)
+    inner = env.unwrapped.robosuite_env
+    assert inner.arm_action_slice == (0, 6)
     obs, _ = env.reset(seed=1)
     rng = np.random.default_rng(0)
     achieved, desired, infos = [], [], []
@@ -124,7 +125,7 @@ def test_an_action_cost_is_reported_in_info_and_charged_by_compute_reward():
         nxt, reward_paid, _, _, info = env.step(action)
         assert info["action_effort"] == action_effort(action[:6].astype(np.float64))
         assert info["reward_action"] == -2.0 * info["action_effort"]
-        inner = env.unwrapped.robosuite_env  # robosuite's reward(action): the same cost
+        # robosuite's reward(action): the same cost
         assert inner.reward(action) - inner.reward(None) == pytest.approx(-2.0 * info["action_effort"], abs=1e-12)
         assert reward_paid == float(env.compute_reward(nxt["achieved_goal"], obs["desired_goal"], info))
         achieved.append(nxt["achieved_goal"]), desired.append(obs["desired_goal"]), infos.append(info)
@@ -133,9 +134,14 @@ def test_an_action_cost_is_reported_in_info_and_charged_by_compute_reward():
     np.testing.assert_array_equal(batch, [env.compute_reward(a, d, i) for a, d, i in zip(achieved, desired, infos)])
     with pytest.raises(GoalLayoutError, match=r"^compute_reward: reward.action_weight > 0 charges the step's action"):
         env.compute_reward(achieved[0], desired[0], {})
+    with pytest.raises(GoalLayoutError, match=r"^compute_reward: reward.action_weight > 0 charges the step's action"):
+        env.compute_reward(achieved[0], desired[0], None)
     with pytest.raises(GoalLayoutError, match=r"^compute_reward: 5 infos for 2 goals"):
         env.compute_reward(np.stack(achieved[:2]), np.stack(desired[:2]), infos)
     env.close()
+    flat_env.reset(seed=1)  # without the cost: no effort computed, none reported
+    *_, info = flat_env.step(np.full(7, 0.5))
+    assert "action_effort" not in info and info["reward_action"] == 0.0
 
 
 @pytest.mark.slow

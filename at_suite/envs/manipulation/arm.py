@@ -104,9 +104,7 @@ class ArmEnv(CoreMixin, ManipulationEnv):
         self._arm_qvel_idx = _read_only(np.array(robot._ref_joint_vel_indexes))
         self._grip_qpos_idx = _read_only(np.array(robot._ref_gripper_joint_pos_indexes.get(arm, []), dtype=int))
         self._joint_qpos_idx = _read_only(np.concatenate([self._arm_qpos_idx, self._grip_qpos_idx]))
-        split = getattr(robot.composite_controller, "_action_split_indexes", {}).get(arm)
-        self._arm_action = tuple(int(i) for i in split) if split is not None \
-            else (0, int(robot.part_controllers[arm].control_dim))
+        self._arm_action = tuple(int(i) for i in robot.composite_controller._action_split_indexes[arm])
         # views into this simulation's MjData (stable while it lives; set again at every reset)
         data = self.sim.data._data
         self._data_qpos, self._data_qvel = data.qpos, data.qvel

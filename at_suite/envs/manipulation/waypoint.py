@@ -325,7 +325,8 @@ class WaypointEnv(ArmEnv):
     def reward(self, action: np.ndarray | None = None) -> float:
         """Tanh waypoint reward against the current target, less the cost of ``action`` (see
         :mod:`at_suite.rewards`)."""
-        return self.reward_terms(effort=self.action_effort(action)).total
+        effort = self.action_effort(action) if self.reward_config.action_weight else 0.0
+        return self.reward_terms(effort=effort).total
 
     def _step_task(self, action: np.ndarray) -> tuple[float, dict[str, Any]]:
         """The reward against the waypoint current during the step, then the sequencer's advance."""
@@ -341,7 +342,7 @@ class WaypointEnv(ArmEnv):
             "orientation_error": finish_angle(cos_half),
             "gripper_error": float(gripper_error(fingers, wp.gripper)),
         }
-        effort = self.action_effort(action)
+        effort = self.action_effort(action) if self.reward_config.action_weight else 0.0
         terms = self.reward_terms(errors, effort)
         index_before = self.sequencer.index
         self.sequencer.update_rotation(pos, rot, fingers, self._joint_state())
@@ -361,10 +362,11 @@ class WaypointEnv(ArmEnv):
             "reward_settle": terms.settle,
             "reward_success": terms.success,
             "reward_action": terms.action,
-            "action_effort": effort,
             "sequencer_done": self.sequencer.done,
             "events": [(e.kind, e.from_index, e.to_index) for e in new_events],
         }
+        if self.reward_config.action_weight:  # what a goal-relabelling buffer charges again
+            info["action_effort"] = effort
         return terms.total, info
 
 
