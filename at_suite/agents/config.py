@@ -25,7 +25,7 @@ from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
 from .exploration import ExplorationConfig, check_exploration, exploration_config
 from .her import HerConfig, her_config
 
-__all__ = ["ConfigError", "EvalConfig", "GuideConfig", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS",
+__all__ = ["ConfigError", "EvalConfig", "GuideConfig", "MixEnv", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS",
            "EVAL_SEED_LIMIT", "LEARNING", "learning_of"]
 
 LEARNING = ("rl", "rl-from-demos", "clone")
@@ -112,6 +112,22 @@ class GuideConfig:
 
 
 @dataclass(frozen=True)
+class MixEnv:
+    """One training worker that runs another env than the config's ``env`` (``mix_envs``): its name and
+    arguments; it takes the config's reward and goal relabelling. Its observation must be the main
+    env's (the learner reads one observation space), which training checks when it builds the envs."""
+
+    env: str
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "env_kwargs", freeze(self.env_kwargs))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"env": self.env, "env_kwargs": thaw(self.env_kwargs)}
+
+
+@dataclass(frozen=True)
 class TrainConfig:
     """Everything that defines a training run (see ``configs/*.yaml``).
 
@@ -146,6 +162,10 @@ class TrainConfig:
     """Off-policy only: decaying action noise and random actions held near obstacles (:mod:`.exploration`)."""
     overlap: bool = True
     """Off-policy, ``n_envs > 1``: gradient steps run while the env workers step (:mod:`.overlap`)."""
+    mix_envs: tuple[MixEnv, ...] = ()
+    """Training workers that run other envs (:class:`MixEnv`): the last ``len(mix_envs)`` of the
+    ``n_envs`` workers, one each; the others, evaluation and ``best_model`` are ``env``'s. Empty: every
+    worker runs ``env``. :meth:`to_dict` leaves it out while empty."""
     given_hyperparameters: InitVar[Mapping[str, Any] | None] = None
     """The user's hyperparameters before defaults were merged in (``None``: the resolved ones)."""
 
@@ -165,6 +185,13 @@ class TrainConfig:
             return thaw(self.env_kwargs)
         return {**thaw(self.env_kwargs), "reward_config": self.reward.to_dict()}
 
+    def worker_envs(self) -> list[tuple[str, dict[str, Any]]]:
+        """Each training worker's env name and :func:`~at_suite.envs.gymnasium_env.make_gymnasium_env`
+        arguments, in worker order: ``env`` first, then one worker per :attr:`mix_envs` entry."""
+        reward = {} if self.reward is None else {"reward_config": self.reward.to_dict()}
+        main = [(self.env, self.env_construction_kwargs())] * (self.n_envs - len(self.mix_envs))
+        return main + [(m.env, {**thaw(m.env_kwargs), **reward}) for m in self.mix_envs]
+
     def eval_env_kwargs(self) -> dict[str, Any]:
         """:meth:`env_construction_kwargs` of the evaluation env: with ``eval.env_kwargs`` over them."""
         return {**self.env_construction_kwargs(), **thaw(self.eval.env_kwargs)}
@@ -183,6 +210,10 @@ class TrainConfig:
         del d["learning"]  # derived from the guide (learning_of); each model's meta records it
         if self.init_from is None:
             del d["init_from"]
+        if self.mix_envs:
+            d["mix_envs"] = [m.to_dict() for m in self.mix_envs]
+        else:
+            del d["mix_envs"]
         if self.exploration.active:  # else left out: a config without the section has no exploration key
             d["exploration"] = self.exploration.to_dict()
         else:
@@ -440,6 +471,43 @@ def _check_her(env: str, env_kwargs: Mapping[str, Any], reward: RewardConfig | N
         raise ConfigError("guide.steps: her trains from the reward alone; set guide.steps: 0")
 
 
+def _mix_envs(src: Any, env: str, n_envs: int, reward: RewardConfig | None, her: HerConfig | None,
+              algorithm: str, guide: GuideConfig) -> tuple[MixEnv, ...]:
+    """``mix_envs``: a list of ``{env, env_kwargs}``, each checked as the main env is, fewer than ``n_envs``."""
+    if src is None:
+        return ()
+    if not isinstance(src, (list, tuple)):
+        raise ConfigError(f"mix_envs: expected a list of {{env, env_kwargs}} mappings, got {type(src).__name__}")
+    if len(src) >= n_envs:
+        raise ConfigError(f"mix_envs: {len(src)} entries take {len(src)} of the n_envs {n_envs} workers; at least "
+                          f"one must run env {env} (raise n_envs or drop an entry)")
+    mixes = []
+    for i, entry in enumerate(src):
+        key = f"mix_envs[{i}]"
+        if isinstance(entry, MixEnv):
+            entry = entry.to_dict()
+        d = _mapping(entry, key)
+        _check_keys(d, ("env", "env_kwargs"), f"{key}.")
+        if "env" not in d:
+            raise ConfigError(f"{key}.env: missing (the env this worker runs)")
+        name, kwargs = d["env"], _mapping(d.get("env_kwargs"), f"{key}.env_kwargs")
+        try:
+            _check_env(name, kwargs, prefix=f"{key}.env_kwargs")
+        except ConfigError as e:
+            message = str(e)
+            raise ConfigError(message if message.startswith(key) else f"{key}.{message}") from None
+        if _has_reward_config(name) != (reward is not None):
+            raise ConfigError(f"{key}.env: {name} does not take {env}'s reward "
+                              f"({'no waypoint reward' if reward is not None else 'a waypoint reward'})")
+        if her is not None:
+            try:
+                _check_her(name, kwargs, reward, algorithm, guide)
+            except ConfigError as e:
+                raise ConfigError(f"{key}.{e}") from None
+        mixes.append(MixEnv(env=name, env_kwargs=kwargs))
+    return tuple(mixes)
+
+
 def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainConfig:
     """Parse and validate a config from a YAML/JSON file or a mapping."""
     if isinstance(source, TrainConfig):
@@ -507,10 +575,13 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     if not isinstance(overlap, bool):
         raise ConfigError(f"overlap: expected true or false, got {overlap!r}")
 
+    mix_envs = _mix_envs(data.get("mix_envs"), env, n_envs, reward, her, algorithm, guide)
+
     return TrainConfig(
         env=env, env_kwargs=env_kwargs, reward=reward, algorithm=algorithm, hyperparameters=hyper,
         total_steps=total_steps,
         seed=_int(data.get("seed", 0), "seed", 0), n_envs=n_envs, eval=ev,
         checkpoint_every_steps=_int(data.get("checkpoint_every_steps", 50_000), "checkpoint_every_steps", 0),
-        her=her, learning=learning, init_from=init_from, guide=guide, exploration=exploration, overlap=overlap, given_hyperparameters=given,
+        her=her, learning=learning, init_from=init_from, guide=guide, exploration=exploration, overlap=overlap, mix_envs=mix_envs,
+        given_hyperparameters=given,
     )

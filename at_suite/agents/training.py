@@ -398,14 +398,35 @@ def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | 
     return make
 
 
+def check_mix_observations(config: TrainConfig, main_env) -> None:
+    """:class:`ConfigError` naming the ``mix_envs`` entry whose observation (layout and bounds) is not
+    ``main_env``'s (a gymnasium adapter of the config's ``env``): the learner reads one observation
+    space. Builds each entry's env once."""
+    from ..envs.gymnasium_env import make_gymnasium_env
+
+    ours = main_env.observation_spec.components
+    for i, (name, kwargs) in enumerate(config.worker_envs()[config.n_envs - len(config.mix_envs):]):
+        env = make_gymnasium_env(name, **kwargs)
+        try:
+            theirs, same_space = env.observation_spec.components, env.observation_space == main_env.observation_space
+        finally:
+            env.close()
+        if theirs != ours or not same_space:
+            differ = [n for n, _ in theirs if (n, dict(theirs)[n]) not in ours] + \
+                     [n for n, _ in ours if (n, dict(ours)[n]) not in theirs]
+            what = f"parts {', '.join(differ[:4])} differ" if differ else \
+                "the parts' order differs" if theirs != ours else "the bounds differ"
+            raise ConfigError(f"mix_envs[{i}].env: {name}'s observation is not {config.env}'s ({what}); give it "
+                              f"env_kwargs that make the same observation")
+
+
 def _make_vec_env(config: TrainConfig, out_dir: Path, seed: int, append: bool):
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     (out_dir / "monitor").mkdir(parents=True, exist_ok=True)
     sub = config.n_envs > 1
-    fns = [_env_factory(config.env, config.env_construction_kwargs(), str(out_dir / "monitor" / str(i)), append, sub,
-                        config.her)
-           for i in range(config.n_envs)]
+    fns = [_env_factory(name, kwargs, str(out_dir / "monitor" / str(i)), append, sub, config.her)
+           for i, (name, kwargs) in enumerate(config.worker_envs())]
     venv = SubprocVecEnv(fns, start_method="forkserver" if sys.platform != "win32" else "spawn") if sub \
         else DummyVecEnv(fns)
     venv.seed(seed)
@@ -695,6 +716,7 @@ def _train(config: TrainConfig, out_dir: Path, start: ResumePoint, in_place: boo
     try:
         if in_place:
             _repair_for_resume(out_dir, start, config.n_envs)
+        check_mix_observations(config, eval_env)
         venv = _make_vec_env(config, out_dir, base_seed, append=in_place)
         model = _make_learner(config, out_dir, venv, start,
                               _learner_options(config, eval_env.observation_spec, base_seed))

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from at_suite.agents.config import ConfigError, learning_of, load_config
+from at_suite.agents.config import EVAL_SEED_LIMIT, ConfigError, learning_of, load_config
 from at_suite.agents.her import GoalReplayBuffer, HerConfig
 from at_suite.agents.policies import load_policy, model_meta
 from at_suite.agents.training import train
@@ -280,3 +280,64 @@ def test_a_model_trained_on_other_goals_is_refused_naming_both(her_run, tmp_path
                                               r"goals are \[position:3, rot6d:6, fingers:2, joint_speed:1\]"):
         load_policy(model, env.observation_spec, env=env)
     env.close()
+
+
+# -------------------------------------------------------------------------- workers that run another env
+
+DOOR = {"env": "WaypointDoor", "env_kwargs": {"horizon": 60}}
+
+
+def test_mix_envs_give_the_last_workers_their_env_and_the_configs_reward():
+    c = load_config(_config(n_envs=3, mix_envs=[DOOR]))
+    workers = c.worker_envs()
+    assert [name for name, _ in workers] == ["WaypointReach", "WaypointReach", "WaypointDoor"]
+    assert workers[2][1] == {"horizon": 60, "reward_config": c.reward.to_dict()}
+    assert workers[0][1] == c.env_construction_kwargs()
+    assert c.to_dict()["mix_envs"] == [DOOR]
+    assert load_config(c.to_dict()) == c
+    assert "mix_envs" not in load_config(_config()).to_dict()  # records of runs without it are unchanged
+
+
+@pytest.mark.parametrize("mix, message", [
+    ("WaypointDoor", r"^mix_envs: expected a list of \{env, env_kwargs\} mappings, got str"),
+    ([DOOR, DOOR], r"^mix_envs: 2 entries take 2 of the n_envs 2 workers; at least one must run env WaypointReach"),
+    ([{"env_kwargs": {}}], r"^mix_envs\[0\].env: missing"),
+    ([{"env": "Doorway"}], r"^mix_envs\[0\].env: unknown"),
+    ([{"env": "WaypointDoor", "kwargs": {}}], r"^mix_envs\[0\].kwargs: unknown key"),
+    ([{"env": "WaypointDoor", "env_kwargs": {"template": "door"}}], r"^mix_envs\[0\].env_kwargs.template: not allowed"),
+    ([{"env": "WaypointDoor", "env_kwargs": {"horizon": 0}}], r"^mix_envs\[0\].env_kwargs.horizon"),
+    ([{"env": "WaypointDoor", "env_kwargs": {"observation": "relative"}}],
+     r"^mix_envs\[0\].env_kwargs.observation: with her, goals are read from the 'full' observation"),
+    ([{"env": "Push"}], r"^mix_envs\[0\].env: Push does not take WaypointReach's reward"),
+])
+def test_mix_env_errors_name_the_entry_and_field(mix, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config(_config(mix_envs=mix))
+
+
+@pytest.mark.slow
+def test_a_mixed_run_steps_each_worker_in_its_env(tmp_path):
+    from at_suite.agents.training import _make_vec_env, check_mix_observations
+
+    config = load_config(_config(mix_envs=[DOOR]))
+    venv = _make_vec_env(config, tmp_path, seed=EVAL_SEED_LIMIT, append=False)
+    try:
+        assert venv.get_attr("env_name") == ["WaypointReach", "WaypointDoor"]
+    finally:
+        venv.close()
+    out = tmp_path / "run"
+    train(config, out, progress=False)
+    assert model_meta(out / "final_model.zip").learning == "rl"
+    main = make_gymnasium_env("WaypointReach", **config.env_construction_kwargs())
+    try:
+        check_mix_observations(config, main)  # the door's full layout is WaypointReach's
+        other = config.replace(her=False, reward={}, env_kwargs={"n_waypoints": 3, "horizon": 60, "observation": "relative"},
+                               learning="rl")
+        relative = make_gymnasium_env("WaypointReach", **other.env_construction_kwargs())
+        try:
+            with pytest.raises(ConfigError, match=r"^mix_envs\[0\].env: WaypointDoor's observation is not WaypointReach's"):
+                check_mix_observations(other, relative)
+        finally:
+            relative.close()
+    finally:
+        main.close()

@@ -1,0 +1,61 @@
+# her v7 (configs/waypoint_rl.yaml, pure RL) trained on: one of its two workers runs the door template
+# (WaypointDoor), so the actor and critic also learn from the reward with the hand in contact (holding
+# and turning the handle, pulling the door); evaluation and best_model stay on WaypointReach.
+#   at-suite train --config configs/waypoint_rl_mix.yaml --out runs/waypoint_rl_mix
+env: WaypointReach
+env_kwargs:
+  n_waypoints: 3
+  horizon: 300
+  orientation_repr: rot6d
+  observation: full
+  orientation_cone: 1.7453
+mix_envs:
+  # the door's 9 waypoints at its defaults (500 steps); its full rot6d observation is WaypointReach's
+  - env: WaypointDoor
+    env_kwargs:
+      orientation_repr: rot6d
+      observation: full
+reward:
+  position_scale: 30.0
+  position_coarse_weight: 0.5
+  position_coarse_scale: 2.0
+  orientation_scale: 5.0
+  orientation_weight: 1.0
+  orientation_coarse_weight: 0.5
+  orientation_coarse_scale: 1.0
+  settle_weight: 1.0
+  settle_scale: 20.0
+  settle_gate_scale: 30.0
+  success_bonus: 2.0
+  action_weight: 1.0
+  reached_credit: 0.0
+algorithm: SAC
+learning: rl
+# the actor, critics and their target copies of her v7's best model (pure RL, 280k steps); a fresh buffer
+init_from: runs/waypoint_rl_v7/best_model.zip
+her:
+  n_sampled_goal: 4
+  goal_selection_strategy: future
+  goal_episodes: true
+hyperparameters:
+  gamma: 0.95
+  learning_rate: 0.001
+  buffer_size: 300000
+  learning_starts: 2000
+  train_freq: 1
+  gradient_steps: 2
+  batch_size: 256
+  tau: 0.005
+  # the entropy coefficient starts at her v7's (its median over training, TensorBoard train/ent_coef),
+  # not sb3's 1.0, which would drive the loaded actor to random actions
+  ent_coef: auto_0.012
+  policy_kwargs:
+    net_arch: [256, 256]
+total_steps: 100000
+seed: 1
+n_envs: 2
+eval:
+  every_steps: 10000
+  episodes: 20
+  seed: 10000
+checkpoint_every_steps: 10000
