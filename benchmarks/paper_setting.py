@@ -1,7 +1,7 @@
 """The seed paper's setting: a waypoint agent on position and gripper alone, orientation neither rewarded
 nor checked, on held-out ``WaypointReach`` seed sets.
 
-Evaluates one policy (``--model``: a model zip or run directory; default ``rl``, the shipped model
+Evaluates one policy (``--model``: a model zip or run directory; default ``rl-paper``, the shipped model
 trained by ``configs/waypoint_paper.yaml``; or a named policy such as ``servo``) on 100-episode held-out
 seed sets (``--seeds``, default 1000 and 2000) with 1 waypoint (a single reach from the start pose, 100
 steps: the paper's study and the model's training episodes) and with 3 (300 steps: a chain of reaches),
@@ -14,7 +14,7 @@ every episode with ``orientation_tolerance=None``. Per row:
   arm settled: joint motion below 0.005 rad per step);
 * the median final position error and the mean waypoints reached.
 
-    python benchmarks/paper_setting.py [--model rl] [--seeds 1000 2000] [--episodes 100]
+    python benchmarks/paper_setting.py [--model rl-paper] [--seeds 1000 2000] [--episodes 100]
         [--waypoints 1 3] [--workers N] [--json FILE] [--markdown FILE]
 
 The target (issue #16): within 2 cm in at least 95% of the episodes on each seed set.
@@ -44,7 +44,7 @@ TARGET = 0.95
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="paper_setting.py", description=__doc__.split("\n\n")[0])
-    p.add_argument("--model", default="rl", help="model zip, run directory, shipped model or named policy")
+    p.add_argument("--model", default="rl-paper", help="model zip, run directory, shipped model or named policy")
     p.add_argument("--seeds", type=int, nargs="+", default=[1000, 2000], help="first seed of each seed set")
     p.add_argument("--episodes", type=int, default=100, help="episodes per seed set")
     p.add_argument("--waypoints", type=int, nargs="+", default=[1, 3], help="waypoints per episode, per row")

@@ -38,7 +38,7 @@ from .checkpoints import latest_checkpoint
 from .servo import ServoPolicy
 
 __all__ = ["PolicyLoadError", "zip_weights", "SHIPPED_BY_LEARNING", "SHIPPED_NAMES", "shipped_by_learning",
-           "SHIPPED_AGENT", "SHIPPED_AGENTS", "SHIPPED_RL_WAYPOINT", "shipped_agent", "ModelMeta", "TrainedPolicy",
+           "SHIPPED_AGENT", "SHIPPED_AGENTS", "SHIPPED_RL_WAYPOINT", "SHIPPED_PAPER_WAYPOINT", "shipped_agent", "ModelMeta", "TrainedPolicy",
            "load_policy", "meta_path", "read_meta", "model_meta", "resolve_model_path", "observation_kwargs",
            "named_policies", "POLICY_NAMES"]
 
@@ -53,20 +53,25 @@ SHIPPED_AGENTS: Mapping[str, Path] = {
 """The shipped agent of each env that has its own (``"agent"`` elsewhere is :data:`SHIPPED_AGENT`)."""
 
 SHIPPED_RL_WAYPOINT = SHIPPED_AGENT.parent / "waypoint_rl" / "waypoint_rl_agent.zip"
-"""The waypoint envs' ``"rl"`` model: SAC with goal relabelling on the seed paper's setting (position and
-gripper rewarded, orientation neither rewarded nor checked; ``configs/waypoint_paper.yaml``)."""
+"""The waypoint envs' ``"rl"`` model: SAC with goal relabelling on the target distribution (position,
+orientation and gripper rewarded; ``configs/waypoint_rl.yaml``), from the reward alone."""
+
+SHIPPED_PAPER_WAYPOINT = SHIPPED_AGENT.parent / "waypoint_paper" / "waypoint_paper_agent.zip"
+"""The waypoint envs' ``"rl-paper"`` model: SAC with goal relabelling on the seed paper's setting (position
+and gripper rewarded, orientation neither rewarded nor checked; ``configs/waypoint_paper.yaml``)."""
 
 SHIPPED_BY_LEARNING: Mapping[str, Mapping[str, Path]] = {
-    "waypoint": {"clone": SHIPPED_AGENT, "rl": SHIPPED_RL_WAYPOINT},
+    "waypoint": {"clone": SHIPPED_AGENT, "rl": SHIPPED_RL_WAYPOINT, "rl-paper": SHIPPED_PAPER_WAYPOINT},
     "Push": {"rl": SHIPPED_AGENTS["Push"]},
     "Navigation": {"rl": SHIPPED_AGENTS["Navigation"]},
     "SequentialReach": {"rl": SHIPPED_AGENTS["SequentialReach"]},
 }
-"""The shipped models by how their actor learned (``rl``: from the reward alone; ``rl-from-demos``: the
-servo's demonstrations seeded it, the reward drove it after; ``clone``: it cloned the servo), per env
-(``"waypoint"``: every waypoint env). ``"agent"`` is the best measured one of each env (:func:`shipped_agent`)."""
+"""The shipped models by how their actor learned (``rl``: from the reward alone; ``rl-paper``: from the
+reward alone, in the seed paper's setting; ``rl-from-demos``: the servo's demonstrations seeded it, the
+reward drove it after; ``clone``: it cloned the servo), per env (``"waypoint"``: every waypoint env).
+``"agent"`` is the best measured one of each env (:func:`shipped_agent`)."""
 
-SHIPPED_NAMES = ("rl", "rl-from-demos", "clone")
+SHIPPED_NAMES = ("rl", "rl-paper", "rl-from-demos", "clone")
 """Model specs that name a shipped model by how it learned (:data:`SHIPPED_BY_LEARNING`)."""
 
 OBSERVATION_KWARGS = ("orientation_repr", "observation", "action_repr", "distance_sensors", "joint_ranges",
@@ -315,8 +320,8 @@ def resolve_model_path(spec: str | Path | None, env: Any = None) -> Path:
 
     A run directory gives its ``best_model.zip``, else ``final_model.zip``, else its latest
     ``checkpoints/step_<N>.zip``; a file gives itself; ``"agent"``/``None`` the shipped agent of ``env``
-    (:func:`shipped_agent`); ``"rl"``, ``"rl-from-demos"``, ``"clone"`` the shipped model of ``env`` that
-    learned so (:func:`shipped_by_learning`; a file or directory of that name wins). Raises :class:`PolicyLoadError` when there is no such model.
+    (:func:`shipped_agent`); ``"rl"``, ``"rl-paper"``, ``"rl-from-demos"``, ``"clone"`` the shipped model of
+    ``env`` that learned so (:func:`shipped_by_learning`; a file or directory of that name wins). Raises :class:`PolicyLoadError` when there is no such model.
     """
     if isinstance(spec, str) and spec in POLICY_NAMES:
         raise PolicyLoadError(f"policy: '{spec}' is a named policy (see named_policies), not a model file")

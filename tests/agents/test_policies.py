@@ -280,19 +280,21 @@ def test_a_push_model_records_and_gets_its_action_form(tmp_path):
 
 
 def test_shipped_models_are_named_by_how_they_learned():
-    from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_AGENTS, SHIPPED_RL_WAYPOINT, model_meta,
-                                          resolve_model_path, shipped_by_learning)
+    from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_AGENTS, SHIPPED_PAPER_WAYPOINT, SHIPPED_RL_WAYPOINT,
+                                          model_meta, resolve_model_path, shipped_by_learning)
 
     assert resolve_model_path("clone", "WaypointReach") == SHIPPED_AGENT
     assert resolve_model_path("clone") == SHIPPED_AGENT
     assert resolve_model_path("rl", "WaypointReach") == resolve_model_path("rl", "BallValve") == SHIPPED_RL_WAYPOINT
+    assert resolve_model_path("rl-paper", "WaypointDoor") == SHIPPED_PAPER_WAYPOINT != SHIPPED_RL_WAYPOINT
     assert resolve_model_path("agent", "WaypointReach") == SHIPPED_AGENT  # the best measured: the clone
     assert resolve_model_path("rl", "Push") == SHIPPED_AGENTS["Push"]
     assert resolve_model_path("rl", "Navigation") == SHIPPED_AGENTS["Navigation"]
     assert resolve_model_path("rl", "SequentialReach") == SHIPPED_AGENTS["SequentialReach"]
     for env in ("WaypointReach", "Push", "Navigation", "SequentialReach"):
         for learning, path in shipped_by_learning(env).items():
-            assert model_meta(path).learning == learning  # each shipped meta records how it learned
+            # each shipped meta records how it learned (the paper's setting is a setting, not a way of learning)
+            assert model_meta(path).learning == learning.removesuffix("-paper")
     with pytest.raises(PolicyLoadError, match=r"^policy: no shipped 'clone' model for Push \(shipped: 'rl', and 'agent'"):
         resolve_model_path("clone", "Push")
 

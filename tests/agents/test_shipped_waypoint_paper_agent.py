@@ -1,5 +1,5 @@
-"""The shipped waypoint ``rl`` model: SAC with goal relabelling on the seed paper's setting, present with
-its run record and recipe (configs/waypoint_paper.yaml), loaded for ``--model rl`` on the waypoint envs,
+"""The shipped waypoint ``rl-paper`` model: SAC with goal relabelling on the seed paper's setting, present
+with its run record and recipe (configs/waypoint_paper.yaml), loaded for ``--model rl-paper`` on the waypoint envs,
 and within 2 cm of a single reach on held-out seeds (of docs/results.md's paper-setting benchmark)."""
 
 import json
@@ -8,14 +8,14 @@ from pathlib import Path
 import pytest
 
 from at_suite.agents.config import load_config
-from at_suite.agents.policies import SHIPPED_RL_WAYPOINT, meta_path, read_meta, resolve_model_path
+from at_suite.agents.policies import SHIPPED_PAPER_WAYPOINT, meta_path, read_meta, resolve_model_path
 from at_suite.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
-AGENT = SHIPPED_RL_WAYPOINT
+AGENT = SHIPPED_PAPER_WAYPOINT
 
 
-def test_the_rl_model_ships_with_its_recipe_and_record():
+def test_the_paper_model_ships_with_its_recipe_and_record():
     assert AGENT.is_file() and meta_path(AGENT).is_file()
     run = json.loads((AGENT.parent / "run.json").read_text())
     config = json.loads((AGENT.parent / "config.json").read_text())
@@ -30,15 +30,15 @@ def test_the_rl_model_ships_with_its_recipe_and_record():
     assert meta["goal_conditioned"] and meta["reward"]["orientation_weight"] == 0.0
     assert meta["env_kwargs"]["orientation_tolerance"] is None
     for env in ("WaypointReach", "BallValve", "WaypointDoor"):
-        assert resolve_model_path("rl", env) == AGENT
+        assert resolve_model_path("rl-paper", env) == AGENT
 
 
 @pytest.mark.slow
-def test_the_rl_model_reaches_within_2_cm_on_held_out_seeds():
+def test_the_paper_model_reaches_within_2_cm_on_held_out_seeds():
     from at_suite.agents.evaluation import evaluate
     from at_suite.agents.parallel import EvaluationSpec
 
-    spec = EvaluationSpec.for_task("WaypointReach", policy="rl", horizon=100,
+    spec = EvaluationSpec.for_task("WaypointReach", policy="rl-paper", horizon=100,
                                    env_kwargs={"n_waypoints": 1, "orientation_tolerance": None})
     env = spec.make_env()
     try:
@@ -47,4 +47,4 @@ def test_the_rl_model_reaches_within_2_cm_on_held_out_seeds():
     finally:
         env.close()
     errors = [e.final_position_error for e in result.episodes]
-    assert name == "rl" and max(errors) <= 0.02, errors
+    assert name == "rl-paper" and max(errors) <= 0.02, errors
