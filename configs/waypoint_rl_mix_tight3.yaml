@@ -1,0 +1,64 @@
+# configs/waypoint_rl_mix_tight2.yaml's 40k model trained on with three WaypointReach workers beside the
+# door one and a third of its learning rate
+#   at-suite train --config configs/waypoint_rl_mix_tight3.yaml --out runs/waypoint_rl_mix_tight3
+env: WaypointReach
+env_kwargs:
+  n_waypoints: 3
+  horizon: 300
+  orientation_repr: rot6d
+  observation: full
+  orientation_cone: 1.7453
+  position_tolerance: 0.01
+mix_envs:
+  # the door's 9 waypoints at its defaults (500 steps); its full rot6d observation is WaypointReach's
+  - env: WaypointDoor
+    env_kwargs:
+      orientation_repr: rot6d
+      observation: full
+reward:
+  position_scale: 30.0
+  position_coarse_weight: 0.5
+  position_coarse_scale: 2.0
+  orientation_scale: 5.0
+  orientation_weight: 1.0
+  orientation_coarse_weight: 0.5
+  orientation_coarse_scale: 1.0
+  settle_weight: 1.0
+  settle_scale: 20.0
+  settle_gate_scale: 30.0
+  success_bonus: 2.0
+  success_position: 0.01
+  action_weight: 1.0
+  reached_credit: 0.0
+algorithm: SAC
+learning: rl
+# the actor, critics and their target copies of the second tight mix run's 40k checkpoint (pure RL: her
+# v7's best model, 280k steps, 68 400 steps of configs/waypoint_rl_mix.yaml, 40k of
+# configs/waypoint_rl_mix_tight.yaml, 40k of configs/waypoint_rl_mix_tight2.yaml); a fresh buffer
+init_from: runs/waypoint_rl_mix_tight2/checkpoints/step_40002.zip
+her:
+  n_sampled_goal: 4
+  goal_selection_strategy: future
+  goal_episodes: true
+hyperparameters:
+  gamma: 0.95
+  learning_rate: 0.0001
+  buffer_size: 300000
+  learning_starts: 4000
+  train_freq: 1
+  gradient_steps: 4
+  batch_size: 256
+  tau: 0.005
+  # the entropy coefficient starts at the second tight mix run's (its median, TensorBoard train/ent_coef), not sb3's
+  # 1.0, which would drive the loaded actor to random actions
+  ent_coef: auto_0.0126
+  policy_kwargs:
+    net_arch: [256, 256]
+total_steps: 60000
+seed: 4
+n_envs: 4
+eval:
+  every_steps: 10000
+  episodes: 20
+  seed: 10000
+checkpoint_every_steps: 10000
