@@ -34,17 +34,8 @@ def test_the_paper_model_ships_with_its_recipe_and_record():
 
 
 @pytest.mark.slow
-def test_the_paper_model_reaches_within_2_cm_on_held_out_seeds():
-    from at_suite.agents.evaluation import evaluate
-    from at_suite.agents.parallel import EvaluationSpec
-
-    spec = EvaluationSpec.for_task("WaypointReach", policy="rl-paper", horizon=100,
-                                   env_kwargs={"n_waypoints": 1, "orientation_tolerance": None})
-    env = spec.make_env()
-    try:
-        policy_for, name = spec.episode_policies(env, seed=1000)
-        result = evaluate(env, policy_for, episodes=3, seed=1000, policy_name=name, progress=False, workers=1)
-    finally:
-        env.close()
-    errors = [e.final_position_error for e in result.episodes]
+def test_the_paper_model_reaches_within_2_cm_on_held_out_seeds(run_episodes):
+    episodes, name = run_episodes("WaypointReach", "rl-paper", 3, 1000, horizon=100,
+                                  env_kwargs={"n_waypoints": 1, "orientation_tolerance": None})
+    errors = [e.final_position_error for e in episodes]
     assert name == "rl-paper" and max(errors) <= 0.02, errors

@@ -39,16 +39,7 @@ def test_the_rl_model_ships_with_its_recipe_and_record():
 
 
 @pytest.mark.slow
-def test_the_rl_model_completes_held_out_target_episodes():
-    from at_suite.agents.evaluation import evaluate
-    from at_suite.agents.parallel import EvaluationSpec
-
-    spec = EvaluationSpec.for_task("WaypointReach", policy="rl")  # the target distribution: 3 waypoints, 45 deg
-    env = spec.make_env()
-    try:
-        policy_for, name = spec.episode_policies(env, seed=1000)
-        result = evaluate(env, policy_for, episodes=3, seed=1000, policy_name=name, progress=False, workers=1)
-    finally:
-        env.close()
+def test_the_rl_model_completes_held_out_target_episodes(run_episodes):
+    episodes, name = run_episodes("WaypointReach", "rl", 3, 1000)  # the target distribution: 3 waypoints, 45 deg
     assert name == "rl"
-    assert [e.waypoints_reached for e in result.episodes] == [3, 3, 3], result.episodes
+    assert [e.waypoints_reached for e in episodes] == [3, 3, 3], episodes

@@ -1,0 +1,23 @@
+"""Fixtures of the agent tests."""
+
+import pytest
+
+
+@pytest.fixture
+def run_episodes():
+    """``run_episodes(task, policy, episodes, seed, **spec_kwargs)``: the episodes (and the policy's name)
+    of ``policy`` on ``task`` through :class:`~at_suite.agents.parallel.EvaluationSpec`, in this process."""
+    def run(task, policy, episodes, seed, **spec_kwargs):
+        from at_suite.agents.evaluation import evaluate
+        from at_suite.agents.parallel import EvaluationSpec
+
+        spec = EvaluationSpec.for_task(task, policy=policy, **spec_kwargs)
+        env = spec.make_env()
+        try:
+            policy_for, name = spec.episode_policies(env, seed=seed)
+            result = evaluate(env, policy_for, episodes=episodes, seed=seed, policy_name=name, progress=False,
+                              workers=1)
+        finally:
+            env.close()
+        return result.episodes, name
+    return run
