@@ -1,4 +1,4 @@
-# her v8: her v7's recipe (configs/waypoint_rl.yaml) from fresh weights with the door in training and a
+# configs/waypoint_rl.yaml's recipe from fresh weights with the door in training and a
 # 1 cm success region: one of the three workers runs WaypointDoor (contact: holding and turning the
 # handle, pulling the door), and WaypointReach's position tolerance is 1 cm (the door's tightest is 1.2
 # cm; the agent stops just inside the success region). Evaluation and best_model are WaypointReach's.

@@ -31,7 +31,8 @@ reward:
   reached_credit: 0.0
 algorithm: SAC
 learning: rl
-# the actor, critics and their target copies of her v7's best model (pure RL, 280k steps); a fresh buffer
+# the actor, critics and their target copies of her v7's best model (configs/waypoint_rl.yaml); a fresh
+# buffer
 init_from: runs/waypoint_rl_v7/best_model.zip
 her:
   n_sampled_goal: 4
@@ -46,8 +47,8 @@ hyperparameters:
   gradient_steps: 2
   batch_size: 256
   tau: 0.005
-  # the entropy coefficient starts at her v7's (its median over training, TensorBoard train/ent_coef),
-  # not sb3's 1.0, which would drive the loaded actor to random actions
+  # the entropy coefficient starts near the loaded model's own (docs/experiments.md), not at sb3's 1.0,
+  # which would drive the loaded actor to random actions
   ent_coef: auto_0.012
   policy_kwargs:
     net_arch: [256, 256]

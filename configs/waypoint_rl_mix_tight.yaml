@@ -1,4 +1,4 @@
-# configs/waypoint_rl_mix.yaml's model trained on at 1 cm: the success region and WaypointReach's position
+# configs/waypoint_rl_mix.yaml at 1 cm, from that run's last model: the success region and WaypointReach's position
 # tolerance 1 cm (the door's tightest tolerance is 1.2 cm; the agent stops just inside the success region)
 #   at-suite train --config configs/waypoint_rl_mix_tight.yaml --out runs/waypoint_rl_mix_tight
 env: WaypointReach
@@ -32,8 +32,8 @@ reward:
   reached_credit: 0.0
 algorithm: SAC
 learning: rl
-# the actor, critics and their target copies of the mix run's last model (pure RL: her v7's best model,
-# 280k steps, then 68 400 steps of configs/waypoint_rl_mix.yaml); a fresh buffer
+# the actor, critics and their target copies of configs/waypoint_rl_mix.yaml's run, its last model; a
+# fresh buffer (the runs' lineage and lengths: docs/experiments.md)
 init_from: runs/waypoint_rl_mix/final_model.zip
 her:
   n_sampled_goal: 4
@@ -48,8 +48,8 @@ hyperparameters:
   gradient_steps: 2
   batch_size: 256
   tau: 0.005
-  # the entropy coefficient starts at the mix run's (its median, TensorBoard train/ent_coef), not sb3's
-  # 1.0, which would drive the loaded actor to random actions
+  # the entropy coefficient starts near the loaded model's own (docs/experiments.md), not at sb3's 1.0,
+  # which would drive the loaded actor to random actions
   ent_coef: auto_0.0126
   policy_kwargs:
     net_arch: [256, 256]

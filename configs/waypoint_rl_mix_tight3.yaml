@@ -1,5 +1,5 @@
-# configs/waypoint_rl_mix_tight2.yaml's 40k model trained on with three WaypointReach workers beside the
-# door one and a third of its learning rate
+# configs/waypoint_rl_mix_tight2.yaml with three WaypointReach workers beside the door one and a third
+# of its learning rate, from that run's 40k model
 #   at-suite train --config configs/waypoint_rl_mix_tight3.yaml --out runs/waypoint_rl_mix_tight3
 env: WaypointReach
 env_kwargs:
@@ -32,9 +32,8 @@ reward:
   reached_credit: 0.0
 algorithm: SAC
 learning: rl
-# the actor, critics and their target copies of the second tight mix run's 40k checkpoint (pure RL: her
-# v7's best model, 280k steps, 68 400 steps of configs/waypoint_rl_mix.yaml, 40k of
-# configs/waypoint_rl_mix_tight.yaml, 40k of configs/waypoint_rl_mix_tight2.yaml); a fresh buffer
+# the actor, critics and their target copies of configs/waypoint_rl_mix_tight2.yaml's run at 40k steps; a
+# fresh buffer (the runs' lineage: docs/experiments.md)
 init_from: runs/waypoint_rl_mix_tight2/checkpoints/step_40002.zip
 her:
   n_sampled_goal: 4
@@ -49,8 +48,8 @@ hyperparameters:
   gradient_steps: 4
   batch_size: 256
   tau: 0.005
-  # the entropy coefficient starts at the second tight mix run's (its median, TensorBoard train/ent_coef), not sb3's
-  # 1.0, which would drive the loaded actor to random actions
+  # the entropy coefficient starts near the loaded model's own (docs/experiments.md), not at sb3's 1.0,
+  # which would drive the loaded actor to random actions
   ent_coef: auto_0.0126
   policy_kwargs:
     net_arch: [256, 256]

@@ -172,6 +172,10 @@ class TrainConfig:
     def __post_init__(self, given_hyperparameters: Mapping[str, Any] | None) -> None:
         object.__setattr__(self, "env_kwargs", freeze(self.env_kwargs))
         object.__setattr__(self, "hyperparameters", freeze(self.hyperparameters))
+        mixes = tuple(m if isinstance(m, MixEnv) else MixEnv(**m) for m in self.mix_envs)
+        object.__setattr__(self, "mix_envs", mixes)
+        if mixes and len(mixes) >= self.n_envs:
+            raise ConfigError(_too_many_mixes(len(mixes), self.n_envs, self.env))
         given = self.hyperparameters if given_hyperparameters is None else freeze(given_hyperparameters)
         object.__setattr__(self, "_given_hyperparameters", given)
 
@@ -471,6 +475,11 @@ def _check_her(env: str, env_kwargs: Mapping[str, Any], reward: RewardConfig | N
         raise ConfigError("guide.steps: her trains from the reward alone; set guide.steps: 0")
 
 
+def _too_many_mixes(n_mix: int, n_envs: int, env: str) -> str:
+    return (f"mix_envs: {n_mix} {'entry takes' if n_mix == 1 else 'entries take'} {n_mix} of the {n_envs} workers "
+            f"(n_envs); at least one must run env {env}: raise n_envs or drop an entry")
+
+
 def _mix_envs(src: Any, env: str, n_envs: int, reward: RewardConfig | None, her: HerConfig | None,
               algorithm: str, guide: GuideConfig) -> tuple[MixEnv, ...]:
     """``mix_envs``: a list of ``{env, env_kwargs}``, each checked as the main env is, fewer than ``n_envs``."""
@@ -479,8 +488,7 @@ def _mix_envs(src: Any, env: str, n_envs: int, reward: RewardConfig | None, her:
     if not isinstance(src, (list, tuple)):
         raise ConfigError(f"mix_envs: expected a list of {{env, env_kwargs}} mappings, got {type(src).__name__}")
     if len(src) >= n_envs:
-        raise ConfigError(f"mix_envs: {len(src)} entries take {len(src)} of the n_envs {n_envs} workers; at least "
-                          f"one must run env {env} (raise n_envs or drop an entry)")
+        raise ConfigError(_too_many_mixes(len(src), n_envs, env))
     mixes = []
     for i, entry in enumerate(src):
         key = f"mix_envs[{i}]"

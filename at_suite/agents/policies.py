@@ -66,8 +66,8 @@ SHIPPED_BY_LEARNING: Mapping[str, Mapping[str, Path]] = {
     "Navigation": {"rl": SHIPPED_AGENTS["Navigation"]},
     "SequentialReach": {"rl": SHIPPED_AGENTS["SequentialReach"]},
 }
-"""The shipped models by how their actor learned (``rl``: from the reward alone; ``rl-paper``: from the
-reward alone, in the seed paper's setting; ``rl-from-demos``: the servo's demonstrations seeded it, the
+"""The shipped models by how their actor learned, or ``rl-paper`` (``rl``: from the reward alone;
+``rl-paper``: from the reward alone, in the seed paper's setting, a setting rather than a way of learning; ``rl-from-demos``: the servo's demonstrations seeded it, the
 reward drove it after; ``clone``: it cloned the servo), per env (``"waypoint"``: every waypoint env).
 ``"agent"`` is the best measured one of each env (:func:`shipped_agent`)."""
 

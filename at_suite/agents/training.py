@@ -59,7 +59,7 @@ from .run_dir import RESUMABLE_FIELDS, RUN_FILES, clear_run, config_changes, loc
 from .servo import ServoPolicy
 
 __all__ = ["train", "learner_class", "RunState", "ResumePoint", "versions", "save_model_atomic", "train_seed",
-           "TRAIN_SEED_STRIDE", "RUN_FORMAT"]
+           "check_mix_observations", "TRAIN_SEED_STRIDE", "RUN_FORMAT"]
 
 RUN_FORMAT = 2
 """``run.json``'s ``run_format``: 2, models saved as units with manifests (:mod:`.checkpoints`)."""
@@ -412,9 +412,9 @@ def check_mix_observations(config: TrainConfig, main_env) -> None:
         finally:
             env.close()
         if theirs != ours or not same_space:
-            differ = [n for n, _ in theirs if (n, dict(theirs)[n]) not in ours] + \
-                     [n for n, _ in ours if (n, dict(ours)[n]) not in theirs]
-            what = f"parts {', '.join(differ[:4])} differ" if differ else \
+            differ = list(dict.fromkeys(name for name, _ in set(theirs) ^ set(ours)))
+            more = f" and {len(differ) - 4} more" if len(differ) > 4 else ""
+            what = f"parts {', '.join(differ[:4])}{more} differ" if differ else \
                 "the parts' order differs" if theirs != ours else "the bounds differ"
             raise ConfigError(f"mix_envs[{i}].env: {name}'s observation is not {config.env}'s ({what}); give it "
                               f"env_kwargs that make the same observation")
@@ -714,9 +714,9 @@ def _train(config: TrainConfig, out_dir: Path, start: ResumePoint, in_place: boo
     venv = run = model = None
     interrupted = False
     try:
+        check_mix_observations(config, eval_env)  # before anything is written
         if in_place:
             _repair_for_resume(out_dir, start, config.n_envs)
-        check_mix_observations(config, eval_env)
         venv = _make_vec_env(config, out_dir, base_seed, append=in_place)
         model = _make_learner(config, out_dir, venv, start,
                               _learner_options(config, eval_env.observation_spec, base_seed))

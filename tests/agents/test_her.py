@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from at_suite.agents.config import EVAL_SEED_LIMIT, ConfigError, learning_of, load_config
+from at_suite.agents.config import EVAL_SEED_LIMIT, ConfigError, MixEnv, TrainConfig, learning_of, load_config
 from at_suite.agents.her import GoalReplayBuffer, HerConfig
 from at_suite.agents.policies import load_policy, model_meta
 from at_suite.agents.training import train
@@ -296,11 +296,16 @@ def test_mix_envs_give_the_last_workers_their_env_and_the_configs_reward():
     assert c.to_dict()["mix_envs"] == [DOOR]
     assert load_config(c.to_dict()) == c
     assert "mix_envs" not in load_config(_config()).to_dict()  # records of runs without it are unchanged
+    with pytest.raises(ConfigError, match=r"^mix_envs: 1 entry takes 1 of the 1 workers \(n_envs\)"):
+        c.replace(n_envs=1, mix_envs=[DOOR])
+    assert TrainConfig(mix_envs=[DOOR]).mix_envs == (MixEnv("WaypointDoor", {"horizon": 60}),)  # mappings become MixEnv
+    with pytest.raises(ConfigError, match=r"^mix_envs: 2 entries take 2 of the 2 workers"):
+        TrainConfig(mix_envs=(MixEnv("WaypointDoor"), MixEnv("WaypointDoor")))
 
 
 @pytest.mark.parametrize("mix, message", [
     ("WaypointDoor", r"^mix_envs: expected a list of \{env, env_kwargs\} mappings, got str"),
-    ([DOOR, DOOR], r"^mix_envs: 2 entries take 2 of the n_envs 2 workers; at least one must run env WaypointReach"),
+    ([DOOR, DOOR], r"^mix_envs: 2 entries take 2 of the 2 workers \(n_envs\); at least one must run env WaypointReach"),
     ([{"env_kwargs": {}}], r"^mix_envs\[0\].env: missing"),
     ([{"env": "Doorway"}], r"^mix_envs\[0\].env: unknown"),
     ([{"env": "WaypointDoor", "kwargs": {}}], r"^mix_envs\[0\].kwargs: unknown key"),
@@ -316,7 +321,7 @@ def test_mix_env_errors_name_the_entry_and_field(mix, message):
 
 
 @pytest.mark.slow
-def test_a_mixed_run_steps_each_worker_in_its_env(tmp_path):
+def test_a_mixed_run_builds_each_worker_in_its_env_and_trains(tmp_path):
     from at_suite.agents.training import _make_vec_env, check_mix_observations
 
     config = load_config(_config(mix_envs=[DOOR]))

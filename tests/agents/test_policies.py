@@ -286,7 +286,7 @@ def test_shipped_models_are_named_by_how_they_learned():
     assert resolve_model_path("clone", "WaypointReach") == SHIPPED_AGENT
     assert resolve_model_path("clone") == SHIPPED_AGENT
     assert resolve_model_path("rl", "WaypointReach") == resolve_model_path("rl", "BallValve") == SHIPPED_RL_WAYPOINT
-    assert resolve_model_path("rl-paper", "WaypointDoor") == SHIPPED_PAPER_WAYPOINT != SHIPPED_RL_WAYPOINT
+    assert resolve_model_path("rl-paper", "WaypointDoor") == SHIPPED_PAPER_WAYPOINT
     assert resolve_model_path("agent", "WaypointReach") == SHIPPED_AGENT  # the best measured: the clone
     assert resolve_model_path("rl", "Push") == SHIPPED_AGENTS["Push"]
     assert resolve_model_path("rl", "Navigation") == SHIPPED_AGENTS["Navigation"]

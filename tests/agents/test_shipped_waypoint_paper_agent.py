@@ -9,7 +9,6 @@ import pytest
 
 from at_suite.agents.config import load_config
 from at_suite.agents.policies import SHIPPED_PAPER_WAYPOINT, meta_path, read_meta, resolve_model_path
-from at_suite.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 AGENT = SHIPPED_PAPER_WAYPOINT

@@ -23,9 +23,9 @@ def test_the_rl_model_ships_with_its_recipe_and_record():
     assert run["finished"] and run["steps_done"] == config["total_steps"] == 300_000
     evaluations = json.loads((AGENT.parent / "evaluations.json").read_text())
     meta = read_meta(AGENT)
-    # the run's best periodic evaluation is the shipped zip
-    best = max(evaluations, key=lambda e: e["success_rate"])
-    assert meta["evaluation"]["success_rate"] == best["success_rate"]
+    # the shipped zip is the run's best periodic evaluation, by training's own order (success, then return)
+    best = max(evaluations, key=lambda e: (e["success_rate"], e["return_mean"]))
+    assert best["step"] == meta["num_timesteps"] == 280_000
     assert f"step_{meta['num_timesteps']}" == meta["evaluation"]["policy"]
     # learned from the reward alone: goal relabelling, no guide, no cloning, no servo in its buffer
     assert load_config(RECIPE).learning == "rl" and "init_from" not in config
