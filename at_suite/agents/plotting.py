@@ -29,13 +29,32 @@ def smooth(values: np.ndarray, window: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
+def _mix_workers(run_dir: Path) -> int:
+    """How many of the run's last workers ran ``mix_envs`` (its ``config.json``; 0 without one)."""
+    path = run_dir / "config.json"
+    if not path.is_file():
+        return 0
+    try:
+        config = json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise ATSuiteError(f"{path}: invalid JSON ({e.msg})") from None
+    return len(config.get("mix_envs") or ()) if isinstance(config, dict) else 0
+
+
 def load_monitor(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(steps, returns, successes)`` of the training episodes, in step order.
+    """``(steps, returns, successes)`` of the training episodes of the run's ``env``, in step order: the
+    workers of ``mix_envs`` (the last ones, by the run's ``config.json``) run other envs and are left out.
 
     The envs of a vector env step in lockstep, so an episode of env ``i`` that ends after env ``i``
     has done ``k`` steps ends near total step ``k * n_envs``.
     """
-    files = sorted(Path(run_dir, "monitor").glob("*.monitor.csv"))
+    def worker(f: Path) -> tuple[int, str]:  # monitor/<i>.monitor.csv, by worker number
+        i = f.name.split(".")[0]
+        return (int(i), "") if i.isdigit() else (-1, f.name)
+
+    files = sorted(Path(run_dir, "monitor").glob("*.monitor.csv"), key=worker)
+    n_workers = len(files)
+    files = files[:n_workers - _mix_workers(Path(run_dir))]
     steps, returns, success = [], [], []
     for f in files:
         rows = [line.split(",") for line in f.read_text().splitlines() if line and not line.startswith("#")]
@@ -49,7 +68,7 @@ def load_monitor(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarra
         ln = np.array([float(x[col["l"]]) for x in data])
         s = np.array([x[col["is_success"]] in ("True", "1", "1.0") for x in data]) if "is_success" in col \
             else np.zeros(len(data), bool)
-        steps.append(np.cumsum(ln) * len(files))
+        steps.append(np.cumsum(ln) * n_workers)
         returns.append(r)
         success.append(s)
     if not steps:

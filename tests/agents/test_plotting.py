@@ -1,4 +1,4 @@
-"""plotting.py: which PNGs a run directory gets, from its evaluations (no training needed)."""
+"""plotting.py: which PNGs a run directory gets, from its evaluations and its workers' monitor files (no training needed)."""
 
 from __future__ import annotations
 
@@ -44,3 +44,24 @@ def test_series_read_null_and_missing_values_as_nan():
 def test_an_empty_run_directory_is_an_error(tmp_path):
     with pytest.raises(ATSuiteError, match="nothing to plot"):
         plot_run(tmp_path)
+
+
+def _monitor(run, worker, lengths, success):
+    (run / "monitor").mkdir(parents=True, exist_ok=True)
+    rows = "".join(f"{float(n)},{n},1.0,{success}\n" for n in lengths)
+    (run / "monitor" / f"{worker}.monitor.csv").write_text('#{"t_start": 0}\nr,l,t,is_success\n' + rows)
+
+
+def test_the_training_curve_leaves_out_the_mix_env_workers(tmp_path):
+    from at_suite.agents.plotting import load_monitor
+
+    run = tmp_path / "mix"
+    for worker in range(3):
+        _monitor(run, worker, [10, 20] if worker < 2 else [500], "True" if worker < 2 else "False")
+    steps, returns, success = load_monitor(run)
+    assert len(steps) == 5 and list(returns[-1:]) == [500.0]  # no config: every worker
+    (run / "config.json").write_text(json.dumps({"env": "WaypointReach", "n_envs": 3,
+                                                 "mix_envs": [{"env": "WaypointDoor", "env_kwargs": {}}]}))
+    steps, returns, success = load_monitor(run)
+    assert list(steps) == [30.0, 30.0, 90.0, 90.0]  # worker steps times the 3 workers in lockstep
+    assert list(returns) == [10.0, 10.0, 20.0, 20.0] and success.all()
