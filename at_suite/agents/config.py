@@ -175,7 +175,9 @@ class TrainConfig:
         mixes = tuple(m if isinstance(m, MixEnv) else MixEnv(**m) for m in self.mix_envs)
         object.__setattr__(self, "mix_envs", mixes)
         if mixes and len(mixes) >= self.n_envs:
-            raise ConfigError(_too_many_mixes(len(mixes), self.n_envs, self.env))
+            n = len(mixes)
+            raise ConfigError(f"mix_envs: {n} {'entry takes' if n == 1 else 'entries take'} {n} of the {self.n_envs} "
+                              f"workers (n_envs); at least one must run env {self.env}: raise n_envs or drop an entry")
         given = self.hyperparameters if given_hyperparameters is None else freeze(given_hyperparameters)
         object.__setattr__(self, "_given_hyperparameters", given)
 
@@ -185,16 +187,18 @@ class TrainConfig:
 
     def env_construction_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of :func:`~at_suite.envs.gymnasium_env.make_gymnasium_env` (reward included)."""
-        if self.reward is None:
-            return thaw(self.env_kwargs)
-        return {**thaw(self.env_kwargs), "reward_config": self.reward.to_dict()}
+        return self._with_reward(self.env_kwargs)
+
+    def _with_reward(self, env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
+        """``env_kwargs`` thawed, with the config's reward (if it has one) as ``reward_config``."""
+        reward = {} if self.reward is None else {"reward_config": self.reward.to_dict()}
+        return {**thaw(env_kwargs), **reward}
 
     def worker_envs(self) -> list[tuple[str, dict[str, Any]]]:
         """Each training worker's env name and :func:`~at_suite.envs.gymnasium_env.make_gymnasium_env`
         arguments, in worker order: ``env`` first, then one worker per :attr:`mix_envs` entry."""
-        reward = {} if self.reward is None else {"reward_config": self.reward.to_dict()}
         main = [(self.env, self.env_construction_kwargs())] * (self.n_envs - len(self.mix_envs))
-        return main + [(m.env, {**thaw(m.env_kwargs), **reward}) for m in self.mix_envs]
+        return main + [(m.env, self._with_reward(m.env_kwargs)) for m in self.mix_envs]
 
     def eval_env_kwargs(self) -> dict[str, Any]:
         """:meth:`env_construction_kwargs` of the evaluation env: with ``eval.env_kwargs`` over them."""
@@ -475,20 +479,14 @@ def _check_her(env: str, env_kwargs: Mapping[str, Any], reward: RewardConfig | N
         raise ConfigError("guide.steps: her trains from the reward alone; set guide.steps: 0")
 
 
-def _too_many_mixes(n_mix: int, n_envs: int, env: str) -> str:
-    return (f"mix_envs: {n_mix} {'entry takes' if n_mix == 1 else 'entries take'} {n_mix} of the {n_envs} workers "
-            f"(n_envs); at least one must run env {env}: raise n_envs or drop an entry")
-
-
-def _mix_envs(src: Any, env: str, n_envs: int, reward: RewardConfig | None, her: HerConfig | None,
+def _mix_envs(src: Any, env: str, reward: RewardConfig | None, her: HerConfig | None,
               algorithm: str, guide: GuideConfig) -> tuple[MixEnv, ...]:
-    """``mix_envs``: a list of ``{env, env_kwargs}``, each checked as the main env is, fewer than ``n_envs``."""
+    """``mix_envs``: a list of ``{env, env_kwargs}``, each checked as the main env is (their number against
+    ``n_envs``: :class:`TrainConfig`)."""
     if src is None:
         return ()
     if not isinstance(src, (list, tuple)):
         raise ConfigError(f"mix_envs: expected a list of {{env, env_kwargs}} mappings, got {type(src).__name__}")
-    if len(src) >= n_envs:
-        raise ConfigError(_too_many_mixes(len(src), n_envs, env))
     mixes = []
     for i, entry in enumerate(src):
         key = f"mix_envs[{i}]"
@@ -583,7 +581,7 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     if not isinstance(overlap, bool):
         raise ConfigError(f"overlap: expected true or false, got {overlap!r}")
 
-    mix_envs = _mix_envs(data.get("mix_envs"), env, n_envs, reward, her, algorithm, guide)
+    mix_envs = _mix_envs(data.get("mix_envs"), env, reward, her, algorithm, guide)
 
     return TrainConfig(
         env=env, env_kwargs=env_kwargs, reward=reward, algorithm=algorithm, hyperparameters=hyper,

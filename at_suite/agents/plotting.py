@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -29,15 +30,19 @@ def smooth(values: np.ndarray, window: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
-def _mix_workers(run_dir: Path) -> int:
-    """How many of the run's last workers ran ``mix_envs`` (its ``config.json``; 0 without one)."""
-    path = run_dir / "config.json"
+def _read_run_json(path: Path, missing: Any) -> Any:
+    """The JSON of a run file, ``missing`` when there is none; :class:`ATSuiteError` when it is not JSON."""
     if not path.is_file():
-        return 0
+        return missing
     try:
-        config = json.loads(path.read_text())
+        return json.loads(path.read_text())
     except json.JSONDecodeError as e:
         raise ATSuiteError(f"{path}: invalid JSON ({e.msg})") from None
+
+
+def _mix_workers(run_dir: Path) -> int:
+    """How many of the run's last workers ran ``mix_envs`` (its ``config.json``; 0 without one)."""
+    config = _read_run_json(run_dir / "config.json", {})
     return len(config.get("mix_envs") or ()) if isinstance(config, dict) else 0
 
 
@@ -48,11 +53,8 @@ def load_monitor(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarra
     The envs of a vector env step in lockstep, so an episode of env ``i`` that ends after env ``i``
     has done ``k`` steps ends near total step ``k * n_envs``.
     """
-    def worker(f: Path) -> tuple[int, str]:  # monitor/<i>.monitor.csv, by worker number
-        i = f.name.split(".")[0]
-        return (int(i), "") if i.isdigit() else (-1, f.name)
-
-    files = sorted(Path(run_dir, "monitor").glob("*.monitor.csv"), key=worker)
+    # monitor/<i>.monitor.csv in worker order (10 after 9)
+    files = sorted(Path(run_dir, "monitor").glob("*.monitor.csv"), key=lambda f: (len(f.name), f.name))
     n_workers = len(files)
     files = files[:n_workers - _mix_workers(Path(run_dir))]
     steps, returns, success = [], [], []
@@ -79,13 +81,7 @@ def load_monitor(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 def load_evaluations(run_dir: str | Path) -> list[dict]:
-    path = Path(run_dir, "evaluations.json")
-    if not path.is_file():
-        return []
-    try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as e:
-        raise ATSuiteError(f"{path}: invalid JSON ({e.msg})") from None
+    return _read_run_json(Path(run_dir, "evaluations.json"), [])
 
 
 def evaluation_series(evals: list[dict], key: str, scale: float = 1.0) -> np.ndarray:

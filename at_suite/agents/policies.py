@@ -67,12 +67,13 @@ SHIPPED_BY_LEARNING: Mapping[str, Mapping[str, Path]] = {
     "SequentialReach": {"rl": SHIPPED_AGENTS["SequentialReach"]},
 }
 """The shipped models by how their actor learned, or ``rl-paper`` (``rl``: from the reward alone;
-``rl-paper``: from the reward alone, in the seed paper's setting, a setting rather than a way of learning; ``rl-from-demos``: the servo's demonstrations seeded it, the
-reward drove it after; ``clone``: it cloned the servo), per env (``"waypoint"``: every waypoint env).
-``"agent"`` is the best measured one of each env (:func:`shipped_agent`)."""
+``rl-paper``: from the reward alone, in the seed paper's setting, a setting rather than a way of learning;
+``rl-from-demos``: the servo's demonstrations seeded it, the reward drove it after; ``clone``: it cloned
+the servo), per env (``"waypoint"``: every waypoint env). ``"agent"`` is the best measured one of each
+env (:func:`shipped_agent`)."""
 
 SHIPPED_NAMES = ("rl", "rl-paper", "rl-from-demos", "clone")
-"""Model specs that name a shipped model by how it learned (:data:`SHIPPED_BY_LEARNING`)."""
+"""Model specs that name a shipped model by how it learned, or ``rl-paper`` (:data:`SHIPPED_BY_LEARNING`)."""
 
 OBSERVATION_KWARGS = ("orientation_repr", "observation", "action_repr", "distance_sensors", "joint_ranges",
                       "action_range", "positions")

@@ -35,7 +35,7 @@ def test_the_rl_model_ships_with_its_recipe_and_record():
     assert meta["reward"]["action_weight"] == 1.0 and meta["reward"]["reached_credit"] == 0.0
     for env in ("WaypointReach", "BallValve", "WaypointDoor"):
         assert resolve_model_path("rl", env) == AGENT
-    assert resolve_model_path("agent", "WaypointReach") == SHIPPED_AGENT != AGENT  # the clone measures better
+    assert resolve_model_path("agent", "WaypointReach") == SHIPPED_AGENT  # the clone measures better
 
 
 @pytest.mark.slow

@@ -310,8 +310,9 @@ class WaypointEnv(ArmEnv):
                                self.reward_config, reached=self.sequencer.reached, joint_speed=speed, effort=effort)
 
     def action_effort(self, action: np.ndarray | None) -> float:
-        """:func:`~at_suite.rewards.action_effort` of ``action``'s arm part (0 for None)."""
-        if action is None:
+        """The effort the reward charges for ``action``: :func:`~at_suite.rewards.action_effort` of its arm
+        part; 0 for None and while the action cost is off (not computed then)."""
+        if action is None or not self.reward_config.action_weight:
             return 0.0
         start, stop = self.arm_action_slice
         return action_effort(np.asarray(action, dtype=np.float64)[start:stop])
@@ -325,8 +326,7 @@ class WaypointEnv(ArmEnv):
     def reward(self, action: np.ndarray | None = None) -> float:
         """Tanh waypoint reward against the current target, less the cost of ``action`` (see
         :mod:`at_suite.rewards`)."""
-        effort = self.action_effort(action) if self.reward_config.action_weight else 0.0
-        return self.reward_terms(effort=effort).total
+        return self.reward_terms(effort=self.action_effort(action)).total
 
     def _step_task(self, action: np.ndarray) -> tuple[float, dict[str, Any]]:
         """The reward against the waypoint current during the step, then the sequencer's advance."""
@@ -342,7 +342,7 @@ class WaypointEnv(ArmEnv):
             "orientation_error": finish_angle(cos_half),
             "gripper_error": float(gripper_error(fingers, wp.gripper)),
         }
-        effort = self.action_effort(action) if self.reward_config.action_weight else 0.0
+        effort = self.action_effort(action)
         terms = self.reward_terms(errors, effort)
         index_before = self.sequencer.index
         self.sequencer.update_rotation(pos, rot, fingers, self._joint_state())
