@@ -8,6 +8,11 @@
   stable-baselines3's ``ActionNoise`` (``noise()``, ``noise.reset()``) and one value per env of a
   vector env. It replaces the algorithm's own ``action_noise``; it is not added to the uniformly
   random warm-up actions (before ``learning_starts``).
+* **Policy warm-up** (``warmup: policy``): the steps before ``learning_starts`` act with the policy's
+  own stochastic actions instead of uniformly random ones. With ``init_from`` this fills a fine-tuning
+  run's fresh replay buffer with the loaded agent's behaviour before the first gradient step, so the
+  critic's first targets come from the states that agent visits (random actions on a 7-D pose task
+  visit almost none of them). The actions are the learner's own: a pure-RL run may use it.
 * **Random near obstacle** (:class:`NearObstacleConfig`): zero-mean noise averages out over a few
   steps, which does not get a robot that faces an obstacle out of it. When the nearest reading of the
   front rays is below ``distance``, with probability ``probability`` per step the env holds one
@@ -31,8 +36,10 @@ The options come from a training config's ``exploration`` section (:func:`explor
     exploration:
       noise: {start: 1.0, end: 0.1, decay_steps: 500000}
       random_near_obstacle: {probability: 0.15, distance: 0.6, hold_steps: [8, 15]}
+      warmup: policy
 
-A missing (or null) ``noise`` or ``random_near_obstacle`` turns that feature off.
+A missing (or null) ``noise`` or ``random_near_obstacle`` turns that feature off; ``warmup`` is
+``random`` (sb3's, the default) or ``policy``.
 """
 
 from __future__ import annotations
@@ -91,10 +98,13 @@ class ExplorationConfig:
 
     noise: NoiseSchedule | None = None
     random_near_obstacle: NearObstacleConfig | None = None
+    warmup: str = "random"
+    """What acts before ``learning_starts``: ``random`` (uniform actions) or ``policy`` (the policy's
+    stochastic actions)."""
 
     @property
     def active(self) -> bool:
-        return self.noise is not None or self.random_near_obstacle is not None
+        return self.noise is not None or self.random_near_obstacle is not None or self.warmup != "random"
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready values (``hold_steps`` as a list)."""
@@ -105,6 +115,8 @@ class ExplorationConfig:
 
 
 # ------------------------------------------------------------------------------------------ parsing
+
+WARMUPS = ("random", "policy")
 
 def _known(d: Mapping[str, Any], cls: type, key: str) -> None:
     known_keys(f"{key}.", d, (f.name for f in fields(cls)), ConfigError)
@@ -157,9 +169,12 @@ def exploration_config(source: Any, key: str = "exploration") -> ExplorationConf
     d = mapping(key, source, ConfigError)
     _known(d, ExplorationConfig, key)
     noise, near = d.get("noise"), d.get("random_near_obstacle")
+    warmup = d.get("warmup", ExplorationConfig.warmup)
+    if warmup not in WARMUPS:
+        raise ConfigError(f"{key}.warmup: expected one of {', '.join(WARMUPS)}, got {warmup!r}")
     return ExplorationConfig(noise=None if noise is None else _noise(noise, f"{key}.noise"),
                              random_near_obstacle=None if near is None else
-                             _near_obstacle(near, f"{key}.random_near_obstacle"))
+                             _near_obstacle(near, f"{key}.random_near_obstacle"), warmup=warmup)
 
 
 def check_exploration(exploration: ExplorationConfig, algorithm: str, off_policy: bool) -> None:
@@ -337,8 +352,10 @@ class ExplorationMixin:
         explorer = self.explorer
         if explorer is None:
             return super()._sample_action(learning_starts, action_noise, n_envs)
+        warm = self.num_timesteps < learning_starts
+        if explorer.config.warmup == "policy":
+            learning_starts = 0  # sb3 acts at random only while num_timesteps < learning_starts
         if explorer.config.noise is not None:  # in place of the algorithm's own, after the warm-up
-            warm = self.num_timesteps < learning_starts
             action_noise = None if warm else explorer.noise_at(self.num_timesteps, (n_envs, self.action_space.shape[0]))
             if action_noise is not None:
                 self.logger.record("rollout/exploration_noise", action_noise.sigma)

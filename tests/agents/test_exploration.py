@@ -149,6 +149,9 @@ def test_the_section_parses_into_frozen_options():
     assert exploration_config({"noise": {}}).noise == NoiseSchedule(), "every field has a default"
     with pytest.raises(AttributeError):
         c.noise = None
+    warm = exploration_config({"warmup": "policy"})
+    assert warm == ExplorationConfig(warmup="policy") and warm.active and exploration_config(warm.to_dict()) == warm
+    assert exploration_config({"warmup": "random"}) == off
 
 
 @pytest.mark.parametrize("section, message", [
@@ -170,6 +173,7 @@ def test_the_section_parses_into_frozen_options():
     ({"random_near_obstacle": {"front_rays": 0}}, "exploration.random_near_obstacle.front_rays: must be >= 1"),
     ({"random_near_obstacle": {"rotate_only": "yes"}}, "exploration.random_near_obstacle.rotate_only: expected true"),
     ({"random_near_obstacle": {"component": ""}}, "exploration.random_near_obstacle.component: expected"),
+    ({"warmup": "servo"}, "exploration.warmup: expected one of random, policy, got 'servo'"),
 ])
 def test_a_bad_section_names_the_field(section, message):
     with pytest.raises(ConfigError, match=message):
@@ -225,6 +229,20 @@ def test_a_learner_without_the_options_explores_as_sb3_does():
     model = _learner(None)
     model.learn(100)
     assert model.explorer is None and not (model.replay_buffer.actions[:50, :, 0] == -1.0).any()
+
+
+def test_a_policy_warm_up_stores_the_policys_own_actions_before_learning_starts():
+    # TD3 without action noise acts deterministically, and the corridor's observation never changes:
+    # the policy's warm-up actions are one action repeated, the uniform ones are not
+    policy = _learner(ExplorationConfig(warmup="policy"))
+    policy.learn(40)
+    stored = policy.replay_buffer.actions[:20]  # (rows, envs, 2), all before learning_starts (50)
+    obs = _obs(1, front=0.3).astype(np.float32)
+    expected = policy.policy.scale_action(policy.predict(obs, deterministic=True)[0])
+    np.testing.assert_allclose(stored, np.broadcast_to(expected, stored.shape), atol=1e-6)
+    uniform = _learner(None)
+    uniform.learn(40)
+    assert np.ptp(uniform.replay_buffer.actions[:20], axis=0).min() > 0.5
 
 
 def test_a_saved_learner_is_a_plain_td3_zip_and_loads_with_the_options_again(tmp_path):
