@@ -56,8 +56,9 @@ def test_fast_control_matches_robosuite_controller():
     """Same seed, same servo actions through a whole push_turn: the fast path tracks robosuite's OSC_POSE.
 
     In free space the two agree to round-off. Sliding contact with the lever amplifies the ~1e-11
-    relative torque difference (measured: up to ~1 mm mid-push, back to ~3e-5 m once contact ends),
-    so the contact phase is held to a documented bound and the outcome to equality. Robosuite's null-space
+    relative torque difference (up to ~1 mm mid-push), and the arm comes to rest where the contact left
+    it (3e-5 to 4.4e-4 m apart, depending on the CPU), so the contact phase and the rest pose are held
+    to a 2 mm and a 1 mm bound and the outcome to equality. Robosuite's null-space
     posture on both: the waypoint posture is solved from each path's own state, and the contact phase
     amplifies that difference too (tests/envs/test_nullspace_posture.py covers it on both paths).
     """
@@ -80,6 +81,6 @@ def test_fast_control_matches_robosuite_controller():
         assert geo.angle_between(Rf, Rs) < (1e-9 if free_space else 2e-2)
     assert np.linalg.norm(fast.robosuite_env.eef_pose()[0] - start) > 0.05  # the arm really moved
     assert fast.robosuite_env.handle_angle > 1.6 and stock.robosuite_env.handle_angle > 1.6  # same outcome: both pushed through
-    np.testing.assert_allclose(fast.robosuite_env.eef_pose()[0], stock.robosuite_env.eef_pose()[0], atol=1e-4, rtol=0)
+    np.testing.assert_allclose(fast.robosuite_env.eef_pose()[0], stock.robosuite_env.eef_pose()[0], atol=1e-3, rtol=0)
     fast.close()
     stock.close()
