@@ -75,8 +75,10 @@ class RewardConfig:
     reaching test (tolerances, joint motion over the step under the settle tolerance) as a function of
     the state alone, so a goal-relabelled reward pays it too; the two can differ for an arm that is
     slowing down. The defaults are WaypointReach's default tolerances and its settle tolerance (0.005
-    rad per step) at 20 control steps per second; the region is one for all waypoints (a template's
-    own tolerances are not read). Off by default (0).
+    rad per step) at 20 control steps per second. The region is one for all waypoints unless
+    ``success_at_tolerance`` is true: then it is each waypoint's own position, orientation and gripper
+    tolerances (those its sequencer checks; a quantity the waypoint does not check is unbounded), given
+    to the reward as ``region``, and only ``success_speed`` is read from here. Off by default (0).
 
     ``action_weight``: a cost ``action_weight * effort`` per step, ``effort`` the step's
     :func:`action_effort` (the mean squared arm action; the gripper's action is not charged). It is a
@@ -105,9 +107,17 @@ class RewardConfig:
     success_gripper: float = 0.01
     success_speed: float = 0.1
     action_weight: float = 0.0
+    success_at_tolerance: bool = False
+    """The success region is the current waypoint's tolerances (``region`` of :func:`waypoint_reward`),
+    not ``success_position`` / ``success_orientation`` / ``success_gripper``."""
 
     def __post_init__(self) -> None:
+        if not isinstance(self.success_at_tolerance, (bool, np.bool_)):
+            raise ConfigError(f"reward.success_at_tolerance: expected true or false, got {self.success_at_tolerance!r}")
+        object.__setattr__(self, "success_at_tolerance", bool(self.success_at_tolerance))
         for f in fields(self):
+            if f.name == "success_at_tolerance":
+                continue
             value = getattr(self, f.name)
             if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) \
                     or not np.isfinite(value):
@@ -143,11 +153,14 @@ class RewardConfig:
             raise ConfigError(f"reward.{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
         return cls(**data)
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, float | bool]:
         """The fields as a dict; the settle term's are left out while it is off at its default scale, and
         the success bonus's while it is off with its region at the defaults (so the records of configs
-        without them are unchanged), and the action cost's while it is off."""
+        without them are unchanged), the action cost's while it is off, and ``success_at_tolerance``
+        while false."""
         d = asdict(self)
+        if not self.success_at_tolerance:
+            del d["success_at_tolerance"]
         if not self.settle_weight and self.settle_scale == RewardConfig.settle_scale:
             del d["settle_weight"], d["settle_scale"]
         if not self.settle_gate_scale:
@@ -162,6 +175,11 @@ class RewardConfig:
 
 
 _SUCCESS_REGION = ("success_position", "success_orientation", "success_gripper", "success_speed")
+
+
+# A waypoint's success region for waypoint_reward: its (position, orientation, gripper) tolerances,
+# floats or arrays shaped like the errors, inf where unchecked
+Region = tuple
 
 
 @dataclass(frozen=True)
@@ -182,19 +200,22 @@ class RewardTerms:
 def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.ndarray,
                     orientation_error: float | np.ndarray, config: RewardConfig = RewardConfig(),
                     reached: int | np.ndarray = 0, joint_speed: float | np.ndarray = 0.0,
-                    effort: float | np.ndarray = 0.0) -> RewardTerms:
+                    effort: float | np.ndarray = 0.0, region: Region | None = None) -> RewardTerms:
     """Weighted sum of tanh rewards for position (m), gripper (m) and orientation (rad) errors, and the
     arm's joint speed (rad/s; read only when ``config.settle_weight`` or ``config.success_bonus`` > 0);
     plus the success bonus inside the success region, less the action cost of ``effort``
-    (:func:`action_effort`; read only when ``config.action_weight`` > 0).
+    (:func:`action_effort`; read only when ``config.action_weight`` > 0). ``region``: the waypoint's
+    position, orientation and gripper tolerances (each a float or an array like the errors), the success
+    region when ``config.success_at_tolerance`` (:func:`in_success_region`).
 
     ``position`` and ``orientation`` in the result include their coarse terms; ``reached`` (the
     number of waypoints already reached) adds the credit term (see :class:`RewardConfig`).
     """
     if all(isinstance(v, (float, int))
-           for v in (position_error, gripper_err, orientation_error, reached, joint_speed, effort)):
+           for v in (position_error, gripper_err, orientation_error, reached, joint_speed, effort)) \
+            and (region is None or all(isinstance(v, (float, int)) for v in region)):
         return _waypoint_reward_one(float(position_error), float(gripper_err), float(orientation_error), config,
-                                    float(reached), float(joint_speed), float(effort))
+                                    float(reached), float(joint_speed), float(effort), region)
     pos = (config.position_weight * tanh_reward(position_error, config.position_scale)
            + config.position_coarse_weight * tanh_reward(position_error, config.position_coarse_scale))
     grip = config.gripper_weight * tanh_reward(gripper_err, config.gripper_scale)
@@ -207,7 +228,7 @@ def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.
         settle = settle * tanh_reward(position_error, config.settle_gate_scale)
     success = config.success_bonus * np.asarray(in_success_region(
         np.asarray(position_error), np.asarray(orientation_error), np.asarray(gripper_err), np.asarray(joint_speed),
-        config), dtype=float) if config.success_bonus else np.zeros_like(np.asarray(pos, dtype=float))
+        config, region), dtype=float) if config.success_bonus else np.zeros_like(np.asarray(pos, dtype=float))
     cost = -config.action_weight * np.asarray(effort, dtype=float) if config.action_weight \
         else np.zeros_like(np.asarray(pos, dtype=float))
     total = pos + grip + ori + credit + settle + success + cost
@@ -219,17 +240,28 @@ def waypoint_reward(position_error: float | np.ndarray, gripper_err: float | np.
 
 def in_success_region(position_error: float | np.ndarray, orientation_error: float | np.ndarray,
                       gripper_err: float | np.ndarray, joint_speed: float | np.ndarray,
-                      config: RewardConfig) -> bool | np.ndarray:
-    """Whether every error is within ``config``'s success region and the joint speed under its
+                      config: RewardConfig, region: Region | None = None) -> bool | np.ndarray:
+    """Whether every error is within the success region and the joint speed under ``config``'s
     ``success_speed``: a bool for floats, a bool array for arrays (a NaN error is outside: every
-    comparison is ``<=`` or ``<``, as in :meth:`~at_suite.sequencer.WaypointSequencer.within_tolerance`)."""
+    comparison is ``<=`` or ``<``, as in :meth:`~at_suite.sequencer.WaypointSequencer.within_tolerance`).
+    The region is ``region`` (position, orientation, gripper; ``inf`` where unchecked) when
+    ``config.success_at_tolerance``, else ``config``'s ``success_position`` / ``_orientation`` /
+    ``_gripper``."""
     c = config
-    return ((position_error <= c.success_position) & (orientation_error <= c.success_orientation)
-            & (gripper_err <= c.success_gripper) & (joint_speed < c.success_speed))
+    if c.success_at_tolerance:
+        if region is None:
+            raise ConfigError("reward.success_at_tolerance: the success region is the waypoint's tolerances; "
+                              "pass them as region")
+        pos_tol, ori_tol, grip_tol = region
+    else:
+        pos_tol, ori_tol, grip_tol = c.success_position, c.success_orientation, c.success_gripper
+    return ((position_error <= pos_tol) & (orientation_error <= ori_tol)
+            & (gripper_err <= grip_tol) & (joint_speed < c.success_speed))
 
 
 def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_error: float, config: RewardConfig,
-                         reached: float, joint_speed: float = 0.0, effort: float = 0.0) -> RewardTerms:
+                         reached: float, joint_speed: float = 0.0, effort: float = 0.0,
+                         region: Region | None = None) -> RewardTerms:
     """:func:`waypoint_reward` of one state: the same operations in the same order on floats, the five
     tanh in one ``np.tanh`` call (numpy's, elementwise the same as one value at a time)."""
     c = config
@@ -248,7 +280,7 @@ def _waypoint_reward_one(position_error: float, gripper_err: float, orientation_
         if c.settle_gate_scale:
             settle = settle * (1.0 - float(np.tanh(c.settle_gate_scale * position_error)))
     success = c.success_bonus if c.success_bonus and in_success_region(
-        position_error, orientation_error, gripper_err, joint_speed, c) else 0.0
+        position_error, orientation_error, gripper_err, joint_speed, c, region) else 0.0
     cost = -c.action_weight * effort if c.action_weight else 0.0
     return RewardTerms(pos + grip + ori + credit + settle + success + cost, pos, grip, ori, credit, settle, success,
                        cost)

@@ -7,6 +7,7 @@ where the waypoint sets them, the orientation and gripper errors are within tole
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -123,6 +124,14 @@ class WaypointSequencer:
         ori = float(quat_angle_between(ee_quat, wp.quat))
         grip = float(gripper_error(finger_qpos, float(wp.gripper)))
         return WaypointErrors(pos, ori, grip)
+
+    def tolerances(self, waypoint: WaypointLike | None = None) -> tuple[float, float, float]:
+        """The position (m), orientation (rad) and gripper (m) tolerances :meth:`within_tolerance` checks
+        for ``waypoint`` (the current one by default), ``inf`` for a quantity it does not check."""
+        tol = (self.current if waypoint is None else waypoint).tolerance
+        pos_tol = self.position_tolerance if self.position_tolerance is not None else tol.position
+        return (float(pos_tol), math.inf if tol.orientation is None else float(tol.orientation),
+                math.inf if tol.gripper is None else float(tol.gripper))
 
     def within_tolerance(self, errors: WaypointErrors, waypoint: WaypointLike | None = None) -> bool:
         """Whether the errors meet the waypoint's tolerances (settling not included)."""

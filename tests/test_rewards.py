@@ -61,6 +61,30 @@ class TestTanhReward:
         with pytest.raises(ConfigError, match=r"^reward\.success_position: must be >= 0"):
             RewardConfig(success_position=-0.01)
 
+    def test_a_success_region_at_the_waypoints_tolerances_reads_region_not_the_config(self):
+        c = RewardConfig(success_bonus=2.0, success_at_tolerance=True, success_position=0.001)
+        region = (0.012, math.inf, 0.045)  # the door's "close on the handle": no orientation tolerance
+        cases = [((0.012, 0.045, 3.0, 0.0), True),  # the edges count; the orientation is unchecked
+                 ((0.0121, 0.0, 0.0, 0.0), False), ((0.0, 0.0451, 0.0, 0.0), False),
+                 ((0.0, 0.0, 0.0, c.success_speed), False)]  # success_speed still applies
+        for (ep, eg, th, speed), paid in cases:
+            assert waypoint_reward(ep, eg, th, c, joint_speed=speed, region=region).success == (2.0 if paid else 0.0)
+        arrays = [np.array([case[0][k] for case in cases]) for k in range(4)]
+        per_row = tuple(np.full(len(cases), v) for v in region)  # arrays like the errors
+        v = waypoint_reward(*arrays[:3], c, joint_speed=arrays[3], region=per_row)
+        assert v.success.tolist() == [2.0 if paid else 0.0 for _, paid in cases]
+        np.testing.assert_array_equal(v.total, [waypoint_reward(*case[:3], c, joint_speed=case[3], region=region).total
+                                                for case, _ in cases])
+        # the config's own region when the option is off, whatever region is passed
+        off = RewardConfig(success_bonus=2.0)
+        assert waypoint_reward(0.015, 0.0, 0.0, off, region=(0.001, 0.001, 0.001)).success == 2.0
+        with pytest.raises(ConfigError, match=r"^reward\.success_at_tolerance: the success region is the waypoint's"):
+            waypoint_reward(0.0, 0.0, 0.0, c)
+        assert c.to_dict()["success_at_tolerance"] is True and RewardConfig.from_dict(c.to_dict()) == c
+        assert "success_at_tolerance" not in off.to_dict()
+        with pytest.raises(ConfigError, match=r"^reward\.success_at_tolerance: expected true or false, got 1"):
+            RewardConfig(success_at_tolerance=1)
+
     def test_action_cost_charges_the_effort_and_vectorised_equals_scalar(self):
         assert action_effort(np.zeros(6)) == 0.0
         assert action_effort([1.0, -1.0, 0.0, 0.0, 0.0, 0.0]) == pytest.approx(2.0 / 6.0, rel=1e-15)

@@ -529,3 +529,16 @@ class TestEdgeCases:
         seq.forward()
         assert seq.index == 0 and seq.loops == 1 and not seq.done
         assert seq.events[-1].kind == "loop"
+
+
+def test_tolerances_are_those_within_tolerance_checks_inf_where_unchecked():
+    seq = WaypointSequencer([wp(0.1, orientation=0.2), WP(np.array([0.2, 0.0, 0.0]), tolerance=Tol(gripper=0.045))])
+    assert seq.tolerances() == (0.05, 0.2, math.inf)
+    assert seq.tolerances(seq.waypoints[1]) == (0.05, math.inf, 0.045)
+    override = WaypointSequencer([wp(0.1, position=0.03)], position_tolerance=0.01)
+    assert override.tolerances() == (0.01, math.inf, math.inf)
+    # the bounds it returns are the checks' edges: inside on them, outside just past
+    pos, ori, _ = seq.tolerances()
+    assert seq.within_tolerance(WaypointErrors(pos, ori, 1.0))
+    assert not seq.within_tolerance(WaypointErrors(pos + 1e-9, ori, 1.0))
+    assert not seq.within_tolerance(WaypointErrors(pos, ori + 1e-9, 1.0))

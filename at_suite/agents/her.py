@@ -8,7 +8,10 @@ with :func:`at_suite.envs.goal.goal_reward` of the run's reward config: the same
 (:class:`~at_suite.envs.goal.GoalWaypointEnv`) pays its rewards with. A relabelled goal asks for a still
 arm (joint speed 0), as every real goal does. With an action cost (``reward.action_weight``), the buffer keeps
 each transition's action effort as the env reported it (``info["action_effort"]``): the cost is a
-function of the action alone, the same whichever goal the transition is given.
+function of the action alone, the same whichever goal the transition is given. With a success region
+at the waypoint's tolerances (``reward.success_at_tolerance``) it keeps each transition's
+``info["success_region"]`` the same way: a relabelled goal is judged by the tolerances of the waypoint
+the step was asked for.
 """
 
 from __future__ import annotations
@@ -75,6 +78,7 @@ class _LocalRewards:
     def __init__(self, config: RewardConfig) -> None:
         self.config = config
         self.effort: float | np.ndarray = 0.0  # the batch's action efforts, set by the buffer around each call
+        self.region: np.ndarray | None = None  # the batch's success regions (n, 3), likewise
 
     def env_method(self, method_name: str, achieved_goal: np.ndarray, desired_goal: np.ndarray, infos: Any,
                    indices: Any = None) -> list[np.ndarray]:
@@ -82,7 +86,8 @@ class _LocalRewards:
 
         if method_name != "compute_reward":
             raise AttributeError(f"GoalReplayBuffer: only compute_reward is computed locally, not {method_name}")
-        return [np.asarray(goal_reward(achieved_goal, desired_goal, self.config, self.effort), dtype=np.float32)]
+        return [np.asarray(goal_reward(achieved_goal, desired_goal, self.config, self.effort, self.region),
+                           dtype=np.float32)]
 
 
 class GoalReplayBuffer(HerReplayBuffer):
@@ -100,6 +105,8 @@ class GoalReplayBuffer(HerReplayBuffer):
         self.reward = dict(reward or {})
         config = RewardConfig.from_dict(self.reward)
         self.efforts = np.zeros((self.buffer_size, self.n_envs), dtype=np.float64) if config.action_weight else None
+        self.regions = np.zeros((self.buffer_size, self.n_envs, 3), dtype=np.float64) \
+            if config.success_at_tolerance else None
         self.env = _LocalRewards(config)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -107,6 +114,8 @@ class GoalReplayBuffer(HerReplayBuffer):
         self.env = _LocalRewards(RewardConfig.from_dict(self.reward))
         if "efforts" not in state:  # pickled without the array
             self.efforts = _efforts_of_stored_actions(self) if self.env.config.action_weight else None
+        if "regions" not in state:  # pickled before the option existed, when it could not be on
+            self.regions = None
 
     def add(self, obs: dict[str, np.ndarray], next_obs: dict[str, np.ndarray], action: np.ndarray,
             reward: np.ndarray, done: np.ndarray, infos: list[dict[str, Any]]) -> None:
@@ -116,6 +125,13 @@ class GoalReplayBuffer(HerReplayBuffer):
             except (KeyError, TypeError):
                 raise ConfigError("GoalReplayBuffer: reward.action_weight > 0 charges each step's action; the env's "
                                   "step info must report it as 'action_effort'") from None
+        if self.regions is not None:
+            try:
+                self.regions[self.pos] = [info["success_region"] for info in infos]
+            except (KeyError, TypeError, ValueError):
+                raise ConfigError("GoalReplayBuffer: reward.success_at_tolerance judges each step by its "
+                                  "waypoint's tolerances; the env's step info must report them as "
+                                  "'success_region'") from None
         super().add(obs, next_obs, action, reward, done, infos)
 
     def set_env(self, env: Any) -> None:
@@ -125,10 +141,12 @@ class GoalReplayBuffer(HerReplayBuffer):
         local = self.env
         if self.efforts is not None:
             local.effort = self.efforts[batch_indices, env_indices]
+        if self.regions is not None:
+            local.region = self.regions[batch_indices, env_indices]
         try:
             return super()._get_virtual_samples(batch_indices, env_indices, env)
         finally:
-            local.effort = 0.0
+            local.effort, local.region = 0.0, None
 
     def _sample_goals(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
         """sb3's relabelled goals (achieved goals of the same episode), asking for a still arm as every

@@ -19,7 +19,10 @@ no reached-waypoint credit (``reached_credit = 0``: the credit counts waypoints,
 :class:`GoalWaypointEnv` refuses a reward with credit: a relabelled transition carries the reward the env
 would have paid for that goal. A reward with an action cost (``action_weight``) also charges the step's
 action, which no goal shows: :meth:`GoalWaypointEnv.compute_reward` reads its effort from the step's
-``info`` (``action_effort``), and the same for every goal the transition is given.
+``info`` (``action_effort``), and the same for every goal the transition is given. A reward whose success
+region is the waypoint's tolerances (``success_at_tolerance``) reads them from ``info``
+(``success_region``) in the same way: a relabelled goal keeps the tolerances of the waypoint the step
+was asked for.
 
 :class:`GoalWaypointEnv` wraps the gymnasium adapter of a :class:`~.manipulation.waypoint.WaypointEnv`.
 With ``goal_episodes=True`` (the default) each waypoint is its own episode: when the sequencer reaches
@@ -45,7 +48,7 @@ from .gymnasium_env import GymnasiumEnv
 from .observation import OBS_BOUNDS, ObservationSpec
 
 __all__ = ["GOAL_COMPONENTS", "GOAL_SIZE", "goal_layout", "OBSERVATION_COMPONENTS", "GoalLayoutError", "check_goal_layout",
-           "SPEED_INDEX", "split_observation", "goal_errors", "goal_reward", "info_effort", "goal_observation_space", "GoalWaypointEnv",
+           "SPEED_INDEX", "split_observation", "goal_errors", "goal_reward", "info_effort", "info_region", "goal_observation_space", "GoalWaypointEnv",
            "GoalConditionedPolicy"]
 
 GOAL_COMPONENTS = (("position", 3), ("rot6d", 6), ("fingers", 2), ("joint_speed", 1))
@@ -125,15 +128,21 @@ def goal_errors(achieved: np.ndarray, desired: np.ndarray) -> tuple[np.ndarray, 
 
 
 def goal_reward(achieved: np.ndarray, desired: np.ndarray, config: RewardConfig,
-                effort: float | np.ndarray = 0.0) -> np.ndarray | float:
+                effort: float | np.ndarray = 0.0, region: np.ndarray | None = None) -> np.ndarray | float:
     """The waypoint reward (:func:`~at_suite.rewards.waypoint_reward`, no reached credit) of reaching
     ``achieved`` when ``desired`` is asked for, with the step's action ``effort``
-    (:func:`~at_suite.rewards.action_effort`, for the action cost); vectorised over leading dimensions.
+    (:func:`~at_suite.rewards.action_effort`, for the action cost) and, with
+    ``config.success_at_tolerance``, the waypoint's tolerances ``region`` (shape ``(..., 3)``: position,
+    orientation, gripper); vectorised over leading dimensions.
     The settle term reads the achieved joint speed (every goal asks for 0)."""
     position, orientation, gripper = goal_errors(achieved, desired)
     speed = np.asarray(achieved, dtype=np.float64)[..., SPEED_INDEX]
+    bounds = None
+    if region is not None:
+        r = np.asarray(region, dtype=np.float64)
+        bounds = (r[..., 0], r[..., 1], r[..., 2])
     return waypoint_reward(position, gripper, orientation, config, reached=0, joint_speed=speed,
-                           effort=effort).total
+                           effort=effort, region=bounds).total
 
 
 def info_effort(info: Any, config: RewardConfig, n: int | None = None) -> float | np.ndarray:
@@ -154,6 +163,28 @@ def info_effort(info: Any, config: RewardConfig, n: int | None = None) -> float 
     if n is not None and len(efforts) != n:
         raise GoalLayoutError(f"compute_reward: {len(efforts)} infos for {n} goals")
     return np.asarray(efforts, dtype=np.float64)
+
+
+def info_region(info: Any, config: RewardConfig, n: int | None = None) -> np.ndarray | None:
+    """The success region a step's ``info`` reports (``info["success_region"]``, shape ``(3,)``), or each
+    of a sequence of infos (shape ``(n, 3)``); None unless ``config.success_at_tolerance``.
+    :class:`GoalLayoutError` when it is on and an info lacks it."""
+    if not config.success_at_tolerance:
+        return None
+    one = isinstance(info, dict)
+    try:
+        regions = np.asarray([np.asarray(i["success_region"], dtype=np.float64) for i in ([info] if one else info)])
+    except (KeyError, TypeError):
+        raise GoalLayoutError("compute_reward: reward.success_at_tolerance reads the waypoint's tolerances; pass "
+                              "the step's info (with 'success_region') as info") from None
+    if regions.ndim != 2 or regions.shape[1] != 3:
+        raise GoalLayoutError(f"compute_reward: info['success_region'] must hold 3 tolerances, got shape "
+                              f"{regions.shape[1:]}")
+    if one:
+        return regions[0]
+    if n is not None and len(regions) != n:
+        raise GoalLayoutError(f"compute_reward: {len(regions)} infos for {n} goals")
+    return regions
 
 
 def goal_observation_space(spec: ObservationSpec) -> spaces.Dict:
@@ -208,12 +239,18 @@ class GoalWaypointEnv(gymnasium.Wrapper):
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray:
         """:func:`goal_reward` under this env's reward config (the signature gymnasium-robotics and
         stable-baselines3's ``HerReplayBuffer`` call). With an action cost, ``info`` is the step's info
-        (or a sequence of them, one per goal): the effort it reports is charged (:func:`info_effort`)."""
+        (or a sequence of them, one per goal): the effort it reports is charged (:func:`info_effort`);
+        with ``success_at_tolerance`` its ``success_region`` is the region (:func:`info_region`)."""
         n = None if np.ndim(achieved_goal) < 2 else int(np.prod(np.shape(achieved_goal)[:-1]))
+        lead = np.shape(achieved_goal)[:-1]
         effort = info_effort(info, self.reward_config, n)
         if n is not None and np.ndim(effort):
-            effort = np.reshape(effort, np.shape(achieved_goal)[:-1])
-        return np.asarray(goal_reward(achieved_goal, desired_goal, self.reward_config, effort), dtype=np.float64)
+            effort = np.reshape(effort, lead)
+        region = info_region(info, self.reward_config, n)
+        if n is not None and region is not None and region.ndim == 2:
+            region = np.reshape(region, (*lead, 3))
+        return np.asarray(goal_reward(achieved_goal, desired_goal, self.reward_config, effort, region),
+                          dtype=np.float64)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         if seed is None and options is None and self._continue and self._obs is not None:

@@ -13,7 +13,7 @@ from at_suite.agents.config import EVAL_SEED_LIMIT, ConfigError, MixEnv, TrainCo
 from at_suite.agents.her import GoalReplayBuffer, HerConfig
 from at_suite.agents.policies import load_policy, model_meta
 from at_suite.agents.training import train
-from at_suite.envs.goal import GOAL_SIZE, GoalConditionedPolicy, goal_reward
+from at_suite.envs.goal import GOAL_SIZE, SPEED_INDEX, GoalConditionedPolicy, goal_reward
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 from at_suite.rewards import RewardConfig, action_effort
 
@@ -29,15 +29,17 @@ def _spaces():
         spaces.Box(-1.0, 1.0, (2,), np.float32)
 
 
-def _filled_buffer(rng, reward=REWARD, episodes=3, length=12):
+def _filled_buffer(rng, reward=REWARD, episodes=3, length=12, regions=None):
     """A buffer of random goal episodes whose stored rewards are the env's: the goal reward, less the
     action cost of the effort each step's info reports (the first action component's, as an env whose arm
-    is that component reports it)."""
+    is that component reports it); with ``regions`` (one per episode), each step's info reports its
+    episode's success region."""
     obs_space, act_space = _spaces()
     buf = GoalReplayBuffer(500, obs_space, act_space, env=None, n_envs=1, n_sampled_goal=4,
                            goal_selection_strategy="future", reward=reward)
     config = RewardConfig.from_dict(reward)
-    for _ in range(episodes):
+    for e in range(episodes):
+        region = None if regions is None else np.asarray(regions[e], dtype=np.float64)
         desired = rng.uniform(-1, 1, GOAL_SIZE).astype(np.float32)
         achieved = rng.uniform(-1, 1, GOAL_SIZE).astype(np.float32)
         for t in range(length):
@@ -49,9 +51,12 @@ def _filled_buffer(rng, reward=REWARD, episodes=3, length=12):
                         "desired_goal": desired[None]}
             action = rng.uniform(-1, 1, (1, 2)).astype(np.float32)
             effort = action_effort(action[0, :1].astype(np.float64))
-            r = np.array([goal_reward(nxt, desired, config, effort)], np.float32)
+            r = np.array([goal_reward(nxt, desired, config, effort, region)], np.float32)
             done = np.array([t == length - 1])
-            buf.add(obs, next_obs, action, r, done, [{"TimeLimit.truncated": bool(done[0]), "action_effort": effort}])
+            info = {"TimeLimit.truncated": bool(done[0]), "action_effort": effort}
+            if region is not None:
+                info["success_region"] = tuple(region)
+            buf.add(obs, next_obs, action, r, done, [info])
             achieved = nxt
     return buf, config
 
@@ -84,6 +89,37 @@ def test_relabelled_transitions_carry_the_action_cost_the_env_reported():
     assert np.abs(batch.rewards.numpy()[:, 0] - free).max() > 1.0
     assert np.asarray(buf.env.effort).shape == ()  # no batch's efforts left behind
     np.testing.assert_array_equal(pickle.loads(pickle.dumps(buf)).efforts, buf.efforts)
+
+
+def test_relabelled_transitions_are_judged_by_the_tolerances_of_the_steps_waypoint():
+    rng = np.random.default_rng(5)
+    reward = {**REWARD, "success_bonus": 1.0, "success_at_tolerance": True, "success_speed": 10.0}
+    # goals in [-1, 1]: a 5 m region pays the bonus to every transition of its episode; a 0 m one only to
+    # a goal relabelled with the transition's own achieved goal (zero errors)
+    regions = [(5.0, np.inf, np.inf), (0.0, 0.0, 0.0), (5.0, np.inf, np.inf)]
+    buf, config = _filled_buffer(rng, reward=reward, episodes=3, regions=regions)
+    np.testing.assert_array_equal(buf.regions[:12, 0], np.broadcast_to(regions[0], (12, 3)))
+    np.testing.assert_array_equal(buf.regions[12:24, 0], np.broadcast_to(regions[1], (12, 3)))
+    batch_indices = np.arange(36)
+    env_indices = np.zeros(36, dtype=int)
+    samples = buf._get_virtual_samples(batch_indices, env_indices)  # every one relabelled
+    achieved = samples.next_observations["achieved_goal"].numpy()
+    desired = samples.observations["desired_goal"].numpy()
+    free = goal_reward(achieved, desired, RewardConfig.from_dict({**REWARD, "success_bonus": 0.0}))
+    bonus = samples.rewards.numpy()[:, 0] - free
+    np.testing.assert_allclose(bonus[:12], 1.0, atol=1e-5)
+    np.testing.assert_allclose(bonus[24:], 1.0, atol=1e-5)
+    exact = np.all(achieved[12:24, :SPEED_INDEX] == desired[12:24, :SPEED_INDEX], axis=1)
+    np.testing.assert_allclose(bonus[12:24], exact.astype(float), atol=1e-5)
+    assert not exact.all()
+    assert buf.env.region is None  # no batch's regions left behind
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(buf)).regions, buf.regions)
+    obs_space, act_space = _spaces()
+    strict = GoalReplayBuffer(50, obs_space, act_space, env=None, n_envs=1, reward=reward)
+    o = {k: np.zeros((1, *space.shape), np.float32) for k, space in obs_space.spaces.items()}
+    with pytest.raises(ConfigError, match=r"the env's step info must report them as 'success_region'"):
+        strict.add(o, o, np.zeros((1, 2), np.float32), np.zeros(1, np.float32), np.array([False]), [{}])
+    assert GoalReplayBuffer(50, obs_space, act_space, env=None, n_envs=1, reward=REWARD).regions is None
 
 
 def test_a_buffer_pickled_without_efforts_recomputes_them_from_its_actions():

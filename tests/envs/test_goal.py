@@ -145,6 +145,40 @@ def test_an_action_cost_is_reported_in_info_and_charged_by_compute_reward(flat_e
 
 
 @pytest.mark.slow
+def test_a_success_region_at_the_tolerances_is_reported_in_info_and_read_by_compute_reward():
+    """The env's own position_tolerance is the region, not the config's success_position."""
+    reward = {**REWARD, "success_at_tolerance": True, "success_position": 0.5}
+    flat = make_gymnasium_env("WaypointReach", reward_config=reward, horizon=90, position_tolerance=0.03)
+    inner = flat.robosuite_env
+    config = inner.reward_config
+    steps = _servo_rollout(flat, seed=3, steps=90)
+    assert max(info["waypoints_reached"] for *_, info in steps) >= 1
+    paid = []
+    for obs, nxt, reward_paid, info in steps:
+        region = info["success_region"]
+        assert region == inner.sequencer.tolerances(inner.sequencer.waypoints[info["waypoint_index"]])
+        assert region[0] == 0.03
+        achieved = split_observation(nxt, flat.observation_spec)["achieved_goal"]
+        desired = split_observation(obs, flat.observation_spec)["desired_goal"]
+        assert float(goal_reward(achieved, desired, config, region=np.array(region))) == pytest.approx(reward_paid,
+                                                                                                       abs=2e-5)
+        paid.append(info["reward_success"] > 0)
+        if paid[-1]:
+            assert info["position_error"] <= 0.03
+    assert any(paid) and not all(paid)
+    goal_env = GoalWaypointEnv(flat)
+    obs, _ = goal_env.reset(seed=4)
+    nxt, reward_paid, *_, info = goal_env.step(np.zeros(7, np.float32))
+    assert reward_paid == float(goal_env.compute_reward(nxt["achieved_goal"], obs["desired_goal"], info))
+    batch = goal_env.compute_reward(np.stack([nxt["achieved_goal"]] * 2), np.stack([obs["desired_goal"]] * 2),
+                                    [info, {**info, "success_region": (0.0, 0.0, 0.0)}])
+    assert batch[0] == reward_paid and batch[0] - batch[1] in (0.0, config.success_bonus)
+    with pytest.raises(GoalLayoutError, match=r"^compute_reward: reward.success_at_tolerance reads the waypoint's"):
+        goal_env.compute_reward(nxt["achieved_goal"], obs["desired_goal"], {})
+    goal_env.close()
+
+
+@pytest.mark.slow
 def test_the_desired_goal_holds_the_waypoint(flat_env):
     obs, _ = flat_env.reset(seed=4)
     inner = flat_env.robosuite_env

@@ -307,7 +307,13 @@ class WaypointEnv(ArmEnv):
         err = self.waypoint_errors() if errors is None else errors
         speed = self.joint_speed() if self.reward_config.settle_weight or self.reward_config.success_bonus else 0.0
         return waypoint_reward(err["position_error"], err["gripper_error"], err["orientation_error"],
-                               self.reward_config, reached=self.sequencer.reached, joint_speed=speed, effort=effort)
+                               self.reward_config, reached=self.sequencer.reached, joint_speed=speed, effort=effort,
+                               region=self.success_region())
+
+    def success_region(self) -> tuple[float, float, float] | None:
+        """The reward's success region when it is the current waypoint's tolerances
+        (``reward.success_at_tolerance``: :meth:`~at_suite.sequencer.WaypointSequencer.tolerances`), else None."""
+        return self.sequencer.tolerances() if self.reward_config.success_at_tolerance else None
 
     def action_effort(self, action: np.ndarray | None) -> float:
         """The effort the reward charges for ``action``: :func:`~at_suite.rewards.action_effort` of its arm
@@ -367,6 +373,8 @@ class WaypointEnv(ArmEnv):
         }
         if self.reward_config.action_weight:  # what a goal-relabelling buffer charges again
             info["action_effort"] = effort
+        if self.reward_config.success_at_tolerance:  # the region of the waypoint current during the step
+            info["success_region"] = self.sequencer.tolerances(wp)
         return terms.total, info
 
 
