@@ -112,10 +112,13 @@ class GoalReplayBuffer(HerReplayBuffer):
     def __setstate__(self, state: dict[str, Any]) -> None:
         super().__setstate__(state)
         self.env = _LocalRewards(RewardConfig.from_dict(self.reward))
-        if "efforts" not in state:  # pickled without the array
-            self.efforts = _efforts_of_stored_actions(self) if self.env.config.action_weight else None
-        if "regions" not in state:  # pickled before the option existed, when it could not be on
-            self.regions = None
+        config = self.env.config
+        for name, needed in (("efforts", config.action_weight), ("regions", config.success_at_tolerance)):
+            if name not in state:  # pickled before the buffer kept it
+                if needed:
+                    raise ConfigError(f"GoalReplayBuffer: this pickled buffer's reward needs each transition's "
+                                      f"{name}, which it did not keep; move it aside to resume with an empty buffer")
+                setattr(self, name, None)
 
     def add(self, obs: dict[str, np.ndarray], next_obs: dict[str, np.ndarray], action: np.ndarray,
             reward: np.ndarray, done: np.ndarray, infos: list[dict[str, Any]]) -> None:
@@ -156,18 +159,3 @@ class GoalReplayBuffer(HerReplayBuffer):
         goals = super()._sample_goals(batch_indices, env_indices)
         goals[..., SPEED_INDEX] = 0.0
         return goals
-
-
-def _efforts_of_stored_actions(buffer: GoalReplayBuffer) -> np.ndarray:
-    """The action efforts of a buffer pickled before it kept them (it kept ``arm_action``, the arm's part of
-    the action, instead), from its stored actions as sb3's SAC stepped the env with them (``unscale_action``,
-    the same float32 operations); :class:`ConfigError` for a buffer with neither."""
-    from ..rewards import action_effort
-
-    arm = getattr(buffer, "arm_action", None)
-    if arm is None:
-        raise ConfigError("GoalReplayBuffer: this pickled buffer has an action cost but neither the efforts nor the "
-                          "arm's action slice to recompute them")
-    low, high = buffer.action_space.low, buffer.action_space.high
-    action = low + (0.5 * (buffer.actions + 1.0) * (high - low))
-    return np.asarray(action_effort(action[..., arm[0]:arm[1]]), dtype=np.float64)

@@ -122,20 +122,20 @@ def test_relabelled_transitions_are_judged_by_the_tolerances_of_the_steps_waypoi
     assert GoalReplayBuffer(50, obs_space, act_space, env=None, n_envs=1, reward=REWARD).regions is None
 
 
-def test_a_buffer_pickled_without_efforts_recomputes_them_from_its_actions():
+def test_a_buffer_pickled_without_the_efforts_its_reward_needs_is_refused():
     rng = np.random.default_rng(4)
     buf, _ = _filled_buffer(rng, reward={**REWARD, "action_weight": 1.0})
     state = buf.__getstate__()
-    low, high = buf.action_space.low, buf.action_space.high
-    stepped = low + (0.5 * (buf.actions + 1.0) * (high - low))  # what SAC stepped the env with
     state.pop("efforts")
-    state["arm_action"] = (0, 1)
+    with pytest.raises(ConfigError, match=r"^GoalReplayBuffer: this pickled buffer's reward needs each transition's "
+                                          r"efforts, which it did not keep"):
+        GoalReplayBuffer.__new__(GoalReplayBuffer).__setstate__(state)
+    free, _ = _filled_buffer(rng)  # no cost: nothing to keep
+    state = free.__getstate__()
+    state.pop("efforts"), state.pop("regions")
     old = GoalReplayBuffer.__new__(GoalReplayBuffer)
     old.__setstate__(state)
-    np.testing.assert_array_equal(old.efforts, action_effort(stepped[..., :1].astype(np.float64)))
-    state.pop("arm_action")
-    with pytest.raises(ConfigError, match=r"^GoalReplayBuffer: this pickled buffer has an action cost but neither"):
-        GoalReplayBuffer.__new__(GoalReplayBuffer).__setstate__(state)
+    assert old.efforts is None and old.regions is None
 
 
 def test_a_step_without_its_effort_is_refused_by_a_buffer_with_an_action_cost():
