@@ -159,7 +159,8 @@ class TrainConfig:
     guide: GuideConfig = field(default_factory=GuideConfig)
     """Off-policy only: servo-guided first steps instead of uniform random ones."""
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
-    """Off-policy only: decaying action noise and random actions held near obstacles (:mod:`.exploration`)."""
+    """Off-policy only: decaying action noise, random actions held near obstacles and the policy acting
+    before ``learning_starts`` (:mod:`.exploration`)."""
     overlap: bool = True
     """Off-policy, ``n_envs > 1``: gradient steps run while the env workers step (:mod:`.overlap`)."""
     mix_envs: tuple[MixEnv, ...] = ()

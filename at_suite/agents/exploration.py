@@ -107,8 +107,11 @@ class ExplorationConfig:
         return self.noise is not None or self.random_near_obstacle is not None or self.warmup != "random"
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-ready values (``hold_steps`` as a list)."""
+        """Plain JSON-ready values (``hold_steps`` as a list; ``warmup`` left out while ``random``, so the
+        records of configs without it are unchanged)."""
         d = asdict(self)
+        if self.warmup == "random":
+            del d["warmup"]
         if d["random_near_obstacle"] is not None:
             d["random_near_obstacle"]["hold_steps"] = list(d["random_near_obstacle"]["hold_steps"])
         return d
