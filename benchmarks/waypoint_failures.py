@@ -1,10 +1,12 @@
-"""How a policy fails on a waypoint env: each failed episode's end state, in one of three kinds.
+"""How a policy fails on a waypoint env: each failed episode's end state, in one of four kinds.
 
 Runs a policy (a model, ``agent``, ``rl``, ``servo``, ...) on N episodes of a waypoint env (by default
 WaypointReach at its defaults: the target distribution, 3 waypoints, 45 deg cone; ``--env`` and
 ``--action`` pick a template's env and action, ``--env-kwarg`` and ``--horizon`` change the env) and,
 for every failed episode, reads the last step:
 
+- ``task not done``: every waypoint reached, the env's own success test not met (the door still shut:
+  a template's waypoints can be reached without the object, e.g. the pull waypoints with the handle let go);
 - ``not settled``: inside every tolerance of the current waypoint, the arm still moving (joint motion
   over the last step at or above the env's ``settle_tolerance``);
 - ``stalled``: outside a tolerance with the arm still: the action asks for motion the arm does not make
@@ -35,12 +37,14 @@ from at_suite.envs.gymnasium_env import make_gymnasium_env
 from at_suite.outputs import write_json_atomic
 from at_suite.sequencer import WaypointErrors
 
-KINDS = ("not settled", "stalled", "moving")
+KINDS = ("task not done", "not settled", "stalled", "moving")
 
 
-def end_kind(inside: bool, joint_motion: float, settle_tolerance: float) -> str:
-    """:data:`KINDS`: what kept the waypoint from counting, from whether the errors were inside its
-    tolerances and the last step's joint motion (rad)."""
+def end_kind(inside: bool, joint_motion: float, settle_tolerance: float, waypoints_done: bool = False) -> str:
+    """:data:`KINDS`: what failed, from whether every waypoint was reached, whether the errors were inside
+    the last one's tolerances and the last step's joint motion (rad)."""
+    if waypoints_done:
+        return "task not done"
     if inside:
         return "not settled"
     return "stalled" if joint_motion < settle_tolerance else "moving"
@@ -59,6 +63,8 @@ class EndState:
     """Norm of the arm's joint change over the last step (rad)."""
     inside: bool
     """Inside every tolerance of the waypoint it ended on (the sequencer's own check)."""
+    waypoints_done: bool
+    """Every waypoint was reached (the sequencer is done)."""
     saturated: tuple[int, ...]
     """Arm joints (1-based) whose actuator was at its torque limit at the last step."""
     inside_steps: int
@@ -101,7 +107,7 @@ def run_episode(gym_env, policy, seed: int) -> tuple[bool, EndState]:
     state = EndState(seed=seed, waypoint=index, position_error=errors.position,  # the last step's
                      orientation_error=errors.orientation, gripper_error=errors.gripper,
                      joint_motion=float(np.linalg.norm(data.qpos[qpos] - q_before)),
-                     inside=inside, saturated=saturated,
+                     inside=inside, waypoints_done=bool(env.sequencer.done), saturated=saturated,
                      inside_steps=len(inside_actions),
                      action_inside=float(np.mean(inside_actions)) if inside_actions else float("nan"),
                      action_change_inside=float(np.mean(changes)) if changes else float("nan"))
@@ -146,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
             success, state = run_episode(gym_env, policy, seed)
             if success:
                 continue
-            kind = end_kind(state.inside, state.joint_motion, settle_tolerance)
+            kind = end_kind(state.inside, state.joint_motion, settle_tolerance, state.waypoints_done)
             counts[kind] += 1
             failures.append({**asdict(state), "kind": kind})
             print(f"| {seed} | {state.waypoint} | {kind} | {1000 * state.position_error:.1f} | "

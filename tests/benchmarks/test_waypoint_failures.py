@@ -24,6 +24,8 @@ def bench(load_benchmark):
 ])
 def test_end_state_kinds(bench, inside, motion, kind):
     assert bench.end_kind(inside, motion, settle_tolerance=0.005) == kind
+    # every waypoint reached and the task not done: whatever the last step was
+    assert bench.end_kind(inside, motion, settle_tolerance=0.005, waypoints_done=True) == "task not done"
 
 
 def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys, reference_episodes):
@@ -36,7 +38,9 @@ def test_a_short_run_agrees_with_the_evaluation(bench, tmp_path, capsys, referen
     assert data["successes"] == 2 - len(failed) and len(data["failures"]) == len(failed) > 0
     for row, episode in zip(data["failures"], failed):
         assert row["seed"] == episode.seed and row["kind"] in bench.KINDS
-        assert row["kind"] == bench.end_kind(row["inside"], row["joint_motion"], data["settle_tolerance"])
+        assert row["kind"] == bench.end_kind(row["inside"], row["joint_motion"], data["settle_tolerance"],
+                                             row["waypoints_done"])
+        assert not row["waypoints_done"]  # 30 steps do not reach 3 waypoints
         assert row["position_error"] == pytest.approx(episode.final_position_error, abs=1e-9)
         assert 0 <= row["inside_steps"] <= 30
         if row["inside_steps"]:  # actions are in [-1, 1]: a mean of absolute values is too
