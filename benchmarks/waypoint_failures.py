@@ -5,8 +5,8 @@ WaypointReach at its defaults: the target distribution, 3 waypoints, 45 deg cone
 ``--action`` pick a template's env and action, ``--env-kwarg`` and ``--horizon`` change the env) and,
 for every failed episode, reads the last step:
 
-- ``task not done``: every waypoint reached, the env's own success test not met (the door still shut:
-  a template's waypoints can be reached without the object, e.g. the pull waypoints with the handle let go);
+- ``task not done``: every waypoint reached, the env's own success test not met (e.g. the door still
+  shut: waypoints that do not check the grip can be reached with the object let go);
 - ``not settled``: inside every tolerance of the current waypoint, the arm still moving (joint motion
   over the last step at or above the env's ``settle_tolerance``);
 - ``stalled``: outside a tolerance with the arm still: the action asks for motion the arm does not make

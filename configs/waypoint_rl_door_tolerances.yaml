@@ -3,7 +3,7 @@
 # WaypointReach and one runs WaypointDoor (contact: holding and turning the handle, pulling the door).
 # The success bonus pays inside the tolerances the sequencer checks (reward.success_at_tolerance):
 # WaypointReach's are the region configs/waypoint_rl.yaml trained with (2 cm, 5 deg, gripper 1 cm), so
-# the reach reward is unchanged; the door's are its template's (1.2 cm in front of the handle; while
+# the reach reward is unchanged; the door's are its template's (1.2 cm with the fingers around the handle; while
 # the hand holds the handle, the fingers within 2.5 cm of the opening it leaves them, 3.8 cm, so that
 # the bonus pays for holding it). The steps before learning_starts act with the loaded agent's
 # own stochastic actions (exploration.warmup). Evaluation and best_model are WaypointReach's.

@@ -63,7 +63,7 @@ class TestTanhReward:
 
     def test_a_success_region_at_the_waypoints_tolerances_reads_region_not_the_config(self):
         c = RewardConfig(success_bonus=2.0, success_at_tolerance=True, success_position=0.001)
-        region = (0.012, math.inf, 0.045)  # the door's "close on the handle": no orientation tolerance
+        region = (0.012, math.inf, 0.045)  # no orientation tolerance
         cases = [((0.012, 0.045, 3.0, 0.0), True),  # the edges count; the orientation is unchecked
                  ((0.0121, 0.0, 0.0, 0.0), False), ((0.0, 0.0451, 0.0, 0.0), False),
                  ((0.0, 0.0, 0.0, c.success_speed), False)]  # success_speed still applies

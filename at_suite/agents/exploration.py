@@ -12,7 +12,9 @@
   own stochastic actions instead of uniformly random ones. With ``init_from`` this fills a fine-tuning
   run's fresh replay buffer with the loaded agent's behaviour before the first gradient step, so the
   critic's first targets come from the states that agent visits (random actions on a 7-D pose task
-  visit almost none of them). The actions are the learner's own: a pure-RL run may use it.
+  visit almost none of them). The actions are the learner's own: a pure-RL run may use it. They are
+  sampled as after the warm-up (SAC's stochastic policy; TD3's deterministic one plus its action noise
+  or the decaying noise, which applies from step 0 then).
 * **Random near obstacle** (:class:`NearObstacleConfig`): zero-mean noise averages out over a few
   steps, which does not get a robot that faces an obstacle out of it. When the nearest reading of the
   front rays is below ``distance``, with probability ``probability`` per step the env holds one
@@ -355,9 +357,9 @@ class ExplorationMixin:
         explorer = self.explorer
         if explorer is None:
             return super()._sample_action(learning_starts, action_noise, n_envs)
-        warm = self.num_timesteps < learning_starts
         if explorer.config.warmup == "policy":
             learning_starts = 0  # sb3 acts at random only while num_timesteps < learning_starts
+        warm = self.num_timesteps < learning_starts  # the policy's warm-up actions get the noise too
         if explorer.config.noise is not None:  # in place of the algorithm's own, after the warm-up
             action_noise = None if warm else explorer.noise_at(self.num_timesteps, (n_envs, self.action_space.shape[0]))
             if action_noise is not None:

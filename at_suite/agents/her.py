@@ -96,10 +96,11 @@ class GoalReplayBuffer(HerReplayBuffer):
 
     ``env`` (which sb3 passes) is not called; the reward config is pickled with the buffer, so a resumed
     run relabels with the same reward. With an action cost, each transition's ``info["action_effort"]``
-    (what the env charged) is kept beside it and charged again whatever goal it is given.
+    (what the env charged) is kept beside it and charged again whatever goal it is given; with
+    ``success_at_tolerance``, its ``info["success_region"]`` likewise.
     """
 
-    def __init__(self, *args: Any, reward: dict[str, float] | None = None, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, reward: dict[str, Any] | None = None, **kwargs: Any) -> None:
         kwargs["env"] = None
         super().__init__(*args, **kwargs)
         self.reward = dict(reward or {})

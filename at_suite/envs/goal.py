@@ -174,9 +174,9 @@ def info_region(info: Any, config: RewardConfig, n: int | None = None) -> np.nda
     one = isinstance(info, dict)
     try:
         regions = np.asarray([np.asarray(i["success_region"], dtype=np.float64) for i in ([info] if one else info)])
-    except (KeyError, TypeError):
+    except (KeyError, TypeError, ValueError):
         raise GoalLayoutError("compute_reward: reward.success_at_tolerance reads the waypoint's tolerances; pass "
-                              "the step's info (with 'success_region') as info") from None
+                              "the step's info (with 'success_region', 3 numbers) as info") from None
     if regions.ndim != 2 or regions.shape[1] != 3:
         raise GoalLayoutError(f"compute_reward: info['success_region'] must hold 3 tolerances, got shape "
                               f"{regions.shape[1:]}")

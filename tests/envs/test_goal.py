@@ -156,8 +156,8 @@ def test_a_success_region_at_the_tolerances_is_reported_in_info_and_read_by_comp
     paid = []
     for obs, nxt, reward_paid, info in steps:
         region = info["success_region"]
-        assert region == inner.sequencer.tolerances(inner.sequencer.waypoints[info["waypoint_index"]])
-        assert region[0] == 0.03
+        # the env's position_tolerance; WaypointReach's 5 deg and gripper 1 cm
+        assert region == pytest.approx((0.03, np.deg2rad(5.0), 0.01), abs=1e-12)
         achieved = split_observation(nxt, flat.observation_spec)["achieved_goal"]
         desired = split_observation(obs, flat.observation_spec)["desired_goal"]
         assert float(goal_reward(achieved, desired, config, region=np.array(region))) == pytest.approx(reward_paid,
@@ -170,11 +170,16 @@ def test_a_success_region_at_the_tolerances_is_reported_in_info_and_read_by_comp
     obs, _ = goal_env.reset(seed=4)
     nxt, reward_paid, *_, info = goal_env.step(np.zeros(7, np.float32))
     assert reward_paid == float(goal_env.compute_reward(nxt["achieved_goal"], obs["desired_goal"], info))
-    batch = goal_env.compute_reward(np.stack([nxt["achieved_goal"]] * 2), np.stack([obs["desired_goal"]] * 2),
-                                    [info, {**info, "success_region": (0.0, 0.0, 0.0)}])
-    assert batch[0] == reward_paid and batch[0] - batch[1] in (0.0, config.success_bonus)
+    # the same transition judged by a region that holds it and by one that does not: each info's own region
+    assert nxt["achieved_goal"][SPEED_INDEX] < config.success_speed
+    batch = goal_env.compute_reward(np.stack([nxt["achieved_goal"]] * 3), np.stack([obs["desired_goal"]] * 3),
+                                    [info, {**info, "success_region": (10.0, np.inf, np.inf)},
+                                     {**info, "success_region": (0.0, 0.0, 0.0)}])
+    assert batch[0] == reward_paid and batch[1] - batch[2] == pytest.approx(config.success_bonus, abs=1e-9)
     with pytest.raises(GoalLayoutError, match=r"^compute_reward: reward.success_at_tolerance reads the waypoint's"):
         goal_env.compute_reward(nxt["achieved_goal"], obs["desired_goal"], {})
+    with pytest.raises(GoalLayoutError, match=r"^compute_reward: reward.success_at_tolerance reads the waypoint's"):
+        goal_env.compute_reward(nxt["achieved_goal"], obs["desired_goal"], {"success_region": ("a", 1, 2)})
     goal_env.close()
 
 
