@@ -301,14 +301,16 @@ class WaypointEnv(ArmEnv):
             orientation_repr=self.orientation_repr, rot_error=rot_error)
 
     # -- reward and info ------------------------------------------------------------------------
-    def reward_terms(self, errors: Mapping[str, float] | None = None, effort: float = 0.0) -> RewardTerms:
+    def reward_terms(self, errors: Mapping[str, float] | None = None, effort: float = 0.0,
+                     region: tuple[float, float, float] | None = None) -> RewardTerms:
         """The waypoint reward's terms against the current target (``errors``: :meth:`waypoint_errors`,
-        computed when not given; ``effort``: the step's :meth:`action_effort`)."""
+        computed when not given; ``effort``: the step's :meth:`action_effort`; ``region``:
+        :meth:`success_region`, read when not given)."""
         err = self.waypoint_errors() if errors is None else errors
         speed = self.joint_speed() if self.reward_config.settle_weight or self.reward_config.success_bonus else 0.0
         return waypoint_reward(err["position_error"], err["gripper_error"], err["orientation_error"],
                                self.reward_config, reached=self.sequencer.reached, joint_speed=speed, effort=effort,
-                               region=self.success_region())
+                               region=self.success_region() if region is None else region)
 
     def success_region(self) -> tuple[float, float, float] | None:
         """The reward's success region when it is the current waypoint's tolerances
@@ -349,7 +351,8 @@ class WaypointEnv(ArmEnv):
             "gripper_error": float(gripper_error(fingers, wp.gripper)),
         }
         effort = self.action_effort(action)
-        terms = self.reward_terms(errors, effort)
+        region = self.success_region()  # once: the reward and the info read the same
+        terms = self.reward_terms(errors, effort, region)
         index_before = self.sequencer.index
         self.sequencer.update_rotation(pos, rot, fingers, self._joint_state())
         self._update_posture()
@@ -373,8 +376,8 @@ class WaypointEnv(ArmEnv):
         }
         if self.reward_config.action_weight:  # what a goal-relabelling buffer charges again
             info["action_effort"] = effort
-        if self.reward_config.success_at_tolerance:  # the region of the waypoint current during the step
-            info["success_region"] = self.sequencer.tolerances(wp)
+        if region is not None:  # the region of the waypoint current during the step
+            info["success_region"] = region
         return terms.total, info
 
 
