@@ -156,6 +156,12 @@ class TrainConfig:
     is :func:`learning_of` the guide. :meth:`to_dict` leaves it out (it follows from the guide)."""
     init_from: str | None = None
     """A model (zip or run directory) whose policy weights start a new run; None: fresh weights."""
+    init_optimizers: bool = False
+    """With ``init_from``: also its optimiser states and SAC's entropy coefficient
+    (:func:`~.warm_start.init_optimizers`); false: fresh optimisers. :meth:`to_dict` leaves it out while false."""
+    critic_warmup_steps: int = 0
+    """Off-policy only: the first this many gradient steps train the critic alone, the actor (and SAC's
+    entropy coefficient) held (:class:`~.warm_start.CriticWarmupMixin`). :meth:`to_dict` leaves it out while 0."""
     guide: GuideConfig = field(default_factory=GuideConfig)
     """Off-policy only: servo-guided first steps instead of uniform random ones."""
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
@@ -219,6 +225,10 @@ class TrainConfig:
         del d["learning"]  # derived from the guide (learning_of); each model's meta records it
         if self.init_from is None:
             del d["init_from"]
+        if not self.init_optimizers:
+            del d["init_optimizers"]
+        if not self.critic_warmup_steps:
+            del d["critic_warmup_steps"]
         if self.mix_envs:
             d["mix_envs"] = [m.to_dict() for m in self.mix_envs]
         else:
@@ -574,6 +584,15 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     init_from = data.get("init_from")
     if init_from is not None and not (isinstance(init_from, str) and init_from.strip()):
         raise ConfigError(f"init_from: expected the path of a model zip or run directory, got {init_from!r}")
+    init_optimizers = data.get("init_optimizers", False)
+    if not isinstance(init_optimizers, bool):
+        raise ConfigError(f"init_optimizers: expected true or false, got {init_optimizers!r}")
+    if init_optimizers and init_from is None:
+        raise ConfigError("init_optimizers: needs init_from (the model whose optimiser states to load)")
+    critic_warmup_steps = _int(data.get("critic_warmup_steps", 0), "critic_warmup_steps", 0)
+    if critic_warmup_steps and algorithm not in OFF_POLICY:
+        raise ConfigError(f"critic_warmup_steps: only for the off-policy algorithms "
+                          f"({', '.join(sorted(OFF_POLICY))}), not {algorithm}")
 
     exploration = exploration_config(data.get("exploration"))
     check_exploration(exploration, algorithm, algorithm in OFF_POLICY)
@@ -589,6 +608,7 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         total_steps=total_steps,
         seed=_int(data.get("seed", 0), "seed", 0), n_envs=n_envs, eval=ev,
         checkpoint_every_steps=_int(data.get("checkpoint_every_steps", 50_000), "checkpoint_every_steps", 0),
-        her=her, learning=learning, init_from=init_from, guide=guide, exploration=exploration, overlap=overlap, mix_envs=mix_envs,
+        her=her, learning=learning, init_from=init_from, init_optimizers=init_optimizers,
+        critic_warmup_steps=critic_warmup_steps, guide=guide, exploration=exploration, overlap=overlap, mix_envs=mix_envs,
         given_hyperparameters=given,
     )

@@ -59,6 +59,7 @@ from stable_baselines3 import SAC, TD3
 from .config import GuideConfig
 from .exploration import ExplorationMixin
 from .overlap import OverlapMixin
+from .warm_start import CriticWarmupMixin
 
 __all__ = ["BehaviourPolicy", "Guidance", "GuidedMixin", "GuidedSAC", "GuidedTD3", "q_filter_mask"]
 
@@ -320,15 +321,17 @@ class GuidedMixin:
         return [*super()._excluded_save_params(), "guide", "behaviour_policy", "guide_seed", "guidance"]
 
 
-class GuidedSAC(OverlapMixin, ExplorationMixin, GuidedMixin, SAC):
+class GuidedSAC(OverlapMixin, ExplorationMixin, CriticWarmupMixin, GuidedMixin, SAC):
     """SAC with guided first steps (:class:`GuidedMixin`: ``guide``, ``behaviour_policy``,
     ``guide_seed``), the exploration options (:class:`~at_suite.agents.exploration.ExplorationMixin`:
     ``exploration``, ``exploration_seed``, ``observation_spec``) and overlapped gradient steps
-    (:class:`~at_suite.agents.overlap.OverlapMixin`: ``overlap``); every other argument is SAC's. Its
+    (:class:`~at_suite.agents.overlap.OverlapMixin`: ``overlap``) and a critic-only start
+    (:class:`~at_suite.agents.warm_start.CriticWarmupMixin`: ``critic_warmup_steps``); every other argument is SAC's. Its
     zips are plain SAC zips."""
 
 
-class GuidedTD3(OverlapMixin, ExplorationMixin, GuidedMixin, TD3):
+class GuidedTD3(OverlapMixin, ExplorationMixin, CriticWarmupMixin, GuidedMixin, TD3):
     """TD3 with guided first steps (:class:`GuidedMixin`), the exploration options
     (:class:`~at_suite.agents.exploration.ExplorationMixin`) and overlapped gradient steps
-    (:class:`~at_suite.agents.overlap.OverlapMixin`); every other argument is TD3's. Its zips are plain TD3 zips."""
+    (:class:`~at_suite.agents.overlap.OverlapMixin`) and a critic-only start
+    (:class:`~at_suite.agents.warm_start.CriticWarmupMixin`); every other argument is TD3's. Its zips are plain TD3 zips."""

@@ -54,9 +54,10 @@ from .checkpoints import (CheckpointDamaged, Unit, checkpoint_path, complete_uni
 from .config import EVAL_SEED_LIMIT, TrainConfig, load_config
 from .her import GoalReplayBuffer, HerConfig
 from .evaluation import EVAL_WALL_TIME_KEY, STEP_KEY, evaluate, task_summary, write_json_atomic
-from .policies import meta_path, resolve_model_path, zip_weights
+from .policies import meta_path
 from .run_dir import RESUMABLE_FIELDS, RUN_FILES, clear_run, config_changes, locked, remove_orphans, truncate_monitors
 from .servo import ServoPolicy
+from .warm_start import init_optimizers, init_weights
 
 __all__ = ["train", "learner_class", "RunState", "ResumePoint", "versions", "save_model_atomic", "train_seed",
            "check_mix_observations", "TRAIN_SEED_STRIDE", "RUN_FORMAT"]
@@ -447,7 +448,7 @@ def _learner_options(config: TrainConfig, observation_spec: ObservationSpec, gui
     """The constructor (and ``load``) arguments of :func:`learner_class`'s class beyond sb3's own."""
     if not config.off_policy:
         return {}
-    options: dict[str, Any] = {"overlap": config.overlap}
+    options: dict[str, Any] = {"overlap": config.overlap, "critic_warmup_steps": config.critic_warmup_steps}
     if config.guide.steps:
         servo = ServoPolicy(observation_spec)
         options.update(guide=config.guide, behaviour_policy=lambda obs: servo.predict(obs)[0], guide_seed=guide_seed)
@@ -471,7 +472,9 @@ def _make_learner(config: TrainConfig, out_dir: Path, venv, start: ResumePoint, 
                 "goal_selection_strategy": config.her.goal_selection_strategy, "reward": config.reward.to_dict()})
         model = cls(policy, venv, seed=config.seed, verbose=0, **common, **hyper)
         if config.init_from is not None:
-            init_weights(model, config.init_from, config.env)
+            path = init_weights(model, config.init_from, config.env)
+            if config.init_optimizers:
+                init_optimizers(model, path)
         return model
     try:
         model = cls.load(str(start.model), env=venv, **common)
@@ -484,25 +487,6 @@ def _make_learner(config: TrainConfig, out_dir: Path, venv, start: ResumePoint, 
             raise ConfigError(f"resume: cannot load {start.replay_buffer} ({type(e).__name__}: {e}); "
                               f"move it aside to resume with an empty replay buffer") from None
     return model
-
-
-def init_weights(model, spec: str | Path, env: str) -> None:
-    """Load the policy weights of model ``spec`` (a zip or run directory: :func:`~.policies.resolve_model_path`)
-    into ``model``'s policy (every network the policy holds: actor, critics and their target copies),
-    strictly; never unpickles anything.
-    :class:`ConfigError` naming ``init_from`` when the file is missing or its network does not fit."""
-    from .policies import PolicyLoadError
-
-    try:
-        path = resolve_model_path(str(spec), env)
-        state = zip_weights(path)
-    except PolicyLoadError as e:
-        raise ConfigError(f"init_from: {e}") from None
-    try:
-        model.policy.load_state_dict(state)
-    except RuntimeError as e:
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise ConfigError(f"init_from: {path}: its network does not fit this run's ({first})") from None
 
 
 # ------------------------------------------------------------------------------------------ evaluations, checkpoints

@@ -3,7 +3,9 @@ tiny goal-conditioned run whose model loads from weights and runs on the flat en
 
 from __future__ import annotations
 
+import io
 import pickle
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -290,6 +292,18 @@ def test_init_from_starts_a_run_from_a_models_weights(her_run, tmp_path):
     before, after = zip_weights(her_run / "final_model.zip"), zip_weights(out / "final_model.zip")
     assert set(before) == set(after)
     assert all(torch.equal(before[k], after[k]) for k in before)  # 1 step, before learning starts: unchanged
+    with_optimizers = tmp_path / "init_optimizers"
+    train(_config(total_steps=1, init_from=str(her_run / "final_model.zip"), init_optimizers=True,
+                  hyperparameters={"learning_starts": 200, "batch_size": 32, "buffer_size": 2000,
+                                   "policy_kwargs": {"net_arch": [32, 32]}}), with_optimizers, progress=False)
+    def critic_moments(path):
+        with zipfile.ZipFile(path) as z:
+            state = torch.load(io.BytesIO(z.read("critic.optimizer.pth")), weights_only=True)["state"]
+        return [t for s in state.values() for k, t in s.items() if k != "step"]
+
+    loaded, source = critic_moments(with_optimizers / "final_model.zip"), critic_moments(her_run / "final_model.zip")
+    assert loaded and len(loaded) == len(source) and all(torch.equal(a, b) for a, b in zip(loaded, source))
+    assert not critic_moments(out / "final_model.zip")  # without init_optimizers: fresh Adam
     with pytest.raises(ConfigError, match=r"^init_from: policy: no such model file"):
         train(_config(init_from=str(tmp_path / "missing.zip")), tmp_path / "x", progress=False)
     with pytest.raises(ConfigError, match=r"^init_from: .*does not fit this run's"):

@@ -1,0 +1,117 @@
+"""Warm starts without a simulator (gymnasium's Pendulum): the optimiser states and entropy
+coefficient loaded from a zip, the critic-only first gradient steps, and their config checks."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import gymnasium
+import pytest
+import torch
+
+from at_suite.agents.config import ConfigError, load_config
+from at_suite.agents.guidance import GuidedSAC, GuidedTD3
+from at_suite.agents.warm_start import init_optimizers
+
+
+
+def _small(**kwargs):
+    """Small learner arguments (a fresh dict each time: sb3 adds to ``policy_kwargs`` in place)."""
+    return {"learning_starts": 50, "batch_size": 16, "buffer_size": 1000, "policy_kwargs": {"net_arch": [16]}, **kwargs}
+
+
+def _sac(**kwargs):
+    return GuidedSAC("MlpPolicy", gymnasium.make("Pendulum-v1"), seed=0, device="cpu", verbose=0, **_small(**kwargs))
+
+
+def _adam_moments(optimizer) -> list[torch.Tensor]:
+    return [t.clone() for s in optimizer.state_dict()["state"].values() for k, t in s.items() if k != "step"]
+
+
+@pytest.fixture(scope="module")
+def trained_zip(tmp_path_factory) -> Path:
+    model = _sac(learning_rate=3e-3)
+    model.learn(120)
+    path = tmp_path_factory.mktemp("warm") / "trained.zip"
+    model.save(path)
+    return path
+
+
+def test_init_optimizers_loads_adam_moments_and_the_entropy_coefficient(trained_zip):
+    source = GuidedSAC.load(trained_zip, device="cpu")
+    model = _sac(learning_rate=1e-4)
+    model.policy.load_state_dict(source.policy.state_dict())
+    assert not _adam_moments(model.critic.optimizer)  # fresh: no moments yet
+    init_optimizers(model, trained_zip)
+    for name in ("actor", "critic"):
+        loaded = _adam_moments(getattr(model, name).optimizer)
+        saved = _adam_moments(getattr(source, name).optimizer)
+        assert loaded and len(loaded) == len(saved) and all(torch.equal(a, b) for a, b in zip(loaded, saved))
+    assert torch.equal(model.log_ent_coef, source.log_ent_coef) and float(source.log_ent_coef.detach()) != 0.0
+    # the optimiser still steps the model's own log_ent_coef, and sb3 sets the run's learning rate per update
+    assert model.ent_coef_optimizer.param_groups[0]["params"][0] is model.log_ent_coef
+    model.learn(60)  # past learning_starts: gradient steps ran
+    assert model.actor.optimizer.param_groups[0]["lr"] == pytest.approx(1e-4)
+
+
+def test_init_optimizers_names_what_the_zip_lacks(trained_zip, tmp_path):
+    stripped = tmp_path / "stripped.zip"
+    with zipfile.ZipFile(trained_zip) as src, zipfile.ZipFile(stripped, "w") as dst:
+        for name in src.namelist():
+            if name != "critic.optimizer.pth":
+                dst.writestr(name, src.read(name))
+    with pytest.raises(ConfigError, match=r"^init_optimizers: .*no critic\.optimizer\.pth in the zip"):
+        init_optimizers(_sac(), stripped)
+    with pytest.raises(ConfigError, match=r"^init_optimizers: .*no variable ent_coef_tensor .*it has log_ent_coef"):
+        init_optimizers(_sac(ent_coef=0.1), trained_zip)
+    with pytest.raises(ConfigError, match=r"^init_optimizers: .*not a readable model zip"):
+        init_optimizers(_sac(), tmp_path / "missing.zip")
+
+
+def test_critic_warmup_holds_the_actor_and_entropy_coefficient_then_releases_them():
+    model = _sac(critic_warmup_steps=30, gradient_steps=10, learning_starts=20)
+    model.learn(22)  # collect past learning_starts: a few gradient calls of 10 steps
+    actor = [p.clone() for p in model.actor.parameters()]
+    critic = [p.clone() for p in model.critic.parameters()]
+    alpha = model.log_ent_coef.detach().clone()
+    model._n_updates = 0
+    model.train(gradient_steps=10, batch_size=16)  # steps 0-9: critic only
+    model.train(gradient_steps=10, batch_size=16)  # steps 10-19
+    model.train(gradient_steps=10, batch_size=16)  # steps 20-29
+    assert all(torch.equal(a, b) for a, b in zip(actor, model.actor.parameters()))
+    assert torch.equal(alpha, model.log_ent_coef.detach())
+    assert not all(torch.equal(a, b) for a, b in zip(critic, model.critic.parameters()))
+    assert not model.warming_critic
+    model.train(gradient_steps=10, batch_size=16)  # step 30 on: the actor learns
+    assert not all(torch.equal(a, b) for a, b in zip(actor, model.actor.parameters()))
+    assert not torch.equal(alpha, model.log_ent_coef.detach())
+    assert "critic_warmup_steps" not in model._get_torch_save_params()[0]
+
+
+def test_critic_warmup_holds_td3s_actor():
+    model = GuidedTD3("MlpPolicy", gymnasium.make("Pendulum-v1"), seed=0, device="cpu", verbose=0,
+                      critic_warmup_steps=100, **_small(learning_starts=20))
+    model.learn(40)
+    actor = [p.clone() for p in model.actor.parameters()]
+    model.train(gradient_steps=20, batch_size=16)
+    assert model._n_updates < 100 and all(torch.equal(a, b) for a, b in zip(actor, model.actor.parameters()))
+    with pytest.raises(ValueError, match="critic_warmup_steps"):
+        _sac(critic_warmup_steps=-1)
+
+
+def test_warm_start_config_fields():
+    base = {"env": "WaypointReach", "total_steps": 100}
+    c = load_config({**base, "init_from": "runs/x", "init_optimizers": True, "critic_warmup_steps": 500})
+    assert c.init_optimizers and c.critic_warmup_steps == 500
+    assert c.to_dict()["init_optimizers"] is True and c.to_dict()["critic_warmup_steps"] == 500
+    plain = load_config(base).to_dict()
+    assert "init_optimizers" not in plain and "critic_warmup_steps" not in plain  # defaults left out
+    with pytest.raises(ConfigError, match=r"^init_optimizers: needs init_from"):
+        load_config({**base, "init_optimizers": True})
+    with pytest.raises(ConfigError, match=r"^init_optimizers: expected true or false"):
+        load_config({**base, "init_from": "runs/x", "init_optimizers": "yes"})
+    with pytest.raises(ConfigError, match=r"^critic_warmup_steps: only for the off-policy"):
+        load_config({**base, "algorithm": "PPO", "critic_warmup_steps": 10})
+    with pytest.raises(ConfigError, match=r"^critic_warmup_steps"):
+        load_config({**base, "critic_warmup_steps": -3})
