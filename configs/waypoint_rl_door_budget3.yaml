@@ -1,0 +1,70 @@
+# configs/waypoint_rl_door_budget.yaml with one WaypointReach and three WaypointDoor workers at
+# learning rate 3e-5: more door transitions per gradient step, smaller steps.
+#   at-suite train --config configs/waypoint_rl_door_budget3.yaml --out runs/waypoint_rl_door_budget3
+env: WaypointReach
+env_kwargs:
+  n_waypoints: 3
+  horizon: 300
+  orientation_repr: rot6d
+  observation: full
+  orientation_cone: 1.7453
+mix_envs:
+  # the door's 9 waypoints at its defaults (500 steps); its full rot6d observation is WaypointReach's
+  - env: WaypointDoor
+    env_kwargs:
+      orientation_repr: rot6d
+      observation: full
+  - env: WaypointDoor
+    env_kwargs:
+      orientation_repr: rot6d
+      observation: full
+  - env: WaypointDoor
+    env_kwargs:
+      orientation_repr: rot6d
+      observation: full
+reward:
+  position_scale: 30.0
+  position_coarse_weight: 0.5
+  position_coarse_scale: 2.0
+  orientation_scale: 5.0
+  orientation_weight: 1.0
+  orientation_coarse_weight: 0.5
+  orientation_coarse_scale: 1.0
+  settle_weight: 1.0
+  settle_scale: 20.0
+  settle_gate_scale: 30.0
+  success_bonus: 2.0
+  success_at_tolerance: true
+  action_weight: 1.0
+  reached_credit: 0.0
+algorithm: SAC
+learning: rl
+init_from: at_suite/agents/shipped/waypoint_rl/waypoint_rl_agent.zip
+exploration:
+  warmup: policy
+her:
+  n_sampled_goal: 4
+  goal_selection_strategy: future
+  goal_episodes: true
+hyperparameters:
+  gamma: 0.95
+  learning_rate: 0.00003
+  buffer_size: 300000
+  learning_starts: 4000
+  train_freq: 1
+  gradient_steps: 4      # one gradient step per transition (4 workers)
+  batch_size: 256
+  tau: 0.005
+  # the loaded agent's entropy coefficient (the median of its run's logged values); sb3's default
+  # start, 1.0, would drive the loaded actor to random actions
+  ent_coef: auto_0.012
+  policy_kwargs:
+    net_arch: [256, 256]
+total_steps: 20000
+seed: 6
+n_envs: 4
+eval:
+  every_steps: 4000
+  episodes: 20
+  seed: 10000
+checkpoint_every_steps: 4000
