@@ -1,5 +1,5 @@
-# configs/waypoint_rl.yaml's recipe from fresh weights with the door in training: three workers run
-# WaypointReach and one runs WaypointDoor (contact: holding and turning the handle, pulling the door),
+# configs/waypoint_rl.yaml's recipe from fresh weights with the door in training: four workers (not
+# two; learning starts after 1000 steps of each), three run WaypointReach and one runs WaypointDoor (contact: holding and turning the handle, pulling the door),
 # whose handle waypoints ask for the grip (docs/template-format.md). The success bonus pays inside each
 # waypoint's own tolerances (reward.success_at_tolerance): WaypointReach's are configs/waypoint_rl.yaml's
 # region (2 cm, 5 deg, gripper 1 cm), the door's its template's. Evaluation and best_model are

@@ -160,7 +160,7 @@ class TrainConfig:
     """With ``init_from``: also its optimiser states and SAC's entropy coefficient
     (:func:`~.warm_start.init_optimizers`); false: fresh optimisers. :meth:`to_dict` leaves it out while false."""
     critic_warmup_steps: int = 0
-    """Off-policy only: the first this many gradient steps train the critic alone, the actor (and SAC's
+    """Off-policy, no guide: the first this many gradient steps train the critic alone, the actor (and SAC's
     entropy coefficient) held (:class:`~.warm_start.CriticWarmupMixin`). :meth:`to_dict` leaves it out while 0."""
     guide: GuideConfig = field(default_factory=GuideConfig)
     """Off-policy only: servo-guided first steps instead of uniform random ones."""
@@ -593,6 +593,9 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     if critic_warmup_steps and algorithm not in OFF_POLICY:
         raise ConfigError(f"critic_warmup_steps: only for the off-policy algorithms "
                           f"({', '.join(sorted(OFF_POLICY))}), not {algorithm}")
+    if critic_warmup_steps and guide.steps:
+        raise ConfigError("critic_warmup_steps: not with a guide (guide.steps > 0): its cloning steps move the "
+                          "actor with their own optimiser")
 
     exploration = exploration_config(data.get("exploration"))
     check_exploration(exploration, algorithm, algorithm in OFF_POLICY)

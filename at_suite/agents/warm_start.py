@@ -3,8 +3,8 @@ warm-up before the actor moves.
 
 * :func:`init_weights` loads every network of a model zip's policy (actor, critics, target critics)
   into a new learner, strictly (``init_from``).
-* :func:`init_optimizers` also loads the zip's optimiser states (Adam's moment estimates) and its
-  torch variables (SAC's entropy coefficient), so that the first updates continue the loaded run's
+* :func:`init_optimizers` also loads the zip's optimiser states (Adam's moment estimates) and SAC's
+  learned entropy coefficient, so that the first updates continue the loaded run's
   instead of Adam's bias-corrected first steps, which move every weight by about the learning rate
   (``init_optimizers``).
 * :class:`CriticWarmupMixin` holds the actor (and SAC's entropy coefficient) still for the first
@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
-from .policies import resolve_model_path, zip_weights
+from .policies import PolicyLoadError, resolve_model_path, zip_weights
 
-__all__ = ["init_weights", "init_optimizers", "CriticWarmupMixin"]
+__all__ = ["init_weights", "init_optimizers", "CriticWarmupMixin", "LEARNED_VARIABLES"]
 
 
 def init_weights(model: Any, spec: str | Path, env: str) -> Path:
@@ -32,8 +32,6 @@ def init_weights(model: Any, spec: str | Path, env: str) -> Path:
     into ``model``'s policy (every network the policy holds: actor, critics and their target copies),
     strictly; never unpickles anything. Returns the zip's path.
     :class:`ConfigError` naming ``init_from`` when the file is missing or its network does not fit."""
-    from .policies import PolicyLoadError
-
     try:
         path = resolve_model_path(str(spec), env)
         state = zip_weights(path)
@@ -47,11 +45,19 @@ def init_weights(model: Any, spec: str | Path, env: str) -> Path:
     return Path(path)
 
 
+#: Torch variables that are learned state (loaded by :func:`init_optimizers`); SAC's fixed
+#: ``ent_coef_tensor`` is a setting of the run and keeps the run's value.
+LEARNED_VARIABLES = ("log_ent_coef",)
+
+_ENT_COEF_MISMATCH = "the loaded model's ent_coef was set differently (auto or a number)"
+
+
 def init_optimizers(model: Any, path: str | Path) -> None:
-    """Load the optimiser states and torch variables of the model zip at ``path`` into ``model`` (an
-    sb3 algorithm of the same kind, its policy already loaded by :func:`init_weights`): every optimiser
-    sb3 saves (``actor.optimizer``, ``critic.optimizer``, SAC's ``ent_coef_optimizer``) and every
-    variable (SAC's ``log_ent_coef`` or ``ent_coef_tensor``). The learning rates the zip recorded are
+    """Load the optimiser states and learned torch variables of the model zip at ``path`` into
+    ``model`` (an sb3 algorithm of the same kind, its policy already loaded by :func:`init_weights`):
+    every optimiser sb3 saves (``actor.optimizer``, ``critic.optimizer``, SAC's ``ent_coef_optimizer``,
+    each with its moments and its betas, eps and weight decay) and SAC's learned entropy coefficient
+    (``log_ent_coef``; a fixed ``ent_coef`` stays the run's). The learning rates the zip recorded are
     replaced by the run's own at its first gradient step (sb3 sets them per update).
     :class:`ConfigError` naming ``init_optimizers`` when the zip lacks one of them or it does not fit."""
     import torch
@@ -60,14 +66,15 @@ def init_optimizers(model: Any, path: str | Path) -> None:
     path = Path(path)
     state_dicts, variables = model._get_torch_save_params()
     wanted = [name for name in state_dicts if name != "policy"]
+    learned = [name for name in variables if name in LEARNED_VARIABLES]
 
     def bad(message: str) -> ConfigError:
         return ConfigError(f"init_optimizers: {path}: {message}")
 
     def read(archive: zipfile.ZipFile, entry: str) -> Any:
         if entry not in archive.namelist():
-            raise bad(f"no {entry} in the zip (saved without it); start with fresh optimisers "
-                      f"(init_optimizers: false)")
+            why = _ENT_COEF_MISMATCH if entry == "ent_coef_optimizer.pth" else "saved without it"
+            raise bad(f"no {entry} in the zip ({why}); start with fresh optimisers (init_optimizers: false)")
         try:
             return torch.load(io.BytesIO(archive.read(entry)), map_location=model.device, weights_only=True)
         except Exception as e:  # torch raises assorted errors for a corrupt or non-weights file
@@ -76,7 +83,7 @@ def init_optimizers(model: Any, path: str | Path) -> None:
     try:
         with zipfile.ZipFile(path) as archive:
             states = {name: read(archive, f"{name}.pth") for name in wanted}
-            saved_variables = read(archive, "pytorch_variables.pth") if variables else {}
+            saved_variables = read(archive, "pytorch_variables.pth") if learned else {}
     except (zipfile.BadZipFile, OSError) as e:
         raise bad(f"not a readable model zip ({type(e).__name__})") from None
     for name, state in states.items():
@@ -86,12 +93,11 @@ def init_optimizers(model: Any, path: str | Path) -> None:
             raise bad(f"{name} does not fit this run's ({str(e).strip().splitlines()[0]})") from None
     if not isinstance(saved_variables, dict):
         raise bad("pytorch_variables.pth is not a dict of tensors")
-    for name in variables:
+    for name in learned:
         value = saved_variables.get(name)
         if not isinstance(value, torch.Tensor):
             have = ", ".join(sorted(saved_variables)) or "none"
-            raise bad(f"no variable {name} in pytorch_variables.pth (it has {have}): the loaded model's "
-                      f"ent_coef was set differently (auto or a number)")
+            raise bad(f"no variable {name} in pytorch_variables.pth (it has {have}): {_ENT_COEF_MISMATCH}")
         target = recursive_getattr(model, name)
         if target.shape != value.shape:
             raise bad(f"variable {name} has shape {tuple(value.shape)}, this run's {tuple(target.shape)}")
@@ -103,6 +109,8 @@ class CriticWarmupMixin:
     """Mixin for an sb3 off-policy algorithm (before it in the bases): while fewer than
     ``critic_warmup_steps`` gradient steps have run (``_n_updates``, which a resumed model keeps), the
     actor's optimiser and SAC's entropy coefficient's run at learning rate 0, so only the critic learns.
+    sb3 sets the learning rates once per ``train()`` call, so a call that crosses the boundary is split
+    there. Not for a run whose actor clones a guide (its cloning optimiser is its own).
 
     :param critic_warmup_steps: the number of critic-only gradient steps (0: none). Not saved with the
         model; pass it to ``load`` as to the constructor.
@@ -116,8 +124,15 @@ class CriticWarmupMixin:
 
     @property
     def warming_critic(self) -> bool:
-        """The next gradient steps train the critic alone."""
+        """The next gradient step trains the critic alone."""
         return self._n_updates < self.critic_warmup_steps
+
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        held = self.critic_warmup_steps - self._n_updates
+        if 0 < held < gradient_steps:  # the boundary falls inside this call
+            super().train(gradient_steps=held, batch_size=batch_size)
+            gradient_steps -= held
+        super().train(gradient_steps=gradient_steps, batch_size=batch_size)
 
     def _update_learning_rate(self, optimizers: Any) -> None:
         super()._update_learning_rate(optimizers)

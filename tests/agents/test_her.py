@@ -296,6 +296,7 @@ def test_init_from_starts_a_run_from_a_models_weights(her_run, tmp_path):
     train(_config(total_steps=1, init_from=str(her_run / "final_model.zip"), init_optimizers=True,
                   hyperparameters={"learning_starts": 200, "batch_size": 32, "buffer_size": 2000,
                                    "policy_kwargs": {"net_arch": [32, 32]}}), with_optimizers, progress=False)
+
     def critic_moments(path):
         with zipfile.ZipFile(path) as z:
             state = torch.load(io.BytesIO(z.read("critic.optimizer.pth")), weights_only=True)["state"]
@@ -304,6 +305,16 @@ def test_init_from_starts_a_run_from_a_models_weights(her_run, tmp_path):
     loaded, source = critic_moments(with_optimizers / "final_model.zip"), critic_moments(her_run / "final_model.zip")
     assert loaded and len(loaded) == len(source) and all(torch.equal(a, b) for a, b in zip(loaded, source))
     assert not critic_moments(out / "final_model.zip")  # without init_optimizers: fresh Adam
+    held = tmp_path / "critic_warmup"
+    train(_config(total_steps=300, init_from=str(her_run / "final_model.zip"), critic_warmup_steps=10_000,
+                  hyperparameters={"learning_starts": 200, "batch_size": 32, "buffer_size": 2000,
+                                   "policy_kwargs": {"net_arch": [32, 32]}}), held, progress=False)
+    after = zip_weights(held / "final_model.zip")
+    actor = [k for k in before if k.startswith("actor.")]
+    critic = [k for k in before if k.startswith("critic.")]
+    assert actor and critic
+    assert all(torch.equal(before[k], after[k]) for k in actor)  # gradient steps ran, the actor held
+    assert not all(torch.equal(before[k], after[k]) for k in critic)
     with pytest.raises(ConfigError, match=r"^init_from: policy: no such model file"):
         train(_config(init_from=str(tmp_path / "missing.zip")), tmp_path / "x", progress=False)
     with pytest.raises(ConfigError, match=r"^init_from: .*does not fit this run's"):

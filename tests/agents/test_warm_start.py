@@ -3,6 +3,7 @@ coefficient loaded from a zip, the critic-only first gradient steps, and their c
 
 from __future__ import annotations
 
+import json
 import zipfile
 from pathlib import Path
 
@@ -63,10 +64,21 @@ def test_init_optimizers_names_what_the_zip_lacks(trained_zip, tmp_path):
                 dst.writestr(name, src.read(name))
     with pytest.raises(ConfigError, match=r"^init_optimizers: .*no critic\.optimizer\.pth in the zip"):
         init_optimizers(_sac(), stripped)
-    with pytest.raises(ConfigError, match=r"^init_optimizers: .*no variable ent_coef_tensor .*it has log_ent_coef"):
-        init_optimizers(_sac(ent_coef=0.1), trained_zip)
     with pytest.raises(ConfigError, match=r"^init_optimizers: .*not a readable model zip"):
         init_optimizers(_sac(), tmp_path / "missing.zip")
+
+
+def test_a_fixed_entropy_coefficient_stays_the_runs(trained_zip, tmp_path):
+    fixed = _sac(ent_coef=0.05)
+    init_optimizers(fixed, trained_zip)  # the auto zip's log_ent_coef is not this run's setting
+    assert float(fixed.ent_coef_tensor) == pytest.approx(0.05)
+    fixed_zip = tmp_path / "fixed.zip"
+    saver = _sac(ent_coef=0.5)
+    saver.save(fixed_zip)
+    init_optimizers(fixed, fixed_zip)  # fixed into fixed: the run's 0.05, not the zip's 0.5
+    assert float(fixed.ent_coef_tensor) == pytest.approx(0.05)
+    with pytest.raises(ConfigError, match=r"^init_optimizers: .*no ent_coef_optimizer\.pth .*set differently"):
+        init_optimizers(_sac(), fixed_zip)  # an auto run from a fixed zip
 
 
 def test_critic_warmup_holds_the_actor_and_entropy_coefficient_then_releases_them():
@@ -86,7 +98,32 @@ def test_critic_warmup_holds_the_actor_and_entropy_coefficient_then_releases_the
     model.train(gradient_steps=10, batch_size=16)  # step 30 on: the actor learns
     assert not all(torch.equal(a, b) for a, b in zip(actor, model.actor.parameters()))
     assert not torch.equal(alpha, model.log_ent_coef.detach())
-    assert "critic_warmup_steps" not in model._get_torch_save_params()[0]
+
+
+def test_a_call_across_the_boundary_is_split_there():
+    model = _sac(critic_warmup_steps=5, learning_starts=20)
+    model.learn(22)
+    model._n_updates = 0
+    model.train(gradient_steps=4, batch_size=16)  # steps 0-3: held
+    actor = [p.clone() for p in model.actor.parameters()]
+    model.train(gradient_steps=4, batch_size=16)  # step 4 held, steps 5-7 move the actor
+    assert model._n_updates == 8
+    assert not all(torch.equal(a, b) for a, b in zip(actor, model.actor.parameters()))
+    held = _sac(critic_warmup_steps=8, learning_starts=20)
+    held.learn(22)
+    held._n_updates = 0
+    before = [p.clone() for p in held.actor.parameters()]
+    held.train(gradient_steps=8, batch_size=16)  # exactly the warm-up: every step held
+    assert all(torch.equal(a, b) for a, b in zip(before, held.actor.parameters()))
+
+
+def test_critic_warmup_steps_is_not_saved_and_loads_as_an_argument(tmp_path):
+    model = _sac(critic_warmup_steps=7)
+    model.save(tmp_path / "m.zip")
+    with zipfile.ZipFile(tmp_path / "m.zip") as z:
+        assert "critic_warmup_steps" not in json.loads(z.read("data"))
+    assert GuidedSAC.load(tmp_path / "m.zip", device="cpu").critic_warmup_steps == 0
+    assert GuidedSAC.load(tmp_path / "m.zip", device="cpu", critic_warmup_steps=7).critic_warmup_steps == 7
 
 
 def test_critic_warmup_holds_td3s_actor():
@@ -94,8 +131,14 @@ def test_critic_warmup_holds_td3s_actor():
                       critic_warmup_steps=100, **_small(learning_starts=20))
     model.learn(40)
     actor = [p.clone() for p in model.actor.parameters()]
+    critic = [p.clone() for p in model.critic.parameters()]
+    model._n_updates = 0
     model.train(gradient_steps=20, batch_size=16)
-    assert model._n_updates < 100 and all(torch.equal(a, b) for a, b in zip(actor, model.actor.parameters()))
+    assert all(torch.equal(a, b) for a, b in zip(actor, model.actor.parameters()))
+    assert not all(torch.equal(a, b) for a, b in zip(critic, model.critic.parameters()))
+    model._n_updates = 100
+    model.train(gradient_steps=20, batch_size=16)  # released (TD3 steps its actor every policy_delay)
+    assert not all(torch.equal(a, b) for a, b in zip(actor, model.actor.parameters()))
     with pytest.raises(ValueError, match="critic_warmup_steps"):
         _sac(critic_warmup_steps=-1)
 
@@ -115,3 +158,6 @@ def test_warm_start_config_fields():
         load_config({**base, "algorithm": "PPO", "critic_warmup_steps": 10})
     with pytest.raises(ConfigError, match=r"^critic_warmup_steps"):
         load_config({**base, "critic_warmup_steps": -3})
+    with pytest.raises(ConfigError, match=r"^critic_warmup_steps: not with a guide"):
+        load_config({**base, "learning": "clone", "critic_warmup_steps": 10,
+                     "guide": {"steps": 5000, "bc_learning_rate": 1e-3}})
