@@ -682,6 +682,33 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# ------------------------------------------------------------------------------------------ interpolate
+
+def _register_interpolate(sub) -> None:
+    p = sub.add_parser("interpolate", help="write a model whose weights lie between a base model and its fine-tune",
+                       description="Write OUT, a model whose weights are (1 - ALPHA) * BASE + ALPHA * TUNED, tensor by "
+                                   "tensor (weight interpolation, WiSE-FT), with a meta that records both sources "
+                                   "and a manifest. BASE and TUNED must be one network (TUNED: BASE fine-tuned); "
+                                   "both are read weights-only. Pick ALPHA on validation seeds: "
+                                   "benchmarks/weight_interpolation.py.")
+    p.add_argument("base", metavar="BASE", type=non_empty_path,
+                   help="model zip, run directory or shipped name (rl, ...) of the model fine-tuned from")
+    p.add_argument("tuned", metavar="TUNED", type=non_empty_path, help="model zip or run directory of the fine-tune")
+    p.add_argument("--alpha", required=True, type=fraction, help="0: BASE's weights, 1: TUNED's")
+    p.add_argument("--out", required=True, metavar="FILE", type=non_empty_path, help="the model zip to write")
+    p.add_argument("--env", metavar="ENV", help="env whose shipped models BASE names (default: the waypoint envs')")
+    p.set_defaults(func=cmd_interpolate)
+
+
+def cmd_interpolate(args: argparse.Namespace) -> int:
+    """``at-suite interpolate BASE TUNED --alpha A --out FILE``."""
+    from at_suite.agents.interpolation import interpolate_models
+
+    out = interpolate_models(args.base, args.tuned, args.alpha, args.out, env=args.env)
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
 # ------------------------------------------------------------------------------------------ sweep
 
 def _register_sweep(sub) -> None:
@@ -768,7 +795,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 #: Subcommand registration functions, in help order.
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _register_validate, _register_show, _register_run, _register_evaluate,
-    _register_train, _register_plot, _register_record, _register_sweep,
+    _register_train, _register_plot, _register_interpolate, _register_record, _register_sweep,
 ]
 
 

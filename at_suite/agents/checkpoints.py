@@ -31,7 +31,7 @@ from ..errors import ConfigError
 from ..outputs import write_json_atomic
 
 __all__ = ["CheckpointDamaged", "Unit", "checkpoint_path", "replay_buffer_path", "manifest_path",
-           "model_num_timesteps", "save_unit", "read_unit", "complete_units", "drop_replay_buffer",
+           "model_num_timesteps", "file_sha256", "save_unit", "seal_unit", "read_unit", "complete_units", "drop_replay_buffer",
            "has_manifests", "latest_checkpoint", "latest_model", "MANIFEST_FORMAT"]
 
 MANIFEST_FORMAT = 1
@@ -84,7 +84,8 @@ def model_num_timesteps(model_path: str | Path) -> int:
         raise ConfigError(f"resume: {model_path} is not a readable stable-baselines3 model ({e})") from None
 
 
-def _digest(path: Path) -> str:
+def file_sha256(path: str | Path) -> str:
+    """The SHA-256 of a file, as hex."""
     h = hashlib.sha256()
     with open(path, "rb") as f:
         while chunk := f.read(_CHUNK):
@@ -93,7 +94,7 @@ def _digest(path: Path) -> str:
 
 
 def _file_entry(path: Path) -> dict[str, Any]:
-    return {"size": path.stat().st_size, "sha256": _digest(path)}
+    return {"size": path.stat().st_size, "sha256": file_sha256(path)}
 
 
 def _write_then_rename(write: Callable[[str], None], path: Path, tmp: Path) -> None:
@@ -138,7 +139,7 @@ class Unit:
             size = path.stat().st_size
             if size != entry["size"]:
                 raise CheckpointDamaged(path, f"{size} bytes, the manifest says {entry['size']}", self.model)
-            if _digest(path) != entry["sha256"]:
+            if file_sha256(path) != entry["sha256"]:
                 raise CheckpointDamaged(path, "its SHA-256 differs from the manifest's", self.model)
 
 
@@ -167,6 +168,25 @@ def save_unit(model, path: str | Path, meta: dict[str, Any] | None = None, repla
                 "files": files}
     write_json_atomic(manifest_path(path), manifest)
     return Unit(model=path, steps=int(model.num_timesteps), manifest=manifest)
+
+
+def seal_unit(path: str | Path, written: str | Path, meta: dict[str, Any] | None, num_timesteps: int,
+              record: dict[str, Any] | None = None) -> Unit:
+    """Make the model zip ``written`` (a finished temporary file beside ``path``) the unit ``path``:
+    the old manifest goes first, the zip is renamed onto ``path``, the meta written, the manifest last
+    (``num_timesteps`` and ``record`` in it). For a zip written by other means than ``model.save``."""
+    path = Path(path)
+    manifest_path(path).unlink(missing_ok=True)
+    os.replace(written, path)
+    replay_buffer_path(path).unlink(missing_ok=True)
+    if meta is not None:
+        from .policies import meta_path
+
+        write_json_atomic(meta_path(path), meta)
+    manifest = {"format": MANIFEST_FORMAT, "num_timesteps": int(num_timesteps), **(record or {}),
+                "files": {path.name: _file_entry(path)}}
+    write_json_atomic(manifest_path(path), manifest)
+    return Unit(model=path, steps=int(num_timesteps), manifest=manifest)
 
 
 def read_unit(model_path: str | Path) -> Unit | None:
