@@ -1,5 +1,5 @@
 # configs/waypoint_rl.yaml's agent fine-tuned with the door in training: it starts from the shipped
-# pure-RL model (`--model rl`), three workers run WaypointReach at its own tolerances and one runs
+# pure-RL base model (`shipped/waypoint_rl/`), three workers run WaypointReach at its own tolerances and one runs
 # WaypointDoor (contact: holding and turning the handle, pulling the door), and the reward's success
 # region is 1 cm (the door's tightest tolerance is 1.2 cm). The steps before learning_starts act with
 # the loaded agent's own stochastic actions (exploration.warmup), so the fresh replay buffer holds its

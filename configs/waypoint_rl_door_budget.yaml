@@ -1,7 +1,8 @@
-# configs/waypoint_rl_door_tolerances.yaml's fine-tuning of the shipped pure-RL model (`--model rl`,
+# configs/waypoint_rl_door_tolerances.yaml's fine-tuning of the shipped pure-RL base model (`shipped/waypoint_rl/`,
 # 280k steps) held to 20k more env steps, so that the agent stays within the 300k-step budget: two
 # WaypointReach and two WaypointDoor workers, learning rate 5e-5, 4k steps of the loaded agent's own
-# actions before the first gradient step.
+# actions before the first gradient step. Its 12k checkpoint is shipped (at_suite/agents/shipped/waypoint_rl_door/),
+# the fine-tuned end of `--model rl`'s weight interpolation (at-suite interpolate).
 #   at-suite train --config configs/waypoint_rl_door_budget.yaml --out runs/waypoint_rl_door_budget
 env: WaypointReach
 env_kwargs:

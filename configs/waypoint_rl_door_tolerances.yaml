@@ -1,5 +1,5 @@
 # configs/waypoint_rl.yaml's agent fine-tuned with the door in training, its success region at each
-# waypoint's own tolerances: it starts from the shipped pure-RL model (`--model rl`), three workers run
+# waypoint's own tolerances: it starts from the shipped pure-RL base model (`shipped/waypoint_rl/`), three workers run
 # WaypointReach and one runs WaypointDoor (contact: holding and turning the handle, pulling the door).
 # The success bonus pays inside the tolerances the sequencer checks (reward.success_at_tolerance):
 # WaypointReach's are the region configs/waypoint_rl.yaml trained with (2 cm, 5 deg, gripper 1 cm), so

@@ -1,5 +1,5 @@
 # The control of configs/waypoint_rl_door_tolerances.yaml: the same fine-tuning of the shipped pure-RL
-# model (`--model rl`) with all four workers on WaypointReach and no door, so that what the door worker
+# base model (`shipped/waypoint_rl/`) with all four workers on WaypointReach and no door, so that what the door worker
 # costs on WaypointReach can be told from what fine-tuning itself costs.
 #   at-suite train --config configs/waypoint_rl_refine.yaml --out runs/waypoint_rl_refine
 env: WaypointReach

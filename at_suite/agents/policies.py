@@ -38,7 +38,8 @@ from .checkpoints import latest_checkpoint
 from .servo import ServoPolicy
 
 __all__ = ["PolicyLoadError", "zip_weights", "SHIPPED_BY_LEARNING", "SHIPPED_NAMES", "shipped_by_learning",
-           "SHIPPED_AGENT", "SHIPPED_AGENTS", "SHIPPED_RL_WAYPOINT", "SHIPPED_PAPER_WAYPOINT", "shipped_agent", "ModelMeta", "TrainedPolicy",
+           "SHIPPED_AGENT", "SHIPPED_AGENTS", "SHIPPED_RL_WAYPOINT", "SHIPPED_RL_WAYPOINT_BASE",
+           "SHIPPED_RL_WAYPOINT_DOOR", "SHIPPED_PAPER_WAYPOINT", "shipped_agent", "ModelMeta", "TrainedPolicy",
            "load_policy", "meta_path", "read_meta", "model_meta", "resolve_model_path", "observation_kwargs",
            "named_policies", "POLICY_NAMES"]
 
@@ -52,9 +53,18 @@ SHIPPED_AGENTS: Mapping[str, Path] = {
 }
 """The shipped agent of each env that has its own (``"agent"`` elsewhere is :data:`SHIPPED_AGENT`)."""
 
-SHIPPED_RL_WAYPOINT = SHIPPED_AGENT.parent / "waypoint_rl" / "waypoint_rl_agent.zip"
-"""The waypoint envs' ``"rl"`` model: SAC with goal relabelling on the target distribution (position,
-orientation and gripper rewarded; ``configs/waypoint_rl.yaml``), from the reward alone."""
+SHIPPED_RL_WAYPOINT_BASE = SHIPPED_AGENT.parent / "waypoint_rl" / "waypoint_rl_agent.zip"
+"""SAC with goal relabelling on the target distribution (position, orientation and gripper rewarded;
+``configs/waypoint_rl.yaml``), from the reward alone: the base of :data:`SHIPPED_RL_WAYPOINT`."""
+
+SHIPPED_RL_WAYPOINT_DOOR = SHIPPED_AGENT.parent / "waypoint_rl_door" / "waypoint_rl_door_agent.zip"
+""":data:`SHIPPED_RL_WAYPOINT_BASE` fine-tuned from the reward alone with door workers
+(``configs/waypoint_rl_door_budget.yaml``, its 12k-step checkpoint)."""
+
+SHIPPED_RL_WAYPOINT = SHIPPED_AGENT.parent / "waypoint_rl_interpolated" / "waypoint_rl_interpolated_agent.zip"
+"""The waypoint envs' ``"rl"`` model: the weights ``0.25 * base + 0.75 * door fine-tune``
+(:data:`SHIPPED_RL_WAYPOINT_BASE`, :data:`SHIPPED_RL_WAYPOINT_DOOR`; :mod:`.interpolation`), both
+learned from the reward alone."""
 
 SHIPPED_PAPER_WAYPOINT = SHIPPED_AGENT.parent / "waypoint_paper" / "waypoint_paper_agent.zip"
 """The waypoint envs' ``"rl-paper"`` model: SAC with goal relabelling on the seed paper's setting (position

@@ -15,10 +15,13 @@ import torch
 
 from at_suite.agents.checkpoints import file_sha256, read_unit
 from at_suite.agents.interpolation import InterpolationError, interpolate_models, interpolate_weights
-from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_RL_WAYPOINT, load_policy, meta_path, observation_kwargs,
+from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_RL_WAYPOINT_BASE, load_policy, meta_path, observation_kwargs,
                                       read_meta, zip_weights)
 from at_suite.cli import main
+
 from at_suite.errors import ConfigError
+
+BASE = SHIPPED_RL_WAYPOINT_BASE
 
 
 def _rewrite_weights(src: Path, dst: Path, state: dict) -> Path:
@@ -33,11 +36,11 @@ def _rewrite_weights(src: Path, dst: Path, state: dict) -> Path:
 
 @pytest.fixture(scope="module")
 def tuned(tmp_path_factory) -> Path:
-    """The shipped ``rl`` model with every weight moved by seeded noise: a stand-in for its fine-tune."""
+    """The shipped ``rl`` model's base with every weight moved by seeded noise: a stand-in for its fine-tune."""
     g = torch.Generator().manual_seed(0)
     state = {k: v + 0.01 * torch.randn(v.shape, generator=g) if v.is_floating_point() else v
-             for k, v in zip_weights(SHIPPED_RL_WAYPOINT).items()}
-    return _rewrite_weights(SHIPPED_RL_WAYPOINT, tmp_path_factory.mktemp("tuned") / "tuned.zip", state)
+             for k, v in zip_weights(SHIPPED_RL_WAYPOINT_BASE).items()}
+    return _rewrite_weights(SHIPPED_RL_WAYPOINT_BASE, tmp_path_factory.mktemp("tuned") / "tuned.zip", state)
 
 
 def test_interpolate_weights_is_the_line_between_the_two():
@@ -63,8 +66,8 @@ def test_different_networks_are_refused_by_tensor():
 
 
 def test_the_interpolated_unit_records_both_sources_and_loads(tuned, tmp_path):
-    out = interpolate_models("rl", tuned, 0.5, tmp_path / "mix.zip")
-    base_w, tuned_w, mixed = zip_weights(SHIPPED_RL_WAYPOINT), zip_weights(tuned), zip_weights(out)
+    out = interpolate_models(BASE, tuned, 0.5, tmp_path / "mix.zip")
+    base_w, tuned_w, mixed = zip_weights(SHIPPED_RL_WAYPOINT_BASE), zip_weights(tuned), zip_weights(out)
     assert mixed.keys() == base_w.keys()
     for k in mixed:
         assert torch.allclose(mixed[k], 0.5 * (base_w[k] + tuned_w[k]), atol=1e-7)
@@ -74,7 +77,7 @@ def test_the_interpolated_unit_records_both_sources_and_loads(tuned, tmp_path):
     meta = read_meta(out)
     record = meta["interpolation"]
     assert record["alpha"] == 0.5 and meta["learning"] == "rl" and meta["goal_conditioned"]
-    assert record["base"] == {"file": SHIPPED_RL_WAYPOINT.name, "sha256": file_sha256(SHIPPED_RL_WAYPOINT),
+    assert record["base"] == {"file": SHIPPED_RL_WAYPOINT_BASE.name, "sha256": file_sha256(SHIPPED_RL_WAYPOINT_BASE),
                               "num_timesteps": 280_000}
     assert record["tuned"]["sha256"] == file_sha256(tuned)
     with zipfile.ZipFile(out) as z, zipfile.ZipFile(tuned) as t:
@@ -92,11 +95,11 @@ def test_alpha_zero_acts_as_the_base(tuned, tmp_path):
 
     from at_suite.envs.gymnasium_env import make_gymnasium_env
 
-    out = interpolate_models(SHIPPED_RL_WAYPOINT, tuned, 0.0, tmp_path / "zero.zip")
+    out = interpolate_models(SHIPPED_RL_WAYPOINT_BASE, tuned, 0.0, tmp_path / "zero.zip")
     env = make_gymnasium_env("WaypointReach", **observation_kwargs(str(out), "WaypointReach"))
     try:
         obs, _ = env.reset(seed=3)
-        base, _ = load_policy("rl", env.observation_spec, env=env)
+        base, _ = load_policy(str(BASE), env.observation_spec, env=env)
         zero, _ = load_policy(str(out), env.observation_spec, env=env)
         noisy, _ = load_policy(str(tuned), env.observation_spec, env=env)
         a, b, c = (p.predict(obs, deterministic=True)[0] for p in (base, zero, noisy))
@@ -109,21 +112,21 @@ def test_models_of_different_kinds_or_paths_are_refused(tuned, tmp_path):
     with pytest.raises(InterpolationError, match=r"^tuned: its (observation_layout|learning|goal_conditioned)"):
         interpolate_models(SHIPPED_AGENT, tuned, 0.5, tmp_path / "x.zip")  # the clone and an RL model
     with pytest.raises(InterpolationError, match="^out: .* is one of the two models"):
-        interpolate_models("rl", tuned, 0.5, tuned)
+        interpolate_models(BASE, tuned, 0.5, tuned)
     with pytest.raises(InterpolationError, match=r"^out: expected a \.zip path"):
-        interpolate_models("rl", tuned, 0.5, tmp_path / "x.pt")
+        interpolate_models(BASE, tuned, 0.5, tmp_path / "x.pt")
     with pytest.raises(InterpolationError, match="^tuned: "):
-        interpolate_models("rl", tmp_path / "missing.zip", 0.5, tmp_path / "x.zip")
+        interpolate_models(BASE, tmp_path / "missing.zip", 0.5, tmp_path / "x.zip")
     assert issubclass(InterpolationError, ConfigError)
     assert not (tmp_path / "x.zip").exists()
 
 
 def test_cli_interpolate(tuned, tmp_path, capsys):
     out = tmp_path / "cli.zip"
-    assert main(["interpolate", "rl", str(tuned), "--alpha", "0.25", "--out", str(out)]) == 0
+    assert main(["interpolate", str(BASE), str(tuned), "--alpha", "0.25", "--out", str(out)]) == 0
     assert f"wrote {out}" in capsys.readouterr().out
     assert read_meta(out)["interpolation"]["alpha"] == 0.25
-    assert main(["interpolate", "rl", str(tuned), "--alpha", "2", "--out", str(out)]) == 2
+    assert main(["interpolate", str(BASE), str(tuned), "--alpha", "2", "--out", str(out)]) == 2
     assert "--alpha" in capsys.readouterr().err
     assert main(["interpolate", "agent", str(tuned), "--alpha", "0.5", "--out", str(tmp_path / "y.zip")]) == 2
     assert capsys.readouterr().err.startswith("at-suite interpolate: tuned: its ")
