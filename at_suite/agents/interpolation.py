@@ -66,8 +66,13 @@ def interpolate_weights(base: dict[str, Any], tuned: dict[str, Any], alpha: floa
     return out
 
 
-def _source(path: Path) -> dict[str, Any]:
-    return {"file": path.name, "sha256": file_sha256(path), "num_timesteps": model_num_timesteps(path)}
+def _source(name: str, path: Path) -> dict[str, Any]:
+    """The record of one source model: its file name, SHA-256 and step count."""
+    try:
+        steps = model_num_timesteps(path)
+    except ConfigError as e:
+        raise InterpolationError(f"{name}: {str(e).removeprefix('resume: ')}") from None
+    return {"file": path.name, "sha256": file_sha256(path), "num_timesteps": steps}
 
 
 def interpolate_models(base: str | Path, tuned: str | Path, alpha: float, out: str | Path,
@@ -114,8 +119,9 @@ def interpolate_models(base: str | Path, tuned: str | Path, alpha: float, out: s
             for entry in src.namelist():
                 dst.writestr(entry, buffer.getvalue() if entry == "policy.pth" else src.read(entry))
         meta = dict(read_meta(paths["tuned"]))
-        meta["interpolation"] = {"alpha": alpha, "base": _source(paths["base"]), "tuned": _source(paths["tuned"])}
-        seal_unit(out, tmp, meta, num_timesteps=_source(paths["tuned"])["num_timesteps"])
+        sources = {name: _source(name, path) for name, path in paths.items()}
+        meta["interpolation"] = {"alpha": alpha, **sources}
+        seal_unit(out, tmp, meta, num_timesteps=sources["tuned"]["num_timesteps"])
     except (OSError, zipfile.BadZipFile) as e:
         raise InterpolationError(f"out: cannot write {out} ({e})") from None
     finally:
