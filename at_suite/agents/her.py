@@ -17,6 +17,7 @@ the step was asked for.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -90,6 +91,33 @@ class _LocalRewards:
                            dtype=np.float32)]
 
 
+@dataclass(frozen=True)
+class _KeptField:
+    """A per-transition step-info value the buffer keeps beside each transition, because the relabelled
+    reward needs it whatever goal the transition is given."""
+
+    attribute: str
+    """The buffer's array, ``(buffer_size, n_envs, *shape)`` (a pickled buffer's state key)."""
+    info_key: str
+    """Where the env's step info reports it."""
+    shape: tuple[int, ...]
+    local: str
+    """The :class:`_LocalRewards` attribute it is handed to while a batch is relabelled."""
+    reset: Any
+    """That attribute's value between batches."""
+    needed: Callable[[RewardConfig], bool]
+    why: str
+    """What the reward does with it (the error when the info lacks it)."""
+
+
+_KEPT_FIELDS = (
+    _KeptField("efforts", "action_effort", (), "effort", 0.0, lambda c: bool(c.action_weight),
+               "reward.action_weight > 0 charges each step's action"),
+    _KeptField("regions", "success_region", (3,), "region", None, lambda c: bool(c.success_at_tolerance),
+               "reward.success_at_tolerance judges each step by its waypoint's tolerances"),
+)
+
+
 class GoalReplayBuffer(HerReplayBuffer):
     """``HerReplayBuffer`` whose relabelled rewards are :func:`~at_suite.envs.goal.goal_reward` under
     ``reward`` (a :class:`~at_suite.rewards.RewardConfig`'s fields), computed in this process.
@@ -97,7 +125,7 @@ class GoalReplayBuffer(HerReplayBuffer):
     ``env`` (which sb3 passes) is not called; the reward config is pickled with the buffer, so a resumed
     run relabels with the same reward. With an action cost, each transition's ``info["action_effort"]``
     (what the env charged) is kept beside it and charged again whatever goal it is given; with
-    ``success_at_tolerance``, its ``info["success_region"]`` likewise.
+    ``success_at_tolerance``, its ``info["success_region"]`` likewise (:data:`_KEPT_FIELDS`).
     """
 
     def __init__(self, *args: Any, reward: dict[str, Any] | None = None, **kwargs: Any) -> None:
@@ -105,37 +133,34 @@ class GoalReplayBuffer(HerReplayBuffer):
         super().__init__(*args, **kwargs)
         self.reward = dict(reward or {})
         config = RewardConfig.from_dict(self.reward)
-        self.efforts = np.zeros((self.buffer_size, self.n_envs), dtype=np.float64) if config.action_weight else None
-        self.regions = np.zeros((self.buffer_size, self.n_envs, 3), dtype=np.float64) \
-            if config.success_at_tolerance else None
+        for field in _KEPT_FIELDS:
+            value = np.zeros((self.buffer_size, self.n_envs, *field.shape), dtype=np.float64) \
+                if field.needed(config) else None
+            setattr(self, field.attribute, value)
         self.env = _LocalRewards(config)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         super().__setstate__(state)
         self.env = _LocalRewards(RewardConfig.from_dict(self.reward))
-        config = self.env.config
-        for name, needed in (("efforts", config.action_weight), ("regions", config.success_at_tolerance)):
-            if name not in state:  # pickled before the buffer kept it
-                if needed:
+        for field in _KEPT_FIELDS:
+            if field.attribute not in state:  # pickled before the buffer kept it
+                if field.needed(self.env.config):
                     raise ConfigError(f"GoalReplayBuffer: this pickled buffer's reward needs each transition's "
-                                      f"{name}, which it did not keep; move it aside to resume with an empty buffer")
-                setattr(self, name, None)
+                                      f"{field.attribute}, which it did not keep; move it aside to resume with an "
+                                      f"empty buffer")
+                setattr(self, field.attribute, None)
 
     def add(self, obs: dict[str, np.ndarray], next_obs: dict[str, np.ndarray], action: np.ndarray,
             reward: np.ndarray, done: np.ndarray, infos: list[dict[str, Any]]) -> None:
-        if self.efforts is not None:
-            try:
-                self.efforts[self.pos] = [float(info["action_effort"]) for info in infos]
-            except (KeyError, TypeError):
-                raise ConfigError("GoalReplayBuffer: reward.action_weight > 0 charges each step's action; the env's "
-                                  "step info must report it as 'action_effort'") from None
-        if self.regions is not None:
-            try:
-                self.regions[self.pos] = [info["success_region"] for info in infos]
-            except (KeyError, TypeError, ValueError):
-                raise ConfigError("GoalReplayBuffer: reward.success_at_tolerance judges each step by its "
-                                  "waypoint's tolerances; the env's step info must report them as "
-                                  "'success_region'") from None
+        for field in _KEPT_FIELDS:
+            kept = getattr(self, field.attribute)
+            if kept is not None:
+                try:
+                    kept[self.pos] = [np.asarray(info[field.info_key], dtype=np.float64).reshape(field.shape)
+                                      for info in infos]
+                except (KeyError, TypeError, ValueError):
+                    raise ConfigError(f"GoalReplayBuffer: {field.why}; the env's step info must report "
+                                      f"{field.info_key!r}") from None
         super().add(obs, next_obs, action, reward, done, infos)
 
     def set_env(self, env: Any) -> None:
@@ -143,14 +168,15 @@ class GoalReplayBuffer(HerReplayBuffer):
 
     def _get_virtual_samples(self, batch_indices: np.ndarray, env_indices: np.ndarray, env: Any = None):
         local = self.env
-        if self.efforts is not None:
-            local.effort = self.efforts[batch_indices, env_indices]
-        if self.regions is not None:
-            local.region = self.regions[batch_indices, env_indices]
+        for field in _KEPT_FIELDS:
+            kept = getattr(self, field.attribute)
+            if kept is not None:
+                setattr(local, field.local, kept[batch_indices, env_indices])
         try:
             return super()._get_virtual_samples(batch_indices, env_indices, env)
         finally:
-            local.effort, local.region = 0.0, None
+            for field in _KEPT_FIELDS:
+                setattr(local, field.local, field.reset)
 
     def _sample_goals(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
         """sb3's relabelled goals (achieved goals of the same episode), asking for a still arm as every

@@ -119,7 +119,7 @@ def test_relabelled_transitions_are_judged_by_the_tolerances_of_the_steps_waypoi
     obs_space, act_space = _spaces()
     strict = GoalReplayBuffer(50, obs_space, act_space, env=None, n_envs=1, reward=reward)
     o = {k: np.zeros((1, *space.shape), np.float32) for k, space in obs_space.spaces.items()}
-    with pytest.raises(ConfigError, match=r"the env's step info must report them as 'success_region'"):
+    with pytest.raises(ConfigError, match=r"the env's step info must report 'success_region'"):
         strict.add(o, o, np.zeros((1, 2), np.float32), np.zeros(1, np.float32), np.array([False]), [{}])
     assert GoalReplayBuffer(50, obs_space, act_space, env=None, n_envs=1, reward=REWARD).regions is None
 
@@ -144,7 +144,7 @@ def test_a_step_without_its_effort_is_refused_by_a_buffer_with_an_action_cost():
     obs_space, act_space = _spaces()
     buf = GoalReplayBuffer(50, obs_space, act_space, env=None, n_envs=1, reward={**REWARD, "action_weight": 1.0})
     o = {k: np.zeros((1, *space.shape), np.float32) for k, space in obs_space.spaces.items()}
-    with pytest.raises(ConfigError, match=r"the env's step info must report it as 'action_effort'"):
+    with pytest.raises(ConfigError, match=r"the env's step info must report 'action_effort'"):
         buf.add(o, o, np.zeros((1, 2), np.float32), np.zeros(1, np.float32), np.array([False]), [{}])
     assert GoalReplayBuffer(50, obs_space, act_space, env=None, n_envs=1, reward=REWARD).efforts is None
 
