@@ -692,11 +692,16 @@ def _register_interpolate(sub) -> None:
                                    "both are read weights-only. Pick ALPHA on validation seeds: "
                                    "benchmarks/weight_interpolation.py.")
     p.add_argument("base", metavar="BASE", type=non_empty_path,
-                   help="model zip, run directory or shipped name (rl, ...) of the model fine-tuned from")
-    p.add_argument("tuned", metavar="TUNED", type=non_empty_path, help="model zip or run directory of the fine-tune")
+                   help="model zip or run directory (or a shipped name) of the model fine-tuned from; the shipped "
+                        "waypoint base is at_suite/agents/shipped/waypoint_rl/waypoint_rl_agent.zip (the shipped "
+                        "'rl' is itself an interpolation, refused)")
+    p.add_argument("tuned", metavar="TUNED", type=non_empty_path,
+                   help="model zip or run directory (or a shipped name) of the fine-tune")
     p.add_argument("--alpha", required=True, type=fraction, help="0: BASE's weights, 1: TUNED's")
     p.add_argument("--out", required=True, metavar="FILE", type=non_empty_path, help="the model zip to write")
-    p.add_argument("--env", metavar="ENV", help="env whose shipped models BASE names (default: the waypoint envs')")
+    p.add_argument("--force", action="store_true", help="replace FILE if it exists")
+    p.add_argument("--env", metavar="ENV",
+                   help="env whose shipped models a shipped name in BASE or TUNED means (default: the waypoint envs')")
     p.set_defaults(func=cmd_interpolate)
 
 
@@ -704,7 +709,7 @@ def cmd_interpolate(args: argparse.Namespace) -> int:
     """``at-suite interpolate BASE TUNED --alpha A --out FILE``."""
     from at_suite.agents.interpolation import interpolate_models
 
-    out = interpolate_models(args.base, args.tuned, args.alpha, args.out, env=args.env)
+    out = interpolate_models(args.base, args.tuned, args.alpha, args.out, env=args.env, overwrite=args.force)
     print(f"wrote {out}")
     return EXIT_OK
 

@@ -8,7 +8,7 @@ weights and 1 is TUNED's. The defaults are *validation* seeds (reach 10000.., th
 periodic evaluations; door 300..), kept apart from the seeds results are reported on (1000..,
 2000.., templates 100..): pick alpha here, confirm it there.
 
-    python benchmarks/weight_interpolation.py --base rl --tuned runs/R/checkpoints/step_12000.zip
+    python benchmarks/weight_interpolation.py --tuned runs/R/checkpoints/step_12000.zip [--base BASE]
         [--alphas 0 0.25 0.5 0.75 1] [--reach-episodes 100] [--reach-seed 10000] [--door-episodes 40]
         [--door-seed 300] [--keep DIR] [--workers N] [--plot FILE] [--json FILE] [--markdown FILE]
 """
@@ -28,6 +28,7 @@ if str(Path(__file__).resolve().parent) not in sys.path:
 from _compare import (EXIT_INTERRUPTED, EXIT_INVALID, add_output_arguments, benchmark_main,  # noqa: E402,F401
                       check_models)
 
+from at_suite.agents.policies import SHIPPED_RL_WAYPOINT_BASE  # noqa: E402
 from at_suite.cli import fraction, non_negative_int, positive_int  # noqa: E402
 
 TASKS = ("WaypointReach", "WaypointDoor")
@@ -35,7 +36,9 @@ TASKS = ("WaypointReach", "WaypointDoor")
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="weight_interpolation.py", description=__doc__.split("\n\n")[0])
-    p.add_argument("--base", default="rl", help="model fine-tuned from: zip, run directory or shipped name")
+    p.add_argument("--base", default=str(SHIPPED_RL_WAYPOINT_BASE),
+                   help="model fine-tuned from: zip or run directory (default: the shipped pure-RL base, "
+                        "at_suite/agents/shipped/waypoint_rl/)")
     p.add_argument("--tuned", required=True, help="the fine-tuned model: zip or run directory")
     p.add_argument("--alphas", type=fraction, nargs="+", default=[0.0, 0.25, 0.5, 0.75, 1.0],
                    help="interpolation weights of TUNED (default 0 0.25 0.5 0.75 1)")
@@ -73,16 +76,18 @@ def run(args: argparse.Namespace) -> list[dict[str, Any]]:
     from at_suite.agents.interpolation import interpolate_models
 
     check_models([args.base, args.tuned], "WaypointReach")
-    folder = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="at_suite_interp_"))
-    rows = []
-    for alpha in args.alphas:
-        model = interpolate_models(args.base, args.tuned, alpha, folder / f"alpha_{alpha:g}.zip")
-        row: dict[str, Any] = {"alpha": alpha, "model": str(model) if args.keep else None}
-        row["reach"] = _evaluate("WaypointReach", str(model), args.reach_episodes, args.reach_seed, args)
-        row["door"] = _evaluate("WaypointDoor", str(model), args.door_episodes, args.door_seed, args)
-        print(f"alpha {alpha:g}: WaypointReach {row['reach']['success_rate']:.0%}, "
-              f"WaypointDoor {row['door']['success_rate']:.0%}", file=sys.stderr)
-        rows.append(row)
+    with tempfile.TemporaryDirectory(prefix="at_suite_interp_") as scratch:
+        folder = Path(args.keep) if args.keep else Path(scratch)
+        rows = []
+        for alpha in args.alphas:
+            model = interpolate_models(args.base, args.tuned, alpha, folder / f"alpha_{alpha:g}.zip",
+                                       overwrite=True)
+            row: dict[str, Any] = {"alpha": alpha, "model": str(model) if args.keep else None}
+            row["reach"] = _evaluate("WaypointReach", str(model), args.reach_episodes, args.reach_seed, args)
+            row["door"] = _evaluate("WaypointDoor", str(model), args.door_episodes, args.door_seed, args)
+            print(f"alpha {alpha:g}: WaypointReach {row['reach']['success_rate']:.0%}, "
+                  f"WaypointDoor {row['door']['success_rate']:.0%}", file=sys.stderr)
+            rows.append(row)
     if args.plot:
         _plot(rows, args)
     return rows

@@ -31,8 +31,9 @@ from ..errors import ConfigError
 from ..outputs import write_json_atomic
 
 __all__ = ["CheckpointDamaged", "Unit", "checkpoint_path", "replay_buffer_path", "manifest_path",
-           "model_num_timesteps", "file_sha256", "save_unit", "seal_unit", "read_unit", "complete_units", "drop_replay_buffer",
-           "has_manifests", "latest_checkpoint", "latest_model", "MANIFEST_FORMAT"]
+           "model_num_timesteps", "file_sha256", "temporary_zip", "save_unit", "seal_unit", "read_unit",
+           "complete_units", "drop_replay_buffer", "has_manifests", "latest_checkpoint", "latest_model",
+           "MANIFEST_FORMAT"]
 
 MANIFEST_FORMAT = 1
 """The ``format`` a manifest records."""
@@ -143,6 +144,24 @@ class Unit:
                 raise CheckpointDamaged(path, "its SHA-256 differs from the manifest's", self.model)
 
 
+def temporary_zip(path: str | Path) -> Path:
+    """The temporary file a unit's zip is written to before it is renamed onto ``path``."""
+    path = Path(path)
+    return path.with_name(f".{_stem(path)}.tmp.zip")
+
+
+def _finish_unit(path: Path, files: dict[str, Any], meta: dict[str, Any] | None, num_timesteps: int,
+                 record: dict[str, Any] | None) -> Unit:
+    """Write a unit's meta, then its manifest (last: from then on the unit is complete)."""
+    if meta is not None:
+        from .policies import meta_path
+
+        write_json_atomic(meta_path(path), meta)
+    manifest = {"format": MANIFEST_FORMAT, "num_timesteps": int(num_timesteps), **(record or {}), "files": files}
+    write_json_atomic(manifest_path(path), manifest)
+    return Unit(model=path, steps=int(num_timesteps), manifest=manifest)
+
+
 def save_unit(model, path: str | Path, meta: dict[str, Any] | None = None, replay_buffer: bool = False,
               record: dict[str, Any] | None = None) -> Unit:
     """Save ``model`` as the unit ``path`` (a ``.zip``): the manifest goes first, the files are
@@ -151,42 +170,31 @@ def save_unit(model, path: str | Path, meta: dict[str, Any] | None = None, repla
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     manifest_path(path).unlink(missing_ok=True)  # from here until the end the unit is incomplete
-    stem = _stem(path)
-    _write_then_rename(model.save, path, path.with_name(f".{stem}.tmp.zip"))
+    _write_then_rename(model.save, path, temporary_zip(path))
     files = {path.name: _file_entry(path)}
     buffer = replay_buffer_path(path)
     if replay_buffer and getattr(model, "replay_buffer", None) is not None:
-        _write_then_rename(model.save_replay_buffer, buffer, path.with_name(f".{stem}.tmp.pkl"))
+        _write_then_rename(model.save_replay_buffer, buffer, path.with_name(f".{_stem(path)}.tmp.pkl"))
         files[buffer.name] = _file_entry(buffer)
     else:
         buffer.unlink(missing_ok=True)  # never leave an older save's buffer beside this zip
-    if meta is not None:
-        from .policies import meta_path
-
-        write_json_atomic(meta_path(path), meta)
-    manifest = {"format": MANIFEST_FORMAT, "num_timesteps": int(model.num_timesteps), **(record or {}),
-                "files": files}
-    write_json_atomic(manifest_path(path), manifest)
-    return Unit(model=path, steps=int(model.num_timesteps), manifest=manifest)
+    return _finish_unit(path, files, meta, model.num_timesteps, record)
 
 
 def seal_unit(path: str | Path, written: str | Path, meta: dict[str, Any] | None, num_timesteps: int,
               record: dict[str, Any] | None = None) -> Unit:
-    """Make the model zip ``written`` (a finished temporary file beside ``path``) the unit ``path``:
-    the old manifest goes first, the zip is renamed onto ``path``, the meta written, the manifest last
-    (``num_timesteps`` and ``record`` in it). For a zip written by other means than ``model.save``."""
+    """Make the model zip ``written`` (a finished file in ``path``'s folder, e.g. :func:`temporary_zip`)
+    the unit ``path``: the old manifest goes first, the zip is renamed onto ``path`` (no replay buffer
+    is left beside it), the meta is written and the manifest last (``num_timesteps`` and ``record`` in
+    it). For a zip written by other means than ``model.save``."""
     path = Path(path)
+    written = Path(written)
+    if written.resolve().parent != path.resolve().parent:
+        raise ConfigError(f"seal_unit: {written} is not in {path.parent} (the rename must stay in one folder)")
     manifest_path(path).unlink(missing_ok=True)
     os.replace(written, path)
     replay_buffer_path(path).unlink(missing_ok=True)
-    if meta is not None:
-        from .policies import meta_path
-
-        write_json_atomic(meta_path(path), meta)
-    manifest = {"format": MANIFEST_FORMAT, "num_timesteps": int(num_timesteps), **(record or {}),
-                "files": {path.name: _file_entry(path)}}
-    write_json_atomic(manifest_path(path), manifest)
-    return Unit(model=path, steps=int(num_timesteps), manifest=manifest)
+    return _finish_unit(path, {path.name: _file_entry(path)}, meta, num_timesteps, record)
 
 
 def read_unit(model_path: str | Path) -> Unit | None:

@@ -16,8 +16,8 @@ the step was asked for.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
 from collections.abc import Callable
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -78,8 +78,12 @@ class _LocalRewards:
 
     def __init__(self, config: RewardConfig) -> None:
         self.config = config
-        self.effort: float | np.ndarray = 0.0  # the batch's action efforts, set by the buffer around each call
-        self.region: np.ndarray | None = None  # the batch's success regions (n, 3), likewise
+        # each kept field's batch values (the action efforts, the success regions), set by the buffer
+        # around each relabelling call and reset after it
+        self.effort: float | np.ndarray
+        self.region: np.ndarray | None
+        for field in _KEPT_FIELDS:
+            setattr(self, field.local, field.reset)
 
     def env_method(self, method_name: str, achieved_goal: np.ndarray, desired_goal: np.ndarray, infos: Any,
                    indices: Any = None) -> list[np.ndarray]:
@@ -101,11 +105,13 @@ class _KeptField:
     info_key: str
     """Where the env's step info reports it."""
     shape: tuple[int, ...]
+    """Its shape per transition (``()``: a number)."""
     local: str
     """The :class:`_LocalRewards` attribute it is handed to while a batch is relabelled."""
     reset: Any
     """That attribute's value between batches."""
     needed: Callable[[RewardConfig], bool]
+    """Whether a reward config needs it kept."""
     why: str
     """What the reward does with it (the error when the info lacks it)."""
 
@@ -156,8 +162,9 @@ class GoalReplayBuffer(HerReplayBuffer):
             kept = getattr(self, field.attribute)
             if kept is not None:
                 try:
-                    kept[self.pos] = [np.asarray(info[field.info_key], dtype=np.float64).reshape(field.shape)
-                                      for info in infos]
+                    values = [float(info[field.info_key]) if not field.shape else info[field.info_key]
+                              for info in infos]
+                    kept[self.pos] = values
                 except (KeyError, TypeError, ValueError):
                     raise ConfigError(f"GoalReplayBuffer: {field.why}; the env's step info must report "
                                       f"{field.info_key!r}") from None

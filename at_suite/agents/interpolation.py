@@ -25,8 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
-from .checkpoints import file_sha256, model_num_timesteps, seal_unit
-from .policies import PolicyLoadError, model_meta, read_meta, resolve_model_path, zip_weights
+from .checkpoints import file_sha256, model_num_timesteps, seal_unit, temporary_zip
+from .policies import ModelMeta, PolicyLoadError, model_meta, read_meta, resolve_model_path, zip_weights
 
 __all__ = ["InterpolationError", "interpolate_weights", "interpolate_models"]
 
@@ -50,12 +50,13 @@ def _check_alpha(alpha: float) -> float:
 def interpolate_weights(base: dict[str, Any], tuned: dict[str, Any], alpha: float) -> dict[str, Any]:
     """``(1 - alpha) * base + alpha * tuned`` for each floating-point tensor of two state dicts with
     the same keys and shapes (other tensors, e.g. step counters, are ``tuned``'s).
-    :class:`InterpolationError` names the first key that differs."""
+    :class:`InterpolationError` names the tensors that differ."""
     alpha = _check_alpha(alpha)
-    missing, extra = sorted(set(base) - set(tuned)), sorted(set(tuned) - set(base))
-    if missing or extra:
-        raise InterpolationError(f"tuned: not the base's network: tensors {missing or extra} are only in "
-                                 f"the {'base' if missing else 'tuned model'}")
+    only_base, only_tuned = sorted(set(base) - set(tuned)), sorted(set(tuned) - set(base))
+    if only_base or only_tuned:
+        where = [f"{keys} only in the {side}" for keys, side in ((only_base, "base"), (only_tuned, "tuned model"))
+                 if keys]
+        raise InterpolationError(f"tuned: not the base's network: tensors {'; '.join(where)}")
     out = {}
     for key, a in base.items():
         b = tuned[key]
@@ -67,61 +68,78 @@ def interpolate_weights(base: dict[str, Any], tuned: dict[str, Any], alpha: floa
 
 
 def _source(name: str, path: Path) -> dict[str, Any]:
-    """The record of one source model: its file name, SHA-256 and step count."""
+    """The record of one source model: its file name, SHA-256 and step count (its zip's own)."""
     try:
         steps = model_num_timesteps(path)
-    except ConfigError as e:
+        digest = file_sha256(path)
+    except (ConfigError, OSError) as e:
         raise InterpolationError(f"{name}: {str(e).removeprefix('resume: ')}") from None
-    return {"file": path.name, "sha256": file_sha256(path), "num_timesteps": steps}
+    return {"file": path.name, "sha256": digest, "num_timesteps": steps}
+
+
+def _load(name: str, spec: str | Path, env: str | None) -> tuple[Path, ModelMeta, dict[str, Any], dict[str, Any]]:
+    """``(path, meta, raw meta, weights)`` of one source; :class:`InterpolationError` named ``name``."""
+    try:
+        path = Path(resolve_model_path(str(spec), env))
+        meta = model_meta(path)
+        weights = zip_weights(path)
+    except PolicyLoadError as e:
+        raise InterpolationError(f"{name}: {str(e).removeprefix('policy: ')}") from None
+    raw = read_meta(path)
+    if "interpolation" in raw:
+        raise InterpolationError(f"{name}: {path} is itself an interpolation (its meta's 'interpolation'); "
+                                 f"interpolate the models it was made from")
+    return path, meta, raw, weights
 
 
 def interpolate_models(base: str | Path, tuned: str | Path, alpha: float, out: str | Path,
-                       env: str | None = None) -> Path:
+                       env: str | None = None, overwrite: bool = False) -> Path:
     """Write the model ``out`` (a ``.zip``, its meta and manifest beside it) whose weights are
     ``(1 - alpha) * base + alpha * tuned``. ``base`` and ``tuned`` are model zips, run directories or
-    shipped names (``rl``...; :func:`~.policies.resolve_model_path`, ``env`` picks the shipped set).
-    Returns ``out``'s path. :class:`InterpolationError` names the argument at fault."""
+    shipped names (:func:`~.policies.resolve_model_path`, ``env`` picks the shipped set; the shipped
+    ``rl`` is itself an interpolation, refused as a source). An existing ``out`` is replaced only with
+    ``overwrite``. Returns ``out``'s path. :class:`InterpolationError` names the argument at fault.
+
+    The meta's ``num_timesteps`` (and the zip's) is ``tuned``'s own count; ``interpolation`` records
+    each source's, whose sum is the env steps behind the weights when ``tuned`` was trained from ``base``."""
     import torch
 
     alpha = _check_alpha(alpha)
     out = Path(out)
     if out.suffix != ".zip":
         raise InterpolationError(f"out: expected a .zip path, got {str(out)!r}")
-    paths, metas, states = {}, {}, {}
-    for name, spec in (("base", base), ("tuned", tuned)):
-        try:
-            paths[name] = Path(resolve_model_path(str(spec), env))
-            metas[name] = model_meta(paths[name])
-            states[name] = zip_weights(paths[name])
-        except PolicyLoadError as e:
-            raise InterpolationError(f"{name}: {e}") from None
-    if paths["base"].resolve() == out.resolve() or paths["tuned"].resolve() == out.resolve():
+    base_path, base_meta, base_raw, base_weights = _load("base", base, env)
+    tuned_path, tuned_meta, tuned_raw, tuned_weights = _load("tuned", tuned, env)
+    if base_path.resolve() == tuned_path.resolve():
+        raise InterpolationError(f"tuned: {tuned_path} is the base itself")
+    if out.resolve() in (base_path.resolve(), tuned_path.resolve()):
         raise InterpolationError(f"out: {out} is one of the two models; write a new file")
+    if out.exists() and not overwrite:
+        raise InterpolationError(f"out: {out} exists; remove it or pass overwrite=True (--force)")
     for field in _SAME_NETWORK:
-        a, b = getattr(metas["base"], field), getattr(metas["tuned"], field)
+        a, b = getattr(base_meta, field), getattr(tuned_meta, field)
         if a != b:
             raise InterpolationError(f"tuned: its {field} is {b!r}, the base's {a!r}; "
                                      f"interpolate two models of one network and one kind of learning")
-    if metas["base"].policy_kwargs != metas["tuned"].policy_kwargs:
-        raise InterpolationError(f"tuned: its policy_kwargs are {metas['tuned'].policy_kwargs!r}, the base's "
-                                 f"{metas['base'].policy_kwargs!r}")
-    base_goals, tuned_goals = read_meta(paths["base"]).get("goal_layout"), read_meta(paths["tuned"]).get("goal_layout")
-    if base_goals != tuned_goals:
-        raise InterpolationError(f"tuned: its goal_layout is {tuned_goals!r}, the base's {base_goals!r}")
-    mixed = interpolate_weights(states["base"], states["tuned"], alpha)
+    if base_meta.policy_kwargs != tuned_meta.policy_kwargs:
+        raise InterpolationError(f"tuned: its policy_kwargs are {tuned_meta.policy_kwargs!r}, the base's "
+                                 f"{base_meta.policy_kwargs!r}")
+    if base_raw.get("goal_layout") != tuned_raw.get("goal_layout"):
+        raise InterpolationError(f"tuned: its goal_layout is {tuned_raw.get('goal_layout')!r}, the base's "
+                                 f"{base_raw.get('goal_layout')!r}")
+    mixed = interpolate_weights(base_weights, tuned_weights, alpha)
+    sources = {"base": _source("base", base_path), "tuned": _source("tuned", tuned_path)}
     buffer = io.BytesIO()
     torch.save(mixed, buffer)
 
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.stem}.tmp.zip")
+    tmp = temporary_zip(out)
     try:
-        with zipfile.ZipFile(paths["tuned"]) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+        with zipfile.ZipFile(tuned_path) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
             for entry in src.namelist():
                 dst.writestr(entry, buffer.getvalue() if entry == "policy.pth" else src.read(entry))
-        meta = dict(read_meta(paths["tuned"]))
-        sources = {name: _source(name, path) for name, path in paths.items()}
-        meta["interpolation"] = {"alpha": alpha, **sources}
-        seal_unit(out, tmp, meta, num_timesteps=sources["tuned"]["num_timesteps"])
+        seal_unit(out, tmp, {**tuned_raw, "interpolation": {"alpha": alpha, **sources}},
+                  num_timesteps=sources["tuned"]["num_timesteps"])
     except (OSError, zipfile.BadZipFile) as e:
         raise InterpolationError(f"out: cannot write {out} ({e})") from None
     finally:

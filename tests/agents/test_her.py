@@ -144,8 +144,9 @@ def test_a_step_without_its_effort_is_refused_by_a_buffer_with_an_action_cost():
     obs_space, act_space = _spaces()
     buf = GoalReplayBuffer(50, obs_space, act_space, env=None, n_envs=1, reward={**REWARD, "action_weight": 1.0})
     o = {k: np.zeros((1, *space.shape), np.float32) for k, space in obs_space.spaces.items()}
-    with pytest.raises(ConfigError, match=r"the env's step info must report 'action_effort'"):
-        buf.add(o, o, np.zeros((1, 2), np.float32), np.zeros(1, np.float32), np.array([False]), [{}])
+    for info in ({}, {"action_effort": None}):  # missing, or not a number
+        with pytest.raises(ConfigError, match=r"the env's step info must report 'action_effort'"):
+            buf.add(o, o, np.zeros((1, 2), np.float32), np.zeros(1, np.float32), np.array([False]), [info])
     assert GoalReplayBuffer(50, obs_space, act_space, env=None, n_envs=1, reward=REWARD).efforts is None
 
 

@@ -59,7 +59,7 @@ def test_alpha_outside_zero_one_is_refused(alpha):
 
 
 def test_different_networks_are_refused_by_tensor():
-    with pytest.raises(InterpolationError, match=r"tensors \['b'\] are only in the base"):
+    with pytest.raises(InterpolationError, match=r"tensors \['b'\] only in the base$"):
         interpolate_weights({"w": torch.zeros(1), "b": torch.zeros(1)}, {"w": torch.zeros(1)}, 0.5)
     with pytest.raises(InterpolationError, match=r"w is \(2,\) torch.float32, the base's \(1,\)"):
         interpolate_weights({"w": torch.zeros(1)}, {"w": torch.zeros(2)}, 0.5)
@@ -115,10 +115,27 @@ def test_models_of_different_kinds_or_paths_are_refused(tuned, tmp_path):
         interpolate_models(BASE, tuned, 0.5, tuned)
     with pytest.raises(InterpolationError, match=r"^out: expected a \.zip path"):
         interpolate_models(BASE, tuned, 0.5, tmp_path / "x.pt")
-    with pytest.raises(InterpolationError, match="^tuned: "):
+    with pytest.raises(InterpolationError, match="^tuned: no such model file"):
         interpolate_models(BASE, tmp_path / "missing.zip", 0.5, tmp_path / "x.zip")
+    with pytest.raises(InterpolationError, match="^tuned: .* is the base itself"):
+        interpolate_models(BASE, BASE, 0.5, tmp_path / "x.zip")
+    with pytest.raises(InterpolationError, match="^base: .* is itself an interpolation"):
+        interpolate_models("rl", tuned, 0.5, tmp_path / "x.zip")  # the shipped rl
     assert issubclass(InterpolationError, ConfigError)
     assert not (tmp_path / "x.zip").exists()
+
+
+def test_an_existing_output_is_replaced_only_when_asked(tuned, tmp_path):
+    out = interpolate_models(BASE, tuned, 0.25, tmp_path / "mix.zip")
+    stale = out.with_name("mix.replay_buffer.pkl")
+    stale.write_bytes(b"not this unit's")
+    with pytest.raises(InterpolationError, match="^out: .* exists"):
+        interpolate_models(BASE, tuned, 0.75, out)
+    assert read_meta(out)["interpolation"]["alpha"] == 0.25
+    interpolate_models(BASE, tuned, 0.75, out, overwrite=True)
+    assert read_meta(out)["interpolation"]["alpha"] == 0.75 and not stale.exists()
+    read_unit(out).verify()
+    assert not list(tmp_path.glob(".*.tmp.zip"))
 
 
 def test_cli_interpolate(tuned, tmp_path, capsys):
@@ -128,5 +145,8 @@ def test_cli_interpolate(tuned, tmp_path, capsys):
     assert read_meta(out)["interpolation"]["alpha"] == 0.25
     assert main(["interpolate", str(BASE), str(tuned), "--alpha", "2", "--out", str(out)]) == 2
     assert "--alpha" in capsys.readouterr().err
+    assert main(["interpolate", str(BASE), str(tuned), "--alpha", "0.5", "--out", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err
+    assert main(["interpolate", str(BASE), str(tuned), "--alpha", "0.5", "--out", str(out), "--force"]) == 0
     assert main(["interpolate", "agent", str(tuned), "--alpha", "0.5", "--out", str(tmp_path / "y.zip")]) == 2
     assert capsys.readouterr().err.startswith("at-suite interpolate: tuned: its ")

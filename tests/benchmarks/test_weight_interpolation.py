@@ -39,6 +39,11 @@ def test_a_short_run_keeps_its_models_and_matches_the_tuned_models_evaluation(be
     assert rows[1]["door"]["waypoints_reached_mean"] == episode.waypoints_reached
 
 
+def test_the_default_base_is_the_shipped_pure_rl_base(bench):
+    args = bench.parser().parse_args(["--tuned", "T.zip"])
+    assert args.base == str(SHIPPED_RL_WAYPOINT_BASE) and "interpolation" not in read_meta(args.base)
+
+
 def test_bad_inputs_fail_before_any_episode(bench, tmp_path, capsys):
     assert bench.main(["--tuned", str(tmp_path / "nothing.zip"), "--quiet"]) == bench.EXIT_INVALID
     assert "no such model" in capsys.readouterr().err
