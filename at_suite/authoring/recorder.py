@@ -32,15 +32,22 @@ import numpy as np
 
 from .. import geometry as geo
 from ..errors import ConfigError
-from ..templates import (GRIPPER_MAX, Action, AffordanceTemplate, Pose, Tolerance, ToleranceSpec, Waypoint,
+from ..templates import (GRIPPER_MAX, GRIPPER_OPEN, Action, AffordanceTemplate, Pose, Tolerance, ToleranceSpec, Waypoint,
                          WaypointTarget)
 from ..templates.loader import dump, dumps, from_dict
 
-__all__ = ["TemplateRecorder", "RecorderError", "RecordedWaypoint", "BASE_FRAME", "TELEOP_KEYS", "display_missing",
-           "teleop"]
+__all__ = ["TemplateRecorder", "RecorderError", "RecordedWaypoint", "BASE_FRAME", "EMPTY_GRIP", "HOLD_TOLERANCE",
+           "TELEOP_KEYS", "display_missing", "teleop"]
 
 BASE_FRAME = "base"
 """The name :meth:`TemplateRecorder.move_to` takes for the robot base frame."""
+
+EMPTY_GRIP = 0.005
+"""Fingers closed to at most this opening (m) hold nothing (:meth:`TemplateRecorder.close`)."""
+
+HOLD_TOLERANCE = 0.01
+"""The gripper tolerance (m) of a waypoint recorded while the fingers hold an object
+(:meth:`TemplateRecorder.close`): the held object meets it, open or empty fingers do not."""
 
 
 class RecorderError(ConfigError):
@@ -135,6 +142,7 @@ class TemplateRecorder:
         self.orientation_tolerance = float(orientation_tolerance)
         self.max_steps = int(max_steps)
         self.gripper_steps = int(gripper_steps)
+        self._holding = False  # the commanded opening is where the fingers stopped on an object (close())
         self._spec = ObservationSpec((("pos_error", 3), ("rot_error", 3), ("target_gripper", 1)))
         self._servo = ServoPolicy(self._spec, position_gain=position_gain, rotation_gain=rotation_gain,
                                   max_translation=max_translation, max_rotation=max_rotation)
@@ -146,7 +154,7 @@ class TemplateRecorder:
         self.base_T_root = geo.compose(self.env.base_T_world, self.env.body_pose(template.anchor))
         # each tracked object's body where it is now: its frame (and those below it) follow the body from here
         self._bodies_at_start = {name: self._base_T_body(name) for name in template.tracked_objects}
-        self.gripper: str = "open"
+        self.gripper: str | float = "open"
         self.waypoints: list[RecordedWaypoint] = []
 
     # -- state ------------------------------------------------------------------------------------
@@ -189,6 +197,7 @@ class TemplateRecorder:
         T = self._base_T(frame) @ _as_matrix(pose, "pose")
         if gripper is not None:
             self.gripper = self._check_gripper(gripper)
+            self._holding = False
         self.env.set_nullspace_posture(geo.pose_position(T), T[:3, :3])
         return self._servo_to(T, "move_to")
 
@@ -228,10 +237,24 @@ class TemplateRecorder:
         """Command the gripper (``"open"``, ``"closed"`` or an opening in m) holding the pose, for
         ``gripper_steps`` control steps. Returns the steps taken."""
         self.gripper = self._check_gripper(gripper)
+        self._holding = False
         target = self._target(self.eef_pose(BASE_FRAME))
         for _ in range(self.gripper_steps):
             self._step(target)
         return self.gripper_steps
+
+    def close(self) -> str | float:
+        """Close the gripper (:meth:`grip`). When the fingers stop on an object (more than
+        :data:`EMPTY_GRIP` apart, and closed: under half of ``"open"``), the opening they stopped at
+        becomes the commanded gripper, and each waypoint :meth:`add` records while it holds asks for it
+        within :data:`HOLD_TOLERANCE` (docs/template-format.md: a waypoint that holds an object asks for
+        the opening it leaves the fingers). Returns the gripper as commanded now."""
+        self.grip("closed")
+        opening = float(self.env.gripper_opening())
+        if EMPTY_GRIP < opening < GRIPPER_OPEN / 2.0:
+            self.gripper = round(opening, 4)
+            self._holding = True
+        return self.gripper
 
     def _check_gripper(self, gripper: Any) -> str | float:
         """``"open"``, ``"closed"`` or an opening in [0, GRIPPER_MAX] m, else :class:`RecorderError`."""
@@ -291,6 +314,8 @@ class TemplateRecorder:
         inherited from the template). A ``gripper`` other than the one commanded is then actuated
         (:meth:`grip`), so the motions that follow hold it."""
         command = self.gripper if gripper is None else self._check_gripper(gripper)
+        if gripper_tolerance is None and self._holding and command == self.gripper:
+            gripper_tolerance = HOLD_TOLERANCE
         tolerance = None
         if any(v is not None for v in (position_tolerance, orientation_tolerance, gripper_tolerance)):
             tolerance = ToleranceSpec(position_tolerance, orientation_tolerance, gripper_tolerance)
@@ -380,7 +405,8 @@ def display_missing() -> str | None:
 
 def teleop(rec: TemplateRecorder, path: str | Path, *, step: float = 0.01) -> Path:
     """Record by keyboard in a ``mujoco.viewer`` window: I/K, J/L, U/O move the end effector by ``step``
-    (m) along base x, y, z; G toggles the gripper; Enter adds a waypoint; closing the window saves the
+    (m) along base x, y, z; G closes the gripper (:meth:`TemplateRecorder.close`: on an object, the
+    opening it stopped at) or opens it; Enter adds a waypoint; closing the window saves the
     template to ``path`` (when a waypoint was added). :class:`RecorderError` without a display."""
     why = display_missing()
     if why is not None:
@@ -402,7 +428,10 @@ def teleop(rec: TemplateRecorder, path: str | Path, *, step: float = 0.01) -> Pa
                     except RecorderError as e:
                         print(e)
                 elif key == _KEY_GRIPPER:
-                    rec.grip("open" if rec.gripper == "closed" else "closed")
+                    if rec.gripper == "open":
+                        print(f"gripper: {rec.close()}")
+                    else:
+                        rec.grip("open")
                 elif key == _KEY_ENTER:
                     wp = rec.add(f"#{len(rec.waypoints)}").waypoint
                     print(f"added waypoint {wp.label}: xyz {np.round(wp.origin.xyz, 4).tolist()} in {rec.frame}, "

@@ -11,7 +11,7 @@ import robosuite
 
 import at_suite.envs  # noqa: F401  (registers the envs)
 from at_suite import geometry as geo
-from at_suite.authoring.recorder import BASE_FRAME, RecorderError, TemplateRecorder
+from at_suite.authoring.recorder import BASE_FRAME, EMPTY_GRIP, HOLD_TOLERANCE, RecorderError, TemplateRecorder
 from at_suite.cli import main
 from at_suite.templates import Pose, load
 
@@ -73,6 +73,22 @@ def test_round_trip_gives_the_same_base_frame_targets(env, tmp_path):
             _close(a, b)
     finally:
         replay.close()
+
+
+def test_closing_on_the_handle_records_the_grip_it_leaves_within_a_tolerance(env):
+    rec = TemplateRecorder(env, frame="handle")
+    rec.move_to(Pose((0.1, 0.0, 0.1), rpy=DOWN))
+    assert rec.close() == "closed"  # on nothing: the fingers close fully
+    rec.grip("open")
+    rec.move_to(Pose((0.1, 0.0, 0.003), rpy=DOWN))  # the builtin grasp point
+    held = rec.close()
+    assert isinstance(held, float) and EMPTY_GRIP < held < 0.04  # the handle stops the fingers
+    assert held == pytest.approx(env.gripper_opening(), abs=1e-4)
+    wp = rec.add("hold").waypoint
+    assert wp.gripper == held and wp.gripper_closed and wp.tolerance.gripper == HOLD_TOLERANCE
+    assert rec.add("own", gripper_tolerance=0.02).waypoint.tolerance.gripper == 0.02
+    rec.grip("open")  # let go: the hold's tolerance ends with it
+    assert rec.add("released").waypoint.tolerance is None
 
 
 def test_move_to_reaches_the_pose_in_the_frame(env):
