@@ -134,17 +134,12 @@ class WaypointSequencer:
                 math.inf if tol.gripper is None else float(tol.gripper))
 
     def within_tolerance(self, errors: WaypointErrors, waypoint: WaypointLike | None = None) -> bool:
-        """Whether the errors meet the waypoint's tolerances (settling not included)."""
-        tol = (self.current if waypoint is None else waypoint).tolerance
-        pos_tol = self.position_tolerance if self.position_tolerance is not None else tol.position
-        # written as "not <=" so that a NaN error never counts as reached
-        if not errors.position <= pos_tol:
-            return False
-        if tol.orientation is not None and not errors.orientation <= tol.orientation:
-            return False
-        if tol.gripper is not None and not errors.gripper <= tol.gripper:
-            return False
-        return True
+        """Whether the errors meet the waypoint's tolerances (:meth:`tolerances`; settling not included).
+        A NaN error never counts as within; a quantity not checked is ignored, NaN or not."""
+        pos_tol, ori_tol, grip_tol = self.tolerances(waypoint)
+        return bool(errors.position <= pos_tol
+                    and (ori_tol == math.inf or errors.orientation <= ori_tol)
+                    and (grip_tol == math.inf or errors.gripper <= grip_tol))
 
     def update(self, ee_pos: np.ndarray, ee_quat: np.ndarray, finger_qpos: np.ndarray,
                joint_pos: np.ndarray) -> bool:

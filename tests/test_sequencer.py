@@ -239,6 +239,12 @@ class TestOrientationAndGripperTolerance:
         assert not seq.within_tolerance(WaypointErrors(0.0, 0.0, 0.011))
         other = wp(5.0)
         assert seq.within_tolerance(WaypointErrors(0.0, 3.0, 1.0), other)
+        # a NaN error is never within a tolerance; a quantity not checked is ignored, NaN or not
+        nan = math.nan
+        for errors in ((nan, 0.0, 0.0), (0.0, nan, 0.0), (0.0, 0.0, nan)):
+            assert not seq.within_tolerance(WaypointErrors(*errors))
+        assert seq.within_tolerance(WaypointErrors(0.0, nan, nan), other)
+        assert not seq.within_tolerance(WaypointErrors(nan, 0.0, 0.0), other)
 
 
 # --------------------------------------------------------------------------- done / loop
