@@ -1,4 +1,4 @@
-# configs/waypoint_rl_refine.yaml (fine-tuning the shipped pure-RL model on WaypointReach alone) with a
+# configs/waypoint_rl_refine.yaml (fine-tuning the shipped pure-RL base model, `shipped/waypoint_rl/`, on WaypointReach alone) with a
 # critic-only start: the first 10k gradient steps fit the critic to the new replay buffer while the
 # actor and the entropy coefficient are held; 10k steps longer, so that the actor gets refine's 20k.
 #   at-suite train --config configs/waypoint_rl_refine_critic.yaml --out runs/waypoint_rl_refine_critic

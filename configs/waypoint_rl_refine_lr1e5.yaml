@@ -1,4 +1,4 @@
-# configs/waypoint_rl_refine.yaml (fine-tuning the shipped pure-RL model on WaypointReach alone) at a
+# configs/waypoint_rl_refine.yaml (fine-tuning the shipped pure-RL base model, `shipped/waypoint_rl/`, on WaypointReach alone) at a
 # tenth of its learning rate, 10k gradient steps.
 #   at-suite train --config configs/waypoint_rl_refine_lr1e5.yaml --out runs/refine_lr1e5
 env: WaypointReach

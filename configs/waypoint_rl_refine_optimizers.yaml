@@ -1,4 +1,4 @@
-# configs/waypoint_rl_refine.yaml (fine-tuning the shipped pure-RL model on WaypointReach alone) with
+# configs/waypoint_rl_refine.yaml (fine-tuning the shipped pure-RL base model, `shipped/waypoint_rl/`, on WaypointReach alone) with
 # the loaded model's optimiser states: Adam's moments and the entropy coefficient continue its run's.
 #   at-suite train --config configs/waypoint_rl_refine_optimizers.yaml --out runs/waypoint_rl_refine_optimizers
 env: WaypointReach
