@@ -116,17 +116,12 @@ def interpolate_models(base: str | Path, tuned: str | Path, alpha: float, out: s
         raise InterpolationError(f"out: {out} is one of the two models; write a new file")
     if out.exists() and not overwrite:
         raise InterpolationError(f"out: {out} exists; remove it or pass overwrite=True (--force)")
-    for field in _SAME_NETWORK:
-        a, b = getattr(base_meta, field), getattr(tuned_meta, field)
+    for field in (*_SAME_NETWORK, "policy_kwargs", "goal_layout"):  # ModelMeta ignores policy_kwargs in ==
+        a, b = ((raw.get(field) for raw in (base_raw, tuned_raw)) if field == "goal_layout"
+                else (getattr(meta, field) for meta in (base_meta, tuned_meta)))
         if a != b:
             raise InterpolationError(f"tuned: its {field} is {b!r}, the base's {a!r}; "
                                      f"interpolate two models of one network and one kind of learning")
-    if base_meta.policy_kwargs != tuned_meta.policy_kwargs:
-        raise InterpolationError(f"tuned: its policy_kwargs are {tuned_meta.policy_kwargs!r}, the base's "
-                                 f"{base_meta.policy_kwargs!r}")
-    if base_raw.get("goal_layout") != tuned_raw.get("goal_layout"):
-        raise InterpolationError(f"tuned: its goal_layout is {tuned_raw.get('goal_layout')!r}, the base's "
-                                 f"{base_raw.get('goal_layout')!r}")
     mixed = interpolate_weights(base_weights, tuned_weights, alpha)
     sources = {"base": _source("base", base_path), "tuned": _source("tuned", tuned_path)}
     buffer = io.BytesIO()
