@@ -24,14 +24,16 @@ from ..rewards import RewardConfig
 from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
 from .exploration import ExplorationConfig, check_exploration, exploration_config
 from .her import HerConfig, her_config
+from .residual import ResidualConfig
 
 __all__ = ["ConfigError", "EvalConfig", "GuideConfig", "MixEnv", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS",
            "EVAL_SEED_LIMIT", "LEARNING", "learning_of"]
 
-LEARNING = ("rl", "rl-from-demos", "clone")
+LEARNING = ("rl", "rl-from-demos", "rl-residual", "clone")
 """How a run's actor learns, the name its model ships under: ``rl``, from the reward alone (no guide, no
 cloning); ``rl-from-demos``, the servo's demonstrations seed it (guided steps, a cloning term) and the
-reward drives it after; ``clone``, by cloning the servo for the whole run."""
+reward drives it after; ``rl-residual``, from the reward alone, as a correction added to the servo's
+action (:mod:`.residual`: the servo acts with it); ``clone``, by cloning the servo for the whole run."""
 
 _OFF_POLICY_COMMON: dict[str, Any] = {
     "gamma": 0.99, "learning_rate": 1e-3, "buffer_size": 300_000, "learning_starts": 3300, "train_freq": 2,
@@ -169,6 +171,9 @@ class TrainConfig:
     before ``learning_starts`` (:mod:`.exploration`)."""
     overlap: bool = True
     """Off-policy, ``n_envs > 1``: gradient steps run while the env workers step (:mod:`.overlap`)."""
+    residual: ResidualConfig = field(default_factory=ResidualConfig)
+    """SAC only: the actor learns a correction of the servo's action (:mod:`.residual`); scale 0: off.
+    :meth:`to_dict` leaves it out while off."""
     mix_envs: tuple[MixEnv, ...] = ()
     """Training workers that run other envs (:class:`MixEnv`): the last ``len(mix_envs)`` of the
     ``n_envs`` workers, one each; the others, evaluation and ``best_model`` are ``env``'s. Empty: every
@@ -229,6 +234,10 @@ class TrainConfig:
             del d["init_optimizers"]
         if not self.critic_warmup_steps:
             del d["critic_warmup_steps"]
+        if self.residual.active:
+            d["residual"] = self.residual.to_dict()
+        else:
+            del d["residual"]
         if self.mix_envs:
             d["mix_envs"] = [m.to_dict() for m in self.mix_envs]
         else:
@@ -445,10 +454,12 @@ def _check_guide(guide: GuideConfig, algorithm: str, hyper: Mapping[str, Any]) -
                           f"buffer; it must hold guide.steps ({guide.steps}), got {hyper['buffer_size']}")
 
 
-def learning_of(guide: GuideConfig, total_steps: int) -> str:
-    """What the actor of a run with ``guide`` learns from (:data:`LEARNING`): ``rl`` without a guide;
-    ``clone`` when it clones the servo for every step it takes (a cloning guide that acts past
-    ``total_steps``, or ``after: clone``); else ``rl-from-demos``."""
+def learning_of(guide: GuideConfig, total_steps: int, residual: ResidualConfig = ResidualConfig()) -> str:
+    """What the actor of a run with ``guide`` learns from (:data:`LEARNING`): ``rl-residual`` for a
+    residual learner; ``rl`` without a guide; ``clone`` when it clones the servo for every step it takes
+    (a cloning guide that acts past ``total_steps``, or ``after: clone``); else ``rl-from-demos``."""
+    if residual.active:
+        return "rl-residual"
     if not guide.steps:
         return "rl"
     if guide.bc_learning_rate > 0 and (guide.after == "clone" or guide.steps >= total_steps):
@@ -456,9 +467,9 @@ def learning_of(guide: GuideConfig, total_steps: int) -> str:
     return "rl-from-demos"
 
 
-def _learning(value: Any, guide: GuideConfig, total_steps: int) -> str:
-    """The config's ``learning``, checked against its guide (derived when not given)."""
-    derived = learning_of(guide, total_steps)
+def _learning(value: Any, guide: GuideConfig, total_steps: int, residual: ResidualConfig) -> str:
+    """The config's ``learning``, checked against its guide and residual (derived when not given)."""
+    derived = learning_of(guide, total_steps, residual)
     if value is None:
         return derived
     value = _choice(value, "learning", LEARNING)
@@ -466,8 +477,27 @@ def _learning(value: Any, guide: GuideConfig, total_steps: int) -> str:
         raise ConfigError(f"guide.steps: a pure-RL run (learning: rl) takes no guide or cloning; the servo acts "
                           f"for {guide.steps} steps here (set guide.steps: 0, or learning: {derived})")
     if value != derived:
-        raise ConfigError(f"learning: {value!r} does not describe this run's guide, which makes it {derived!r}")
+        raise ConfigError(f"learning: {value!r} does not describe this run's {'residual' if residual.active else 'guide'}, which makes it {derived!r}")
     return value
+
+
+def _residual_config(d: dict[str, Any]) -> ResidualConfig:
+    return ResidualConfig(
+        scale=_number(d.get("scale", ResidualConfig.scale), "residual.scale", 0.0, 1.0),
+        initial_log_std=_number(d.get("initial_log_std", ResidualConfig.initial_log_std),
+                                "residual.initial_log_std", -20.0, 2.0))
+
+
+def _check_residual(env: str, algorithm: str, guide: GuideConfig, her: HerConfig | None) -> None:
+    """A residual learner: SAC on a waypoint env (the servo's), without a guide or goal relabelling."""
+    if algorithm != "SAC":
+        raise ConfigError(f"residual: residual RL is built on SAC's actor, got algorithm {algorithm}")
+    if not _has_reward_config(env):
+        raise ConfigError(f"residual: the servo it corrects is the waypoint envs'; {env} has no waypoints")
+    if guide.steps:
+        raise ConfigError("guide.steps: a residual learner's servo acts at every step already; set guide.steps: 0")
+    if her is not None:
+        raise ConfigError("her: not with residual (the correction reads the flat observation the servo reads)")
 
 
 def _check_her(env: str, env_kwargs: Mapping[str, Any], reward: RewardConfig | None, algorithm: str,
@@ -575,9 +605,12 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     total_steps = _int(data.get("total_steps", 300_000), "total_steps", 1)
     guide = _section(data, "guide", GuideConfig, _guide_config)
     _check_guide(guide, algorithm, hyper)
-    learning = _learning(data.get("learning"), guide, total_steps)
-
+    residual = _section(data, "residual", ResidualConfig, _residual_config)
     her = her_config(data.get("her", False))
+    if residual.active:
+        _check_residual(env, algorithm, guide, her)
+    learning = _learning(data.get("learning"), guide, total_steps, residual)
+
     if her is not None:
         _check_her(env, env_kwargs, reward, algorithm, guide)
 
@@ -612,6 +645,7 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         seed=_int(data.get("seed", 0), "seed", 0), n_envs=n_envs, eval=ev,
         checkpoint_every_steps=_int(data.get("checkpoint_every_steps", 50_000), "checkpoint_every_steps", 0),
         her=her, learning=learning, init_from=init_from, init_optimizers=init_optimizers,
-        critic_warmup_steps=critic_warmup_steps, guide=guide, exploration=exploration, overlap=overlap, mix_envs=mix_envs,
+        critic_warmup_steps=critic_warmup_steps, guide=guide, exploration=exploration, overlap=overlap,
+        residual=residual, mix_envs=mix_envs,
         given_hyperparameters=given,
     )

@@ -35,6 +35,7 @@ from ..envs import EnvConfigError, ObservationSpec, check_env_kwargs, check_obse
 from ..errors import ATSuiteError, ConfigError
 from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
 from .checkpoints import latest_checkpoint
+from .config import LEARNING as _LEARNING
 from .servo import ServoPolicy
 
 __all__ = ["PolicyLoadError", "zip_weights", "SHIPPED_BY_LEARNING", "SHIPPED_NAMES", "shipped_by_learning",
@@ -241,7 +242,11 @@ class ModelMeta:
     """Trained on the goal dict (:mod:`at_suite.envs.goal`, ``her``): loaded as ``MultiInputPolicy`` and
     run on the flat observation through :class:`~at_suite.envs.goal.GoalConditionedPolicy`."""
     learning: str | None = None
-    """How its actor learned (``rl``, ``rl-from-demos``, ``clone``), as its run recorded; None: not recorded."""
+    """How its actor learned (``rl``, ``rl-from-demos``, ``rl-residual``, ``clone``), as its run recorded;
+    None: not recorded."""
+    residual_scale: float | None = None
+    """A residual model's correction scale (:mod:`.residual`): it runs as the servo plus this times its
+    output; None: the network's output is the action."""
 
     @classmethod
     def parse(cls, data: Mapping[str, Any], source: Path) -> ModelMeta:
@@ -303,11 +308,22 @@ class ModelMeta:
         if goal and layout is None:
             raise bad("observation_layout", "a goal-conditioned model needs the flat layout its goals are read from")
         learning = data.get("learning")
-        if learning is not None and learning not in ("rl", "rl-from-demos", "clone"):
-            raise bad("learning", f"expected 'rl', 'rl-from-demos' or 'clone', got {learning!r}")
+        if learning is not None and learning not in _LEARNING:
+            raise bad("learning", f"expected {', '.join(map(repr, _LEARNING))}, got {learning!r}")
+        residual = data.get("residual")
+        scale = None
+        if residual is not None:
+            if not (isinstance(residual, dict) and isinstance(residual.get("scale"), (int, float))
+                    and not isinstance(residual.get("scale"), bool) and 0 < residual["scale"] <= 1):
+                raise bad("residual", f"expected {{\"scale\": a number in (0, 1], ...}}, got {residual!r}")
+            if goal:
+                raise bad("residual", "a residual model reads the flat observation, not goals")
+            if learning not in (None, "rl-residual"):
+                raise bad("learning", f"a residual model learned 'rl-residual', got {learning!r}")
+            scale = float(residual["scale"])
         return cls(algorithm=algorithm, env=env, observation_layout=layout,
                    observation_kwargs=tuple(kwargs.items()), policy_kwargs=policy_kwargs, action_space=action_space,
-                   goal_conditioned=goal, learning=learning)
+                   goal_conditioned=goal, learning=learning, residual_scale=scale)
 
 
 def model_meta(model_path: str | Path) -> ModelMeta:
@@ -454,7 +470,18 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
     if shape != (observation_spec.size,):
         raise PolicyLoadError(f"policy: {path.name} expects observations of shape {shape}, "
                               f"this environment gives ({observation_spec.size},)")
-    return TrainedPolicy(algorithm=meta.algorithm, policy=policy, path=path), name
+    trained = TrainedPolicy(algorithm=meta.algorithm, policy=policy, path=path)
+    if meta.residual_scale is not None:
+        from .residual import RESIDUAL_DIMS, ResidualPolicy
+
+        if policy.action_space.shape != (RESIDUAL_DIMS,):
+            raise PolicyLoadError(f"policy: {path.name} is a residual model, but its network outputs "
+                                  f"{policy.action_space.shape[0]} actions, not the {RESIDUAL_DIMS} a correction has")
+        try:
+            return ResidualPolicy(trained, observation_spec, meta.residual_scale), name
+        except ConfigError as e:
+            raise PolicyLoadError(f"policy: {path.name} is a residual model of the servo: {e}") from None
+    return trained, name
 
 
 # ------------------------------------------------------------------------------------------ weights only

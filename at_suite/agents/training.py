@@ -55,6 +55,7 @@ from .config import EVAL_SEED_LIMIT, TrainConfig, load_config
 from .her import GoalReplayBuffer, HerConfig
 from .evaluation import EVAL_WALL_TIME_KEY, STEP_KEY, evaluate, task_summary, write_json_atomic
 from .policies import meta_path
+from .residual import ResidualPolicy, zero_residual
 from .run_dir import RESUMABLE_FIELDS, RUN_FILES, clear_run, config_changes, locked, remove_orphans, truncate_monitors
 from .servo import ServoPolicy
 from .warm_start import init_optimizers, init_weights
@@ -339,6 +340,7 @@ class RunState:
             "learning": config.learning,
             "goal_conditioned": config.her is not None,
             **({"goal_layout": goal_layout()} if config.her is not None else {}),
+            **({"residual": config.residual.to_dict()} if config.residual.active else {}),
         }
 
     def record_progress(self, steps: int) -> None:
@@ -381,7 +383,7 @@ class RunState:
 # ------------------------------------------------------------------------------------------ envs
 
 def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | None, append: bool,
-                 in_subprocess: bool, her: HerConfig | None = None) -> Callable[[], Any]:
+                 in_subprocess: bool, her: HerConfig | None = None, residual_scale: float = 0.0) -> Callable[[], Any]:
     def make():
         if in_subprocess:  # Ctrl-C goes to the trainer only; it closes the workers
             signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -394,6 +396,10 @@ def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | 
             from ..envs.goal import GoalWaypointEnv
 
             env = GoalWaypointEnv(env, goal_episodes=her.goal_episodes)
+        if residual_scale > 0:
+            from .residual import ResidualEnv
+
+            env = ResidualEnv(env, residual_scale)
         keep = append and monitor_file is not None and os.path.isfile(f"{monitor_file}.{Monitor.EXT}")
         return Monitor(env, filename=monitor_file, info_keywords=("is_success",), override_existing=not keep)
     return make
@@ -426,7 +432,7 @@ def _make_vec_env(config: TrainConfig, out_dir: Path, seed: int, append: bool):
 
     (out_dir / "monitor").mkdir(parents=True, exist_ok=True)
     sub = config.n_envs > 1
-    fns = [_env_factory(name, kwargs, str(out_dir / "monitor" / str(i)), append, sub, config.her)
+    fns = [_env_factory(name, kwargs, str(out_dir / "monitor" / str(i)), append, sub, config.her, config.residual.scale)
            for i, (name, kwargs) in enumerate(config.worker_envs())]
     venv = SubprocVecEnv(fns, start_method="forkserver" if sys.platform != "win32" else "spawn") if sub \
         else DummyVecEnv(fns)
@@ -475,6 +481,8 @@ def _make_learner(config: TrainConfig, out_dir: Path, venv, start: ResumePoint, 
             path = init_weights(model, config.init_from, config.env)
             if config.init_optimizers:
                 init_optimizers(model, path)
+        elif config.residual.active:  # a fresh residual learner starts as the servo
+            zero_residual(model, config.residual.initial_log_std)
         return model
     try:
         model = cls.load(str(start.model), env=venv, **common)
@@ -495,7 +503,8 @@ def _evaluate(model, eval_env, run: RunState, logger=None) -> dict[str, Any]:
     """Evaluate ``model`` on the held-out seeds, record it, and save it as ``best_model.zip`` if best."""
     n = int(model.num_timesteps)
     config = run.config
-    policy = GoalConditionedPolicy(model, eval_env.observation_spec) if config.her is not None else model
+    policy = GoalConditionedPolicy(model, eval_env.observation_spec) if config.her is not None else \
+        ResidualPolicy(model, eval_env.observation_spec, config.residual.scale) if config.residual.active else model
     result = evaluate(eval_env, policy, episodes=config.eval.episodes, seed=config.eval.seed,
                       policy_name=f"step_{n}", progress=False)
     d = result.to_dict()

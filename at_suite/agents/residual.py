@@ -1,0 +1,149 @@
+"""Residual RL on the servo: the arm's action is the servo's plus a learned correction.
+
+A residual learner (``residual: {scale: s}`` in a training config) does not output the OSC_POSE action
+itself. Its actor outputs a correction ``r`` in [-1, 1]^6 for the translation and rotation inputs,
+and the arm receives
+
+    a = clip(servo(obs)[:6] + s * r, -1, 1)  ++  servo(obs)[6:]   (the gripper is the servo's)
+
+(:func:`residual_action`). The servo (:class:`~.servo.ServoPolicy`) is a fixed function of the same
+observation, never trained; the actor's update comes from SAC's critic of the env's reward alone,
+with no cloning term (Silver et al. 2018, "Residual Policy Learning"; Johannink et al. 2019). With
+``r = 0`` the agent is the servo: :func:`zero_residual` sets the actor's mean output to 0 at the
+start, so training starts at the servo's success rate and the reward moves it from there.
+
+* :class:`ResidualEnv` is the training env: a gymnasium wrapper whose action space is the correction.
+* :class:`ResidualPolicy` runs a trained correction model on the plain env (evaluation, ``at-suite run``).
+
+The model's meta records ``residual: {"scale": s}``; :func:`~.policies.load_policy` reads it and
+wraps the network in :class:`ResidualPolicy`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+from ..errors import ConfigError
+
+__all__ = ["ResidualConfig", "ResidualEnv", "ResidualPolicy", "residual_action", "zero_residual", "RESIDUAL_DIMS"]
+
+RESIDUAL_DIMS = 6
+"""The corrected action inputs: OSC_POSE's translation (3) and rotation (3); the gripper stays the servo's."""
+
+
+@dataclass(frozen=True)
+class ResidualConfig:
+    """Residual RL's options (``residual`` in a training config).
+
+    :param scale: the correction's size in action units: ``r = +-1`` moves an input by ``scale``
+        (0: off). The servo's rotation inputs are at most 0.2 (0.1 rad per step), its translation
+        inputs up to 1.
+    :param initial_log_std: the bias of SAC's log-std layer at the start (the correction's exploration
+        before the tanh; -1: a standard deviation of 0.37, times ``scale`` in action units).
+    """
+
+    scale: float = 0.0
+    initial_log_std: float = -1.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.scale, (int, float)) and 0.0 <= self.scale <= 1.0):
+            raise ConfigError(f"residual.scale: expected a number in [0, 1], got {self.scale!r}")
+        if not (isinstance(self.initial_log_std, (int, float)) and -20.0 <= self.initial_log_std <= 2.0):
+            raise ConfigError(f"residual.initial_log_std: expected a number in [-20, 2], got {self.initial_log_std!r}")
+
+    @property
+    def active(self) -> bool:
+        return self.scale > 0
+
+    def to_dict(self) -> dict[str, float]:
+        return {"scale": float(self.scale), "initial_log_std": float(self.initial_log_std)}
+
+
+def residual_action(base: np.ndarray, correction: np.ndarray, scale: float) -> np.ndarray:
+    """The arm's action for servo actions ``base`` (..., 7) and corrections ``correction`` (..., 6) in
+    [-1, 1]: ``base``'s translation and rotation plus ``scale * correction``, clipped to [-1, 1], and
+    ``base``'s gripper. Pure and batched."""
+    base = np.asarray(base, dtype=np.float64)
+    correction = np.clip(np.asarray(correction, dtype=np.float64), -1.0, 1.0)
+    if correction.shape[-1] != RESIDUAL_DIMS or base.shape[-1] != RESIDUAL_DIMS + 1:
+        raise ValueError(f"residual_action: expected servo actions (..., 7) and corrections (..., 6), "
+                         f"got {base.shape} and {correction.shape}")
+    moved = np.clip(base[..., :RESIDUAL_DIMS] + scale * correction, -1.0, 1.0)
+    return np.concatenate([moved, base[..., RESIDUAL_DIMS:]], axis=-1)
+
+
+def _servo(observation_spec):
+    from .servo import ServoPolicy
+
+    return ServoPolicy(observation_spec)
+
+
+class ResidualEnv(gymnasium.Wrapper):
+    """A gymnasium env whose action is the correction of ``env``'s servo action (:func:`residual_action`).
+
+    ``env`` is a :class:`~at_suite.envs.gymnasium_env.GymnasiumEnv` of a waypoint env (flat observation
+    with the servo's components); its observations, rewards and infos pass through unchanged.
+    """
+
+    def __init__(self, env: Any, scale: float) -> None:
+        super().__init__(env)
+        if not 0 < scale <= 1:
+            raise ConfigError(f"residual.scale: expected a number in (0, 1], got {scale!r}")
+        self.scale = float(scale)
+        self.observation_spec = env.observation_spec
+        self._servo = _servo(env.observation_spec)
+        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (RESIDUAL_DIMS,), np.float32)
+        self._obs: np.ndarray | None = None
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._obs = obs
+        return obs, info
+
+    def step(self, action):
+        if self._obs is None:
+            raise RuntimeError("ResidualEnv: step() before reset()")
+        arm = residual_action(self._servo.action(self._obs), action, self.scale).astype(np.float32)
+        obs, reward, terminated, truncated, info = self.env.step(arm)
+        self._obs = obs
+        return obs, reward, terminated, truncated, info
+
+
+@dataclass
+class ResidualPolicy:
+    """A correction model (anything with sb3's ``predict``) run on the plain env: the servo's action
+    plus ``scale`` times the model's (deterministic by default, like evaluation)."""
+
+    model: Any
+    observation_spec: Any
+    scale: float
+
+    def __post_init__(self) -> None:
+        self._servo = _servo(self.observation_spec)
+
+    @property
+    def path(self):
+        return getattr(self.model, "path", None)
+
+    def predict(self, observation, state: Any = None, episode_start: Any = None, deterministic: bool = True):
+        """stable-baselines3-style ``predict`` (one observation or a batch): ``(action, state)``."""
+        correction, state = self.model.predict(observation, state, episode_start, deterministic)
+        base = self._servo.action(observation)
+        return residual_action(base, correction, self.scale).astype(np.float32), state
+
+
+def zero_residual(model: Any, initial_log_std: float) -> None:
+    """Set a new SAC learner's mean correction to 0 (the actor's last layer, weights and bias) and its
+    log-std layer's bias to ``initial_log_std`` (weights 0), for its actor and nothing else."""
+    import torch as th
+
+    actor = model.policy.actor
+    with th.no_grad():
+        actor.mu.weight.zero_()
+        actor.mu.bias.zero_()
+        actor.log_std.weight.zero_()
+        actor.log_std.bias.fill_(float(initial_log_std))
