@@ -1,0 +1,207 @@
+"""Residual RL on the servo (``at_suite.agents.residual``): the action map, the config's checks, the
+training env, the zero start, and a trained model's meta and loading."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from at_suite.agents.config import load_config
+from at_suite.agents.policies import PolicyLoadError, load_policy, meta_path, model_meta
+from at_suite.agents.residual import (RESIDUAL_DIMS, ResidualConfig, ResidualEnv, ResidualPolicy, residual_action,
+                                      zero_residual)
+from at_suite.agents.servo import ServoPolicy
+from at_suite.errors import ConfigError
+
+_unit = st.floats(-1.0, 1.0, allow_nan=False, width=32)
+
+
+# ------------------------------------------------------------------------------------------ the action map
+
+def test_a_zero_correction_is_the_servo_action():
+    base = np.array([0.5, -1.0, 0.2, 0.1, -0.2, 0.0, 1.0])
+    assert np.array_equal(residual_action(base, np.zeros(6), 0.3), base)
+
+
+def test_the_correction_moves_translation_and_rotation_by_scale_and_never_the_gripper():
+    base = np.array([0.0, 0.0, 0.0, 0.1, 0.0, 0.0, -1.0])
+    out = residual_action(base, np.array([1.0, -1.0, 0.5, -1.0, 0.0, 1.0]), 0.3)
+    assert np.allclose(out, [0.3, -0.3, 0.15, -0.2, 0.0, 0.3, -1.0])
+
+
+def test_the_arm_action_is_clipped_and_so_is_the_correction():
+    base = np.array([0.9, -0.9, 0.0, 0.0, 0.0, 0.0, 1.0])
+    out = residual_action(base, np.array([1.0, -1.0, 5.0, 0.0, 0.0, 0.0]), 0.5)
+    assert np.allclose(out, [1.0, -1.0, 0.5, 0.0, 0.0, 0.0, 1.0])
+
+
+@settings(max_examples=200, deadline=None)
+@given(arrays(np.float64, (4, 7), elements=_unit), arrays(np.float64, (4, 6), elements=_unit),
+       st.floats(0.0, 1.0))
+def test_the_map_is_batched_bounded_and_at_most_scale_from_the_servo(base, correction, scale):
+    out = residual_action(base, correction, scale)
+    assert out.shape == (4, 7)
+    assert np.all(np.abs(out) <= 1.0)
+    assert np.array_equal(out[:, 6], base[:, 6])
+    assert np.all(np.abs(out[:, :6] - base[:, :6]) <= scale + 1e-12)
+    for i in range(4):  # each row as one action alone
+        assert np.array_equal(residual_action(base[i], correction[i], scale), out[i])
+
+
+def test_wrong_shapes_are_refused():
+    with pytest.raises(ValueError, match=r"servo actions \(\.\.\., 7\) and corrections \(\.\.\., 6\)"):
+        residual_action(np.zeros(7), np.zeros(7), 0.3)
+
+
+# ------------------------------------------------------------------------------------------ the config
+
+_RESIDUAL = {"env": "WaypointReach", "residual": {"scale": 0.3}}
+
+
+def test_a_residual_config_learns_rl_residual_and_records_its_section():
+    config = load_config(_RESIDUAL)
+    assert config.learning == "rl-residual"
+    assert config.residual == ResidualConfig(scale=0.3)
+    assert config.to_dict()["residual"] == {"scale": 0.3, "initial_log_std": -1.0}
+    assert load_config(config.to_dict()) == config
+
+
+def test_without_residual_the_record_has_no_section():
+    config = load_config({"env": "WaypointReach"})
+    assert not config.residual.active and "residual" not in config.to_dict() and config.learning == "rl"
+
+
+def test_the_shipped_residual_config_parses():
+    config = load_config("configs/waypoint_rl_residual.yaml")
+    assert config.residual.active and config.learning == "rl-residual" and config.guide.steps == 0
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"residual": {"scale": 1.5}}, r"^residual\.scale: expected a number from 0 to 1"),
+    ({"residual": {"scale": 0.3, "initial_log_std": 5}}, r"^residual\.initial_log_std: expected a number"),
+    ({"residual": {"scale": 0.3, "gain": 1}}, r"^residual\.gain: unknown key"),
+    ({"algorithm": "TD3"}, r"^residual: residual RL is built on SAC's actor, got algorithm TD3"),
+    ({"guide": {"steps": 1000}}, r"^guide\.steps: a residual learner's servo acts at every step already"),
+    ({"her": True, "reward": {"reached_credit": 0.0}}, r"^her: not with residual"),
+    ({"learning": "rl"}, r"^learning: 'rl' does not describe this run's residual, which makes it 'rl-residual'"),
+    ({"env": "Navigation"}, r"^(residual|reward)"),
+])
+def test_bad_residual_configs_name_the_field(change, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config({**_RESIDUAL, **change})
+
+
+def test_residual_config_checks_its_own_values():
+    with pytest.raises(ConfigError, match=r"^residual\.scale"):
+        ResidualConfig(scale=-0.1)
+
+
+# ------------------------------------------------------------------------------------------ env, zero start, loading
+
+@pytest.fixture(scope="module")
+def reach():
+    from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+    env = make_gymnasium_env("WaypointReach", n_waypoints=1, horizon=40)
+    yield env
+    env.close()
+
+
+@pytest.mark.slow
+def test_the_residual_env_steps_the_servo_plus_the_correction(reach):
+    from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+    residual = ResidualEnv(make_gymnasium_env("WaypointReach", n_waypoints=1, horizon=40), 0.3)
+    try:
+        assert residual.action_space.shape == (RESIDUAL_DIMS,)
+        servo = ServoPolicy(reach.observation_spec)
+        obs_a, _ = residual.reset(seed=5)
+        obs_b, _ = reach.reset(seed=5)
+        g = np.random.default_rng(0)
+        for _ in range(10):
+            correction = g.uniform(-1, 1, RESIDUAL_DIMS).astype(np.float32)
+            arm = residual_action(servo.action(obs_b), correction, 0.3).astype(np.float32)
+            obs_a, r_a, *_ = residual.step(correction)
+            obs_b, r_b, *_ = reach.step(arm)
+            assert np.array_equal(obs_a, obs_b) and r_a == r_b
+    finally:
+        residual.close()
+
+
+@pytest.mark.slow
+def test_a_fresh_zeroed_learner_acts_as_the_servo(reach):
+    from stable_baselines3 import SAC
+
+    from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+    residual = ResidualEnv(make_gymnasium_env("WaypointReach", n_waypoints=1, horizon=40), 0.3)
+    try:
+        model = SAC("MlpPolicy", residual, policy_kwargs={"net_arch": [16, 16]}, seed=0, device="cpu")
+        zero_residual(model, -2.0)
+        obs, _ = reach.reset(seed=3)
+        policy = ResidualPolicy(model, reach.observation_spec, 0.3)
+        assert np.array_equal(policy.predict(obs)[0], ServoPolicy(reach.observation_spec).predict(obs)[0])
+        mean, log_std, _ = model.actor.get_action_dist_params(model.policy.obs_to_tensor(obs)[0])
+        assert float(mean.detach().abs().max()) == 0.0 and np.allclose(log_std.detach().numpy(), -2.0)
+    finally:
+        residual.close()
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A tiny residual run's final model."""
+    from at_suite.agents.training import train
+
+    out = tmp_path_factory.mktemp("residual") / "run"
+    config = load_config("configs/tiny.yaml").replace(residual={"scale": 0.3}, critic_warmup_steps=50)
+    train(config, out, progress=False)
+    return out / "final_model.zip"
+
+
+@pytest.mark.slow
+def test_a_trained_residual_model_records_and_loads_as_servo_plus_correction(trained, reach):
+    meta = json.loads(meta_path(trained).read_text())
+    assert meta["learning"] == "rl-residual" and meta["residual"]["scale"] == 0.3
+    assert model_meta(trained).residual_scale == 0.3
+    policy, _ = load_policy(str(trained), reach.observation_spec, env="WaypointReach")
+    assert isinstance(policy, ResidualPolicy) and policy.model.action_space.shape == (RESIDUAL_DIMS,)
+    obs, _ = reach.reset(seed=1)
+    correction = policy.model.predict(obs, deterministic=True)[0]
+    expected = residual_action(ServoPolicy(reach.observation_spec).action(obs), correction, 0.3)
+    assert np.allclose(policy.predict(obs)[0], expected)
+    assert not np.allclose(correction, 0.0)  # the actor moved once the critic warm-up ended
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("residual, extra, message", [
+    ({"scale": 2.0}, {}, r"residual: expected \{\"scale\": a number in \(0, 1\]"),
+    ({"scale": 0.3}, {"learning": "rl"}, r"learning: a residual model learned 'rl-residual'"),
+])
+def test_a_bad_residual_meta_is_refused(trained, tmp_path, residual, extra, message):
+    import shutil
+
+    copy = tmp_path / "m.zip"
+    shutil.copy(trained, copy)
+    meta = json.loads(meta_path(trained).read_text())
+    meta_path(copy).write_text(json.dumps({**meta, "residual": residual, **extra}))
+    with pytest.raises(PolicyLoadError, match=message):
+        model_meta(copy)
+
+
+@pytest.mark.slow
+def test_a_residual_meta_on_a_full_action_network_is_refused(trained, reach, tmp_path):
+    from at_suite.agents.policies import SHIPPED_AGENT
+
+    import shutil
+
+    copy = tmp_path / "agent.zip"
+    shutil.copy(SHIPPED_AGENT, copy)
+    meta = json.loads(meta_path(SHIPPED_AGENT).read_text())
+    meta_path(copy).write_text(json.dumps({**meta, "learning": "rl-residual", "residual": {"scale": 0.3}}))
+    with pytest.raises(PolicyLoadError, match=r"is a residual model, but its network outputs 7 actions"):
+        load_policy(str(copy), reach.observation_spec, env="WaypointReach")
