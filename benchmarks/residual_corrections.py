@@ -6,7 +6,17 @@ rate, the mean cosine between the servo's translation (rotation) input and the c
 both are non-zero; -1: the correction opposes the servo) and the mean size of the correction in action
 units (``scale`` times its norm; the most it can be is ``scale * sqrt(3)``).
 
-    python benchmarks/residual_corrections.py runs/waypoint_rl_residual/final_model.zip [...] --episodes 8 --seed 10000 [--json FILE]
+``--critic`` also runs each model on its training distribution and reward (its meta's ``env_kwargs``
+and ``reward``) and prints its critics' value of each episode's first state and action (the minimum
+over the critics, as SAC's target takes it) beside the discounted return the episode then earned:
+a value above the return is the critics' over-estimate.
+
+``--damping K [K ...]`` runs the servo with a fixed correction instead, ``-K`` along the servo's own
+translation and rotation inputs (``K`` 0 is the servo), at ``--scale``, on the training distribution
+and reward of ``--config``: whether slowing the servo down earns more reward.
+
+    python benchmarks/residual_corrections.py runs/waypoint_rl_residual/final_model.zip [...] --episodes 8 --seed 10000 [--critic] [--json FILE]
+    python benchmarks/residual_corrections.py --damping 0 0.5 1 --config configs/waypoint_rl_residual_small.yaml --episodes 16 --seed 20000
 """
 
 from __future__ import annotations
@@ -64,13 +74,120 @@ def measure(model: str, episodes: int, seed: int) -> dict[str, Any]:
     return {"model": model, "scale": policy.scale, "success": successes / episodes, **stats}
 
 
+def opposing_correction(servo_action: np.ndarray, k: float) -> np.ndarray:
+    """The correction ``-k`` times the unit direction of the servo's translation and of its rotation
+    input (0 where the servo's input is 0). Pure."""
+    out = np.zeros(6)
+    for part in _PARTS.values():
+        n = np.linalg.norm(servo_action[part])
+        if n > 1e-9:
+            out[part] = -k * servo_action[part] / n
+    return out
+
+
+def _episode_returns(env, act, episodes: int, seed: int, gamma: float, first=None):
+    """Success, return and discounted return of each episode of ``act(obs)``; ``first(obs, action)`` is
+    called with each episode's first observation and action."""
+    rows = []
+    for s in range(seed, seed + episodes):
+        obs, _ = env.reset(seed=s)
+        done, t, ret, disc = False, 0, 0.0, 0.0
+        while not done:
+            action = act(obs)
+            if t == 0 and first is not None:
+                first(obs, action)
+            obs, reward, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            ret += reward
+            disc += gamma ** t * reward
+            t += 1
+        rows.append((bool(info["is_success"]), ret, disc))
+    return rows
+
+
+def damping(config: str, ks: list[float], scale: float, episodes: int, seed: int) -> list[dict[str, Any]]:
+    from at_suite.agents.config import load_config
+    from at_suite.agents.residual import residual_action
+
+    cfg = load_config(config)
+    env = make_gymnasium_env(cfg.env, **cfg.env_construction_kwargs())
+    servo = ServoPolicy(env.observation_spec)
+    gamma = float(cfg.hyperparameters["gamma"])
+    out = []
+    try:
+        for k in ks:
+            def act(obs, k=k):
+                b = servo.action(obs)
+                return residual_action(b, opposing_correction(b, k), scale).astype(np.float32)
+            rows = _episode_returns(env, act, episodes, seed, gamma)
+            out.append({"k": k, "scale": scale, "success": float(np.mean([r[0] for r in rows])),
+                        "return": float(np.mean([r[1] for r in rows])),
+                        "discounted_return": float(np.mean([r[2] for r in rows]))})
+    finally:
+        env.close()
+    return out
+
+
+def critic_values(model: str, episodes: int, seed: int) -> dict[str, Any]:
+    import torch as th
+
+    from at_suite.agents.policies import read_meta
+
+    meta = read_meta(model)
+    env = make_gymnasium_env(meta["env"], **meta["env_kwargs"], reward_config=meta["reward"])
+    values: list[float] = []
+    try:
+        policy, _ = load_policy(model, env.observation_spec, env=meta["env"])
+        net = policy.model.policy
+
+        def first(obs, _action):
+            correction = policy.model.predict(obs, deterministic=True)[0]
+            with th.no_grad():
+                q = th.cat(net.critic(th.as_tensor(obs[None], dtype=th.float32),
+                                      th.as_tensor(correction[None], dtype=th.float32)), dim=1)
+            values.append(float(q.min()))
+
+        gamma = float(_zip_gamma(model))
+        rows = _episode_returns(env, lambda obs: policy.predict(obs)[0], episodes, seed, gamma, first)
+    finally:
+        env.close()
+    return {"value": float(np.mean(values)), "discounted_return": float(np.mean([r[2] for r in rows])),
+            "success": float(np.mean([r[0] for r in rows]))}
+
+
+def _zip_gamma(model: str) -> float:
+    """The discount of the run that saved ``model`` (its zip's JSON ``gamma``)."""
+    import json
+    import zipfile
+
+    with zipfile.ZipFile(model) as z:
+        return float(json.loads(z.read("data"))["gamma"])
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("models", nargs="+", help="residual model zips")
+    parser.add_argument("models", nargs="*", help="residual model zips")
     parser.add_argument("--episodes", type=int, default=8)
     parser.add_argument("--seed", type=int, default=10000)
+    parser.add_argument("--critic", action="store_true", help="also the critics' value against the return")
+    parser.add_argument("--damping", type=float, nargs="+", help="the servo with a fixed opposing correction")
+    parser.add_argument("--config", default="configs/waypoint_rl_residual_small.yaml",
+                        help="with --damping: the training config whose env and reward to use")
+    parser.add_argument("--scale", type=float, default=0.15, help="with --damping: the correction's scale")
     parser.add_argument("--json", help="write the rows here")
     args = parser.parse_args(argv)
+    if args.damping:
+        print("| K (correction -K along the servo's inputs) | success | return | discounted return |")
+        print("|---|---|---|---|")
+        rows = damping(args.config, args.damping, args.scale, args.episodes, args.seed)
+        for row in rows:
+            print(f"| {row['k']} | {100 * row['success']:.0f}% | {row['return']:.0f} | {row['discounted_return']:.1f} |")
+        if args.json:
+            write_json_atomic(args.json, {"config": args.config, "episodes": args.episodes, "seed": args.seed,
+                                          "damping": rows})
+        return 0
+    if not args.models:
+        parser.error("give residual model zips, or --damping")
     print("| model | scale | success | cos(servo, correction) translation | rotation | size translation | rotation |")
     print("|---|---|---|---|---|---|---|")
     rows = []
@@ -80,6 +197,14 @@ def main(argv: list[str] | None = None) -> int:
         t, r = row["translation"], row["rotation"]
         print(f"| {model} | {row['scale']} | {100 * row['success']:.0f}% | {t['cosine']:.2f} | {r['cosine']:.2f} | "
               f"{t['size']:.3f} | {r['size']:.3f} |", flush=True)
+    if args.critic:
+        print("\n| model | critics' value of the first state (min) | discounted return earned | success (training distribution) |")
+        print("|---|---|---|---|")
+        for row in rows:
+            row["critic"] = critic_values(row["model"], args.episodes, args.seed)
+            c = row["critic"]
+            print(f"| {row['model']} | {c['value']:.1f} | {c['discounted_return']:.1f} | {100 * c['success']:.0f}% |",
+                  flush=True)
     if args.json:
         write_json_atomic(args.json, {"episodes": args.episodes, "seed": args.seed, "rows": rows})
     return 0

@@ -30,3 +30,11 @@ def test_steps_where_either_is_zero_are_left_out_of_the_cosine(bench):
     assert stats["translation"]["cosine"] == pytest.approx(0.0)  # only the first step counts
     assert math.isnan(stats["rotation"]["cosine"])
     assert stats["rotation"]["size"] == 0.0
+
+
+def test_the_opposing_correction_points_against_each_servo_input_with_size_k(bench):
+    servo = np.array([0.0, 3.0, -4.0, 0.0, 0.0, 0.0, 1.0])
+    c = bench.opposing_correction(servo, 0.5)
+    assert np.allclose(c[:3], [0.0, -0.3, 0.4]) and np.array_equal(c[3:], np.zeros(3))
+    stats = bench.correction_stats(servo[None], c[None], 1.0)
+    assert stats["translation"]["cosine"] == pytest.approx(-1.0) and math.isnan(stats["rotation"]["cosine"])
