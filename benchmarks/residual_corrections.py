@@ -8,8 +8,9 @@ units (``scale`` times its norm; the most it can be is ``scale * sqrt(3)``).
 
 ``--critic`` also runs each model on its training distribution and reward (its meta's ``env_kwargs``
 and ``reward``) and prints its critics' value of each episode's first state and action (the minimum
-over the critics, as SAC's target takes it) beside the discounted return the episode then earned:
-a value above the return is the critics' over-estimate.
+over the critics, as SAC's target takes it), how far that is above their value of the same state with
+no correction (the servo's action), and the discounted return the episode then earned: a value above
+the return is the critics' over-estimate.
 
 ``--damping K [K ...]`` runs the servo with a fixed correction instead, ``-K`` along the servo's own
 translation and rotation inputs (``K`` 0 is the servo), at ``--scale``, on the training distribution
@@ -136,22 +137,26 @@ def critic_values(model: str, episodes: int, seed: int) -> dict[str, Any]:
     meta = read_meta(model)
     env = make_gymnasium_env(meta["env"], **meta["env_kwargs"], reward_config=meta["reward"])
     values: list[float] = []
+    gains: list[float] = []
     try:
         policy, _ = load_policy(model, env.observation_spec, env=meta["env"])
         net = policy.model.policy
 
         def first(obs, _action):
             correction = policy.model.predict(obs, deterministic=True)[0]
+            o = th.as_tensor(obs[None], dtype=th.float32)
             with th.no_grad():
-                q = th.cat(net.critic(th.as_tensor(obs[None], dtype=th.float32),
-                                      th.as_tensor(correction[None], dtype=th.float32)), dim=1)
+                q = th.cat(net.critic(o, th.as_tensor(correction[None], dtype=th.float32)), dim=1)
+                q0 = th.cat(net.critic(o, th.zeros(1, correction.shape[-1])), dim=1)
             values.append(float(q.min()))
+            gains.append(float(q.min() - q0.min()))
 
         gamma = float(_zip_gamma(model))
         rows = _episode_returns(env, lambda obs: policy.predict(obs)[0], episodes, seed, gamma, first)
     finally:
         env.close()
-    return {"value": float(np.mean(values)), "discounted_return": float(np.mean([r[2] for r in rows])),
+    return {"value": float(np.mean(values)), "gain_over_servo": float(np.mean(gains)),
+            "discounted_return": float(np.mean([r[2] for r in rows])),
             "success": float(np.mean([r[0] for r in rows]))}
 
 
@@ -198,13 +203,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {model} | {row['scale']} | {100 * row['success']:.0f}% | {t['cosine']:.2f} | {r['cosine']:.2f} | "
               f"{t['size']:.3f} | {r['size']:.3f} |", flush=True)
     if args.critic:
-        print("\n| model | critics' value of the first state (min) | discounted return earned | success (training distribution) |")
-        print("|---|---|---|---|")
+        print("\n| model | critics' value of the first state (min) | its value above the servo's (correction 0) | "
+              "discounted return earned | success (training distribution) |")
+        print("|---|---|---|---|---|")
         for row in rows:
             row["critic"] = critic_values(row["model"], args.episodes, args.seed)
             c = row["critic"]
-            print(f"| {row['model']} | {c['value']:.1f} | {c['discounted_return']:.1f} | {100 * c['success']:.0f}% |",
-                  flush=True)
+            print(f"| {row['model']} | {c['value']:.1f} | {c['gain_over_servo']:+.1f} | {c['discounted_return']:.1f} | "
+                  f"{100 * c['success']:.0f}% |", flush=True)
     if args.json:
         write_json_atomic(args.json, {"episodes": args.episodes, "seed": args.seed, "rows": rows})
     return 0
