@@ -55,7 +55,7 @@ from .config import EVAL_SEED_LIMIT, TrainConfig, load_config
 from .her import GoalReplayBuffer, HerConfig
 from .evaluation import EVAL_WALL_TIME_KEY, STEP_KEY, evaluate, task_summary, write_json_atomic
 from .policies import meta_path
-from .residual import ResidualPolicy, zero_residual
+from .residual import ResidualEnv, ResidualPolicy, zero_residual
 from .run_dir import RESUMABLE_FIELDS, RUN_FILES, clear_run, config_changes, locked, remove_orphans, truncate_monitors
 from .servo import ServoPolicy
 from .warm_start import init_optimizers, init_weights
@@ -397,8 +397,6 @@ def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | 
 
             env = GoalWaypointEnv(env, goal_episodes=her.goal_episodes)
         if residual_scale > 0:
-            from .residual import ResidualEnv
-
             env = ResidualEnv(env, residual_scale)
         keep = append and monitor_file is not None and os.path.isfile(f"{monitor_file}.{Monitor.EXT}")
         return Monitor(env, filename=monitor_file, info_keywords=("is_success",), override_existing=not keep)

@@ -205,3 +205,19 @@ def test_a_residual_meta_on_a_full_action_network_is_refused(trained, reach, tmp
     meta_path(copy).write_text(json.dumps({**meta, "learning": "rl-residual", "residual": {"scale": 0.3}}))
     with pytest.raises(PolicyLoadError, match=r"is a residual model, but its network outputs 7 actions"):
         load_policy(str(copy), reach.observation_spec, env="WaypointReach")
+
+
+@pytest.mark.slow
+def test_a_residual_run_resumes_with_its_wrapper_and_records(tmp_path):
+    from at_suite.agents.policies import zip_weights
+    from at_suite.agents.training import train
+
+    out = tmp_path / "run"
+    config = load_config("configs/tiny.yaml").replace(residual={"scale": 0.3}, critic_warmup_steps=20,
+                                                      checkpoint_every_steps=0)
+    train(config, out, steps=200, progress=False)
+    before = zip_weights(out / "final_model.zip")["actor.mu.weight"]
+    assert float(before.abs().max()) > 0  # the actor moved after its warm-up
+    train(config, out, resume=out, progress=False)
+    meta = json.loads(meta_path(out / "final_model.zip").read_text())
+    assert meta["num_timesteps"] == 300 and meta["residual"]["scale"] == 0.3 and meta["learning"] == "rl-residual"
