@@ -30,7 +30,7 @@ import numpy as np
 
 import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.policies import load_policy
-from at_suite.agents.residual import ResidualPolicy
+from at_suite.agents.residual import ResidualPolicy, residual_action
 from at_suite.agents.servo import ServoPolicy
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 from at_suite.outputs import write_json_atomic
@@ -52,27 +52,52 @@ def correction_stats(servo_actions: np.ndarray, corrections: np.ndarray, scale: 
     return out
 
 
+def _episodes(env, act, episodes: int, seed: int, gamma: float) -> list[tuple[bool, float, float]]:
+    """``(success, return, discounted return)`` of each episode of ``act(obs, t)`` on seeds ``seed``..."""
+    rows = []
+    for s in range(seed, seed + episodes):
+        obs, _ = env.reset(seed=s)
+        done, t, ret, disc = False, 0, 0.0, 0.0
+        while not done:
+            obs, reward, terminated, truncated, info = env.step(act(obs, t))
+            done = terminated or truncated
+            ret += reward
+            disc += gamma ** t * reward
+            t += 1
+        rows.append((bool(info["is_success"]), ret, disc))
+    return rows
+
+
+def _residual_model(model: str, env) -> ResidualPolicy:
+    policy, _ = load_policy(model, env.observation_spec, env=env.unwrapped.env_name)
+    if not isinstance(policy, ResidualPolicy):
+        raise SystemExit(f"{model}: not a residual model (its meta has no 'residual')")
+    return policy
+
+
+def _act(policy: ResidualPolicy, servo: ServoPolicy, record):
+    """The residual policy's action, each step's servo action and correction handed to ``record(obs, t,
+    servo_action, correction)`` (the network runs once per step)."""
+    def act(obs, t):
+        base = servo.action(obs)
+        correction = policy.model.predict(obs, deterministic=True)[0]
+        record(obs, t, base, correction)
+        return residual_action(base, correction, policy.scale).astype(np.float32)
+    return act
+
+
 def measure(model: str, episodes: int, seed: int) -> dict[str, Any]:
     env = make_gymnasium_env("WaypointReach")
+    bases, corrections = [], []
     try:
-        policy, _ = load_policy(model, env.observation_spec, env="WaypointReach")
-        if not isinstance(policy, ResidualPolicy):
-            raise SystemExit(f"{model}: not a residual model (its meta has no 'residual')")
+        policy = _residual_model(model, env)
         servo = ServoPolicy(env.observation_spec)
-        bases, corrections, successes = [], [], 0
-        for s in range(seed, seed + episodes):
-            obs, _ = env.reset(seed=s)
-            done = False
-            while not done:
-                bases.append(servo.action(obs))
-                corrections.append(policy.model.predict(obs, deterministic=True)[0])
-                obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
-                done = terminated or truncated
-            successes += bool(info["is_success"])
+        rows = _episodes(env, _act(policy, servo, lambda obs, t, b, c: (bases.append(b), corrections.append(c))),
+                         episodes, seed, gamma=1.0)
     finally:
         env.close()
     stats = correction_stats(np.array(bases), np.array(corrections), policy.scale)
-    return {"model": model, "scale": policy.scale, "success": successes / episodes, **stats}
+    return {"model": model, "scale": policy.scale, "success": float(np.mean([r[0] for r in rows])), **stats}
 
 
 def opposing_correction(servo_action: np.ndarray, k: float) -> np.ndarray:
@@ -86,29 +111,8 @@ def opposing_correction(servo_action: np.ndarray, k: float) -> np.ndarray:
     return out
 
 
-def _episode_returns(env, act, episodes: int, seed: int, gamma: float, first=None):
-    """Success, return and discounted return of each episode of ``act(obs)``; ``first(obs, action)`` is
-    called with each episode's first observation and action."""
-    rows = []
-    for s in range(seed, seed + episodes):
-        obs, _ = env.reset(seed=s)
-        done, t, ret, disc = False, 0, 0.0, 0.0
-        while not done:
-            action = act(obs)
-            if t == 0 and first is not None:
-                first(obs, action)
-            obs, reward, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
-            ret += reward
-            disc += gamma ** t * reward
-            t += 1
-        rows.append((bool(info["is_success"]), ret, disc))
-    return rows
-
-
 def damping(config: str, ks: list[float], scale: float, episodes: int, seed: int) -> list[dict[str, Any]]:
     from at_suite.agents.config import load_config
-    from at_suite.agents.residual import residual_action
 
     cfg = load_config(config)
     env = make_gymnasium_env(cfg.env, **cfg.env_construction_kwargs())
@@ -117,10 +121,10 @@ def damping(config: str, ks: list[float], scale: float, episodes: int, seed: int
     out = []
     try:
         for k in ks:
-            def act(obs, k=k):
+            def act(obs, _t, k=k):
                 b = servo.action(obs)
                 return residual_action(b, opposing_correction(b, k), scale).astype(np.float32)
-            rows = _episode_returns(env, act, episodes, seed, gamma)
+            rows = _episodes(env, act, episodes, seed, gamma)
             out.append({"k": k, "scale": scale, "success": float(np.mean([r[0] for r in rows])),
                         "return": float(np.mean([r[1] for r in rows])),
                         "discounted_return": float(np.mean([r[2] for r in rows]))})
@@ -132,6 +136,7 @@ def damping(config: str, ks: list[float], scale: float, episodes: int, seed: int
 def critic_values(model: str, episodes: int, seed: int) -> dict[str, Any]:
     import torch as th
 
+    from at_suite.agents.checkpoints import model_data
     from at_suite.agents.policies import read_meta
 
     meta = read_meta(model)
@@ -139,11 +144,12 @@ def critic_values(model: str, episodes: int, seed: int) -> dict[str, Any]:
     values: list[float] = []
     gains: list[float] = []
     try:
-        policy, _ = load_policy(model, env.observation_spec, env=meta["env"])
+        policy = _residual_model(model, env)
         net = policy.model.policy
 
-        def first(obs, _action):
-            correction = policy.model.predict(obs, deterministic=True)[0]
+        def record(obs, t, _base, correction):
+            if t:
+                return
             o = th.as_tensor(obs[None], dtype=th.float32)
             with th.no_grad():
                 q = th.cat(net.critic(o, th.as_tensor(correction[None], dtype=th.float32)), dim=1)
@@ -151,22 +157,13 @@ def critic_values(model: str, episodes: int, seed: int) -> dict[str, Any]:
             values.append(float(q.min()))
             gains.append(float(q.min() - q0.min()))
 
-        gamma = float(_zip_gamma(model))
-        rows = _episode_returns(env, lambda obs: policy.predict(obs)[0], episodes, seed, gamma, first)
+        rows = _episodes(env, _act(policy, ServoPolicy(env.observation_spec), record), episodes, seed,
+                         gamma=float(model_data(model)["gamma"]))
     finally:
         env.close()
     return {"value": float(np.mean(values)), "gain_over_servo": float(np.mean(gains)),
             "discounted_return": float(np.mean([r[2] for r in rows])),
             "success": float(np.mean([r[0] for r in rows]))}
-
-
-def _zip_gamma(model: str) -> float:
-    """The discount of the run that saved ``model`` (its zip's JSON ``gamma``)."""
-    import json
-    import zipfile
-
-    with zipfile.ZipFile(model) as z:
-        return float(json.loads(z.read("data"))["gamma"])
 
 
 def main(argv: list[str] | None = None) -> int:

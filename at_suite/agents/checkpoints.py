@@ -31,7 +31,7 @@ from ..errors import ConfigError
 from ..outputs import write_json_atomic
 
 __all__ = ["CheckpointDamaged", "Unit", "checkpoint_path", "replay_buffer_path", "manifest_path",
-           "model_num_timesteps", "file_sha256", "temporary_zip", "save_unit", "seal_unit", "read_unit",
+           "model_data", "model_num_timesteps", "file_sha256", "temporary_zip", "save_unit", "seal_unit", "read_unit",
            "complete_units", "drop_replay_buffer", "has_manifests", "latest_checkpoint", "latest_model",
            "MANIFEST_FORMAT"]
 
@@ -74,13 +74,19 @@ def manifest_path(model_path: str | Path) -> Path:
     return p.with_name(f"{_stem(p)}.manifest.json")
 
 
+def model_data(model_path: str | Path) -> Any:
+    """The plain JSON of an sb3 model zip's ``data`` entry (its hyperparameters and counters; the
+    pickled values in it are left as text), read without loading the networks. Raises what reading it
+    raises (``OSError``, ``KeyError``, ``ValueError``, ``zipfile.BadZipFile``)."""
+    with zipfile.ZipFile(model_path) as z:
+        return json.loads(z.read("data"))
+
+
 def model_num_timesteps(model_path: str | Path) -> int:
     """The ``num_timesteps`` stored in an sb3 model zip itself (what ``cls.load(...).num_timesteps`` gives),
     read without loading the networks. Raises :class:`ConfigError` for a file that is not an sb3 zip."""
     try:
-        with zipfile.ZipFile(model_path) as z:
-            data = json.loads(z.read("data"))
-        return int(data["num_timesteps"])
+        return int(model_data(model_path)["num_timesteps"])
     except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile) as e:
         raise ConfigError(f"resume: {model_path} is not a readable stable-baselines3 model ({e})") from None
 

@@ -482,10 +482,7 @@ def _learning(value: Any, guide: GuideConfig, total_steps: int, residual: Residu
 
 
 def _residual_config(d: dict[str, Any]) -> ResidualConfig:
-    return ResidualConfig(
-        scale=_number(d.get("scale", ResidualConfig.scale), "residual.scale", 0.0, 1.0),
-        initial_log_std=_number(d.get("initial_log_std", ResidualConfig.initial_log_std),
-                                "residual.initial_log_std", -20.0, 2.0))
+    return ResidualConfig(**d)  # it checks its own values
 
 
 def _check_residual(env: str, algorithm: str, guide: GuideConfig, her: HerConfig | None) -> None:

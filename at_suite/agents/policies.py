@@ -31,6 +31,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..checks import in_interval
 from ..envs import EnvConfigError, ObservationSpec, check_env_kwargs, check_observation_options
 from ..errors import ATSuiteError, ConfigError
 from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
@@ -313,14 +314,14 @@ class ModelMeta:
         residual = data.get("residual")
         scale = None
         if residual is not None:
-            if not (isinstance(residual, dict) and isinstance(residual.get("scale"), (int, float))
-                    and not isinstance(residual.get("scale"), bool) and 0 < residual["scale"] <= 1):
-                raise bad("residual", f"expected {{\"scale\": a number in (0, 1], ...}}, got {residual!r}")
+            if not isinstance(residual, dict):
+                raise bad("residual", f"expected an object with the correction's scale, got {residual!r}")
+            scale = in_interval(f"{source}: residual.scale", residual.get("scale"), PolicyLoadError, 0.0, 1.0,
+                                low_open=True)
             if goal:
                 raise bad("residual", "a residual model reads the flat observation, not goals")
             if learning not in (None, "rl-residual"):
                 raise bad("learning", f"a residual model learned 'rl-residual', got {learning!r}")
-            scale = float(residual["scale"])
         return cls(algorithm=algorithm, env=env, observation_layout=layout,
                    observation_kwargs=tuple(kwargs.items()), policy_kwargs=policy_kwargs, action_space=action_space,
                    goal_conditioned=goal, learning=learning, residual_scale=scale)

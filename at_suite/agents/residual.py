@@ -27,6 +27,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 
+from ..checks import in_interval
 from ..errors import ConfigError
 
 __all__ = ["ResidualConfig", "ResidualEnv", "ResidualPolicy", "residual_action", "zero_residual", "RESIDUAL_DIMS"]
@@ -50,10 +51,9 @@ class ResidualConfig:
     initial_log_std: float = -1.0
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.scale, (int, float)) and 0.0 <= self.scale <= 1.0):
-            raise ConfigError(f"residual.scale: expected a number in [0, 1], got {self.scale!r}")
-        if not (isinstance(self.initial_log_std, (int, float)) and -20.0 <= self.initial_log_std <= 2.0):
-            raise ConfigError(f"residual.initial_log_std: expected a number in [-20, 2], got {self.initial_log_std!r}")
+        object.__setattr__(self, "scale", in_interval("residual.scale", self.scale, ConfigError, 0.0, 1.0))
+        object.__setattr__(self, "initial_log_std", in_interval("residual.initial_log_std", self.initial_log_std,
+                                                                ConfigError, -20.0, 2.0))
 
     @property
     def active(self) -> bool:
@@ -91,9 +91,7 @@ class ResidualEnv(gymnasium.Wrapper):
 
     def __init__(self, env: Any, scale: float) -> None:
         super().__init__(env)
-        if not 0 < scale <= 1:
-            raise ConfigError(f"residual.scale: expected a number in (0, 1], got {scale!r}")
-        self.scale = float(scale)
+        self.scale = in_interval("residual.scale", scale, ConfigError, 0.0, 1.0, low_open=True)
         self.observation_spec = env.observation_spec
         self._servo = _servo(env.observation_spec)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (RESIDUAL_DIMS,), np.float32)
@@ -124,10 +122,6 @@ class ResidualPolicy:
 
     def __post_init__(self) -> None:
         self._servo = _servo(self.observation_spec)
-
-    @property
-    def path(self):
-        return getattr(self.model, "path", None)
 
     def predict(self, observation, state: Any = None, episode_start: Any = None, deterministic: bool = True):
         """stable-baselines3-style ``predict`` (one observation or a batch): ``(action, state)``."""

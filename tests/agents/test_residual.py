@@ -89,7 +89,7 @@ def test_the_shipped_residual_config_parses():
     ({"guide": {"steps": 1000}}, r"^guide\.steps: a residual learner's servo acts at every step already"),
     ({"her": True, "reward": {"reached_credit": 0.0}}, r"^her: not with residual"),
     ({"learning": "rl"}, r"^learning: 'rl' does not describe this run's residual, which makes it 'rl-residual'"),
-    ({"env": "Navigation"}, r"^(residual|reward)"),
+    ({"env": "Navigation"}, r"^residual: the servo it corrects is the waypoint envs'; Navigation has no waypoints"),
 ])
 def test_bad_residual_configs_name_the_field(change, message):
     with pytest.raises(ConfigError, match=message):
@@ -179,7 +179,9 @@ def test_a_trained_residual_model_records_and_loads_as_servo_plus_correction(tra
 
 @pytest.mark.slow
 @pytest.mark.parametrize("residual, extra, message", [
-    ({"scale": 2.0}, {}, r"residual: expected \{\"scale\": a number in \(0, 1\]"),
+    ({"scale": 2.0}, {}, r"residual\.scale: expected a number above 0 to 1, got 2\.0"),
+    ({"scale": 0}, {}, r"residual\.scale: expected a number above 0 to 1, got 0"),
+    (0.3, {}, r"residual: expected an object with the correction's scale, got 0\.3"),
     ({"scale": 0.3}, {"learning": "rl"}, r"learning: a residual model learned 'rl-residual'"),
 ])
 def test_a_bad_residual_meta_is_refused(trained, tmp_path, residual, extra, message):
@@ -194,7 +196,7 @@ def test_a_bad_residual_meta_is_refused(trained, tmp_path, residual, extra, mess
 
 
 @pytest.mark.slow
-def test_a_residual_meta_on_a_full_action_network_is_refused(trained, reach, tmp_path):
+def test_a_residual_meta_on_a_full_action_network_is_refused(reach, tmp_path):
     from at_suite.agents.policies import SHIPPED_AGENT
 
     import shutil
