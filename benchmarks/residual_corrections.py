@@ -16,8 +16,18 @@ the return is the critics' over-estimate.
 translation and rotation inputs (``K`` 0 is the servo), at ``--scale``, on the training distribution
 and reward of ``--config``: whether slowing the servo down earns more reward.
 
+``--one-step`` measures what a critic has to resolve. On the training distribution of ``--config``,
+the servo runs to each of ``--times`` steps of each episode; there, one step of a correction of size
+``--scale`` along (``+``) or against (``-``) the servo's translation (``t``) or rotation (``r``) input
+replaces the servo's action, and the servo acts again after it (each variant replayed from the
+episode's reset). It prints, per variant, the mean change against the servo's own action of the
+step's reward and of the discounted return over ``--horizon`` steps (the true difference in the
+servo's Q), and, for each model given, its critics' change (the minimum over them); then, per input,
+how often each ranks ``+`` above ``-``.
+
     python benchmarks/residual_corrections.py runs/waypoint_rl_residual/final_model.zip [...] --episodes 8 --seed 10000 [--critic] [--json FILE]
     python benchmarks/residual_corrections.py --damping 0 0.5 1 --config configs/waypoint_rl_residual_small.yaml --episodes 16 --seed 20000
+    python benchmarks/residual_corrections.py --one-step [models ...] --config configs/waypoint_rl_residual_small.yaml --episodes 4 --seed 20000
 """
 
 from __future__ import annotations
@@ -111,6 +121,94 @@ def opposing_correction(servo_action: np.ndarray, k: float) -> np.ndarray:
     return out
 
 
+def part_correction(servo_action: np.ndarray, part: str, k: float) -> np.ndarray:
+    """The correction ``k`` times the unit direction of the servo's ``part`` input (``translation`` or
+    ``rotation``), 0 elsewhere (and 0 where that input is 0). Pure."""
+    out = np.zeros(6)
+    s = _PARTS[part]
+    n = np.linalg.norm(servo_action[s])
+    if n > 1e-9:
+        out[s] = k * servo_action[s] / n
+    return out
+
+
+VARIANTS = {"+t": ("translation", 1.0), "-t": ("translation", -1.0), "+r": ("rotation", 1.0), "-r": ("rotation", -1.0)}
+"""``--one-step``'s deviations: a unit correction along (+) or against (-) the servo's translation or rotation."""
+
+
+def ranking_summary(rows: list[dict[str, Any]], models: list[str]) -> dict[str, Any]:
+    """From ``--one-step``'s rows (each ``{"variant", "reward", "return", "critic": {model: change}}``,
+    one per state and variant, the changes against the servo's action), per variant the mean changes,
+    and per input (``t``, ``r``) the fraction of states where each measure ranks ``+`` above ``-``
+    (states in the order of the rows). Pure."""
+    out: dict[str, Any] = {"variants": {}, "ranking": {}}
+    for v in VARIANTS:
+        sel = [r for r in rows if r["variant"] == v]
+        out["variants"][v] = {"reward": float(np.mean([r["reward"] for r in sel])),
+                              "return": float(np.mean([r["return"] for r in sel])),
+                              "critic": {m: float(np.mean([r["critic"][m] for r in sel])) for m in models}}
+    for part in ("t", "r"):
+        plus = [r for r in rows if r["variant"] == f"+{part}"]
+        minus = [r for r in rows if r["variant"] == f"-{part}"]
+        if len(plus) != len(minus):
+            raise ValueError(f"ranking_summary: {len(plus)} '+{part}' rows against {len(minus)} '-{part}' rows")
+
+        def frac(key, model=None):
+            get = (lambda r: r[key]) if model is None else (lambda r: r["critic"][model])
+            return float(np.mean([get(p) > get(m) for p, m in zip(plus, minus)]))
+        out["ranking"][part] = {"reward": frac("reward"), "return": frac("return"),
+                                "critic": {m: frac("critic", m) for m in models}}
+    return out
+
+
+def one_step(config: str, models: list[str], scale: float, episodes: int, seed: int, times: list[int],
+             horizon: int) -> dict[str, Any]:
+    import torch as th
+
+    from at_suite.agents.config import load_config
+
+    cfg = load_config(config)
+    env = make_gymnasium_env(cfg.env, **cfg.env_construction_kwargs())
+    servo = ServoPolicy(env.observation_spec)
+    gamma = float(cfg.hyperparameters["gamma"])
+    rows: list[dict[str, Any]] = []
+    try:
+        critics = {m: _residual_model(m, env).model.policy.critic for m in models}
+
+        def run(s: int, t0: int, variant: str | None):
+            """``(state, servo action there, correction, step reward, discounted return over horizon)``."""
+            obs, _ = env.reset(seed=s)
+            for _ in range(t0):
+                obs, *_ = env.step(servo.action(obs).astype(np.float32))
+            state, base = obs, servo.action(obs)
+            c = np.zeros(6) if variant is None else part_correction(base, *VARIANTS[variant])
+            obs, reward, terminated, truncated, _ = env.step(residual_action(base, c, scale).astype(np.float32))
+            first, ret, k = reward, reward, 1
+            while k < horizon and not (terminated or truncated):
+                obs, reward, terminated, truncated, _ = env.step(servo.action(obs).astype(np.float32))
+                ret += gamma ** k * reward
+                k += 1
+            return state, c, first, ret
+
+        def q(net, state, c):
+            with th.no_grad():
+                return float(th.cat(net(th.as_tensor(state[None], dtype=th.float32),
+                                        th.as_tensor(c[None], dtype=th.float32)), dim=1).min())
+
+        from tqdm.auto import tqdm
+        for s, t0 in tqdm([(s, t) for s in range(seed, seed + episodes) for t in times], desc="one-step"):
+            state, zero, r0, g0 = run(s, t0, None)
+            q0 = {m: q(net, state, zero) for m, net in critics.items()}
+            for v in VARIANTS:
+                _, c, r, g = run(s, t0, v)
+                rows.append({"seed": s, "t": t0, "variant": v, "reward": r - r0, "return": g - g0,
+                             "critic": {m: q(net, state, c) - q0[m] for m, net in critics.items()}})
+    finally:
+        env.close()
+    return {"config": config, "scale": scale, "episodes": episodes, "seed": seed, "times": times,
+            "horizon": horizon, "gamma": gamma, "models": models, **ranking_summary(rows, models), "rows": rows}
+
+
 def damping(config: str, ks: list[float], scale: float, episodes: int, seed: int) -> list[dict[str, Any]]:
     from at_suite.agents.config import load_config
 
@@ -176,8 +274,30 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config", default="configs/waypoint_rl_residual_small.yaml",
                         help="with --damping: the training config whose env and reward to use")
     parser.add_argument("--scale", type=float, default=0.15, help="with --damping: the correction's scale")
+    parser.add_argument("--one-step", action="store_true",
+                        help="one step of a correction along or against the servo: its true effect and the critics' ranking")
+    parser.add_argument("--times", type=int, nargs="+", default=[3, 10, 25, 60, 120],
+                        help="with --one-step: the steps of each episode where the correction is applied")
+    parser.add_argument("--horizon", type=int, default=60, help="with --one-step: the return's steps")
     parser.add_argument("--json", help="write the rows here")
     args = parser.parse_args(argv)
+    if args.one_step:
+        result = one_step(args.config, args.models, args.scale, args.episodes, args.seed, args.times, args.horizon)
+        names = [f"critics of {m}" for m in args.models]
+        print(f"| variant | step reward | return over {args.horizon} steps (gamma {result['gamma']}) | "
+              + " | ".join(names) + " |")
+        print("|---|---|---|" + "---|" * len(names))
+        for v, row in result["variants"].items():
+            print(f"| {v} | {row['reward']:+.4f} | {row['return']:+.3f} | "
+                  + " | ".join(f"{row['critic'][m]:+.3f}" for m in args.models) + " |")
+        print("\n| input | + above -: step reward | return | " + " | ".join(names) + " |")
+        print("|---|---|---|" + "---|" * len(names))
+        for part, row in result["ranking"].items():
+            print(f"| {part} | {100 * row['reward']:.0f}% | {100 * row['return']:.0f}% | "
+                  + " | ".join(f"{100 * row['critic'][m]:.0f}%" for m in args.models) + " |")
+        if args.json:
+            write_json_atomic(args.json, result)
+        return 0
     if args.damping:
         print("| K (correction -K along the servo's inputs) | success | return | discounted return |")
         print("|---|---|---|---|")

@@ -38,3 +38,31 @@ def test_the_opposing_correction_points_against_each_servo_input_with_size_k(ben
     assert np.allclose(c[:3], [0.0, -0.3, 0.4]) and np.array_equal(c[3:], np.zeros(3))
     stats = bench.correction_stats(servo[None], c[None], 1.0)
     assert stats["translation"]["cosine"] == pytest.approx(-1.0) and math.isnan(stats["rotation"]["cosine"])
+
+
+def test_a_part_correction_points_along_one_servo_input_only(bench):
+    servo = np.array([0.0, 3.0, -4.0, 0.1, 0.0, 0.0, 1.0])
+    assert np.allclose(bench.part_correction(servo, "translation", -1.0), [0.0, -0.6, 0.8, 0.0, 0.0, 0.0])
+    assert np.allclose(bench.part_correction(servo, "rotation", 0.5), [0.0, 0.0, 0.0, 0.5, 0.0, 0.0])
+    assert not bench.part_correction(np.zeros(7), "rotation", 1.0).any()
+
+
+def _row(variant, reward, ret, critic):
+    return {"variant": variant, "reward": reward, "return": ret, "critic": {"m": critic}}
+
+
+def test_the_ranking_compares_plus_and_minus_state_by_state(bench):
+    rows = [  # two states; translation: reward and return rank + first in both, the critic in one
+        _row("+t", 0.02, 0.2, -0.1), _row("-t", -0.02, -0.2, 0.1), _row("+r", -0.01, 1.0, 0.3), _row("-r", 0.01, -1.0, 0.2),
+        _row("+t", 0.01, 0.1, 0.5), _row("-t", -0.01, -0.1, 0.1), _row("+r", 0.03, 2.0, -0.4), _row("-r", -0.03, -2.0, 0.0),
+    ]
+    out = bench.ranking_summary(rows, ["m"])
+    assert out["ranking"]["t"] == {"reward": 1.0, "return": 1.0, "critic": {"m": 0.5}}
+    assert out["ranking"]["r"] == {"reward": 0.5, "return": 1.0, "critic": {"m": 0.5}}
+    assert out["variants"]["+r"]["return"] == pytest.approx(1.5)
+    assert out["variants"]["-t"]["critic"]["m"] == pytest.approx(0.1)
+
+
+def test_the_ranking_refuses_unpaired_rows(bench):
+    with pytest.raises(ValueError, match="'\\+t'"):
+        bench.ranking_summary([_row("+t", 0.0, 0.0, 0.0)], ["m"])
