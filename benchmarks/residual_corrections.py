@@ -90,7 +90,7 @@ def _act(policy: ResidualPolicy, servo: ServoPolicy, record):
     servo_action, correction)`` (the network runs once per step)."""
     def act(obs, t):
         base = servo.action(obs)
-        correction = policy.model.predict(obs, deterministic=True)[0]
+        correction = policy.correction(obs, episode_start=np.array([t == 0]))[0]
         record(obs, t, base, correction)
         return residual_action(base, correction, policy.scale).astype(np.float32)
     return act

@@ -63,7 +63,8 @@ class EvaluationInterrupted(KeyboardInterrupt):
 
 
 class Policy(Protocol):
-    """Anything with stable-baselines3's ``predict``."""
+    """Anything with stable-baselines3's ``predict``. A policy that keeps state within an episode may
+    also define ``start_episode()``: :func:`run_episode` calls it after each reset."""
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
@@ -215,6 +216,9 @@ def run_episode(env: GymnasiumEnv, policy: Policy, seed: int, deterministic: boo
     inner = env.unwrapped.robosuite_env
     t0 = time.perf_counter()
     obs, info = env.reset(seed=seed)
+    start_episode = getattr(policy, "start_episode", None)  # a policy with state within an episode
+    if start_episode is not None:
+        start_episode()
     if on_frame is not None:
         on_frame(env.render())
         inner.frame_hook = lambda: on_frame(env.render())  # frames inside a long step (Push's push)

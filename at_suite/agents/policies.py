@@ -31,7 +31,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..checks import in_interval
+from ..checks import in_interval, integer
 from ..envs import EnvConfigError, ObservationSpec, check_env_kwargs, check_observation_options
 from ..errors import ATSuiteError, ConfigError
 from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
@@ -248,6 +248,8 @@ class ModelMeta:
     residual_scale: float | None = None
     """A residual model's correction scale (:mod:`.residual`): it runs as the servo plus this times its
     output; None: the network's output is the action."""
+    residual_hold: int = 1
+    """A residual model's hold: the env steps each of its corrections is kept for."""
 
     @classmethod
     def parse(cls, data: Mapping[str, Any], source: Path) -> ModelMeta:
@@ -322,9 +324,12 @@ class ModelMeta:
                 raise bad("residual", "a residual model reads the flat observation, not goals")
             if learning not in (None, "rl-residual"):
                 raise bad("learning", f"a residual model learned 'rl-residual', got {learning!r}")
+            hold = integer(f"{source}: residual.hold", residual.get("hold", 1), PolicyLoadError, 1,
+                           integral_floats=False)
         return cls(algorithm=algorithm, env=env, observation_layout=layout,
                    observation_kwargs=tuple(kwargs.items()), policy_kwargs=policy_kwargs, action_space=action_space,
-                   goal_conditioned=goal, learning=learning, residual_scale=scale)
+                   goal_conditioned=goal, learning=learning, residual_scale=scale,
+                   residual_hold=hold if residual is not None else 1)
 
 
 def model_meta(model_path: str | Path) -> ModelMeta:
@@ -479,7 +484,7 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
             raise PolicyLoadError(f"policy: {path.name} is a residual model, but its network outputs "
                                   f"{policy.action_space.shape[0]} actions, not the {RESIDUAL_DIMS} a correction has")
         try:
-            return ResidualPolicy(trained, observation_spec, meta.residual_scale), name
+            return ResidualPolicy(trained, observation_spec, meta.residual_scale, meta.residual_hold), name
         except ConfigError as e:
             raise PolicyLoadError(f"policy: {path.name} is a residual model of the servo: {e}") from None
     return trained, name

@@ -6,7 +6,9 @@ and the arm receives
 
     a = clip(servo(obs)[:6] + s * r, -1, 1)  ++  servo(obs)[6:]   (the gripper is the servo's)
 
-(:func:`residual_action`). The servo (:class:`~.servo.ServoPolicy`) is a fixed function of the same
+(:func:`residual_action`). With ``hold: k`` the learner decides every ``k`` steps: a correction is
+held for ``k`` env steps while the servo acts at each, so each decision's effect on the reward is
+about ``k`` times one step's. The servo (:class:`~.servo.ServoPolicy`) is a fixed function of the same
 observation, never trained; the actor's update comes from SAC's critic of the env's reward alone,
 with no cloning term (Silver et al. 2018, "Residual Policy Learning"; Johannink et al. 2019). With
 ``r = 0`` the agent is the servo: :func:`zero_residual` sets the actor's mean output to 0 at the
@@ -15,8 +17,8 @@ start, so training starts at the servo's success rate and the reward moves it fr
 * :class:`ResidualEnv` is the training env: a gymnasium wrapper whose action space is the correction.
 * :class:`ResidualPolicy` runs a trained correction model on the plain env (evaluation, ``at-suite run``).
 
-The model's meta records ``residual: {"scale": s}``; :func:`~.policies.load_policy` reads it and
-wraps the network in :class:`ResidualPolicy`.
+The model's meta records ``residual: {"scale": s}`` (and ``"hold": k`` when k > 1);
+:func:`~.policies.load_policy` reads it and wraps the network in :class:`ResidualPolicy`.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from ..checks import in_interval
+from ..checks import in_interval, integer
 from ..errors import ConfigError
 
 __all__ = ["ResidualConfig", "ResidualEnv", "ResidualPolicy", "residual_action", "zero_residual", "RESIDUAL_DIMS"]
@@ -45,22 +47,33 @@ class ResidualConfig:
         inputs up to 1.
     :param initial_log_std: the bias of SAC's log-std layer at the start (the correction's exploration
         before the tanh; -1: a standard deviation of 0.37, times ``scale`` in action units).
+    :param hold: env steps each correction is held (the servo acts at each). The learner's transition
+        spans them, with their summed reward, so its ``gamma`` and every step count of the training
+        config (``total_steps``, ``learning_starts``, evaluation and checkpoint intervals,
+        ``critic_warmup_steps``' gradient steps per transition) count decisions: env steps are
+        ``hold`` times as many.
     """
 
     scale: float = 0.0
     initial_log_std: float = -1.0
+    hold: int = 1
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "scale", in_interval("residual.scale", self.scale, ConfigError, 0.0, 1.0))
         object.__setattr__(self, "initial_log_std", in_interval("residual.initial_log_std", self.initial_log_std,
                                                                 ConfigError, -20.0, 2.0))
+        object.__setattr__(self, "hold", integer("residual.hold", self.hold, ConfigError, 1))
 
     @property
     def active(self) -> bool:
         return self.scale > 0
 
     def to_dict(self) -> dict[str, float]:
-        return {"scale": float(self.scale), "initial_log_std": float(self.initial_log_std)}
+        """The fields (``hold`` only when it is not 1, so single-step records read as before)."""
+        d: dict[str, float] = {"scale": float(self.scale), "initial_log_std": float(self.initial_log_std)}
+        if self.hold != 1:
+            d["hold"] = self.hold
+        return d
 
 
 def residual_action(base: np.ndarray, correction: np.ndarray, scale: float) -> np.ndarray:
@@ -86,12 +99,15 @@ class ResidualEnv(gymnasium.Wrapper):
     """A gymnasium env whose action is the correction of ``env``'s servo action (:func:`residual_action`).
 
     ``env`` is a :class:`~at_suite.envs.gymnasium_env.GymnasiumEnv` of a waypoint env (flat observation
-    with the servo's components); its observations, rewards and infos pass through unchanged.
+    with the servo's components); its observations and infos pass through unchanged. Each step holds
+    the correction for ``hold`` env steps (fewer when the episode ends first), the servo recomputed at
+    each; its reward is their sum, its observation and info the last step's.
     """
 
-    def __init__(self, env: Any, scale: float) -> None:
+    def __init__(self, env: Any, scale: float, hold: int = 1) -> None:
         super().__init__(env)
         self.scale = in_interval("residual.scale", scale, ConfigError, 0.0, 1.0, low_open=True)
+        self.hold = integer("residual.hold", hold, ConfigError, 1)
         self.observation_spec = env.observation_spec
         self._servo = _servo(env.observation_spec)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (RESIDUAL_DIMS,), np.float32)
@@ -105,27 +121,60 @@ class ResidualEnv(gymnasium.Wrapper):
     def step(self, action):
         if self._obs is None:
             raise RuntimeError("ResidualEnv: step() before reset()")
-        arm = residual_action(self._servo.action(self._obs), action, self.scale).astype(np.float32)
-        obs, reward, terminated, truncated, info = self.env.step(arm)
-        self._obs = obs
-        return obs, reward, terminated, truncated, info
+        total = 0.0
+        for _ in range(self.hold):
+            arm = residual_action(self._servo.action(self._obs), action, self.scale).astype(np.float32)
+            obs, reward, terminated, truncated, info = self.env.step(arm)
+            self._obs = obs
+            total += float(reward)
+            if terminated or truncated:
+                break
+        return obs, total, terminated, truncated, info
 
 
 @dataclass
 class ResidualPolicy:
     """A correction model (anything with sb3's ``predict``) run on the plain env: the servo's action
-    plus ``scale`` times the model's (deterministic by default, like evaluation)."""
+    plus ``scale`` times the model's (deterministic by default, like evaluation).
+
+    With ``hold`` > 1 it keeps each correction for ``hold`` calls, the servo's action recomputed at each,
+    and asks the model again at the first call of each episode: call :meth:`start_episode` after each
+    reset (the evaluation loop does), or pass ``episode_start=True`` at the first call. It then takes one
+    observation at a time."""
 
     model: Any
     observation_spec: Any
     scale: float
+    hold: int = 1
 
     def __post_init__(self) -> None:
         self._servo = _servo(self.observation_spec)
+        self.hold = integer("residual.hold", self.hold, ConfigError, 1)
+        self.start_episode()
+
+    def start_episode(self) -> None:
+        """Forget the held correction: the next call asks the model."""
+        self._held: np.ndarray | None = None
+        self._left = 0
+
+    def correction(self, observation, state: Any = None, episode_start: Any = None, deterministic: bool = True):
+        """The model's correction for ``observation`` (the held one within a hold): ``(correction, state)``."""
+        if self.hold == 1:
+            return self.model.predict(observation, state, episode_start, deterministic)
+        if np.ndim(observation) != 1:
+            raise ValueError(f"ResidualPolicy: a correction held for {self.hold} steps takes one "
+                             f"observation at a time, got shape {np.shape(observation)}")
+        if episode_start is not None and np.any(episode_start):
+            self.start_episode()
+        if self._left == 0:
+            self._held, state = self.model.predict(observation, state, episode_start, deterministic)
+            self._left = self.hold
+        self._left -= 1
+        return self._held, state
 
     def predict(self, observation, state: Any = None, episode_start: Any = None, deterministic: bool = True):
-        """stable-baselines3-style ``predict`` (one observation or a batch): ``(action, state)``."""
-        correction, state = self.model.predict(observation, state, episode_start, deterministic)
+        """stable-baselines3-style ``predict`` (one observation, or a batch when ``hold`` is 1): ``(action, state)``."""
+        correction, state = self.correction(observation, state, episode_start, deterministic)
         base = self._servo.action(observation)
         return residual_action(base, correction, self.scale).astype(np.float32), state
 

@@ -55,7 +55,7 @@ from .config import EVAL_SEED_LIMIT, TrainConfig, load_config
 from .her import GoalReplayBuffer, HerConfig
 from .evaluation import EVAL_WALL_TIME_KEY, STEP_KEY, evaluate, task_summary, write_json_atomic
 from .policies import meta_path
-from .residual import ResidualEnv, ResidualPolicy, zero_residual
+from .residual import ResidualConfig, ResidualEnv, ResidualPolicy, zero_residual
 from .run_dir import RESUMABLE_FIELDS, RUN_FILES, clear_run, config_changes, locked, remove_orphans, truncate_monitors
 from .servo import ServoPolicy
 from .warm_start import init_optimizers, init_weights
@@ -383,7 +383,8 @@ class RunState:
 # ------------------------------------------------------------------------------------------ envs
 
 def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | None, append: bool,
-                 in_subprocess: bool, her: HerConfig | None = None, residual_scale: float = 0.0) -> Callable[[], Any]:
+                 in_subprocess: bool, her: HerConfig | None = None, residual: ResidualConfig = ResidualConfig()
+                 ) -> Callable[[], Any]:
     def make():
         if in_subprocess:  # Ctrl-C goes to the trainer only; it closes the workers
             signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -396,8 +397,8 @@ def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | 
             from ..envs.goal import GoalWaypointEnv
 
             env = GoalWaypointEnv(env, goal_episodes=her.goal_episodes)
-        if residual_scale > 0:
-            env = ResidualEnv(env, residual_scale)
+        if residual.active:
+            env = ResidualEnv(env, residual.scale, residual.hold)
         keep = append and monitor_file is not None and os.path.isfile(f"{monitor_file}.{Monitor.EXT}")
         return Monitor(env, filename=monitor_file, info_keywords=("is_success",), override_existing=not keep)
     return make
@@ -430,7 +431,7 @@ def _make_vec_env(config: TrainConfig, out_dir: Path, seed: int, append: bool):
 
     (out_dir / "monitor").mkdir(parents=True, exist_ok=True)
     sub = config.n_envs > 1
-    fns = [_env_factory(name, kwargs, str(out_dir / "monitor" / str(i)), append, sub, config.her, config.residual.scale)
+    fns = [_env_factory(name, kwargs, str(out_dir / "monitor" / str(i)), append, sub, config.her, config.residual)
            for i, (name, kwargs) in enumerate(config.worker_envs())]
     venv = SubprocVecEnv(fns, start_method="forkserver" if sys.platform != "win32" else "spawn") if sub \
         else DummyVecEnv(fns)
@@ -502,7 +503,8 @@ def _evaluate(model, eval_env, run: RunState, logger=None) -> dict[str, Any]:
     n = int(model.num_timesteps)
     config = run.config
     policy = GoalConditionedPolicy(model, eval_env.observation_spec) if config.her is not None else \
-        ResidualPolicy(model, eval_env.observation_spec, config.residual.scale) if config.residual.active else model
+        ResidualPolicy(model, eval_env.observation_spec, config.residual.scale, config.residual.hold) \
+        if config.residual.active else model
     result = evaluate(eval_env, policy, episodes=config.eval.episodes, seed=config.eval.seed,
                       policy_name=f"step_{n}", progress=False)
     d = result.to_dict()

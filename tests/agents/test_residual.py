@@ -99,6 +99,53 @@ def test_bad_residual_configs_name_the_field(change, message):
 def test_residual_config_checks_its_own_values():
     with pytest.raises(ConfigError, match=r"^residual\.scale"):
         ResidualConfig(scale=-0.1)
+    with pytest.raises(ConfigError, match=r"^residual\.hold: must be >= 1, got 0"):
+        ResidualConfig(scale=0.3, hold=0)
+    with pytest.raises(ConfigError, match=r"^residual\.hold: expected an integer, got 2\.5"):
+        ResidualConfig(scale=0.3, hold=2.5)
+
+
+def test_a_hold_is_recorded_only_when_it_is_not_one():
+    config = load_config({**_RESIDUAL, "residual": {"scale": 0.3, "hold": 5}})
+    assert config.residual.hold == 5 and config.to_dict()["residual"]["hold"] == 5
+    assert load_config(config.to_dict()) == config
+    assert "hold" not in load_config(_RESIDUAL).to_dict()["residual"]
+
+
+class _Counting:
+    """A stand-in correction model: each call returns the next of ``corrections`` and counts the calls."""
+
+    def __init__(self, corrections):
+        self.corrections, self.calls = list(corrections), 0
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        self.calls += 1
+        return np.asarray(self.corrections[self.calls - 1], dtype=np.float32), state
+
+
+def _spec():
+    from at_suite.envs.observation import waypoint_observation_spec
+
+    return waypoint_observation_spec(7)
+
+
+def test_a_held_policy_asks_its_model_once_per_hold_and_again_at_each_episode_start():
+    spec = _spec()
+    obs = np.zeros(spec.size, dtype=np.float32)
+    model = _Counting([np.full(6, 0.1), np.full(6, -0.2), np.full(6, 0.3)])
+    policy = ResidualPolicy(model, spec, 0.5, hold=3)
+    seen = [policy.correction(obs, episode_start=np.array([t == 0]))[0][0] for t in range(4)]
+    assert model.calls == 2 and np.allclose(seen, [0.1, 0.1, 0.1, -0.2])
+    assert np.isclose(policy.correction(obs, episode_start=np.array([True]))[0][0], 0.3) and model.calls == 3
+    base = ServoPolicy(spec).action(obs)
+    assert np.allclose(policy.predict(obs)[0], residual_action(base, np.full(6, 0.3), 0.5))  # still held
+
+
+def test_a_held_policy_takes_one_observation_at_a_time():
+    spec = _spec()
+    policy = ResidualPolicy(_Counting([np.zeros(6)]), spec, 0.5, hold=2)
+    with pytest.raises(ValueError, match="held for 2 steps takes one observation at a time"):
+        policy.predict(np.zeros((2, spec.size), dtype=np.float32))
 
 
 # ------------------------------------------------------------------------------------------ env, zero start, loading
@@ -131,6 +178,46 @@ def test_the_residual_env_steps_the_servo_plus_the_correction(reach):
             assert np.array_equal(obs_a, obs_b) and r_a == r_b
     finally:
         residual.close()
+
+
+@pytest.mark.slow
+def test_a_held_correction_steps_the_env_hold_times_and_sums_the_reward(reach):
+    from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+    residual = ResidualEnv(make_gymnasium_env("WaypointReach", n_waypoints=1, horizon=40), 0.3, hold=3)
+    try:
+        servo = ServoPolicy(reach.observation_spec)
+        residual.reset(seed=5)
+        obs_b, _ = reach.reset(seed=5)
+        correction = np.linspace(-1, 1, RESIDUAL_DIMS).astype(np.float32)
+        decisions = 0
+        while True:
+            obs_a, r_a, term_a, trunc_a, info_a = residual.step(correction)
+            decisions += 1
+            total = 0.0
+            for _ in range(3):
+                obs_b, r_b, term_b, trunc_b, info_b = reach.step(
+                    residual_action(servo.action(obs_b), correction, 0.3).astype(np.float32))
+                total += r_b
+                if term_b or trunc_b:
+                    break
+            assert np.array_equal(obs_a, obs_b) and r_a == pytest.approx(total)
+            assert (term_a, trunc_a, info_a["is_success"]) == (term_b, trunc_b, info_b["is_success"])
+            if term_a or trunc_a:
+                break
+        assert decisions == 14 and trunc_a  # 40 steps: 13 whole holds and one of a single step
+    finally:
+        residual.close()
+
+
+@pytest.mark.slow
+def test_the_evaluation_loop_starts_each_episode_with_a_fresh_correction(reach):
+    from at_suite.agents.evaluation import evaluate
+
+    model = _Counting([np.zeros(6)] * 100)
+    evaluate(reach, ResidualPolicy(model, reach.observation_spec, 0.3, hold=3), episodes=2, seed=0,
+             policy_name="held", progress=False)
+    assert model.calls == 2 * 14  # 40 steps an episode: 14 corrections each (27 if the hold ran across)
 
 
 @pytest.mark.slow
@@ -183,6 +270,8 @@ def test_a_trained_residual_model_records_and_loads_as_servo_plus_correction(tra
     ({"scale": 0}, {}, r"residual\.scale: expected a number above 0 to 1, got 0"),
     (0.3, {}, r"residual: expected an object with the correction's scale, got 0\.3"),
     ({"scale": 0.3}, {"learning": "rl"}, r"learning: a residual model learned 'rl-residual'"),
+    ({"scale": 0.3, "hold": 0}, {}, r"residual\.hold: must be >= 1, got 0"),
+    ({"scale": 0.3, "hold": 2.0}, {}, r"residual\.hold: expected an integer, got 2\.0"),
 ])
 def test_a_bad_residual_meta_is_refused(trained, tmp_path, residual, extra, message):
     import shutil
@@ -223,3 +312,23 @@ def test_a_residual_run_resumes_with_its_wrapper_and_records(tmp_path):
     train(config, out, resume=out, progress=False)
     meta = json.loads(meta_path(out / "final_model.zip").read_text())
     assert meta["num_timesteps"] == 300 and meta["residual"]["scale"] == 0.3 and meta["learning"] == "rl-residual"
+
+
+@pytest.mark.slow
+def test_a_held_residual_run_records_its_hold_and_loads_held(tmp_path, reach):
+    import csv
+
+    from at_suite.agents.training import train
+
+    out = tmp_path / "run"
+    config = load_config("configs/tiny.yaml").replace(residual={"scale": 0.3, "hold": 4}, critic_warmup_steps=20,
+                                                      checkpoint_every_steps=0)
+    train(config, out, steps=100, progress=False)
+    meta = json.loads(meta_path(out / "final_model.zip").read_text())
+    assert meta["residual"]["hold"] == 4 and model_meta(out / "final_model.zip").residual_hold == 4
+    policy, _ = load_policy(str(out / "final_model.zip"), reach.observation_spec, env="WaypointReach")
+    assert isinstance(policy, ResidualPolicy) and policy.hold == 4
+    assert meta["num_timesteps"] == 100  # decisions
+    # the monitor logs decisions: a 50-step episode is 12 holds of 4 steps and one of 2
+    rows = [r for f in (out / "monitor").glob("*.csv") for r in list(csv.reader(f.open()))[2:]]
+    assert rows and all(int(r[1]) == 13 for r in rows)
