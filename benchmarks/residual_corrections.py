@@ -17,10 +17,11 @@ translation and rotation inputs (``K`` 0 is the servo), at ``--scale``, on the t
 and reward of ``--config``: whether slowing the servo down earns more reward.
 
 ``--one-step`` measures what a critic has to resolve. On the training distribution of ``--config``,
-the servo runs to each of ``--times`` steps of each episode; there, one step of a correction of size
-``--scale`` along (``+``) or against (``-``) the servo's translation (``t``) or rotation (``r``) input
-replaces the servo's action, and the servo acts again after it (each variant replayed from the
-episode's reset). It prints, per variant, the mean change against the servo's own action of the
+the servo runs to each of ``--times`` steps of each episode; there, one decision of a correction of
+size ``--scale`` along (``+``) or against (``-``) the servo's translation (``t``) or rotation (``r``)
+input is added to the servo's action (for the config's ``residual.hold`` steps, 1 without one), and
+the servo acts alone after it (each variant replayed from the episode's reset). The return is
+discounted per env step by the config's ``gamma`` (its ``hold``-th root with a hold). It prints, per variant, the mean change against the servo's own action of the
 step's reward and of the discounted return over ``--horizon`` steps (the true difference in the
 servo's Q), and, for each model given, its critics' change (the minimum over them); then, per input,
 how often each ranks ``+`` above ``-``.
@@ -170,22 +171,25 @@ def one_step(config: str, models: list[str], scale: float, episodes: int, seed: 
     cfg = load_config(config)
     env = make_gymnasium_env(cfg.env, **cfg.env_construction_kwargs())
     servo = ServoPolicy(env.observation_spec)
-    gamma = float(cfg.hyperparameters["gamma"])
+    hold = cfg.residual.hold
+    gamma = float(cfg.hyperparameters["gamma"]) ** (1.0 / hold)  # per env step
     rows: list[dict[str, Any]] = []
     try:
         critics = {m: _residual_model(m, env).model.policy.critic for m in models}
 
         def run(s: int, t0: int, variant: str | None):
-            """``(state, servo action there, correction, step reward, discounted return over horizon)``."""
+            """``(state, correction, the decision's reward, discounted return over horizon)``."""
             obs, _ = env.reset(seed=s)
             for _ in range(t0):
                 obs, *_ = env.step(servo.action(obs).astype(np.float32))
             state, base = obs, servo.action(obs)
             c = np.zeros(6) if variant is None else part_correction(base, *VARIANTS[variant])
-            obs, reward, terminated, truncated, _ = env.step(residual_action(base, c, scale).astype(np.float32))
-            first, ret, k = reward, reward, 1
-            while k < horizon and not (terminated or truncated):
-                obs, reward, terminated, truncated, _ = env.step(servo.action(obs).astype(np.float32))
+            first, ret, k, over = 0.0, 0.0, 0, False
+            while k < horizon and not over:  # the correction for `hold` steps, then the servo alone
+                arm = residual_action(servo.action(obs), c if k < hold else np.zeros(6), scale)
+                obs, reward, terminated, truncated, _ = env.step(arm.astype(np.float32))
+                over = terminated or truncated
+                first += reward if k < hold else 0.0
                 ret += gamma ** k * reward
                 k += 1
             return state, c, first, ret
@@ -206,7 +210,7 @@ def one_step(config: str, models: list[str], scale: float, episodes: int, seed: 
     finally:
         env.close()
     return {"config": config, "scale": scale, "episodes": episodes, "seed": seed, "times": times,
-            "horizon": horizon, "gamma": gamma, "models": models, **ranking_summary(rows, models), "rows": rows}
+            "horizon": horizon, "hold": hold, "gamma": gamma, "models": models, **ranking_summary(rows, models), "rows": rows}
 
 
 def damping(config: str, ks: list[float], scale: float, episodes: int, seed: int) -> list[dict[str, Any]]:
@@ -284,13 +288,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.one_step:
         result = one_step(args.config, args.models, args.scale, args.episodes, args.seed, args.times, args.horizon)
         names = [f"critics of {m}" for m in args.models]
-        print(f"| variant | step reward | return over {args.horizon} steps (gamma {result['gamma']}) | "
+        print(f"| variant | the decision's reward ({result['hold']} step(s)) | return over {args.horizon} steps (gamma {result['gamma']}) | "
               + " | ".join(names) + " |")
         print("|---|---|---|" + "---|" * len(names))
         for v, row in result["variants"].items():
             print(f"| {v} | {row['reward']:+.4f} | {row['return']:+.3f} | "
                   + " | ".join(f"{row['critic'][m]:+.3f}" for m in args.models) + " |")
-        print("\n| input | + above -: step reward | return | " + " | ".join(names) + " |")
+        print("\n| input | + above -: the decision's reward | return | " + " | ".join(names) + " |")
         print("|---|---|---|" + "---|" * len(names))
         for part, row in result["ranking"].items():
             print(f"| {part} | {100 * row['reward']:.0f}% | {100 * row['return']:.0f}% | "
