@@ -47,11 +47,10 @@ class ResidualConfig:
         inputs up to 1.
     :param initial_log_std: the bias of SAC's log-std layer at the start (the correction's exploration
         before the tanh; -1: a standard deviation of 0.37, times ``scale`` in action units).
-    :param hold: env steps each correction is held (the servo acts at each). The learner's transition
-        spans them, with their summed reward, so its ``gamma`` and every step count of the training
-        config (``total_steps``, ``learning_starts``, evaluation and checkpoint intervals,
-        ``critic_warmup_steps``' gradient steps per transition) count decisions: env steps are
-        ``hold`` times as many.
+    :param hold: env steps each correction is held (the servo acts at each). One learner transition
+        spans them, with their summed reward. So the config's ``gamma`` is per decision, and its step
+        counts (``total_steps``, ``learning_starts``, ``train_freq``, the evaluation and checkpoint
+        intervals) count decisions: env steps are ``hold`` times as many.
     """
 
     scale: float = 0.0
