@@ -66,3 +66,15 @@ def test_the_ranking_compares_plus_and_minus_state_by_state(bench):
 def test_the_ranking_refuses_unpaired_rows(bench):
     with pytest.raises(ValueError, match="'\\+t'"):
         bench.ranking_summary([_row("+t", 0.0, 0.0, 0.0)], ["m"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("hold", [1, 3])
+def test_one_step_replays_exactly_so_only_the_correction_changes_the_outcome(bench, hold):
+    config = {"env": "WaypointReach", "env_kwargs": {"n_waypoints": 1, "horizon": 30},
+              "residual": {"scale": 0.15, "hold": hold}}
+    still = bench.one_step(config, [], 0.0, episodes=1, seed=3, times=[2, 5], horizon=8)
+    assert len(still["rows"]) == 2 * 4 and all(r["reward"] == 0.0 and r["return"] == 0.0 for r in still["rows"])
+    moved = bench.one_step(config, [], 0.3, episodes=1, seed=3, times=[2, 5], horizon=8)
+    assert moved["hold"] == hold and moved["gamma"] == pytest.approx(0.99 ** (1 / hold))
+    assert all(r["return"] != 0.0 for r in moved["rows"] if r["variant"] in ("+t", "-t"))
