@@ -26,9 +26,17 @@ step's reward and of the discounted return over ``--horizon`` steps (the true di
 servo's Q), and, for each model given, its critics' change (the minimum over them); then, per input,
 how often each ranks ``+`` above ``-``.
 
+``--fit BUFFER`` asks whether the step's reward can be fitted well enough to rank corrections, without
+RL: a network of SAC's critic's shape (two hidden layers of 256) and one whose output is linear in the
+correction (``v(s) + w(s) . r``) are fitted by regression to the reward of the first ``--transitions``
+transitions of a residual run's replay buffer (80% to fit, 20% to test; a run with gamma 0 makes that
+reward the critic's whole target). It prints their test RMSE, and at every stored state how often each
+ranks a unit correction along the servo's translation (rotation) above the one against it.
+
     python benchmarks/residual_corrections.py runs/waypoint_rl_residual/final_model.zip [...] --episodes 8 --seed 10000 [--critic] [--json FILE]
     python benchmarks/residual_corrections.py --damping 0 0.5 1 --config configs/waypoint_rl_residual_small.yaml --episodes 16 --seed 20000
     python benchmarks/residual_corrections.py --one-step [models ...] --config configs/waypoint_rl_residual_small.yaml --episodes 4 --seed 20000
+    python benchmarks/residual_corrections.py --fit runs/waypoint_rl_residual_bandit/final_model.replay_buffer.pkl --transitions 8200
 """
 
 from __future__ import annotations
@@ -213,6 +221,78 @@ def one_step(config: str, models: list[str], scale: float, episodes: int, seed: 
             "horizon": horizon, "hold": hold, "gamma": gamma, "models": models, **ranking_summary(rows, models), "rows": rows}
 
 
+def fit_reward(buffer_path: str, transitions: int, steps: int = 10_000, seed: int = 0) -> list[dict[str, Any]]:
+    """``--fit``: the two regressions of the step's reward on (observation, correction); their test RMSE
+    and rankings (see the module's docstring)."""
+    import pickle
+
+    import torch as th
+
+    from at_suite.envs.observation import waypoint_observation_spec
+
+    with open(buffer_path, "rb") as f:  # a run's own buffer (a pickle: only open your own files)
+        buf = pickle.load(f)
+    n_stored = (buf.buffer_size if buf.full else buf.pos) * buf.n_envs
+    obs = buf.observations.reshape(-1, buf.observations.shape[-1])[:n_stored][:transitions].astype(np.float32)
+    act = buf.actions.reshape(-1, buf.actions.shape[-1])[:n_stored][:transitions].astype(np.float32)
+    rew = buf.rewards.reshape(-1)[:n_stored][:transitions].astype(np.float32)
+    if act.shape[-1] != 6 or len(obs) < 10:
+        raise SystemExit(f"{buffer_path}: expected a residual run's buffer (6-D corrections), got actions of "
+                         f"shape {act.shape}")
+    spec = waypoint_observation_spec(7, observation="full", orientation_repr="rot6d")
+    if obs.shape[1] != spec.size:
+        raise SystemExit(f"{buffer_path}: observations of size {obs.shape[1]}; --fit reads WaypointReach's "
+                         f"full rot6d observation ({spec.size})")
+    base = ServoPolicy(spec).action(obs)
+    g = np.random.default_rng(seed)
+    th.manual_seed(seed)
+    order = g.permutation(len(obs))
+    fit, test = order[: int(0.8 * len(order))], order[int(0.8 * len(order)):]
+    o, a, r = th.as_tensor(obs), th.as_tensor(act), th.as_tensor(rew)
+
+    def body(n_in):
+        return th.nn.Sequential(th.nn.Linear(n_in, 256), th.nn.ReLU(), th.nn.Linear(256, 256), th.nn.ReLU())
+
+    class Plain(th.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.net = th.nn.Sequential(body(obs.shape[1] + 6), th.nn.Linear(256, 1))
+
+        def forward(self, o, a):
+            return self.net(th.cat([o, a], 1))[:, 0]
+
+    class LinearInCorrection(th.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.body, self.v, self.w = body(obs.shape[1]), th.nn.Linear(256, 1), th.nn.Linear(256, 6)
+
+        def forward(self, o, a):
+            h = self.body(o)
+            return self.v(h)[:, 0] + (self.w(h) * a).sum(1)
+
+    rows = []
+    for name, net in (("critic-shaped", Plain()), ("linear in the correction", LinearInCorrection())):
+        opt = th.optim.Adam(net.parameters(), lr=3e-4)
+        for _ in range(steps):
+            i = th.as_tensor(g.choice(fit, 256))
+            loss = ((net(o[i], a[i]) - r[i]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        row: dict[str, Any] = {"model": name}
+        with th.no_grad():
+            t = th.as_tensor(test)
+            row["test_rmse"] = float(((net(o[t], a[t]) - r[t]) ** 2).mean().sqrt())
+            for part in _PARTS:
+                unit = np.array([part_correction(b, part, 1.0) for b in base], dtype=np.float32)
+                has = np.abs(unit).sum(1) > 0
+                d = (net(o, th.as_tensor(unit)) - net(o, th.as_tensor(-unit))).numpy()[has]
+                row[part] = {"plus_above_minus": float(np.mean(d > 0)) if has.any() else float("nan"),
+                             "mean_difference": float(d.mean()) if has.any() else float("nan")}
+        rows.append(row)
+    return rows
+
+
 def damping(config: str, ks: list[float], scale: float, episodes: int, seed: int) -> list[dict[str, Any]]:
     from at_suite.agents.config import load_config
 
@@ -283,8 +363,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--times", type=int, nargs="+", default=[3, 10, 25, 60, 120],
                         help="with --one-step: the steps of each episode where the correction is applied")
     parser.add_argument("--horizon", type=int, default=60, help="with --one-step: the return's steps")
+    parser.add_argument("--fit", metavar="BUFFER", help="regressions of the step's reward on a residual run's buffer")
+    parser.add_argument("--transitions", type=int, default=8200, help="with --fit: the first N transitions")
     parser.add_argument("--json", help="write the rows here")
     args = parser.parse_args(argv)
+    if args.fit:
+        rows = fit_reward(args.fit, args.transitions)
+        print("| regression | test RMSE | translation: + above - | mean (+) - (-) | rotation: + above - | mean (+) - (-) |")
+        print("|---|---|---|---|---|---|")
+        for row in rows:
+            t, r = row["translation"], row["rotation"]
+            print(f"| {row['model']} | {row['test_rmse']:.3f} | {100 * t['plus_above_minus']:.0f}% | "
+                  f"{t['mean_difference']:+.4f} | {100 * r['plus_above_minus']:.0f}% | {r['mean_difference']:+.4f} |")
+        if args.json:
+            write_json_atomic(args.json, {"buffer": args.fit, "transitions": args.transitions, "rows": rows})
+        return 0
     if args.one_step:
         result = one_step(args.config, args.models, args.scale, args.episodes, args.seed, args.times, args.horizon)
         names = [f"critics of {m}" for m in args.models]

@@ -78,3 +78,44 @@ def test_one_step_replays_exactly_so_only_the_correction_changes_the_outcome(ben
     moved = bench.one_step(config, [], 0.3, episodes=1, seed=3, times=[2, 5], horizon=8)
     assert moved["hold"] == hold and moved["gamma"] == pytest.approx(0.99 ** (1 / hold))
     assert all(r["return"] != 0.0 for r in moved["rows"] if r["variant"] in ("+t", "-t"))
+
+
+def test_fit_ranks_a_correction_whose_effect_dominates_the_reward(bench, tmp_path):
+    """A buffer whose reward is the correction along the servo's translation input: both regressions
+    rank + above - (nearly) everywhere, and rotation, 0 in every state, has no ranking; a non-residual
+    buffer is refused."""
+    import pickle
+
+    from gymnasium import spaces
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    from at_suite.agents.servo import ServoPolicy
+    from at_suite.envs.observation import waypoint_observation_spec
+
+    spec = waypoint_observation_spec(7)
+    g = np.random.default_rng(0)
+    buf = ReplayBuffer(600, spaces.Box(-10, 10, (spec.size,), np.float32), spaces.Box(-1, 1, (6,), np.float32),
+                       device="cpu", n_envs=2)
+    start = sum(k for name, k in spec.components[:[n for n, _ in spec.components].index("pos_error")])
+    for _ in range(300):
+        obs = np.zeros((2, spec.size), np.float32)
+        obs[:, start:start + 3] = g.normal(0, 1, (2, 3))  # the servo's translation input follows pos_error
+        act = g.uniform(-1, 1, (2, 6)).astype(np.float32)
+        base = ServoPolicy(spec).action(obs)[:, :3]
+        reward = 5 * np.sum(act[:, :3] * base, axis=1) / np.linalg.norm(base, axis=1)
+        buf.add(obs, obs, act, reward, np.zeros(2), [{}, {}])
+    path = tmp_path / "buffer.pkl"
+    path.write_bytes(pickle.dumps(buf))
+    rows = bench.fit_reward(str(path), 600, steps=400)
+    assert [r["model"] for r in rows] == ["critic-shaped", "linear in the correction"]
+    for row in rows:
+        assert row["translation"]["plus_above_minus"] > 0.9 and row["translation"]["mean_difference"] > 5
+        assert math.isnan(row["rotation"]["mean_difference"]) and math.isnan(row["rotation"]["plus_above_minus"])
+
+    wide = ReplayBuffer(10, spaces.Box(-1, 1, (spec.size,), np.float32), spaces.Box(-1, 1, (7,), np.float32),
+                        device="cpu")
+    for _ in range(10):
+        wide.add(np.zeros(spec.size), np.zeros(spec.size), np.zeros(7), np.zeros(1), np.zeros(1), [{}])
+    path.write_bytes(pickle.dumps(wide))
+    with pytest.raises(SystemExit, match="expected a residual run's buffer"):
+        bench.fit_reward(str(path), 10, steps=1)
