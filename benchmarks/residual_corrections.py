@@ -13,18 +13,20 @@ no correction (the servo's action), and the discounted return the episode then e
 the return is the critics' over-estimate.
 
 ``--damping K [K ...]`` runs the servo with a fixed correction instead, ``-K`` along the servo's own
-translation and rotation inputs (``K`` 0 is the servo), at ``--scale``, on the training distribution
+translation and rotation inputs (``K`` 0 is the servo), at ``--scale`` (the config's
+``residual.scale`` when not given), on the training distribution
 and reward of ``--config``: whether slowing the servo down earns more reward.
 
 ``--one-step`` measures what a critic has to resolve. On the training distribution of ``--config``,
 the servo runs to each of ``--times`` steps of each episode; there, one decision of a correction of
-size ``--scale`` along (``+``) or against (``-``) the servo's translation (``t``) or rotation (``r``)
-input is added to the servo's action (for the config's ``residual.hold`` steps, 1 without one), and
-the servo acts alone after it (each variant replayed from the episode's reset). The return is
-discounted per env step by the config's ``gamma`` (its ``hold``-th root with a hold). It prints, per variant, the mean change against the servo's own action of the
-step's reward and of the discounted return over ``--horizon`` steps (the true difference in the
-servo's Q), and, for each model given, its critics' change (the minimum over them); then, per input,
-how often each ranks ``+`` above ``-``.
+size ``--scale`` (the config's ``residual.scale`` when not given) along (``+``) or against (``-``)
+the servo's translation (``t``) or rotation (``r``) input is added to the servo's action (for the
+config's ``residual.hold`` steps, 1 without one), and the servo acts alone after it (each variant
+replayed from the episode's reset). It prints, per variant, the mean change against the servo's own
+action of the decision's reward and of the return over ``--horizon`` env steps, discounted by the
+config's ``gamma`` per decision as the learner's target is (the servo's true Q, cut at the horizon),
+and, for each model given (trained at that scale and hold), its critics' change (the minimum over
+them); then, per input, how often each ranks ``+`` above ``-``.
 
 ``--fit BUFFER`` asks whether the step's reward can be fitted well enough to rank corrections, without
 RL: a network of SAC's critic's shape (two hidden layers of 256) and one whose output is linear in the
@@ -71,8 +73,10 @@ def correction_stats(servo_actions: np.ndarray, corrections: np.ndarray, scale: 
     return out
 
 
-def _episodes(env, act, episodes: int, seed: int, gamma: float) -> list[tuple[bool, float, float]]:
-    """``(success, return, discounted return)`` of each episode of ``act(obs, t)`` on seeds ``seed``..."""
+def _episodes(env, act, episodes: int, seed: int, gamma: float, hold: int = 1) -> list[tuple[bool, float, float]]:
+    """``(success, return, discounted return)`` of each episode of ``act(obs, t)`` on seeds ``seed``...;
+    ``gamma`` is per decision of ``hold`` env steps, whose rewards it sums undiscounted (as a held
+    learner's transition does)."""
     rows = []
     for s in range(seed, seed + episodes):
         obs, _ = env.reset(seed=s)
@@ -81,10 +85,19 @@ def _episodes(env, act, episodes: int, seed: int, gamma: float) -> list[tuple[bo
             obs, reward, terminated, truncated, info = env.step(act(obs, t))
             done = terminated or truncated
             ret += reward
-            disc += gamma ** t * reward
+            disc += gamma ** (t // hold) * reward
             t += 1
         rows.append((bool(info["is_success"]), ret, disc))
     return rows
+
+
+def _min_q(critic, obs: np.ndarray, correction: np.ndarray) -> float:
+    """The minimum over ``critic``'s (SAC's critics) values of one observation and correction."""
+    import torch as th
+
+    with th.no_grad():
+        q = critic(th.as_tensor(obs[None], dtype=th.float32), th.as_tensor(correction[None], dtype=th.float32))
+    return float(th.cat(q, dim=1).min())
 
 
 def _residual_model(model: str, env) -> ResidualPolicy:
@@ -122,12 +135,7 @@ def measure(model: str, episodes: int, seed: int) -> dict[str, Any]:
 def opposing_correction(servo_action: np.ndarray, k: float) -> np.ndarray:
     """The correction ``-k`` times the unit direction of the servo's translation and of its rotation
     input (0 where the servo's input is 0). Pure."""
-    out = np.zeros(6)
-    for part in _PARTS.values():
-        n = np.linalg.norm(servo_action[part])
-        if n > 1e-9:
-            out[part] = -k * servo_action[part] / n
-    return out
+    return sum(part_correction(servo_action, part, -k) for part in _PARTS)
 
 
 def part_correction(servo_action: np.ndarray, part: str, k: float) -> np.ndarray:
@@ -146,50 +154,65 @@ VARIANTS = {"+t": ("translation", 1.0), "-t": ("translation", -1.0), "+r": ("rot
 
 
 def ranking_summary(rows: list[dict[str, Any]], models: list[str]) -> dict[str, Any]:
-    """From ``--one-step``'s rows (each ``{"variant", "reward", "return", "critic": {model: change}}``,
-    one per state and variant, the changes against the servo's action), per variant the mean changes,
-    and per input (``t``, ``r``) the fraction of states where each measure ranks ``+`` above ``-``
-    (states in the order of the rows). Pure."""
+    """From ``--one-step``'s rows (each ``{"seed", "t", "variant", "reward", "return", "critic": {model:
+    change}}``, one per state ``(seed, t)`` and variant, the changes against the servo's action), per
+    variant the mean changes, and per input (``t``, ``r``) the fraction of states where each measure
+    ranks ``+`` above ``-``. Every variant must have a row at every state. Pure."""
+    by_state: dict[str, dict[tuple, dict[str, Any]]] = {v: {} for v in VARIANTS}
+    for r in rows:
+        by_state[r["variant"]][(r["seed"], r["t"])] = r
+    states = set(by_state["+t"])
+    for v, got in by_state.items():
+        if set(got) != states or not got:
+            raise ValueError(f"ranking_summary: the '{v}' rows are not at the states of the '+t' rows")
+    order = sorted(states)
     out: dict[str, Any] = {"variants": {}, "ranking": {}}
-    for v in VARIANTS:
-        sel = [r for r in rows if r["variant"] == v]
+    for v, got in by_state.items():
+        sel = [got[k] for k in order]
         out["variants"][v] = {"reward": float(np.mean([r["reward"] for r in sel])),
                               "return": float(np.mean([r["return"] for r in sel])),
                               "critic": {m: float(np.mean([r["critic"][m] for r in sel])) for m in models}}
     for part in ("t", "r"):
-        plus = [r for r in rows if r["variant"] == f"+{part}"]
-        minus = [r for r in rows if r["variant"] == f"-{part}"]
-        if len(plus) != len(minus):
-            raise ValueError(f"ranking_summary: {len(plus)} '+{part}' rows against {len(minus)} '-{part}' rows")
+        plus, minus = by_state[f"+{part}"], by_state[f"-{part}"]
 
-        def frac(key, model=None):
-            get = (lambda r: r[key]) if model is None else (lambda r: r["critic"][model])
-            return float(np.mean([get(p) > get(m) for p, m in zip(plus, minus)]))
-        out["ranking"][part] = {"reward": frac("reward"), "return": frac("return"),
-                                "critic": {m: frac("critic", m) for m in models}}
+        def frac(get):
+            return float(np.mean([get(plus[k]) > get(minus[k]) for k in order]))
+        out["ranking"][part] = {"reward": frac(lambda r: r["reward"]), "return": frac(lambda r: r["return"]),
+                                "critic": {m: frac(lambda r, m=m: r["critic"][m]) for m in models}}
     return out
 
 
-def one_step(config: str, models: list[str], scale: float, episodes: int, seed: int, times: list[int],
+def one_step(config: str, models: list[str], scale: float | None, episodes: int, seed: int, times: list[int],
              horizon: int) -> dict[str, Any]:
-    import torch as th
-
     from at_suite.agents.config import load_config
 
     cfg = load_config(config)
+    hold = cfg.residual.hold
+    if scale is None:
+        scale = cfg.residual.scale
+    if not 0 <= scale <= 1:
+        raise SystemExit(f"--scale: expected a number from 0 to 1, got {scale} (the config's residual.scale "
+                         f"when not given)")
+    gamma = float(cfg.hyperparameters["gamma"])  # per decision of `hold` env steps
     env = make_gymnasium_env(cfg.env, **cfg.env_construction_kwargs())
     servo = ServoPolicy(env.observation_spec)
-    hold = cfg.residual.hold
-    gamma = float(cfg.hyperparameters["gamma"]) ** (1.0 / hold)  # per env step
     rows: list[dict[str, Any]] = []
     try:
-        critics = {m: _residual_model(m, env).model.policy.critic for m in models}
+        critics = {}
+        for m in models:
+            policy = _residual_model(m, env)
+            if (policy.scale, policy.hold) != (scale, hold):
+                raise SystemExit(f"{m}: its critics value corrections of scale {policy.scale} held "
+                                 f"{policy.hold} step(s); this replay applies scale {scale} held {hold}")
+            critics[m] = policy.model.policy.critic
 
         def run(s: int, t0: int, variant: str | None):
             """``(state, correction, the decision's reward, discounted return over horizon)``."""
             obs, _ = env.reset(seed=s)
             for _ in range(t0):
-                obs, *_ = env.step(servo.action(obs).astype(np.float32))
+                obs, _, terminated, truncated, _ = env.step(servo.action(obs).astype(np.float32))
+                if terminated or truncated:
+                    raise SystemExit(f"--times: seed {s}'s episode ended before step {t0}")
             state, base = obs, servo.action(obs)
             c = np.zeros(6) if variant is None else part_correction(base, *VARIANTS[variant])
             first, ret, k, over = 0.0, 0.0, 0, False
@@ -198,27 +221,36 @@ def one_step(config: str, models: list[str], scale: float, episodes: int, seed: 
                 obs, reward, terminated, truncated, _ = env.step(arm.astype(np.float32))
                 over = terminated or truncated
                 first += reward if k < hold else 0.0
-                ret += gamma ** k * reward
+                ret += gamma ** (k // hold) * reward  # a decision's rewards summed, as the learner's
                 k += 1
             return state, c, first, ret
-
-        def q(net, state, c):
-            with th.no_grad():
-                return float(th.cat(net(th.as_tensor(state[None], dtype=th.float32),
-                                        th.as_tensor(c[None], dtype=th.float32)), dim=1).min())
 
         from tqdm.auto import tqdm
         for s, t0 in tqdm([(s, t) for s in range(seed, seed + episodes) for t in times], desc="one-step"):
             state, zero, r0, g0 = run(s, t0, None)
-            q0 = {m: q(net, state, zero) for m, net in critics.items()}
+            q0 = {m: _min_q(net, state, zero) for m, net in critics.items()}
             for v in VARIANTS:
                 _, c, r, g = run(s, t0, v)
                 rows.append({"seed": s, "t": t0, "variant": v, "reward": r - r0, "return": g - g0,
-                             "critic": {m: q(net, state, c) - q0[m] for m, net in critics.items()}})
+                             "critic": {m: _min_q(net, state, c) - q0[m] for m, net in critics.items()}})
     finally:
         env.close()
     return {"config": config, "scale": scale, "episodes": episodes, "seed": seed, "times": times,
-            "horizon": horizon, "hold": hold, "gamma": gamma, "models": models, **ranking_summary(rows, models), "rows": rows}
+            "horizon": horizon, "hold": hold, "gamma": gamma, "models": models, **ranking_summary(rows, models),
+            "rows": rows}
+
+
+def buffer_transitions(buf, transitions: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The first ``transitions`` stored in an sb3 replay buffer ``buf`` (its arrays are ``(steps,
+    n_envs, ...)``; a full buffer has wrapped at ``pos``), oldest first, the envs of one step side by
+    side: ``(observations, actions, rewards)`` as float32. Pure."""
+    steps = np.arange(buf.buffer_size if buf.full else buf.pos)
+    if buf.full:
+        steps = np.roll(steps, -buf.pos)
+
+    def first(a):
+        return a[steps].reshape(len(steps) * buf.n_envs, *a.shape[2:])[:transitions].astype(np.float32)
+    return first(buf.observations), first(buf.actions), first(buf.rewards)
 
 
 def fit_reward(buffer_path: str, transitions: int, steps: int = 10_000, seed: int = 0) -> list[dict[str, Any]]:
@@ -232,13 +264,12 @@ def fit_reward(buffer_path: str, transitions: int, steps: int = 10_000, seed: in
 
     with open(buffer_path, "rb") as f:  # a run's own buffer (a pickle: only open your own files)
         buf = pickle.load(f)
-    n_stored = (buf.buffer_size if buf.full else buf.pos) * buf.n_envs
-    obs = buf.observations.reshape(-1, buf.observations.shape[-1])[:n_stored][:transitions].astype(np.float32)
-    act = buf.actions.reshape(-1, buf.actions.shape[-1])[:n_stored][:transitions].astype(np.float32)
-    rew = buf.rewards.reshape(-1)[:n_stored][:transitions].astype(np.float32)
-    if act.shape[-1] != 6 or len(obs) < 10:
+    obs, act, rew = buffer_transitions(buf, transitions)
+    if act.shape[-1] != 6:
         raise SystemExit(f"{buffer_path}: expected a residual run's buffer (6-D corrections), got actions of "
-                         f"shape {act.shape}")
+                         f"shape {act.shape[1:]}")
+    if len(obs) < 10:
+        raise SystemExit(f"{buffer_path}: {len(obs)} transitions stored; --fit needs at least 10")
     spec = waypoint_observation_spec(7, observation="full", orientation_repr="rot6d")
     if obs.shape[1] != spec.size:
         raise SystemExit(f"{buffer_path}: observations of size {obs.shape[1]}; --fit reads WaypointReach's "
@@ -293,10 +324,11 @@ def fit_reward(buffer_path: str, transitions: int, steps: int = 10_000, seed: in
     return rows
 
 
-def damping(config: str, ks: list[float], scale: float, episodes: int, seed: int) -> list[dict[str, Any]]:
+def damping(config: str, ks: list[float], scale: float | None, episodes: int, seed: int) -> list[dict[str, Any]]:
     from at_suite.agents.config import load_config
 
     cfg = load_config(config)
+    scale = cfg.residual.scale if scale is None else scale
     env = make_gymnasium_env(cfg.env, **cfg.env_construction_kwargs())
     servo = ServoPolicy(env.observation_spec)
     gamma = float(cfg.hyperparameters["gamma"])
@@ -306,7 +338,7 @@ def damping(config: str, ks: list[float], scale: float, episodes: int, seed: int
             def act(obs, _t, k=k):
                 b = servo.action(obs)
                 return residual_action(b, opposing_correction(b, k), scale).astype(np.float32)
-            rows = _episodes(env, act, episodes, seed, gamma)
+            rows = _episodes(env, act, episodes, seed, gamma, cfg.residual.hold)
             out.append({"k": k, "scale": scale, "success": float(np.mean([r[0] for r in rows])),
                         "return": float(np.mean([r[1] for r in rows])),
                         "discounted_return": float(np.mean([r[2] for r in rows]))})
@@ -316,8 +348,6 @@ def damping(config: str, ks: list[float], scale: float, episodes: int, seed: int
 
 
 def critic_values(model: str, episodes: int, seed: int) -> dict[str, Any]:
-    import torch as th
-
     from at_suite.agents.checkpoints import model_data
     from at_suite.agents.policies import read_meta
 
@@ -332,15 +362,12 @@ def critic_values(model: str, episodes: int, seed: int) -> dict[str, Any]:
         def record(obs, t, _base, correction):
             if t:
                 return
-            o = th.as_tensor(obs[None], dtype=th.float32)
-            with th.no_grad():
-                q = th.cat(net.critic(o, th.as_tensor(correction[None], dtype=th.float32)), dim=1)
-                q0 = th.cat(net.critic(o, th.zeros(1, correction.shape[-1])), dim=1)
-            values.append(float(q.min()))
-            gains.append(float(q.min() - q0.min()))
+            q = _min_q(net.critic, obs, np.asarray(correction))
+            values.append(q)
+            gains.append(q - _min_q(net.critic, obs, np.zeros(len(correction))))
 
         rows = _episodes(env, _act(policy, ServoPolicy(env.observation_spec), record), episodes, seed,
-                         gamma=float(model_data(model)["gamma"]))
+                         gamma=float(model_data(model)["gamma"]), hold=policy.hold)
     finally:
         env.close()
     return {"value": float(np.mean(values)), "gain_over_servo": float(np.mean(gains)),
@@ -356,10 +383,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--critic", action="store_true", help="also the critics' value against the return")
     parser.add_argument("--damping", type=float, nargs="+", help="the servo with a fixed opposing correction")
     parser.add_argument("--config", default="configs/waypoint_rl_residual_small.yaml",
-                        help="with --damping: the training config whose env and reward to use")
-    parser.add_argument("--scale", type=float, default=0.15, help="with --damping: the correction's scale")
+                        help="with --damping or --one-step: the training config whose env, reward, gamma, "
+                             "scale and hold to use")
+    parser.add_argument("--scale", type=float, default=None,
+                        help="with --damping or --one-step: the correction's scale (default: the config's)")
     parser.add_argument("--one-step", action="store_true",
-                        help="one step of a correction along or against the servo: its true effect and the critics' ranking")
+                        help="one decision of a correction along or against the servo: its true effect and "
+                             "the critics' ranking")
     parser.add_argument("--times", type=int, nargs="+", default=[3, 10, 25, 60, 120],
                         help="with --one-step: the steps of each episode where the correction is applied")
     parser.add_argument("--horizon", type=int, default=60, help="with --one-step: the return's steps")
@@ -381,7 +411,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.one_step:
         result = one_step(args.config, args.models, args.scale, args.episodes, args.seed, args.times, args.horizon)
         names = [f"critics of {m}" for m in args.models]
-        print(f"| variant | the decision's reward ({result['hold']} step(s)) | return over {args.horizon} steps (gamma {result['gamma']}) | "
+        print(f"| variant | the decision's reward ({result['hold']} step(s)) | return over {args.horizon} steps "
+              f"(gamma {result['gamma']} per decision) | "
               + " | ".join(names) + " |")
         print("|---|---|---|" + "---|" * len(names))
         for v, row in result["variants"].items():
@@ -406,7 +437,7 @@ def main(argv: list[str] | None = None) -> int:
                                           "damping": rows})
         return 0
     if not args.models:
-        parser.error("give residual model zips, or --damping")
+        parser.error("give residual model zips, or --damping, --one-step or --fit")
     print("| model | scale | success | cos(servo, correction) translation | rotation | size translation | rotation |")
     print("|---|---|---|---|---|---|---|")
     rows = []

@@ -82,8 +82,9 @@ def run_episode(gym_env, policy, seed: int) -> tuple[bool, EndState]:
     data, model = env.sim.data._data, env.sim.model._model
     actuators = np.array(env.robots[0]._ref_arm_joint_actuator_indexes)
     obs, info = gym_env.reset(seed=seed)
-    if hasattr(policy, "start_episode"):  # a policy with state within an episode (a held residual)
-        policy.start_episode()
+    start_episode = getattr(policy, "start_episode", None)  # a policy with state within an episode
+    if start_episode is not None:
+        start_episode()
     done = False
     inside_actions, changes, previous = [], [], None  # previous: the last inside step's arm action
     while not done:

@@ -482,7 +482,12 @@ def _learning(value: Any, guide: GuideConfig, total_steps: int, residual: Residu
 
 
 def _residual_config(d: dict[str, Any]) -> ResidualConfig:
-    return ResidualConfig(**d)  # it checks its own values
+    config = ResidualConfig(**d)  # it checks its own values
+    if not config.active:  # its other options would be dropped from the record, unused
+        for name in ("hold", "initial_log_std"):
+            if getattr(config, name) != getattr(ResidualConfig, name):
+                raise ConfigError(f"residual.{name}: only with residual.scale > 0 (residual RL is off at scale 0)")
+    return config
 
 
 def _check_residual(env: str, algorithm: str, guide: GuideConfig, her: HerConfig | None) -> None:

@@ -314,7 +314,7 @@ class ModelMeta:
         if learning is not None and learning not in _LEARNING:
             raise bad("learning", f"expected {', '.join(map(repr, _LEARNING))}, got {learning!r}")
         residual = data.get("residual")
-        scale = None
+        scale, hold = None, 1
         if residual is not None:
             if not isinstance(residual, dict):
                 raise bad("residual", f"expected an object with the correction's scale, got {residual!r}")
@@ -328,8 +328,7 @@ class ModelMeta:
                            integral_floats=False)
         return cls(algorithm=algorithm, env=env, observation_layout=layout,
                    observation_kwargs=tuple(kwargs.items()), policy_kwargs=policy_kwargs, action_space=action_space,
-                   goal_conditioned=goal, learning=learning, residual_scale=scale,
-                   residual_hold=hold if residual is not None else 1)
+                   goal_conditioned=goal, learning=learning, residual_scale=scale, residual_hold=hold)
 
 
 def model_meta(model_path: str | Path) -> ModelMeta:

@@ -90,6 +90,8 @@ def test_the_shipped_residual_config_parses():
     ({"her": True, "reward": {"reached_credit": 0.0}}, r"^her: not with residual"),
     ({"learning": "rl"}, r"^learning: 'rl' does not describe this run's residual, which makes it 'rl-residual'"),
     ({"env": "Navigation"}, r"^residual: the servo it corrects is the waypoint envs'; Navigation has no waypoints"),
+    ({"residual": {"scale": 0, "hold": 5}}, r"^residual\.hold: only with residual\.scale > 0"),
+    ({"residual": {"scale": 0, "initial_log_std": -2}}, r"^residual\.initial_log_std: only with residual\.scale > 0"),
 ])
 def test_bad_residual_configs_name_the_field(change, message):
     with pytest.raises(ConfigError, match=message):
