@@ -2,7 +2,8 @@
 # env steps (residual.hold): a decision's effect on the reward is about 5 times one step's, which is
 # below what the critics resolve (docs/experiments.md, "Why: the critics cannot resolve one step's
 # correction"). Every count below is in decisions (5 env steps each): 12 000 decisions are 60 000 env
-# steps, the same budget and schedule as the single-step run.
+# steps. The budget, the gradient steps per env step (1) and the actor's start (at 33.3k env steps) are
+# the single-step run's.
 #   at-suite train --config configs/waypoint_rl_residual_hold.yaml --out runs/waypoint_rl_residual_hold
 env: WaypointReach
 env_kwargs:
@@ -30,7 +31,7 @@ hyperparameters:
   buffer_size: 300000
   learning_starts: 660    # uniform corrections (the servo plus up to +-scale) before the first update
   train_freq: 1
-  gradient_steps: 4       # two gradient steps per decision
+  gradient_steps: 10      # five gradient steps per decision: one per env step
   batch_size: 128
   tau: 0.005
   target_update_interval: 1
@@ -41,7 +42,7 @@ residual:
   scale: 0.15             # at most 0.075 rad per step of rotation added to the servo's 0.1
   initial_log_std: -1.0
   hold: 5
-critic_warmup_steps: 12000  # gradient steps (6000 decisions): the critic fits the servo's values before the actor moves
+critic_warmup_steps: 30000  # gradient steps (6000 decisions): the critic fits the servo's values before the actor moves
 total_steps: 12000
 seed: 1
 n_envs: 2
