@@ -4,7 +4,7 @@
 # correction"). Every count below is in decisions (5 env steps each): 12 000 decisions are 60 000 env
 # steps. The budget, the gradient steps per env step (1) and the actor's start (at 33.3k env steps) are
 # the single-step run's.
-#   at-suite train --config configs/waypoint_rl_residual_hold.yaml --out runs/waypoint_rl_residual_hold
+#   at-suite train --config configs/waypoint_rl_residual_hold.yaml --out runs/waypoint_rl_residual_hold_matched
 env: WaypointReach
 env_kwargs:
   n_waypoints: 3
