@@ -53,6 +53,7 @@ import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.policies import load_policy
 from at_suite.agents.residual import ResidualPolicy, residual_action
 from at_suite.agents.servo import ServoPolicy
+from at_suite.checks import in_interval
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 from at_suite.outputs import write_json_atomic
 
@@ -134,18 +135,18 @@ def measure(model: str, episodes: int, seed: int) -> dict[str, Any]:
 
 def opposing_correction(servo_action: np.ndarray, k: float) -> np.ndarray:
     """The correction ``-k`` times the unit direction of the servo's translation and of its rotation
-    input (0 where the servo's input is 0). Pure."""
+    input (0 where the servo's input is 0), for actions (..., 7). Pure."""
     return sum(part_correction(servo_action, part, -k) for part in _PARTS)
 
 
 def part_correction(servo_action: np.ndarray, part: str, k: float) -> np.ndarray:
     """The correction ``k`` times the unit direction of the servo's ``part`` input (``translation`` or
-    ``rotation``), 0 elsewhere (and 0 where that input is 0). Pure."""
-    out = np.zeros(6)
+    ``rotation``), 0 elsewhere (and 0 where that input is 0), for actions (..., 7). Pure."""
+    b = np.asarray(servo_action, dtype=np.float64)
+    out = np.zeros((*b.shape[:-1], 6))
     s = _PARTS[part]
-    n = np.linalg.norm(servo_action[s])
-    if n > 1e-9:
-        out[s] = k * servo_action[s] / n
+    n = np.linalg.norm(b[..., s], axis=-1, keepdims=True)
+    out[..., s] = np.where(n > 1e-9, k * b[..., s] / np.maximum(n, 1e-9), 0.0)
     return out
 
 
@@ -190,9 +191,7 @@ def one_step(config: str, models: list[str], scale: float | None, episodes: int,
     hold = cfg.residual.hold
     if scale is None:
         scale = cfg.residual.scale
-    if not 0 <= scale <= 1:
-        raise SystemExit(f"--scale: expected a number from 0 to 1, got {scale} (the config's residual.scale "
-                         f"when not given)")
+    scale = in_interval("--scale", scale, SystemExit, 0.0, 1.0)
     gamma = float(cfg.hyperparameters["gamma"])  # per decision of `hold` env steps
     env = make_gymnasium_env(cfg.env, **cfg.env_construction_kwargs())
     servo = ServoPolicy(env.observation_spec)
@@ -315,7 +314,7 @@ def fit_reward(buffer_path: str, transitions: int, steps: int = 10_000, seed: in
             t = th.as_tensor(test)
             row["test_rmse"] = float(((net(o[t], a[t]) - r[t]) ** 2).mean().sqrt())
             for part in _PARTS:
-                unit = np.array([part_correction(b, part, 1.0) for b in base], dtype=np.float32)
+                unit = part_correction(base, part, 1.0).astype(np.float32)
                 has = np.abs(unit).sum(1) > 0
                 d = (net(o, th.as_tensor(unit)) - net(o, th.as_tensor(-unit))).numpy()[has]
                 row[part] = {"plus_above_minus": float(np.mean(d > 0)) if has.any() else float("nan"),

@@ -31,6 +31,7 @@ import numpy as np
 
 import at_suite  # noqa: F401  (registers the envs)
 from at_suite.errors import ATSuiteError
+from at_suite.agents.evaluation import start_episode
 from at_suite.agents.policies import load_policy, observation_kwargs
 from at_suite.cli import env_kwarg
 from at_suite.envs.gymnasium_env import make_gymnasium_env
@@ -82,9 +83,7 @@ def run_episode(gym_env, policy, seed: int) -> tuple[bool, EndState]:
     data, model = env.sim.data._data, env.sim.model._model
     actuators = np.array(env.robots[0]._ref_arm_joint_actuator_indexes)
     obs, info = gym_env.reset(seed=seed)
-    start_episode = getattr(policy, "start_episode", None)  # a policy with state within an episode
-    if start_episode is not None:
-        start_episode()
+    start_episode(policy)
     done = False
     inside_actions, changes, previous = [], [], None  # previous: the last inside step's arm action
     while not done:

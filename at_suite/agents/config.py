@@ -484,7 +484,7 @@ def _learning(value: Any, guide: GuideConfig, total_steps: int, residual: Residu
 def _residual_config(d: dict[str, Any]) -> ResidualConfig:
     config = ResidualConfig(**d)  # it checks its own values
     if not config.active:  # its other options would be dropped from the record, unused
-        for name in ("hold", "initial_log_std"):
+        for name in (f.name for f in fields(ResidualConfig) if f.name != "scale"):
             if getattr(config, name) != getattr(ResidualConfig, name):
                 raise ConfigError(f"residual.{name}: only with residual.scale > 0 (residual RL is off at scale 0)")
     return config

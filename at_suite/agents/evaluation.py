@@ -41,7 +41,7 @@ from ..outputs import NON_FINITE_KEY, temporary_sibling, write_json_atomic
 if TYPE_CHECKING:
     from .parallel import EvaluationSpec
 
-__all__ = ["Policy", "EpisodeResult", "EvaluationResult", "EvaluationError", "EvaluationInterrupted", "run_episode",
+__all__ = ["Policy", "start_episode", "EpisodeResult", "EvaluationResult", "EvaluationError", "EvaluationInterrupted", "run_episode",
            "evaluate", "format_metrics", "task_summary", "COMMON_SUMMARY_KEYS", "STEP_KEY", "EVAL_WALL_TIME_KEY",
            "WORKERS_KEY", "write_json_atomic"]
 
@@ -210,15 +210,21 @@ def _no_metrics(infos: list[dict[str, Any]]) -> dict[str, float]:
     return {}
 
 
+def start_episode(policy: Policy) -> None:
+    """Tell ``policy`` that an episode has begun (its ``start_episode()``, where it has one: a policy
+    with state within an episode); call it after each reset."""
+    start = getattr(policy, "start_episode", None)
+    if start is not None:
+        start()
+
+
 def run_episode(env: GymnasiumEnv, policy: Policy, seed: int, deterministic: bool = True,
                 on_frame: Callable[[np.ndarray], None] | None = None, frame_every: int = 2) -> EpisodeResult:
     """One episode from ``reset(seed=seed)`` until terminated or truncated."""
     inner = env.unwrapped.robosuite_env
     t0 = time.perf_counter()
     obs, info = env.reset(seed=seed)
-    start_episode = getattr(policy, "start_episode", None)  # a policy with state within an episode
-    if start_episode is not None:
-        start_episode()
+    start_episode(policy)
     if on_frame is not None:
         on_frame(env.render())
         inner.frame_hook = lambda: on_frame(env.render())  # frames inside a long step (Push's push)

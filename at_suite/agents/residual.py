@@ -88,6 +88,12 @@ def residual_action(base: np.ndarray, correction: np.ndarray, scale: float) -> n
     return np.concatenate([moved, base[..., RESIDUAL_DIMS:]], axis=-1)
 
 
+def _active_options(scale: float, hold: int) -> tuple[float, int]:
+    """An active residual's ``(scale, hold)``, checked: scale in (0, 1], hold a whole number >= 1."""
+    return (in_interval("residual.scale", scale, ConfigError, 0.0, 1.0, low_open=True),
+            integer("residual.hold", hold, ConfigError, 1))
+
+
 def _servo(observation_spec):
     from .servo import ServoPolicy
 
@@ -105,8 +111,7 @@ class ResidualEnv(gymnasium.Wrapper):
 
     def __init__(self, env: Any, scale: float, hold: int = 1) -> None:
         super().__init__(env)
-        self.scale = in_interval("residual.scale", scale, ConfigError, 0.0, 1.0, low_open=True)
-        self.hold = integer("residual.hold", hold, ConfigError, 1)
+        self.scale, self.hold = _active_options(scale, hold)
         self.observation_spec = env.observation_spec
         self._servo = _servo(env.observation_spec)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (RESIDUAL_DIMS,), np.float32)
@@ -148,7 +153,7 @@ class ResidualPolicy:
 
     def __post_init__(self) -> None:
         self._servo = _servo(self.observation_spec)
-        self.hold = integer("residual.hold", self.hold, ConfigError, 1)
+        self.scale, self.hold = _active_options(self.scale, self.hold)
         self.start_episode()
 
     def start_episode(self) -> None:

@@ -143,6 +143,14 @@ def test_a_held_policy_asks_its_model_once_per_hold_and_again_at_each_episode_st
     assert np.allclose(policy.predict(obs)[0], residual_action(base, np.full(6, 0.3), 0.5))  # still held
 
 
+def test_a_policy_checks_its_scale_and_hold_as_the_env_does():
+    spec = _spec()
+    with pytest.raises(ConfigError, match=r"^residual\.scale: expected a number above 0 to 1, got 0"):
+        ResidualPolicy(_Counting([]), spec, 0.0)
+    with pytest.raises(ConfigError, match=r"^residual\.hold: must be >= 1, got 0"):
+        ResidualPolicy(_Counting([]), spec, 0.5, hold=0)
+
+
 def test_a_held_policy_takes_one_observation_at_a_time():
     spec = _spec()
     policy = ResidualPolicy(_Counting([np.zeros(6)]), spec, 0.5, hold=2)

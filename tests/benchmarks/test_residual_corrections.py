@@ -45,6 +45,9 @@ def test_a_part_correction_points_along_one_servo_input_only(bench):
     assert np.allclose(bench.part_correction(servo, "translation", -1.0), [0.0, -0.6, 0.8, 0.0, 0.0, 0.0])
     assert np.allclose(bench.part_correction(servo, "rotation", 0.5), [0.0, 0.0, 0.0, 0.5, 0.0, 0.0])
     assert not bench.part_correction(np.zeros(7), "rotation", 1.0).any()
+    batch = np.stack([servo, np.zeros(7)])  # batched, row by row as alone
+    assert np.array_equal(bench.part_correction(batch, "translation", -1.0),
+                          np.stack([bench.part_correction(servo, "translation", -1.0), np.zeros(6)]))
 
 
 def _row(state, variant, reward, ret, critic):
