@@ -24,16 +24,19 @@ from ..rewards import RewardConfig
 from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
 from .exploration import ExplorationConfig, check_exploration, exploration_config
 from .her import HerConfig, her_config
+from .recovery import RecoveryConfig
 from .residual import ResidualConfig
 
 __all__ = ["ConfigError", "EvalConfig", "GuideConfig", "MixEnv", "TrainConfig", "load_config", "DEFAULT_HYPERPARAMETERS",
            "EVAL_SEED_LIMIT", "LEARNING", "learning_of"]
 
-LEARNING = ("rl", "rl-from-demos", "rl-residual", "clone")
+LEARNING = ("rl", "rl-from-demos", "rl-residual", "rl-recovery", "clone")
 """How a run's actor learns, the name its model ships under: ``rl``, from the reward alone (no guide, no
 cloning); ``rl-from-demos``, the servo's demonstrations seed it (guided steps, a cloning term) and the
 reward drives it after; ``rl-residual``, from the reward alone, as a correction added to the servo's
-action (:mod:`.residual`: the servo acts with it); ``clone``, by cloning the servo for the whole run."""
+action (:mod:`.residual`: the servo acts with it); ``rl-recovery``, from the reward alone, in episodes
+started at the servo's stalls (:mod:`.recovery`: the servo acts until it stalls); ``clone``, by cloning
+the servo for the whole run."""
 
 _OFF_POLICY_COMMON: dict[str, Any] = {
     "gamma": 0.99, "learning_rate": 1e-3, "buffer_size": 300_000, "learning_starts": 3300, "train_freq": 2,
@@ -174,6 +177,9 @@ class TrainConfig:
     residual: ResidualConfig = field(default_factory=ResidualConfig)
     """SAC only: the actor learns a correction of the servo's action (:mod:`.residual`); scale 0: off.
     :meth:`to_dict` leaves it out while off."""
+    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
+    """Waypoint envs: every training episode starts where the servo stalls, and the model runs as the servo
+    until it stalls (:mod:`.recovery`); ``episodes`` 0: off. :meth:`to_dict` leaves it out while off."""
     mix_envs: tuple[MixEnv, ...] = ()
     """Training workers that run other envs (:class:`MixEnv`): the last ``len(mix_envs)`` of the
     ``n_envs`` workers, one each; the others, evaluation and ``best_model`` are ``env``'s. Empty: every
@@ -238,6 +244,10 @@ class TrainConfig:
             d["residual"] = self.residual.to_dict()
         else:
             del d["residual"]
+        if self.recovery.active:
+            d["recovery"] = self.recovery.to_dict()
+        else:
+            del d["recovery"]
         if self.mix_envs:
             d["mix_envs"] = [m.to_dict() for m in self.mix_envs]
         else:
@@ -454,12 +464,15 @@ def _check_guide(guide: GuideConfig, algorithm: str, hyper: Mapping[str, Any]) -
                           f"buffer; it must hold guide.steps ({guide.steps}), got {hyper['buffer_size']}")
 
 
-def learning_of(guide: GuideConfig, total_steps: int, residual: ResidualConfig = ResidualConfig()) -> str:
+def learning_of(guide: GuideConfig, total_steps: int, residual: ResidualConfig = ResidualConfig(),
+                recovery: RecoveryConfig = RecoveryConfig()) -> str:
     """What the actor of a run with ``guide`` learns from (:data:`LEARNING`): ``rl-residual`` for a
-    residual learner; ``rl`` without a guide; ``clone`` when it clones the servo for every step it takes
+    residual learner; ``rl-recovery`` for a recovery learner; ``rl`` without a guide; ``clone`` when it clones the servo for every step it takes
     (a cloning guide that acts past ``total_steps``, or ``after: clone``); else ``rl-from-demos``."""
     if residual.active:
         return "rl-residual"
+    if recovery.active:
+        return "rl-recovery"
     if not guide.steps:
         return "rl"
     if guide.bc_learning_rate > 0 and (guide.after == "clone" or guide.steps >= total_steps):
@@ -467,9 +480,10 @@ def learning_of(guide: GuideConfig, total_steps: int, residual: ResidualConfig =
     return "rl-from-demos"
 
 
-def _learning(value: Any, guide: GuideConfig, total_steps: int, residual: ResidualConfig) -> str:
-    """The config's ``learning``, checked against its guide and residual (derived when not given)."""
-    derived = learning_of(guide, total_steps, residual)
+def _learning(value: Any, guide: GuideConfig, total_steps: int, residual: ResidualConfig,
+              recovery: RecoveryConfig) -> str:
+    """The config's ``learning``, checked against its guide, residual and recovery (derived when not given)."""
+    derived = learning_of(guide, total_steps, residual, recovery)
     if value is None:
         return derived
     value = _choice(value, "learning", LEARNING)
@@ -477,7 +491,8 @@ def _learning(value: Any, guide: GuideConfig, total_steps: int, residual: Residu
         raise ConfigError(f"guide.steps: a pure-RL run (learning: rl) takes no guide or cloning; the servo acts "
                           f"for {guide.steps} steps here (set guide.steps: 0, or learning: {derived})")
     if value != derived:
-        raise ConfigError(f"learning: {value!r} does not describe this run's {'residual' if residual.active else 'guide'}, which makes it {derived!r}")
+        what = "residual" if residual.active else "recovery" if recovery.active else "guide"
+        raise ConfigError(f"learning: {value!r} does not describe this run's {what}, which makes it {derived!r}")
     return value
 
 
@@ -500,6 +515,23 @@ def _check_residual(env: str, algorithm: str, guide: GuideConfig, her: HerConfig
         raise ConfigError("guide.steps: a residual learner's servo acts at every step already; set guide.steps: 0")
     if her is not None:
         raise ConfigError("her: not with residual (the correction reads the flat observation the servo reads)")
+
+
+def _check_recovery(env: str, algorithm: str, guide: GuideConfig, residual: ResidualConfig,
+                    mix_envs: tuple[Any, ...]) -> None:
+    """A recovery learner: off-policy, on a waypoint env (the servo's), without a guide, a residual or
+    other workers' envs (every episode starts at one of the main env's servo stalls)."""
+    if algorithm not in OFF_POLICY:
+        raise ConfigError(f"recovery: only for the off-policy algorithms ({', '.join(sorted(OFF_POLICY))}), "
+                          f"not {algorithm}")
+    if not _has_reward_config(env):
+        raise ConfigError(f"recovery: the servo whose stalls it starts from is the waypoint envs'; {env} has no waypoints")
+    if guide.steps:
+        raise ConfigError("guide.steps: a recovery learner acts from the servo's stalls on; set guide.steps: 0")
+    if residual.active:
+        raise ConfigError("residual: not with recovery (choose one way of building on the servo)")
+    if mix_envs:
+        raise ConfigError("mix_envs: not with recovery (every worker starts at the main env's servo stalls)")
 
 
 def _check_her(env: str, env_kwargs: Mapping[str, Any], reward: RewardConfig | None, algorithm: str,
@@ -611,7 +643,8 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
     her = her_config(data.get("her", False))
     if residual.active:
         _check_residual(env, algorithm, guide, her)
-    learning = _learning(data.get("learning"), guide, total_steps, residual)
+    recovery = _section(data, "recovery", RecoveryConfig, lambda d: RecoveryConfig(**d))
+    learning = _learning(data.get("learning"), guide, total_steps, residual, recovery)
 
     if her is not None:
         _check_her(env, env_kwargs, reward, algorithm, guide)
@@ -640,6 +673,8 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         raise ConfigError(f"overlap: expected true or false, got {overlap!r}")
 
     mix_envs = _mix_envs(data.get("mix_envs"), env, reward, her, algorithm, guide)
+    if recovery.active:
+        _check_recovery(env, algorithm, guide, residual, mix_envs)
 
     return TrainConfig(
         env=env, env_kwargs=env_kwargs, reward=reward, algorithm=algorithm, hyperparameters=hyper,
@@ -648,6 +683,6 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
         checkpoint_every_steps=_int(data.get("checkpoint_every_steps", 50_000), "checkpoint_every_steps", 0),
         her=her, learning=learning, init_from=init_from, init_optimizers=init_optimizers,
         critic_warmup_steps=critic_warmup_steps, guide=guide, exploration=exploration, overlap=overlap,
-        residual=residual, mix_envs=mix_envs,
+        residual=residual, recovery=recovery, mix_envs=mix_envs,
         given_hyperparameters=given,
     )

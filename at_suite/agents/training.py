@@ -55,6 +55,7 @@ from .config import EVAL_SEED_LIMIT, TrainConfig, load_config
 from .her import GoalReplayBuffer, HerConfig
 from .evaluation import EVAL_WALL_TIME_KEY, STEP_KEY, evaluate, task_summary, write_json_atomic
 from .policies import meta_path
+from .recovery import RecoveryConfig, RecoveryPolicy, Stall, StallStartEnv, arm_joint_limits, find_stalls
 from .residual import ResidualConfig, ResidualEnv, ResidualPolicy, zero_residual
 from .run_dir import RESUMABLE_FIELDS, RUN_FILES, clear_run, config_changes, locked, remove_orphans, truncate_monitors
 from .servo import ServoPolicy
@@ -276,6 +277,8 @@ class RunState:
     best: tuple[float, float] | None = None
     """The best ``(success rate, mean return)`` so far, the one ``best_model.zip`` has."""
     t0: float = field(default_factory=time.time)
+    recovery_limits: tuple[list[float], list[float]] | None = None
+    """A recovery run's arm joint limits (lower, upper), recorded with the detector in every model's meta."""
 
     @classmethod
     def start(cls, out_dir: Path, config: TrainConfig, layout: list, start: ResumePoint,
@@ -341,7 +344,15 @@ class RunState:
             "goal_conditioned": config.her is not None,
             **({"goal_layout": goal_layout()} if config.her is not None else {}),
             **({"residual": config.residual.to_dict()} if config.residual.active else {}),
+            **({"recovery": self._recovery_meta()} if config.recovery.active else {}),
         }
+
+    def _recovery_meta(self) -> dict[str, Any]:
+        if self.recovery_limits is None:
+            raise RuntimeError("RunState: a recovery run's joint limits were not set")
+        lower, upper = self.recovery_limits
+        return {"margin": float(self.config.recovery.margin), "steps": self.config.recovery.steps,
+                "lower": list(lower), "upper": list(upper)}
 
     def record_progress(self, steps: int) -> None:
         """Steps and wall time so far into run.json, so that a killed run (no Ctrl-C) resumes with its totals."""
@@ -383,8 +394,8 @@ class RunState:
 # ------------------------------------------------------------------------------------------ envs
 
 def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | None, append: bool,
-                 in_subprocess: bool, her: HerConfig | None = None, residual: ResidualConfig = ResidualConfig()
-                 ) -> Callable[[], Any]:
+                 in_subprocess: bool, her: HerConfig | None = None, residual: ResidualConfig = ResidualConfig(),
+                 recovery: RecoveryConfig = RecoveryConfig(), stalls: Sequence[Stall] = ()) -> Callable[[], Any]:
     def make():
         if in_subprocess:  # Ctrl-C goes to the trainer only; it closes the workers
             signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -393,6 +404,8 @@ def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | 
         from ..envs.gymnasium_env import make_gymnasium_env
 
         env = make_gymnasium_env(env_name, **env_kwargs)
+        if recovery.active:
+            env = StallStartEnv(env, stalls, recovery.margin, recovery.steps)
         if her is not None:
             from ..envs.goal import GoalWaypointEnv
 
@@ -426,12 +439,68 @@ def check_mix_observations(config: TrainConfig, main_env) -> None:
                               f"env_kwargs that make the same observation")
 
 
-def _make_vec_env(config: TrainConfig, out_dir: Path, seed: int, append: bool):
+STALLS_FILE = "stalls.json"
+"""A recovery run's servo stalls (its training starts), in its run directory."""
+
+
+def _search_stalls(env_name: str, env_kwargs: dict[str, Any], seeds: list[int], margin: float, steps: int
+                   ) -> list[tuple[int, int]]:
+    from ..envs.gymnasium_env import make_gymnasium_env
+
+    env = make_gymnasium_env(env_name, **env_kwargs)
+    try:
+        return [(s.seed, s.step) for s in find_stalls(env, seeds, margin, steps)]
+    finally:
+        env.close()
+
+
+def stall_pool(config: TrainConfig, out_dir: Path, progress: bool = True) -> list[Stall]:
+    """A recovery run's servo stalls: read from ``out_dir``'s :data:`STALLS_FILE` when it was searched
+    with the same env and detector, else searched on ``recovery.episodes`` training seeds (in
+    ``n_envs`` processes) and written there."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    rec = config.recovery
+    kwargs = config.env_construction_kwargs()
+    first = train_seed(config.seed) + TRAIN_SEED_STRIDE // 2  # training seeds that no worker resets with
+    key = {"env": config.env, "env_kwargs": config.to_dict()["env_kwargs"], "reward": kwargs.get("reward_config"),
+           "first_seed": first, **rec.to_dict()}
+    path = out_dir / STALLS_FILE
+    if path.is_file():
+        try:
+            saved = json.loads(path.read_text())
+        except (OSError, ValueError):
+            saved = None
+        if isinstance(saved, dict) and saved.get("search") == key:
+            return [Stall(int(a), int(b)) for a, b in saved["stalls"]]
+    seeds = list(range(first, first + rec.episodes))
+    chunks = [seeds[i::config.n_envs] for i in range(config.n_envs)]
+    t0 = time.time()
+    if progress:
+        print(f"recovery: searching {rec.episodes} servo episodes for stalls ({config.n_envs} processes)", flush=True)
+    with ProcessPoolExecutor(config.n_envs, mp_context=_mp_context()) as pool:
+        found = sorted(x for part in pool.map(_search_stalls, [config.env] * len(chunks), [kwargs] * len(chunks),
+                                              chunks, [rec.margin] * len(chunks), [rec.steps] * len(chunks))
+                       for x in part)
+    if progress:
+        print(f"recovery: {len(found)} stalls in {rec.episodes} episodes ({time.time() - t0:.0f} s)", flush=True)
+    write_json_atomic(path, {"search": key, "stalls": [list(x) for x in found]})
+    return [Stall(a, b) for a, b in found]
+
+
+def _mp_context():
+    import multiprocessing
+
+    return multiprocessing.get_context("forkserver" if sys.platform != "win32" else "spawn")
+
+
+def _make_vec_env(config: TrainConfig, out_dir: Path, seed: int, append: bool, stalls: Sequence[Stall] = ()):
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     (out_dir / "monitor").mkdir(parents=True, exist_ok=True)
     sub = config.n_envs > 1
-    fns = [_env_factory(name, kwargs, str(out_dir / "monitor" / str(i)), append, sub, config.her, config.residual)
+    fns = [_env_factory(name, kwargs, str(out_dir / "monitor" / str(i)), append, sub, config.her, config.residual,
+                        config.recovery, stalls)
            for i, (name, kwargs) in enumerate(config.worker_envs())]
     venv = SubprocVecEnv(fns, start_method="forkserver" if sys.platform != "win32" else "spawn") if sub \
         else DummyVecEnv(fns)
@@ -505,6 +574,9 @@ def _evaluate(model, eval_env, run: RunState, logger=None) -> dict[str, Any]:
     policy = GoalConditionedPolicy(model, eval_env.observation_spec) if config.her is not None else \
         ResidualPolicy(model, eval_env.observation_spec, config.residual.scale, config.residual.hold) \
         if config.residual.active else model
+    if config.recovery.active:
+        policy = RecoveryPolicy(policy, eval_env.observation_spec, *run.recovery_limits, config.recovery.margin,
+                                config.recovery.steps)
     result = evaluate(eval_env, policy, episodes=config.eval.episodes, seed=config.eval.seed,
                       policy_name=f"step_{n}", progress=False)
     d = result.to_dict()
@@ -710,10 +782,13 @@ def _train(config: TrainConfig, out_dir: Path, start: ResumePoint, in_place: boo
         check_mix_observations(config, eval_env)  # before anything is written
         if in_place:
             _repair_for_resume(out_dir, start, config.n_envs)
-        venv = _make_vec_env(config, out_dir, base_seed, append=in_place)
+        stalls = stall_pool(config, out_dir, progress) if config.recovery.active else ()
+        venv = _make_vec_env(config, out_dir, base_seed, append=in_place, stalls=stalls)
         model = _make_learner(config, out_dir, venv, start,
                               _learner_options(config, eval_env.observation_spec, base_seed))
         run = RunState.start(out_dir, config, eval_env.observation_spec.to_list(), start, command)
+        if config.recovery.active:
+            run.recovery_limits = tuple(x.tolist() for x in arm_joint_limits(eval_env))
         # sb3 seeds the VecEnv with the model's seed (seed + i) when it builds or loads a model: seed it
         # again so that training episodes use the seeds disjoint from evaluation's
         venv.seed(base_seed)

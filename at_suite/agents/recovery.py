@@ -1,0 +1,244 @@
+"""Recovery RL on the servo: the servo acts until it stalls at a joint limit, then a learned policy acts.
+
+The servo (:class:`~.servo.ServoPolicy`) fails WaypointReach only by stalling with an arm joint on its
+limit (docs/results.md). A recovery agent keeps the servo wherever it works and hands the episode to
+a learned policy once the servo has stalled:
+
+* :func:`stall_step` (pure): the first step at which some arm joint has been within ``margin`` rad of
+  a limit for ``steps`` consecutive steps. :class:`StallDetector` is the same test, one step at a time.
+* :func:`find_stalls`: the servo's stalls on a set of episodes (seed and step), the training starts.
+* :class:`StallStartEnv` (training): each episode starts at one of those stalls. It resets the env
+  with the stall's seed and replays the servo up to the stall, so the learner only sees the states
+  where the servo failed or nearly failed.
+* :class:`RecoveryPolicy` (running): the servo, then the learned policy from the detector's firing to
+  the episode's end.
+
+The learner is ordinary SAC (with goal relabelling when the config asks for it). Its actor's update
+comes from the env's reward alone; the servo only chooses where its episodes start. The model's meta
+records ``recovery`` (the detector and the arm's joint limits); :func:`~.policies.load_policy` reads
+it and wraps the network in :class:`RecoveryPolicy`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+from ..checks import in_interval, integer
+from ..errors import ConfigError
+
+__all__ = ["RecoveryConfig", "Stall", "StallDetector", "StallStartEnv", "RecoveryPolicy", "stall_step",
+           "find_stalls", "arm_joint_limits"]
+
+
+@dataclass(frozen=True)
+class RecoveryConfig:
+    """Recovery RL's options (``recovery`` in a training config).
+
+    :param episodes: servo episodes searched for stalls before training (0: off). They use training
+        seeds (from the run's training seed range), never evaluation ones.
+    :param margin: rad from a joint limit that counts as at the limit.
+    :param steps: consecutive steps at a limit that make a stall.
+    """
+
+    episodes: int = 0
+    margin: float = 0.01
+    steps: int = 10
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "episodes", integer("recovery.episodes", self.episodes, ConfigError, 0))
+        object.__setattr__(self, "margin", in_interval("recovery.margin", self.margin, ConfigError, 0.0, 1.0,
+                                                       low_open=True))
+        object.__setattr__(self, "steps", integer("recovery.steps", self.steps, ConfigError, 1))
+
+    @property
+    def active(self) -> bool:
+        return self.episodes > 0
+
+    def to_dict(self) -> dict[str, float]:
+        return {"episodes": self.episodes, "margin": float(self.margin), "steps": self.steps}
+
+
+@dataclass(frozen=True)
+class Stall:
+    """Where the servo stalled: the episode's reset seed and the step (actions taken) at the stall."""
+
+    seed: int
+    step: int
+
+
+def arm_joint_limits(env: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(lower, upper)`` of a waypoint env's arm joints (rad); ``env`` is the gymnasium adapter."""
+    solver = env.unwrapped.robosuite_env.make_posture_solver(restarts=0)
+    return np.asarray(solver.lower, dtype=float).copy(), np.asarray(solver.upper, dtype=float).copy()
+
+
+def _at_limit(joint_pos: np.ndarray, lower: np.ndarray, upper: np.ndarray, margin: float) -> np.ndarray:
+    q = np.asarray(joint_pos, dtype=float)
+    return np.any(np.minimum(q - lower, upper - q) < margin, axis=-1)
+
+
+def stall_step(joint_pos: np.ndarray, lower: Sequence[float], upper: Sequence[float], margin: float,
+               steps: int) -> int | None:
+    """The first index ``t`` of a joint trajectory ``joint_pos`` (T, n) at which some joint has been
+    within ``margin`` of ``lower``/``upper`` at ``t`` and at the ``steps - 1`` indices before it
+    (None: never). Pure; :class:`StallDetector` gives the same answer online."""
+    at = _at_limit(np.atleast_2d(joint_pos), np.asarray(lower, float), np.asarray(upper, float), margin)
+    run = 0
+    for t, a in enumerate(at):
+        run = run + 1 if a else 0
+        if run >= steps:
+            return t
+    return None
+
+
+@dataclass
+class StallDetector:
+    """:func:`stall_step` online: :meth:`update` with each observation's joint positions; it returns
+    True from the stall on (it latches until :meth:`reset`)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    margin: float = 0.01
+    steps: int = 10
+
+    def __post_init__(self) -> None:
+        self.lower = np.asarray(self.lower, dtype=float)
+        self.upper = np.asarray(self.upper, dtype=float)
+        if self.lower.shape != self.upper.shape or self.lower.ndim != 1 or np.any(self.lower >= self.upper):
+            raise ConfigError(f"recovery: joint limits must be two equal-length vectors with lower < upper, got "
+                              f"{self.lower.tolist()} and {self.upper.tolist()}")
+        self.margin = in_interval("recovery.margin", self.margin, ConfigError, 0.0, 1.0, low_open=True)
+        self.steps = integer("recovery.steps", self.steps, ConfigError, 1)
+        self.reset()
+
+    def reset(self) -> None:
+        self._run = 0
+        self.fired = False
+
+    def update(self, joint_pos: np.ndarray) -> bool:
+        if not self.fired:
+            self._run = self._run + 1 if _at_limit(joint_pos, self.lower, self.upper, self.margin) else 0
+            self.fired = self._run >= self.steps
+        return self.fired
+
+
+def _joint_slice(observation_spec) -> slice:
+    slices = observation_spec.slices()
+    if "joint_pos" not in slices:
+        raise ConfigError(f"observation: a stall detector reads 'joint_pos', layout has {list(observation_spec.names)}")
+    return slices["joint_pos"]
+
+
+def _servo_until_stall(env: Any, servo: Any, detector: StallDetector, seed: int, stop_at: int | None = None):
+    """Reset ``env`` with ``seed`` and run the servo until ``detector`` fires (or ``stop_at`` actions, or
+    the episode's end). ``(observation, info, actions taken, fired, episode over, last step's info)``."""
+    joints = _joint_slice(env.observation_spec)
+    obs, info = env.reset(seed=seed)
+    detector.reset()
+    step, over, last = 0, False, info
+    while not detector.update(obs[joints]) and not over and (stop_at is None or step < stop_at):
+        obs, _, terminated, truncated, last = env.step(servo.action(obs))
+        step += 1
+        over = terminated or truncated
+    return obs, info, step, detector.fired, over, last
+
+
+def find_stalls(env: Any, seeds: Iterable[int], margin: float = 0.01, steps: int = 10,
+                progress: Callable[[int], None] | None = None) -> list[Stall]:
+    """The servo's stalls (:func:`stall_step`) on ``env`` (a waypoint env's gymnasium adapter), one
+    episode per seed; episodes without a stall give none. ``progress(1)`` after each episode."""
+    from .servo import ServoPolicy
+
+    servo = ServoPolicy(env.observation_spec)
+    detector = StallDetector(*arm_joint_limits(env), margin=margin, steps=steps)
+    out = []
+    for seed in seeds:
+        _, _, step, fired, over, _ = _servo_until_stall(env, servo, detector, int(seed))
+        if fired and not over:
+            out.append(Stall(int(seed), step))
+        if progress is not None:
+            progress(1)
+    return out
+
+
+class StallStartEnv(gymnasium.Wrapper):
+    """``env`` (a waypoint env's gymnasium adapter) with every episode started at one of ``stalls``.
+
+    ``reset(seed=s)`` seeds the choice of stall; the stall's own seed resets ``env`` and the servo is
+    replayed to the stall's step (a deterministic replay: the servo and the simulation are). The
+    reset's info is the replay's last step's, with ``stall_seed`` and ``stall_step``. Steps then pass
+    through unchanged; the episode ends where ``env``'s would (its horizon counts the replayed steps).
+    """
+
+    def __init__(self, env: Any, stalls: Sequence[Stall], margin: float = 0.01, steps: int = 10) -> None:
+        super().__init__(env)
+        from .servo import ServoPolicy
+
+        if not stalls:
+            raise ConfigError("recovery: no servo stalls to start episodes from; search more episodes "
+                              "(recovery.episodes)")
+        self.stalls = tuple(stalls)
+        self.observation_spec = env.observation_spec
+        self._servo = ServoPolicy(env.observation_spec)
+        self._detector = StallDetector(*arm_joint_limits(env), margin=margin, steps=steps)
+        self._rng = np.random.default_rng()
+
+    @property
+    def robosuite_env(self):
+        return self.env.unwrapped.robosuite_env
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        stall = self.stalls[int(self._rng.integers(len(self.stalls)))]
+        obs, info, step, fired, over, last = _servo_until_stall(self.env, self._servo, self._detector, stall.seed,
+                                                                stop_at=stall.step)
+        if over or step != stall.step or not fired:
+            raise RuntimeError(f"StallStartEnv: replaying seed {stall.seed} did not stall at step {stall.step} "
+                               f"(stopped at {step}, stalled: {fired}); the env differs from the one searched")
+        info = {**(last if step else info), "stall_seed": stall.seed, "stall_step": stall.step}
+        return obs, info
+
+
+@dataclass
+class RecoveryPolicy:
+    """The servo until a :class:`StallDetector` fires, then ``model`` (anything with sb3's ``predict``
+    on the flat observation) to the episode's end. One observation at a time; call
+    :meth:`start_episode` after each reset (the evaluation loop does), or pass ``episode_start=True``."""
+
+    model: Any
+    observation_spec: Any
+    lower: Sequence[float]
+    upper: Sequence[float]
+    margin: float = 0.01
+    steps: int = 10
+
+    def __post_init__(self) -> None:
+        from .servo import ServoPolicy
+
+        self._servo = ServoPolicy(self.observation_spec)
+        self._joints = _joint_slice(self.observation_spec)
+        self._detector = StallDetector(self.lower, self.upper, self.margin, self.steps)
+
+    @property
+    def took_over(self) -> bool:
+        """Whether the learned policy acts (the detector fired this episode)."""
+        return self._detector.fired
+
+    def start_episode(self) -> None:
+        self._detector.reset()
+
+    def predict(self, observation, state: Any = None, episode_start: Any = None, deterministic: bool = True):
+        """stable-baselines3-style ``predict`` for one observation: ``(action, state)``."""
+        if np.ndim(observation) != 1:
+            raise ValueError(f"RecoveryPolicy: takes one observation at a time, got shape {np.shape(observation)}")
+        if episode_start is not None and np.any(episode_start):
+            self.start_episode()
+        if self._detector.update(np.asarray(observation)[self._joints]):
+            return self.model.predict(observation, state, episode_start, deterministic)
+        return self._servo.action(observation).astype(np.float32), state
