@@ -250,6 +250,9 @@ class ModelMeta:
     output; None: the network's output is the action."""
     residual_hold: int = 1
     """A residual model's hold: the env steps each of its corrections is kept for."""
+    recovery: Any = None
+    """A recovery model's :class:`~.recovery.StallTest` (:mod:`.recovery`): it runs as the servo until the
+    test fires, then as the network; None: the network acts throughout."""
 
     @classmethod
     def parse(cls, data: Mapping[str, Any], source: Path) -> ModelMeta:
@@ -326,9 +329,25 @@ class ModelMeta:
                 raise bad("learning", f"a residual model learned 'rl-residual', got {learning!r}")
             hold = integer(f"{source}: residual.hold", residual.get("hold", 1), PolicyLoadError, 1,
                            integral_floats=False)
+        recovery = data.get("recovery")
+        if recovery is not None:
+            from .recovery import StallTest
+
+            fields_ = {"margin", "steps", "lower", "upper"}
+            if not isinstance(recovery, dict) or set(recovery) != fields_:
+                raise bad("recovery", f"expected an object with {', '.join(sorted(fields_))}, got {recovery!r}")
+            if learning not in (None, "rl-recovery"):
+                raise bad("learning", f"a recovery model learned 'rl-recovery', got {learning!r}")
+            if scale is not None:
+                raise bad("recovery", "not with residual (a model is one or the other)")
+            try:
+                recovery = StallTest(**recovery)
+            except ConfigError as e:
+                raise PolicyLoadError(f"{source}: {e}") from None
         return cls(algorithm=algorithm, env=env, observation_layout=layout,
                    observation_kwargs=tuple(kwargs.items()), policy_kwargs=policy_kwargs, action_space=action_space,
-                   goal_conditioned=goal, learning=learning, residual_scale=scale, residual_hold=hold)
+                   goal_conditioned=goal, learning=learning, residual_scale=scale, residual_hold=hold,
+                   recovery=recovery)
 
 
 def model_meta(model_path: str | Path) -> ModelMeta:
@@ -466,11 +485,24 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
     except ConfigError as e:
         raise PolicyLoadError(f"policy: {path.name}: {e}") from None
     policy = _load_network(path, cls, meta, device, observation_spec)
+    if meta.recovery is not None:
+        from .recovery import RecoveryPolicy
+
+        inner = _network_policy(policy, path, meta, observation_spec)
+        try:
+            return RecoveryPolicy(inner, observation_spec, meta.recovery), name
+        except ConfigError as e:
+            raise PolicyLoadError(f"policy: {path.name} is a recovery model of the servo: {e}") from None
+    return _network_policy(policy, path, meta, observation_spec), name
+
+
+def _network_policy(policy: Any, path: Path, meta: ModelMeta, observation_spec: ObservationSpec) -> Any:
+    """The loaded network as a policy on the flat observation (goal-conditioned, residual or plain)."""
     if meta.goal_conditioned:
         from ..envs.goal import GoalConditionedPolicy
 
         return GoalConditionedPolicy(TrainedPolicy(algorithm=meta.algorithm, policy=policy, path=path),
-                                     observation_spec), name
+                                     observation_spec)
     shape = policy.observation_space.shape
     if shape != (observation_spec.size,):
         raise PolicyLoadError(f"policy: {path.name} expects observations of shape {shape}, "
@@ -483,10 +515,10 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
             raise PolicyLoadError(f"policy: {path.name} is a residual model, but its network outputs "
                                   f"{policy.action_space.shape[0]} actions, not the {RESIDUAL_DIMS} a correction has")
         try:
-            return ResidualPolicy(trained, observation_spec, meta.residual_scale, meta.residual_hold), name
+            return ResidualPolicy(trained, observation_spec, meta.residual_scale, meta.residual_hold)
         except ConfigError as e:
             raise PolicyLoadError(f"policy: {path.name} is a residual model of the servo: {e}") from None
-    return trained, name
+    return trained
 
 
 # ------------------------------------------------------------------------------------------ weights only

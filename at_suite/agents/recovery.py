@@ -31,7 +31,7 @@ import numpy as np
 from ..checks import in_interval, integer
 from ..errors import ConfigError
 
-__all__ = ["RecoveryConfig", "Stall", "StallDetector", "StallStartEnv", "RecoveryPolicy", "stall_step",
+__all__ = ["RecoveryConfig", "Stall", "StallTest", "StallDetector", "StallStartEnv", "RecoveryPolicy", "stall_step",
            "find_stalls", "arm_joint_limits"]
 
 
@@ -96,24 +96,48 @@ def stall_step(joint_pos: np.ndarray, lower: Sequence[float], upper: Sequence[fl
     return None
 
 
-@dataclass
-class StallDetector:
-    """:func:`stall_step` online: :meth:`update` with each observation's joint positions; it returns
-    True from the stall on (it latches until :meth:`reset`)."""
+@dataclass(frozen=True)
+class StallTest:
+    """The stall test of one arm: its joint limits (rad) and :func:`stall_step`'s ``margin`` and ``steps``.
+    :class:`~at_suite.errors.ConfigError` names the field that is wrong."""
 
-    lower: np.ndarray
-    upper: np.ndarray
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
     margin: float = 0.01
     steps: int = 10
 
     def __post_init__(self) -> None:
-        self.lower = np.asarray(self.lower, dtype=float)
-        self.upper = np.asarray(self.upper, dtype=float)
-        if self.lower.shape != self.upper.shape or self.lower.ndim != 1 or np.any(self.lower >= self.upper):
-            raise ConfigError(f"recovery: joint limits must be two equal-length vectors with lower < upper, got "
-                              f"{self.lower.tolist()} and {self.upper.tolist()}")
-        self.margin = in_interval("recovery.margin", self.margin, ConfigError, 0.0, 1.0, low_open=True)
-        self.steps = integer("recovery.steps", self.steps, ConfigError, 1)
+        try:
+            lower, upper = (tuple(float(x) for x in v) for v in (self.lower, self.upper))
+        except (TypeError, ValueError):
+            raise ConfigError(f"recovery.lower/upper: expected lists of numbers, got {self.lower!r} and "
+                              f"{self.upper!r}") from None
+        if not lower or len(lower) != len(upper) or any(not lo < hi for lo, hi in zip(lower, upper)):
+            raise ConfigError(f"recovery.lower/upper: expected two equal-length lists with lower < upper, got "
+                              f"{list(lower)} and {list(upper)}")
+        object.__setattr__(self, "lower", lower)
+        object.__setattr__(self, "upper", upper)
+        object.__setattr__(self, "margin", in_interval("recovery.margin", self.margin, ConfigError, 0.0, 1.0,
+                                                       low_open=True))
+        object.__setattr__(self, "steps", integer("recovery.steps", self.steps, ConfigError, 1))
+
+    @classmethod
+    def of_env(cls, env: Any, margin: float = 0.01, steps: int = 10) -> StallTest:
+        """The test for the arm of ``env`` (a waypoint env's gymnasium adapter)."""
+        lower, upper = arm_joint_limits(env)
+        return cls(tuple(lower), tuple(upper), margin, steps)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"margin": self.margin, "steps": self.steps, "lower": list(self.lower), "upper": list(self.upper)}
+
+
+class StallDetector:
+    """:func:`stall_step` online: :meth:`update` with each observation's joint positions; it returns
+    True from the stall on (it latches until :meth:`reset`)."""
+
+    def __init__(self, test: StallTest) -> None:
+        self.test = test
+        self._lower, self._upper = np.asarray(test.lower), np.asarray(test.upper)
         self.reset()
 
     def reset(self) -> None:
@@ -122,8 +146,9 @@ class StallDetector:
 
     def update(self, joint_pos: np.ndarray) -> bool:
         if not self.fired:
-            self._run = self._run + 1 if _at_limit(joint_pos, self.lower, self.upper, self.margin) else 0
-            self.fired = self._run >= self.steps
+            at = _at_limit(joint_pos, self._lower, self._upper, self.test.margin)
+            self._run = self._run + 1 if at else 0
+            self.fired = self._run >= self.test.steps
         return self.fired
 
 
@@ -155,7 +180,7 @@ def find_stalls(env: Any, seeds: Iterable[int], margin: float = 0.01, steps: int
     from .servo import ServoPolicy
 
     servo = ServoPolicy(env.observation_spec)
-    detector = StallDetector(*arm_joint_limits(env), margin=margin, steps=steps)
+    detector = StallDetector(StallTest.of_env(env, margin, steps))
     out = []
     for seed in seeds:
         _, _, step, fired, over, _ = _servo_until_stall(env, servo, detector, int(seed))
@@ -185,7 +210,7 @@ class StallStartEnv(gymnasium.Wrapper):
         self.stalls = tuple(stalls)
         self.observation_spec = env.observation_spec
         self._servo = ServoPolicy(env.observation_spec)
-        self._detector = StallDetector(*arm_joint_limits(env), margin=margin, steps=steps)
+        self._detector = StallDetector(StallTest.of_env(env, margin, steps))
         self._rng = np.random.default_rng()
 
     @property
@@ -213,17 +238,17 @@ class RecoveryPolicy:
 
     model: Any
     observation_spec: Any
-    lower: Sequence[float]
-    upper: Sequence[float]
-    margin: float = 0.01
-    steps: int = 10
+    test: StallTest
 
     def __post_init__(self) -> None:
         from .servo import ServoPolicy
 
         self._servo = ServoPolicy(self.observation_spec)
         self._joints = _joint_slice(self.observation_spec)
-        self._detector = StallDetector(self.lower, self.upper, self.margin, self.steps)
+        if self._joints.stop - self._joints.start != len(self.test.lower):
+            raise ConfigError(f"recovery: the stall test has {len(self.test.lower)} joint limits, the observation "
+                              f"{self._joints.stop - self._joints.start} joints")
+        self._detector = StallDetector(self.test)
 
     @property
     def took_over(self) -> bool:

@@ -55,7 +55,7 @@ from .config import EVAL_SEED_LIMIT, TrainConfig, load_config
 from .her import GoalReplayBuffer, HerConfig
 from .evaluation import EVAL_WALL_TIME_KEY, STEP_KEY, evaluate, task_summary, write_json_atomic
 from .policies import meta_path
-from .recovery import RecoveryConfig, RecoveryPolicy, Stall, StallStartEnv, arm_joint_limits, find_stalls
+from .recovery import RecoveryConfig, RecoveryPolicy, Stall, StallStartEnv, StallTest, find_stalls
 from .residual import ResidualConfig, ResidualEnv, ResidualPolicy, zero_residual
 from .run_dir import RESUMABLE_FIELDS, RUN_FILES, clear_run, config_changes, locked, remove_orphans, truncate_monitors
 from .servo import ServoPolicy
@@ -277,8 +277,8 @@ class RunState:
     best: tuple[float, float] | None = None
     """The best ``(success rate, mean return)`` so far, the one ``best_model.zip`` has."""
     t0: float = field(default_factory=time.time)
-    recovery_limits: tuple[list[float], list[float]] | None = None
-    """A recovery run's arm joint limits (lower, upper), recorded with the detector in every model's meta."""
+    stall_test: StallTest | None = None
+    """A recovery run's stall test (the arm's joint limits and the detector), recorded in every model's meta."""
 
     @classmethod
     def start(cls, out_dir: Path, config: TrainConfig, layout: list, start: ResumePoint,
@@ -344,15 +344,8 @@ class RunState:
             "goal_conditioned": config.her is not None,
             **({"goal_layout": goal_layout()} if config.her is not None else {}),
             **({"residual": config.residual.to_dict()} if config.residual.active else {}),
-            **({"recovery": self._recovery_meta()} if config.recovery.active else {}),
+            **({"recovery": self.stall_test.to_dict()} if self.stall_test is not None else {}),
         }
-
-    def _recovery_meta(self) -> dict[str, Any]:
-        if self.recovery_limits is None:
-            raise RuntimeError("RunState: a recovery run's joint limits were not set")
-        lower, upper = self.recovery_limits
-        return {"margin": float(self.config.recovery.margin), "steps": self.config.recovery.steps,
-                "lower": list(lower), "upper": list(upper)}
 
     def record_progress(self, steps: int) -> None:
         """Steps and wall time so far into run.json, so that a killed run (no Ctrl-C) resumes with its totals."""
@@ -575,8 +568,7 @@ def _evaluate(model, eval_env, run: RunState, logger=None) -> dict[str, Any]:
         ResidualPolicy(model, eval_env.observation_spec, config.residual.scale, config.residual.hold) \
         if config.residual.active else model
     if config.recovery.active:
-        policy = RecoveryPolicy(policy, eval_env.observation_spec, *run.recovery_limits, config.recovery.margin,
-                                config.recovery.steps)
+        policy = RecoveryPolicy(policy, eval_env.observation_spec, run.stall_test)
     result = evaluate(eval_env, policy, episodes=config.eval.episodes, seed=config.eval.seed,
                       policy_name=f"step_{n}", progress=False)
     d = result.to_dict()
@@ -788,7 +780,7 @@ def _train(config: TrainConfig, out_dir: Path, start: ResumePoint, in_place: boo
                               _learner_options(config, eval_env.observation_spec, base_seed))
         run = RunState.start(out_dir, config, eval_env.observation_spec.to_list(), start, command)
         if config.recovery.active:
-            run.recovery_limits = tuple(x.tolist() for x in arm_joint_limits(eval_env))
+            run.stall_test = StallTest.of_env(eval_env, config.recovery.margin, config.recovery.steps)
         # sb3 seeds the VecEnv with the model's seed (seed + i) when it builds or loads a model: seed it
         # again so that training episodes use the seeds disjoint from evaluation's
         venv.seed(base_seed)

@@ -1,0 +1,253 @@
+"""Recovery RL on the servo (``at_suite.agents.recovery``): the stall test, the config's checks, the
+training env that starts at the servo's stalls, the policy that hands over at a stall, and a trained
+model's meta and loading."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from at_suite.agents.config import load_config
+from at_suite.agents.policies import PolicyLoadError, load_policy, meta_path, model_meta
+from at_suite.agents.recovery import (RecoveryConfig, RecoveryPolicy, Stall, StallDetector, StallStartEnv,
+                                      StallTest, find_stalls, stall_step)
+from at_suite.agents.servo import ServoPolicy
+from at_suite.errors import ConfigError
+
+LOWER, UPPER = (-1.0, -2.0), (1.0, 2.0)
+
+
+# ------------------------------------------------------------------------------------------ the stall test (pure)
+
+def _trajectory(at_limit: list[bool]) -> np.ndarray:
+    """Two joints; the second sits 0.005 rad from its upper limit where ``at_limit``, else mid-range."""
+    return np.array([[0.0, 1.995 if a else 0.0] for a in at_limit])
+
+
+def test_a_stall_is_the_step_that_completes_the_run_at_a_limit():
+    flags = [False, True, True, False, True, True, True, True]
+    assert stall_step(_trajectory(flags), LOWER, UPPER, 0.01, 3) == 6
+    assert stall_step(_trajectory(flags), LOWER, UPPER, 0.01, 4) == 7
+    assert stall_step(_trajectory(flags), LOWER, UPPER, 0.01, 5) is None
+
+
+def test_both_limits_count_and_the_margin_decides():
+    near_lower = np.array([[-0.99, 0.0]] * 3)
+    assert stall_step(near_lower, LOWER, UPPER, 0.02, 3) == 2
+    assert stall_step(near_lower, LOWER, UPPER, 0.005, 3) is None
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.booleans(), min_size=1, max_size=40), st.integers(1, 6))
+def test_the_online_detector_fires_where_the_trajectory_test_says_and_latches(flags, steps):
+    test = StallTest(LOWER, UPPER, 0.01, steps)
+    detector = StallDetector(test)
+    q = _trajectory(flags)
+    fired = [detector.update(row) for row in q]
+    expected = stall_step(q, LOWER, UPPER, 0.01, steps)
+    assert fired == [expected is not None and t >= expected for t in range(len(flags))]
+    detector.reset()
+    assert not detector.fired
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"lower": (0.0, 1.0), "upper": (1.0, 1.0)}, r"recovery\.lower/upper: expected two equal-length lists with lower < upper"),
+    ({"lower": (0.0,), "upper": (1.0, 2.0)}, r"recovery\.lower/upper: expected two equal-length"),
+    ({"lower": ("a",), "upper": (1.0,)}, r"recovery\.lower/upper: expected lists of numbers"),
+    ({"margin": 0.0}, r"recovery\.margin: expected a number above 0 to 1, got 0\.0"),
+    ({"steps": 0}, r"recovery\.steps: must be >= 1, got 0"),
+])
+def test_a_bad_stall_test_names_the_field(kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        StallTest(**{"lower": LOWER, "upper": UPPER, **kwargs})
+
+
+# ------------------------------------------------------------------------------------------ the config
+
+def _recovery_config(**recovery):
+    return load_config("configs/tiny.yaml").replace(recovery={"episodes": 4, **recovery})
+
+
+def test_a_recovery_config_learns_rl_recovery_and_records_its_section():
+    config = _recovery_config(margin=0.5, steps=3)
+    assert config.learning == "rl-recovery"
+    assert config.to_dict()["recovery"] == {"episodes": 4, "margin": 0.5, "steps": 3}
+    assert "recovery" not in load_config("configs/tiny.yaml").to_dict()
+
+
+def test_the_shipped_recovery_config_parses():
+    config = load_config("configs/waypoint_rl_recovery.yaml")
+    assert config.learning == "rl-recovery" and config.recovery.active and config.her is not None
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"recovery": {"episodes": -1}}, r"recovery\.episodes: must be >= 0, got -1"),
+    ({"recovery": {"episodes": 4, "margin": 2}}, r"recovery\.margin: expected a number above 0 to 1"),
+    ({"recovery": {"episodes": 4, "when": 1}}, r"recovery\.when"),
+    ({"recovery": {"episodes": 4}, "residual": {"scale": 0.2}}, r"residual: not with recovery"),
+    ({"recovery": {"episodes": 4}, "guide": {"steps": 100}}, r"guide\.steps: a recovery learner"),
+    ({"recovery": {"episodes": 4}, "algorithm": "PPO"}, r"recovery: only for the off-policy algorithms"),
+    ({"recovery": {"episodes": 4}, "learning": "rl"}, r"learning: 'rl' does not describe this run's recovery"),
+])
+def test_bad_recovery_configs_name_the_field(change, message):
+    data = {"env": "WaypointReach", "env_kwargs": {"n_waypoints": 1, "horizon": 50}, **change}
+    with pytest.raises(ConfigError, match=message):
+        load_config(data)
+
+
+def test_recovery_config_checks_its_own_values():
+    assert not RecoveryConfig().active
+    with pytest.raises(ConfigError, match=r"recovery\.steps: expected an integer"):
+        RecoveryConfig(episodes=2, steps=2.5)
+
+
+# ------------------------------------------------------------------------------------------ the policy
+
+class _Constant:
+    def __init__(self, value):
+        self.value = np.asarray(value, dtype=np.float32)
+        self.calls = 0
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        self.calls += 1
+        return self.value.copy(), state
+
+
+@pytest.fixture(scope="module")
+def spec():
+    from at_suite.envs.observation import waypoint_observation_spec
+
+    return waypoint_observation_spec(7)
+
+
+def _obs(spec, joint_pos):
+    obs = np.zeros(spec.size, dtype=np.float32)
+    sl = spec.slices()
+    obs[sl["joint_pos"]] = joint_pos
+    obs[sl["pos_error"]] = [0.5, 0.0, 0.0]
+    return obs
+
+
+def test_the_policy_is_the_servo_until_the_stall_and_the_model_after(spec):
+    test = StallTest((-1.0,) * 7, (1.0,) * 7, 0.01, 2)
+    model = _Constant([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    policy = RecoveryPolicy(model, spec, test)
+    free, at_limit = _obs(spec, np.zeros(7)), _obs(spec, [0.995] + [0.0] * 6)
+    servo = ServoPolicy(spec).action(free).astype(np.float32)
+    assert np.array_equal(policy.predict(free)[0], servo)
+    assert np.array_equal(policy.predict(at_limit)[0], ServoPolicy(spec).action(at_limit).astype(np.float32))
+    assert not policy.took_over and model.calls == 0
+    assert np.array_equal(policy.predict(at_limit)[0], model.value) and policy.took_over
+    assert np.array_equal(policy.predict(free)[0], model.value)  # the model keeps the episode
+    policy.start_episode()
+    assert np.array_equal(policy.predict(free)[0], servo) and not policy.took_over
+
+
+def test_the_policy_takes_one_observation_and_the_arm_the_test_has(spec):
+    policy = RecoveryPolicy(_Constant(np.zeros(7)), spec, StallTest((-1.0,) * 7, (1.0,) * 7))
+    with pytest.raises(ValueError, match="one observation at a time"):
+        policy.predict(np.zeros((2, spec.size)))
+    with pytest.raises(ConfigError, match="the stall test has 2 joint limits, the observation 7 joints"):
+        RecoveryPolicy(_Constant(np.zeros(7)), spec, StallTest(LOWER, UPPER))
+
+
+# ------------------------------------------------------------------------------------------ the env, training, loading
+
+@pytest.fixture(scope="module")
+def reach():
+    from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+    env = make_gymnasium_env("WaypointReach", n_waypoints=1, horizon=50)
+    yield env
+    env.close()
+
+
+@pytest.mark.slow
+def test_an_episode_starts_at_a_stall_replayed_exactly(reach):
+    # joint 4 starts 0.44 rad from its upper limit: a 0.5 rad margin makes every servo episode stall
+    stalls = find_stalls(reach, [5, 6], margin=0.5, steps=3)
+    assert [s.seed for s in stalls] == [5, 6] and all(s.step >= 2 for s in stalls)
+    servo = ServoPolicy(reach.observation_spec)
+    obs, _ = reach.reset(seed=stalls[0].seed)
+    for _ in range(stalls[0].step):
+        obs, *_ = reach.step(servo.action(obs))
+    env = StallStartEnv(reach, stalls[:1], margin=0.5, steps=3)
+    start, info = env.reset(seed=0)
+    assert np.array_equal(start, obs)
+    assert info["stall_seed"] == stalls[0].seed and info["stall_step"] == stalls[0].step
+    env.step(np.zeros(7, dtype=np.float32))
+    bad = StallStartEnv(reach, [Stall(stalls[0].seed, stalls[0].step + 5)], margin=0.5, steps=3)
+    with pytest.raises(RuntimeError, match="did not stall at step"):
+        bad.reset(seed=0)
+    with pytest.raises(ConfigError, match="no servo stalls"):
+        StallStartEnv(reach, [], margin=0.5, steps=3)
+
+
+@pytest.mark.slow
+def test_the_start_is_drawn_from_the_reset_seed(reach):
+    stalls = find_stalls(reach, [5, 6, 7, 8], margin=0.5, steps=3)
+    env = StallStartEnv(reach, stalls, margin=0.5, steps=3)
+    draws = [env.reset(seed=11)[1]["stall_seed"]] + [env.reset()[1]["stall_seed"] for _ in range(5)]
+    again = [env.reset(seed=11)[1]["stall_seed"]] + [env.reset()[1]["stall_seed"] for _ in range(5)]
+    assert draws == again and len(set(draws)) > 1
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A tiny recovery run (every servo episode stalls at a 0.5 rad margin) and its final model."""
+    from at_suite.agents.training import train
+
+    out = tmp_path_factory.mktemp("recovery") / "run"
+    train(_recovery_config(margin=0.5, steps=3), out, progress=False)
+    return out
+
+
+@pytest.mark.slow
+def test_a_recovery_run_searches_its_stalls_once_and_records_its_test(trained, reach):
+    from at_suite.agents.training import STALLS_FILE
+
+    saved = json.loads((trained / STALLS_FILE).read_text())
+    assert saved["search"]["episodes"] == 4 and len(saved["stalls"]) == 4
+    assert all(seed >= 1_000_000 for seed, _ in saved["stalls"])  # training seeds, never evaluation ones
+    meta = json.loads(meta_path(trained / "final_model.zip").read_text())
+    assert meta["learning"] == "rl-recovery"
+    assert meta["recovery"]["margin"] == 0.5 and meta["recovery"]["steps"] == 3 and len(meta["recovery"]["lower"]) == 7
+    policy, _ = load_policy(str(trained / "final_model.zip"), reach.observation_spec, env="WaypointReach")
+    assert isinstance(policy, RecoveryPolicy) and policy.test == model_meta(trained / "final_model.zip").recovery
+    obs, _ = reach.reset(seed=1)
+    policy.start_episode()
+    assert np.array_equal(policy.predict(obs)[0], ServoPolicy(reach.observation_spec).action(obs).astype(np.float32))
+
+
+@pytest.mark.slow
+def test_a_resumed_recovery_run_reads_its_saved_stalls(trained, tmp_path, monkeypatch):
+    from at_suite.agents import training
+
+    config = _recovery_config(margin=0.5, steps=3)
+    monkeypatch.setattr(training, "_search_stalls", lambda *a: pytest.fail("searched again"))
+    assert training.stall_pool(config, trained, progress=False) == \
+        [Stall(a, b) for a, b in json.loads((trained / training.STALLS_FILE).read_text())["stalls"]]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("recovery, extra, message", [
+    ({"margin": 0.5, "steps": 3}, {}, r"recovery: expected an object with lower, margin, steps, upper"),
+    ({"margin": 0.5, "steps": 0, "lower": [0.0], "upper": [1.0]}, {}, r"recovery\.steps: must be >= 1"),
+    ({"margin": 0.5, "steps": 3, "lower": [0.0], "upper": [1.0]}, {"learning": "rl"},
+     r"learning: a recovery model learned 'rl-recovery'"),
+    ({"margin": 0.5, "steps": 3, "lower": [0.0], "upper": [1.0]}, {"residual": {"scale": 0.2}, "learning": None},
+     r"recovery: not with residual"),
+])
+def test_a_bad_recovery_meta_is_refused(trained, tmp_path, recovery, extra, message):
+    import shutil
+
+    copy = tmp_path / "m.zip"
+    shutil.copy(trained / "final_model.zip", copy)
+    meta = json.loads(meta_path(trained / "final_model.zip").read_text())
+    meta_path(copy).write_text(json.dumps({**meta, "recovery": recovery, **extra}))
+    with pytest.raises(PolicyLoadError, match=message):
+        model_meta(copy)
