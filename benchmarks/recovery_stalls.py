@@ -1,0 +1,89 @@
+"""How often a policy finishes the episode from the servo's stalls, against the servo itself.
+
+Searches ``--episodes`` servo episodes of WaypointReach (its target distribution unless
+``--env-kwarg`` says otherwise; seeds ``--seed``, ``--seed + 1``, ...) for stalls
+(:func:`at_suite.agents.recovery.find_stalls`: some arm joint within ``--margin`` rad of a limit for
+``--steps`` steps). From each stall (replayed exactly) the servo, and then each ``--policies`` entry,
+acts to the episode's end; a row counts the episodes that end in success. For a recovery model
+(``rl-recovery``) the policy from the stall is its learned network, the part that acts after a stall;
+for any other model, the model itself.
+
+    python benchmarks/recovery_stalls.py --policies rl runs/waypoint_rl_recovery --episodes 1000 --seed 20000 [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+import at_suite  # noqa: F401  (registers the envs)
+from at_suite.agents.policies import load_policy
+from at_suite.agents.recovery import RecoveryPolicy, StallStartEnv, find_stalls
+from at_suite.agents.servo import ServoPolicy
+from at_suite.cli import env_kwarg, non_negative_int, positive_int
+from at_suite.envs.gymnasium_env import make_gymnasium_env
+from at_suite.outputs import write_json_atomic
+
+
+def finish_from_stall(env, stall, policy, margin: float, steps: int) -> bool:
+    """Whether ``policy`` (one observation at a time) ends the episode started at ``stall`` in success."""
+    start = StallStartEnv(env, [stall], margin, steps)
+    obs, _ = start.reset(seed=0)
+    done, info = False, {"is_success": False}
+    while not done:
+        obs, _, terminated, truncated, info = start.step(policy.predict(obs, deterministic=True)[0])
+        done = terminated or truncated
+    return bool(info["is_success"])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policies", nargs="+", required=True, help="models (zips, run directories or shipped names)")
+    parser.add_argument("--episodes", type=positive_int, default=1000, help="servo episodes searched (default 1000)")
+    parser.add_argument("--seed", type=non_negative_int, default=20000, help="seed of the first episode (default 20000)")
+    parser.add_argument("--margin", type=float, default=0.01, help="rad from a joint limit (default 0.01)")
+    parser.add_argument("--steps", type=positive_int, default=10, help="steps at a limit (default 10)")
+    parser.add_argument("--horizon", type=positive_int, help="episode length in steps (default: the env's)")
+    parser.add_argument("--env-kwarg", type=env_kwarg, action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--json", help="write the per-stall outcomes here")
+    args = parser.parse_args(argv)
+    from tqdm.auto import tqdm
+
+    env_kwargs = {**dict(args.env_kwarg), **({"horizon": args.horizon} if args.horizon else {})}
+    env = make_gymnasium_env("WaypointReach", **env_kwargs)
+    policies = {}
+    for spec in args.policies:  # every model loads before any episode runs
+        policy, name = load_policy(spec, env.observation_spec, env=env)
+        policies[name] = policy.model if isinstance(policy, RecoveryPolicy) else policy
+    with tqdm(total=args.episodes, desc="servo episodes", unit="ep", disable=None) as bar:
+        stalls = find_stalls(env, range(args.seed, args.seed + args.episodes), args.margin, args.steps,
+                             progress=bar.update)
+    rows = {"servo": ServoPolicy(env.observation_spec), **policies}
+    outcomes: dict[str, list[bool]] = {}
+    with tqdm(total=len(stalls) * len(rows), desc="from the stalls", unit="ep", disable=None) as bar:
+        for name, policy in rows.items():
+            outcomes[name] = []
+            for stall in stalls:
+                outcomes[name].append(finish_from_stall(env, stall, policy, args.margin, args.steps))
+                bar.update(1)
+    env.close()
+    servo = np.array(outcomes["servo"])
+    print(f"\n{len(stalls)} stalls in {args.episodes} servo episodes (seeds {args.seed}-{args.seed + args.episodes - 1})\n")
+    print("| from the stall | episodes ending in success | servo failures it solves | servo successes it loses |")
+    print("|---|---|---|---|")
+    for name, got in outcomes.items():
+        got_ = np.array(got)
+        print(f"| {name} | {got_.sum()} / {len(stalls)} | {int(np.sum(got_ & ~servo))} of {int(np.sum(~servo))} | "
+              f"{int(np.sum(~got_ & servo))} |")
+    if args.json:
+        write_json_atomic(args.json, {
+            "episodes": args.episodes, "seed": args.seed, "margin": args.margin, "steps": args.steps,
+            "env_kwargs": env_kwargs, "stalls": [[s.seed, s.step] for s in stalls],
+            "success": outcomes})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

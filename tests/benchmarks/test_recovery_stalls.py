@@ -1,0 +1,33 @@
+"""benchmarks/recovery_stalls.py: episodes finished from the servo's stalls."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+
+@pytest.mark.slow
+def test_the_servo_from_its_stall_ends_as_its_whole_episode_does(load_benchmark, tmp_path):
+    from at_suite.agents.servo import ServoPolicy
+    from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+    bench = load_benchmark("recovery_stalls")
+    out = tmp_path / "stalls.json"
+    kwargs = ["--env-kwarg", "n_waypoints=1", "--horizon", "60"]
+    assert bench.main(["--policies", "servo", "--episodes", "4", "--seed", "7", "--margin", "0.5", "--steps", "3",
+                       *kwargs, "--json", str(out)]) == 0
+    record = json.loads(out.read_text())
+    assert [s for s, _ in record["stalls"]] == [7, 8, 9, 10]  # joint 4 starts 0.44 rad from its limit
+    env = make_gymnasium_env("WaypointReach", n_waypoints=1, horizon=60)
+    servo, whole = ServoPolicy(env.observation_spec), []
+    for seed in range(7, 11):
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(servo.action(obs))
+            done = terminated or truncated
+        whole.append(bool(info["is_success"]))
+    env.close()
+    assert record["success"]["servo"] == whole
+    assert list(record["success"]) == ["servo"]  # the named servo is the baseline row, not a second one
