@@ -469,10 +469,10 @@ def learning_of(guide: GuideConfig, total_steps: int, residual: ResidualConfig =
     """What the actor of a run with ``guide`` learns from (:data:`LEARNING`): ``rl-residual`` for a
     residual learner; ``rl-recovery`` for a recovery learner; ``rl`` without a guide; ``clone`` when it clones the servo for every step it takes
     (a cloning guide that acts past ``total_steps``, or ``after: clone``); else ``rl-from-demos``."""
-    if residual.active:
-        return "rl-residual"
     if recovery.active:
         return "rl-recovery"
+    if residual.active:
+        return "rl-residual"
     if not guide.steps:
         return "rl"
     if guide.bc_learning_rate > 0 and (guide.after == "clone" or guide.steps >= total_steps):
@@ -491,7 +491,7 @@ def _learning(value: Any, guide: GuideConfig, total_steps: int, residual: Residu
         raise ConfigError(f"guide.steps: a pure-RL run (learning: rl) takes no guide or cloning; the servo acts "
                           f"for {guide.steps} steps here (set guide.steps: 0, or learning: {derived})")
     if value != derived:
-        what = "residual" if residual.active else "recovery" if recovery.active else "guide"
+        what = "recovery" if recovery.active else "residual" if residual.active else "guide"
         raise ConfigError(f"learning: {value!r} does not describe this run's {what}, which makes it {derived!r}")
     return value
 
@@ -519,8 +519,8 @@ def _check_residual(env: str, algorithm: str, guide: GuideConfig, her: HerConfig
 
 def _check_recovery(env: str, algorithm: str, guide: GuideConfig, residual: ResidualConfig,
                     mix_envs: tuple[Any, ...]) -> None:
-    """A recovery learner: off-policy, on a waypoint env (the servo's), without a guide, a residual or
-    other workers' envs (every episode starts at one of the main env's servo stalls)."""
+    """A recovery learner: off-policy, on a waypoint env (the servo's), without a guide or other workers'
+    envs (every episode starts at one of the main env's servo stalls); with a residual, SAC's."""
     if algorithm not in OFF_POLICY:
         raise ConfigError(f"recovery: only for the off-policy algorithms ({', '.join(sorted(OFF_POLICY))}), "
                           f"not {algorithm}")
@@ -528,8 +528,6 @@ def _check_recovery(env: str, algorithm: str, guide: GuideConfig, residual: Resi
         raise ConfigError(f"recovery: the servo whose stalls it starts from is the waypoint envs'; {env} has no waypoints")
     if guide.steps:
         raise ConfigError("guide.steps: a recovery learner acts from the servo's stalls on; set guide.steps: 0")
-    if residual.active:
-        raise ConfigError("residual: not with recovery (choose one way of building on the servo)")
     if mix_envs:
         raise ConfigError("mix_envs: not with recovery (every worker starts at the main env's servo stalls)")
 

@@ -325,7 +325,7 @@ class ModelMeta:
                                 low_open=True)
             if goal:
                 raise bad("residual", "a residual model reads the flat observation, not goals")
-            if learning not in (None, "rl-residual"):
+            if learning not in (None, "rl-residual") and "recovery" not in data:
                 raise bad("learning", f"a residual model learned 'rl-residual', got {learning!r}")
             hold = integer(f"{source}: residual.hold", residual.get("hold", 1), PolicyLoadError, 1,
                            integral_floats=False)
@@ -338,8 +338,6 @@ class ModelMeta:
                 raise bad("recovery", f"expected an object with {', '.join(sorted(fields_))}, got {recovery!r}")
             if learning not in (None, "rl-recovery"):
                 raise bad("learning", f"a recovery model learned 'rl-recovery', got {learning!r}")
-            if scale is not None:
-                raise bad("recovery", "not with residual (a model is one or the other)")
             try:
                 recovery = StallTest(**recovery)
             except ConfigError as e:

@@ -13,8 +13,10 @@ a learned policy once the servo has stalled:
 * :class:`RecoveryPolicy` (running): the servo, then the learned policy from the detector's firing to
   the episode's end.
 
-The learner is ordinary SAC (with goal relabelling when the config asks for it). Its actor's update
-comes from the env's reward alone; the servo only chooses where its episodes start. The model's meta
+The learner is ordinary SAC (with goal relabelling when the config asks for it), or a residual learner
+(:mod:`.residual`: after the stall the servo still acts, plus the learned correction). Its actor's
+update comes from the env's reward alone; the servo chooses where its episodes start (and, with a
+residual, is what the correction corrects). The model's meta
 records ``recovery`` (the detector and the arm's joint limits); :func:`~.policies.load_policy` reads
 it and wraps the network in :class:`RecoveryPolicy`.
 """
@@ -257,6 +259,9 @@ class RecoveryPolicy:
 
     def start_episode(self) -> None:
         self._detector.reset()
+        inner = getattr(self.model, "start_episode", None)  # a held residual's correction
+        if inner is not None:
+            inner()
 
     def predict(self, observation, state: Any = None, episode_start: Any = None, deterministic: bool = True):
         """stable-baselines3-style ``predict`` for one observation: ``(action, state)``."""

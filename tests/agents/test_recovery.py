@@ -79,6 +79,13 @@ def test_a_recovery_config_learns_rl_recovery_and_records_its_section():
     assert "recovery" not in load_config("configs/tiny.yaml").to_dict()
 
 
+def test_a_residual_recovery_config_learns_rl_recovery():
+    config = _recovery_config().replace(residual={"scale": 0.5})
+    assert config.learning == "rl-recovery" and config.residual.active
+    with pytest.raises(ConfigError, match=r"learning: 'rl-residual' does not describe this run's recovery"):
+        load_config({**config.to_dict(), "learning": "rl-residual"})
+
+
 def test_the_shipped_recovery_config_parses():
     config = load_config("configs/waypoint_rl_recovery.yaml")
     assert config.learning == "rl-recovery" and config.recovery.active and config.her is not None
@@ -88,10 +95,11 @@ def test_the_shipped_recovery_config_parses():
     ({"recovery": {"episodes": -1}}, r"recovery\.episodes: must be >= 0, got -1"),
     ({"recovery": {"episodes": 4, "margin": 2}}, r"recovery\.margin: expected a number above 0 to 1"),
     ({"recovery": {"episodes": 4, "when": 1}}, r"recovery\.when"),
-    ({"recovery": {"episodes": 4}, "residual": {"scale": 0.2}}, r"residual: not with recovery"),
     ({"recovery": {"episodes": 4}, "guide": {"steps": 100}}, r"guide\.steps: a recovery learner"),
     ({"recovery": {"episodes": 4}, "algorithm": "PPO"}, r"recovery: only for the off-policy algorithms"),
     ({"recovery": {"episodes": 4}, "learning": "rl"}, r"learning: 'rl' does not describe this run's recovery"),
+    ({"recovery": {"episodes": 4}, "env": "Push", "env_kwargs": {}}, r"recovery: .*Push has no waypoints"),
+    ({"recovery": {"episodes": 4}, "n_envs": 2, "mix_envs": [{"env": "WaypointDoor"}]}, r"mix_envs: not with recovery"),
 ])
 def test_bad_recovery_configs_name_the_field(change, message):
     data = {"env": "WaypointReach", "env_kwargs": {"n_waypoints": 1, "horizon": 50}, **change}
@@ -239,8 +247,6 @@ def test_a_resumed_recovery_run_reads_its_saved_stalls(trained, tmp_path, monkey
     ({"margin": 0.5, "steps": 0, "lower": [0.0], "upper": [1.0]}, {}, r"recovery\.steps: must be >= 1"),
     ({"margin": 0.5, "steps": 3, "lower": [0.0], "upper": [1.0]}, {"learning": "rl"},
      r"learning: a recovery model learned 'rl-recovery'"),
-    ({"margin": 0.5, "steps": 3, "lower": [0.0], "upper": [1.0]}, {"residual": {"scale": 0.2}, "learning": None},
-     r"recovery: not with residual"),
 ])
 def test_a_bad_recovery_meta_is_refused(trained, tmp_path, recovery, extra, message):
     import shutil
