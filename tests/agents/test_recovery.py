@@ -257,3 +257,40 @@ def test_a_bad_recovery_meta_is_refused(trained, tmp_path, recovery, extra, mess
     meta_path(copy).write_text(json.dumps({**meta, "recovery": recovery, **extra}))
     with pytest.raises(PolicyLoadError, match=message):
         model_meta(copy)
+
+
+def test_a_new_episode_also_restarts_the_inner_policy(spec):
+    class Held(_Constant):
+        started = 0
+
+        def start_episode(self):
+            self.started += 1
+
+    inner = Held(np.zeros(7))
+    policy = RecoveryPolicy(inner, spec, StallTest((-1.0,) * 7, (1.0,) * 7))
+    policy.start_episode()
+    assert inner.started == 1
+
+
+@pytest.mark.slow
+def test_a_residual_recovery_run_loads_as_the_servo_then_servo_plus_correction(tmp_path, reach):
+    from at_suite.agents.residual import ResidualPolicy
+    from at_suite.agents.training import train
+
+    out = tmp_path / "run"
+    train(_recovery_config(margin=0.5, steps=3).replace(residual={"scale": 0.5}, critic_warmup_steps=20), out,
+          progress=False)
+    meta = json.loads(meta_path(out / "final_model.zip").read_text())
+    assert meta["learning"] == "rl-recovery" and meta["residual"]["scale"] == 0.5 and meta["recovery"]["steps"] == 3
+    policy, _ = load_policy(str(out / "final_model.zip"), reach.observation_spec, env="WaypointReach")
+    assert isinstance(policy, RecoveryPolicy) and isinstance(policy.model, ResidualPolicy)
+    servo = ServoPolicy(reach.observation_spec)
+    obs, _ = reach.reset(seed=2)
+    policy.start_episode()
+    acted = []
+    for _ in range(4):
+        action = policy.predict(obs)[0]
+        acted.append(np.array_equal(action, servo.action(obs).astype(np.float32)))
+        obs, *_ = reach.step(action)
+    assert acted[:2] == [True, True] and policy.took_over  # the servo alone until the third step's stall
+    assert not all(acted[2:])  # then the servo plus the learned correction
