@@ -1,5 +1,6 @@
-# Recovery RL with a residual: the servo acts alone until it stalls at a joint limit, then the servo
-# plus a correction that SAC learns from the reward alone (at_suite/agents/recovery.py, residual.py).
+# Recovery RL with a residual: the servo acts alone until it stalls at a joint limit, then, until the
+# stalled waypoint is reached, the servo plus a correction that SAC learns from the reward alone
+# (at_suite/agents/recovery.py, residual.py).
 # Every training episode starts at one of the servo's stalls on the target distribution (45 deg cone);
 # the correction starts at 0, so the agent starts as the servo.
 #   at-suite train --config configs/waypoint_rl_recovery_residual.yaml --out runs/waypoint_rl_recovery_residual
@@ -14,6 +15,7 @@ recovery:
   episodes: 1200          # servo episodes searched for stalls (training seeds)
   margin: 0.01            # rad from a joint limit
   steps: 10               # consecutive steps at a limit
+  until: waypoint         # the correction acts until the stalled waypoint is reached; each training episode ends there
 residual:
   scale: 0.5              # up to 0.25 rad per step of rotation and 2.5 cm of translation added to the servo's
   initial_log_std: -1.0

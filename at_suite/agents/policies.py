@@ -334,8 +334,8 @@ class ModelMeta:
             from .recovery import StallTest
 
             fields_ = {"margin", "steps", "lower", "upper"}
-            if not isinstance(recovery, dict) or set(recovery) != fields_:
-                raise bad("recovery", f"expected an object with {', '.join(sorted(fields_))}, got {recovery!r}")
+            if not isinstance(recovery, dict) or not fields_ <= set(recovery) <= fields_ | {"until"}:
+                raise bad("recovery", f"expected an object with {', '.join(sorted(fields_))} (and until), got {recovery!r}")
             if learning not in (None, "rl-recovery"):
                 raise bad("learning", f"a recovery model learned 'rl-recovery', got {learning!r}")
             try:

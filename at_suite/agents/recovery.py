@@ -11,7 +11,8 @@ a learned policy once the servo has stalled:
   with the stall's seed and replays the servo up to the stall, so the learner only sees the states
   where the servo failed or nearly failed.
 * :class:`RecoveryPolicy` (running): the servo, then the learned policy from the detector's firing to
-  the episode's end.
+  the episode's end (``until: episode``), or until the stalled waypoint is reached (``until:
+  waypoint``), after which the servo acts again and the detector watches for the next stall.
 
 The learner is ordinary SAC (with goal relabelling when the config asks for it), or a residual learner
 (:mod:`.residual`: after the stall the servo still acts, plus the learned correction). Its actor's
@@ -33,7 +34,10 @@ import numpy as np
 from ..checks import in_interval, integer
 from ..errors import ConfigError
 
-__all__ = ["RecoveryConfig", "Stall", "StallTest", "StallDetector", "StallStartEnv", "RecoveryPolicy", "stall_step",
+UNTIL = ("episode", "waypoint")
+"""How long the learned policy acts after a stall: to the episode's end, or until the stalled waypoint is reached."""
+
+__all__ = ["UNTIL", "RecoveryConfig", "Stall", "StallTest", "StallDetector", "StallStartEnv", "RecoveryPolicy", "stall_step",
            "find_stalls", "arm_joint_limits"]
 
 
@@ -45,24 +49,37 @@ class RecoveryConfig:
         seeds (from the run's training seed range), never evaluation ones.
     :param margin: rad from a joint limit that counts as at the limit.
     :param steps: consecutive steps at a limit that make a stall.
+    :param until: ``episode``: the learned policy acts from the stall to the episode's end; ``waypoint``:
+        until the stalled waypoint is reached, and each training episode ends there (truncated).
     """
 
     episodes: int = 0
     margin: float = 0.01
     steps: int = 10
+    until: str = "episode"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "episodes", integer("recovery.episodes", self.episodes, ConfigError, 0))
         object.__setattr__(self, "margin", in_interval("recovery.margin", self.margin, ConfigError, 0.0, 1.0,
                                                        low_open=True))
         object.__setattr__(self, "steps", integer("recovery.steps", self.steps, ConfigError, 1))
+        _check_until(self.until)
 
     @property
     def active(self) -> bool:
         return self.episodes > 0
 
-    def to_dict(self) -> dict[str, float]:
-        return {"episodes": self.episodes, "margin": float(self.margin), "steps": self.steps}
+    def to_dict(self) -> dict[str, Any]:
+        """The fields (``until`` only when it is not ``episode``, so earlier records read as before)."""
+        d: dict[str, Any] = {"episodes": self.episodes, "margin": float(self.margin), "steps": self.steps}
+        if self.until != "episode":
+            d["until"] = self.until
+        return d
+
+
+def _check_until(until: Any) -> None:
+    if until not in UNTIL:
+        raise ConfigError(f"recovery.until: expected one of {', '.join(map(repr, UNTIL))}, got {until!r}")
 
 
 @dataclass(frozen=True)
@@ -107,8 +124,11 @@ class StallTest:
     upper: tuple[float, ...]
     margin: float = 0.01
     steps: int = 10
+    until: str = "episode"
+    """:class:`RecoveryConfig`'s ``until``: how long the learned policy acts after a stall."""
 
     def __post_init__(self) -> None:
+        _check_until(self.until)
         try:
             lower, upper = (tuple(float(x) for x in v) for v in (self.lower, self.upper))
         except (TypeError, ValueError):
@@ -124,13 +144,16 @@ class StallTest:
         object.__setattr__(self, "steps", integer("recovery.steps", self.steps, ConfigError, 1))
 
     @classmethod
-    def of_env(cls, env: Any, margin: float = 0.01, steps: int = 10) -> StallTest:
+    def of_env(cls, env: Any, margin: float = 0.01, steps: int = 10, until: str = "episode") -> StallTest:
         """The test for the arm of ``env`` (a waypoint env's gymnasium adapter)."""
         lower, upper = arm_joint_limits(env)
-        return cls(tuple(lower), tuple(upper), margin, steps)
+        return cls(tuple(lower), tuple(upper), margin, steps, until)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"margin": self.margin, "steps": self.steps, "lower": list(self.lower), "upper": list(self.upper)}
+        d = {"margin": self.margin, "steps": self.steps, "lower": list(self.lower), "upper": list(self.upper)}
+        if self.until != "episode":
+            d["until"] = self.until
+        return d
 
 
 class StallDetector:
@@ -199,10 +222,13 @@ class StallStartEnv(gymnasium.Wrapper):
     ``reset(seed=s)`` seeds the choice of stall; the stall's own seed resets ``env`` and the servo is
     replayed to the stall's step (a deterministic replay: the servo and the simulation are). The
     reset's info is the replay's last step's, with ``stall_seed`` and ``stall_step``. Steps then pass
-    through unchanged; the episode ends where ``env``'s would (its horizon counts the replayed steps).
+    through unchanged; the episode ends where ``env``'s would (its horizon counts the replayed steps),
+    and with ``until="waypoint"`` also when the stalled waypoint is reached (truncated, with
+    ``info["recovered"]``).
     """
 
-    def __init__(self, env: Any, stalls: Sequence[Stall], margin: float = 0.01, steps: int = 10) -> None:
+    def __init__(self, env: Any, stalls: Sequence[Stall], margin: float = 0.01, steps: int = 10,
+                 until: str = "episode") -> None:
         super().__init__(env)
         from .servo import ServoPolicy
 
@@ -214,6 +240,9 @@ class StallStartEnv(gymnasium.Wrapper):
         self._servo = ServoPolicy(env.observation_spec)
         self._detector = StallDetector(StallTest.of_env(env, margin, steps))
         self._rng = np.random.default_rng()
+        _check_until(until)
+        self.until = until
+        self._reached_at_start: int | None = None
 
     @property
     def robosuite_env(self):
@@ -229,7 +258,15 @@ class StallStartEnv(gymnasium.Wrapper):
             raise RuntimeError(f"StallStartEnv: replaying seed {stall.seed} did not stall at step {stall.step} "
                                f"(stopped at {step}, stalled: {fired}); the env differs from the one searched")
         info = {**(last if step else info), "stall_seed": stall.seed, "stall_step": stall.step}
+        self._reached_at_start = int(info["waypoints_reached"])
         return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if self.until == "waypoint" and int(info["waypoints_reached"]) > self._reached_at_start:
+            info = {**info, "recovered": True}
+            truncated = True
+        return obs, reward, terminated, truncated, info
 
 
 @dataclass
@@ -251,6 +288,10 @@ class RecoveryPolicy:
             raise ConfigError(f"recovery: the stall test has {len(self.test.lower)} joint limits, the observation "
                               f"{self._joints.stop - self._joints.start} joints")
         self._detector = StallDetector(self.test)
+        self._progress = self.observation_spec.slices().get("progress")
+        if self.test.until == "waypoint" and self._progress is None:
+            raise ConfigError("recovery.until: 'waypoint' reads 'progress' from the observation, which has none")
+        self._progress_at_stall: float | None = None
 
     @property
     def took_over(self) -> bool:
@@ -259,6 +300,7 @@ class RecoveryPolicy:
 
     def start_episode(self) -> None:
         self._detector.reset()
+        self._progress_at_stall = None
         inner = getattr(self.model, "start_episode", None)  # a held residual's correction
         if inner is not None:
             inner()
@@ -269,6 +311,12 @@ class RecoveryPolicy:
             raise ValueError(f"RecoveryPolicy: takes one observation at a time, got shape {np.shape(observation)}")
         if episode_start is not None and np.any(episode_start):
             self.start_episode()
-        if self._detector.update(np.asarray(observation)[self._joints]):
+        observation = np.asarray(observation)
+        if self._detector.fired and self.test.until == "waypoint" and \
+                float(observation[self._progress][0]) != self._progress_at_stall:  # the stalled waypoint reached
+            self.start_episode()
+        if self._detector.update(observation[self._joints]):
+            if self._progress_at_stall is None and self._progress is not None:
+                self._progress_at_stall = float(observation[self._progress][0])
             return self.model.predict(observation, state, episode_start, deterministic)
         return self._servo.action(observation).astype(np.float32), state

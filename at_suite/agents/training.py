@@ -398,7 +398,7 @@ def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | 
 
         env = make_gymnasium_env(env_name, **env_kwargs)
         if recovery.active:
-            env = StallStartEnv(env, stalls, recovery.margin, recovery.steps)
+            env = StallStartEnv(env, stalls, recovery.margin, recovery.steps, recovery.until)
         if her is not None:
             from ..envs.goal import GoalWaypointEnv
 
@@ -457,7 +457,7 @@ def stall_pool(config: TrainConfig, out_dir: Path, progress: bool = True) -> lis
     kwargs = config.env_construction_kwargs()
     first = train_seed(config.seed) + TRAIN_SEED_STRIDE // 2  # training seeds that no worker resets with
     key = {"env": config.env, "env_kwargs": config.to_dict()["env_kwargs"], "reward": kwargs.get("reward_config"),
-           "first_seed": first, **rec.to_dict()}
+           "first_seed": first, "episodes": rec.episodes, "margin": float(rec.margin), "steps": rec.steps}
     path = out_dir / STALLS_FILE
     if path.is_file():
         try:
@@ -780,7 +780,8 @@ def _train(config: TrainConfig, out_dir: Path, start: ResumePoint, in_place: boo
                               _learner_options(config, eval_env.observation_spec, base_seed))
         run = RunState.start(out_dir, config, eval_env.observation_spec.to_list(), start, command)
         if config.recovery.active:
-            run.stall_test = StallTest.of_env(eval_env, config.recovery.margin, config.recovery.steps)
+            run.stall_test = StallTest.of_env(eval_env, config.recovery.margin, config.recovery.steps,
+                                              config.recovery.until)
         # sb3 seeds the VecEnv with the model's seed (seed + i) when it builds or loads a model: seed it
         # again so that training episodes use the seeds disjoint from evaluation's
         venv.seed(base_seed)

@@ -294,3 +294,48 @@ def test_a_residual_recovery_run_loads_as_the_servo_then_servo_plus_correction(t
         obs, *_ = reach.step(action)
     assert acted[:2] == [True, True] and policy.took_over  # the servo alone until the third step's stall
     assert not all(acted[2:])  # then the servo plus the learned correction
+
+
+def test_until_waypoint_hands_back_to_the_servo_once_the_stalled_waypoint_is_reached(spec):
+    test = StallTest((-1.0,) * 7, (1.0,) * 7, 0.01, 1, until="waypoint")
+    model = _Constant(np.full(7, 0.5))
+    policy = RecoveryPolicy(model, spec, test)
+    progress = spec.slices()["progress"]
+    at_limit = _obs(spec, [0.995] + [0.0] * 6)
+    free = _obs(spec, np.zeros(7))
+    reached = free.copy()
+    reached[progress] = 1 / 3
+    assert np.array_equal(policy.predict(at_limit)[0], model.value)
+    assert np.array_equal(policy.predict(free)[0], model.value)  # the same waypoint: still the model
+    servo = ServoPolicy(spec).action(reached).astype(np.float32)
+    assert np.array_equal(policy.predict(reached)[0], servo) and not policy.took_over
+    stalled_again = at_limit.copy()
+    stalled_again[progress] = 1 / 3
+    assert np.array_equal(policy.predict(stalled_again)[0], model.value)  # a second stall, the model again
+
+
+def test_until_is_checked_and_recorded_only_when_not_episode():
+    assert "until" not in RecoveryConfig(episodes=2).to_dict()
+    assert RecoveryConfig(episodes=2, until="waypoint").to_dict()["until"] == "waypoint"
+    assert StallTest(LOWER, UPPER, until="waypoint").to_dict()["until"] == "waypoint"
+    with pytest.raises(ConfigError, match=r"recovery\.until: expected one of 'episode', 'waypoint', got 'step'"):
+        RecoveryConfig(episodes=2, until="step")
+
+
+@pytest.mark.slow
+def test_until_waypoint_ends_a_training_episode_when_the_stalled_waypoint_is_reached():
+    from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+    env = make_gymnasium_env("WaypointReach", n_waypoints=2, horizon=200)
+    try:
+        stalls = find_stalls(env, [5], margin=0.5, steps=3)
+        start = StallStartEnv(env, stalls, margin=0.5, steps=3, until="waypoint")
+        servo = ServoPolicy(env.observation_spec)
+        obs, info = start.reset(seed=0)
+        before, done, steps = info["waypoints_reached"], False, 0
+        while not done:
+            obs, _, terminated, truncated, info = start.step(servo.action(obs))
+            done, steps = terminated or truncated, steps + 1
+        assert info.get("recovered") and info["waypoints_reached"] == before + 1 and stalls[0].step + steps < 200
+    finally:
+        env.close()
