@@ -222,13 +222,19 @@ class StallStartEnv(gymnasium.Wrapper):
     ``reset(seed=s)`` seeds the choice of stall; the stall's own seed resets ``env`` and the servo is
     replayed to the stall's step (a deterministic replay: the servo and the simulation are). The
     reset's info is the replay's last step's, with ``stall_seed`` and ``stall_step``. Steps then pass
-    through unchanged; the episode ends where ``env``'s would (its horizon counts the replayed steps),
-    and with ``until="waypoint"`` also when the stalled waypoint is reached (truncated, with
-    ``info["recovered"]``).
+    through unchanged; the episode ends where ``env``'s would (its horizon counts the replayed steps).
+
+    With ``until="waypoint"`` it also ends when the stalled waypoint is reached, as the agent hands back
+    to the servo there: the servo runs the rest of the episode inside that step, and the step returns
+    its reward plus ``gamma`` times the servo's discounted return from there (the value of the state
+    reached under the servo), ``terminated`` and ``info["recovered"]`` (``info["servo_steps"]``: the
+    steps the servo took). So the learner's target at the hand-back is exact, not bootstrapped from a
+    state it never trains on. Later stalls in that rest are the servo's own (the running agent would
+    take over again).
     """
 
     def __init__(self, env: Any, stalls: Sequence[Stall], margin: float = 0.01, steps: int = 10,
-                 until: str = "episode") -> None:
+                 until: str = "episode", gamma: float = 0.99) -> None:
         super().__init__(env)
         from .servo import ServoPolicy
 
@@ -242,6 +248,7 @@ class StallStartEnv(gymnasium.Wrapper):
         self._rng = np.random.default_rng()
         _check_until(until)
         self.until = until
+        self.gamma = in_interval("gamma", gamma, ConfigError, 0.0, 1.0)
         self._reached_at_start: int | None = None
 
     @property
@@ -263,10 +270,17 @@ class StallStartEnv(gymnasium.Wrapper):
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        if self.until == "waypoint" and int(info["waypoints_reached"]) > self._reached_at_start:
-            info = {**info, "recovered": True}
-            truncated = True
-        return obs, reward, terminated, truncated, info
+        if self.until != "waypoint" or int(info["waypoints_reached"]) <= self._reached_at_start:
+            return obs, reward, terminated, truncated, info
+        tail, discount, n, done, last = 0.0, 1.0, 0, terminated or truncated, info
+        while not done:
+            obs, r, term, trunc, last = self.env.step(self._servo.action(obs))
+            tail += discount * float(r)
+            discount *= self.gamma
+            n += 1
+            done = term or trunc
+        info = {**last, "recovered": True, "servo_steps": n}
+        return obs, float(reward) + self.gamma * tail, True, False, info
 
 
 @dataclass

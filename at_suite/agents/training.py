@@ -388,7 +388,8 @@ class RunState:
 
 def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | None, append: bool,
                  in_subprocess: bool, her: HerConfig | None = None, residual: ResidualConfig = ResidualConfig(),
-                 recovery: RecoveryConfig = RecoveryConfig(), stalls: Sequence[Stall] = ()) -> Callable[[], Any]:
+                 recovery: RecoveryConfig = RecoveryConfig(), stalls: Sequence[Stall] = (), gamma: float = 0.99
+                 ) -> Callable[[], Any]:
     def make():
         if in_subprocess:  # Ctrl-C goes to the trainer only; it closes the workers
             signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -398,7 +399,7 @@ def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | 
 
         env = make_gymnasium_env(env_name, **env_kwargs)
         if recovery.active:
-            env = StallStartEnv(env, stalls, recovery.margin, recovery.steps, recovery.until)
+            env = StallStartEnv(env, stalls, recovery.margin, recovery.steps, recovery.until, gamma)
         if her is not None:
             from ..envs.goal import GoalWaypointEnv
 
@@ -493,7 +494,7 @@ def _make_vec_env(config: TrainConfig, out_dir: Path, seed: int, append: bool, s
     (out_dir / "monitor").mkdir(parents=True, exist_ok=True)
     sub = config.n_envs > 1
     fns = [_env_factory(name, kwargs, str(out_dir / "monitor" / str(i)), append, sub, config.her, config.residual,
-                        config.recovery, stalls)
+                        config.recovery, stalls, float(config.hyperparameters.get("gamma", 0.99)))
            for i, (name, kwargs) in enumerate(config.worker_envs())]
     venv = SubprocVecEnv(fns, start_method="forkserver" if sys.platform != "win32" else "spawn") if sub \
         else DummyVecEnv(fns)

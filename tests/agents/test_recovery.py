@@ -323,19 +323,29 @@ def test_until_is_checked_and_recorded_only_when_not_episode():
 
 
 @pytest.mark.slow
-def test_until_waypoint_ends_a_training_episode_when_the_stalled_waypoint_is_reached():
+def test_until_waypoint_ends_at_the_hand_back_with_the_servos_discounted_rest():
     from at_suite.envs.gymnasium_env import make_gymnasium_env
 
-    env = make_gymnasium_env("WaypointReach", n_waypoints=2, horizon=200)
+    env = make_gymnasium_env("WaypointReach", n_waypoints=2, horizon=120)
     try:
-        stalls = find_stalls(env, [5], margin=0.5, steps=3)
-        start = StallStartEnv(env, stalls, margin=0.5, steps=3, until="waypoint")
+        stall = find_stalls(env, [5], margin=0.5, steps=3)[0]
         servo = ServoPolicy(env.observation_spec)
+        obs, _ = env.reset(seed=5)  # the servo's whole episode, its rewards step by step
+        rewards, done = [], False
+        while not done:
+            obs, r, terminated, truncated, _ = env.step(servo.action(obs))
+            rewards.append(float(r))
+            done = terminated or truncated
+        start = StallStartEnv(env, [stall], margin=0.5, steps=3, until="waypoint", gamma=0.9)
         obs, info = start.reset(seed=0)
         before, done, steps = info["waypoints_reached"], False, 0
         while not done:
-            obs, _, terminated, truncated, info = start.step(servo.action(obs))
+            obs, reward, terminated, truncated, info = start.step(servo.action(obs))
             done, steps = terminated or truncated, steps + 1
-        assert info.get("recovered") and info["waypoints_reached"] == before + 1 and stalls[0].step + steps < 200
+        assert terminated and not truncated and info["recovered"] and info["waypoints_reached"] >= before + 1
+        handed = stall.step + steps  # the steps before the hand-back's, and the hand-back's own
+        assert handed + info["servo_steps"] == 120 == len(rewards)
+        rest = sum(0.9 ** k * r for k, r in enumerate(rewards[handed:]))
+        assert reward == pytest.approx(rewards[handed - 1] + 0.9 * rest)
     finally:
         env.close()
