@@ -8,7 +8,13 @@ acts to the episode's end; a row counts the episodes that end in success. For a 
 (``rl-recovery``) the policy from the stall is its learned network, the part that acts after a stall;
 for any other model, the model itself.
 
+``--pushes K`` adds a check of how easy the servo's failures are to escape: from each stall the servo
+fails, K random pushes (unit directions in the 6 translation and rotation inputs, drawn once with
+``--push-seed``) are each added to the servo's action at ``--push-scale`` for ``--push-steps`` steps,
+then the servo acts alone; it counts the failures that at least one push turns into a success.
+
     python benchmarks/recovery_stalls.py --policies rl runs/waypoint_rl_recovery --episodes 1000 --seed 20000 [--json FILE]
+    python benchmarks/recovery_stalls.py --pushes 12 --episodes 600 --seed 20000
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import numpy as np
 import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.policies import load_policy
 from at_suite.agents.recovery import RecoveryPolicy, StallStartEnv, find_stalls
+from at_suite.agents.residual import RESIDUAL_DIMS, residual_action
 from at_suite.agents.servo import ServoPolicy
 from at_suite.cli import env_kwarg, non_negative_int, positive_int
 from at_suite.envs.gymnasium_env import make_gymnasium_env
@@ -38,15 +45,38 @@ def finish_from_stall(env, stall, policy, margin: float, steps: int) -> bool:
     return bool(info["is_success"])
 
 
+class PushThenServo:
+    """The servo plus ``scale * direction`` for the first ``steps`` calls (:func:`residual_action`), then the servo."""
+
+    def __init__(self, servo: ServoPolicy, direction: np.ndarray, scale: float, steps: int) -> None:
+        self.servo, self.direction, self.scale, self.steps, self.calls = servo, direction, scale, steps, 0
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        base = self.servo.action(obs)
+        self.calls += 1
+        action = residual_action(base, self.direction, self.scale) if self.calls <= self.steps else base
+        return action.astype(np.float32), state
+
+
+def push_directions(k: int, seed: int) -> np.ndarray:
+    """``k`` unit directions in the corrected inputs, uniform on the sphere."""
+    d = np.random.default_rng(seed).normal(size=(k, RESIDUAL_DIMS))
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--policies", nargs="+", required=True, help="models (zips, run directories or shipped names)")
+    parser.add_argument("--policies", nargs="*", default=[], help="models (zips, run directories or shipped names)")
     parser.add_argument("--episodes", type=positive_int, default=1000, help="servo episodes searched (default 1000)")
     parser.add_argument("--seed", type=non_negative_int, default=20000, help="seed of the first episode (default 20000)")
     parser.add_argument("--margin", type=float, default=0.01, help="rad from a joint limit (default 0.01)")
     parser.add_argument("--steps", type=positive_int, default=10, help="steps at a limit (default 10)")
     parser.add_argument("--horizon", type=positive_int, help="episode length in steps (default: the env's)")
     parser.add_argument("--env-kwarg", type=env_kwarg, action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--pushes", type=non_negative_int, default=0, help="random pushes tried from each servo failure")
+    parser.add_argument("--push-scale", type=float, default=1.0, help="a push's size in action units (default 1)")
+    parser.add_argument("--push-steps", type=positive_int, default=30, help="steps a push lasts (default 30)")
+    parser.add_argument("--push-seed", type=non_negative_int, default=0, help="seed of the push directions")
     parser.add_argument("--json", help="write the per-stall outcomes here")
     args = parser.parse_args(argv)
     from tqdm.auto import tqdm
@@ -68,6 +98,18 @@ def main(argv: list[str] | None = None) -> int:
             for stall in stalls:
                 outcomes[name].append(finish_from_stall(env, stall, policy, args.margin, args.steps))
                 bar.update(1)
+    pushes: list[int] = []  # per servo failure: how many of the pushes turn it into a success
+    if args.pushes:
+        servo_policy, directions = rows["servo"], push_directions(args.pushes, args.push_seed)
+        failed = [s for s, ok in zip(stalls, outcomes["servo"]) if not ok]
+        with tqdm(total=len(failed) * args.pushes, desc="pushes", unit="ep", disable=None) as bar:
+            for stall in failed:
+                wins = 0
+                for d in directions:
+                    wins += finish_from_stall(env, stall, PushThenServo(servo_policy, d, args.push_scale,
+                                                                        args.push_steps), args.margin, args.steps)
+                    bar.update(1)
+                pushes.append(wins)
     env.close()
     servo = np.array(outcomes["servo"])
     print(f"\n{len(stalls)} stalls in {args.episodes} servo episodes (seeds {args.seed}-{args.seed + args.episodes - 1})\n")
@@ -77,8 +119,14 @@ def main(argv: list[str] | None = None) -> int:
         got_ = np.array(got)
         print(f"| {name} | {got_.sum()} / {len(stalls)} | {int(np.sum(got_ & ~servo))} of {int(np.sum(~servo))} | "
               f"{int(np.sum(~got_ & servo))} |")
+    if args.pushes:
+        print(f"\nrandom pushes ({args.pushes} directions, scale {args.push_scale}, {args.push_steps} steps, then "
+              f"the servo): {sum(w > 0 for w in pushes)} of the servo's {len(pushes)} failures escaped by at least "
+              f"one; pushes that escape, per failure: {sorted(pushes, reverse=True)}")
     if args.json:
         write_json_atomic(args.json, {
+            "pushes": {"k": args.pushes, "scale": args.push_scale, "steps": args.push_steps, "seed": args.push_seed,
+                       "escapes_per_failure": pushes},
             "episodes": args.episodes, "seed": args.seed, "margin": args.margin, "steps": args.steps,
             "env_kwargs": env_kwargs, "stalls": [[s.seed, s.step] for s in stalls],
             "success": outcomes})

@@ -31,3 +31,28 @@ def test_the_servo_from_its_stall_ends_as_its_whole_episode_does(load_benchmark,
     env.close()
     assert record["success"]["servo"] == whole
     assert list(record["success"]) == ["servo"]  # the named servo is the baseline row, not a second one
+
+
+def test_push_directions_are_unit_and_drawn_from_their_seed(load_benchmark):
+    import numpy as np
+
+    bench = load_benchmark("recovery_stalls")
+    d = bench.push_directions(5, 3)
+    assert d.shape == (5, 6) and np.allclose(np.linalg.norm(d, axis=1), 1.0)
+    assert np.array_equal(d, bench.push_directions(5, 3)) and not np.array_equal(d, bench.push_directions(5, 4))
+
+
+def test_a_push_is_added_for_its_steps_and_then_the_servo_acts_alone(load_benchmark):
+    import numpy as np
+
+    from at_suite.agents.servo import ServoPolicy
+    from at_suite.envs.observation import waypoint_observation_spec
+
+    bench = load_benchmark("recovery_stalls")
+    spec = waypoint_observation_spec(7)
+    servo = ServoPolicy(spec)
+    obs = np.zeros(spec.size, dtype=np.float32)
+    direction = np.array([1.0, 0, 0, 0, 0, 0])
+    push = bench.PushThenServo(servo, direction, 0.5, 2)
+    acts = [push.predict(obs)[0] for _ in range(3)]
+    assert acts[0][0] == acts[1][0] == 0.5 and np.array_equal(acts[2], servo.action(obs).astype(np.float32))
