@@ -17,9 +17,9 @@ a learned policy once the servo has stalled:
 The learner is ordinary SAC (with goal relabelling when the config asks for it), or a residual learner
 (:mod:`.residual`: after the stall the servo still acts, plus the learned correction). Its actor's
 update comes from the env's reward alone; the servo chooses where its episodes start (and, with a
-residual, is what the correction corrects). The model's meta
-records ``recovery`` (the detector and the arm's joint limits); :func:`~.policies.load_policy` reads
-it and wraps the network in :class:`RecoveryPolicy`.
+residual, is what the correction corrects). The model's meta records ``recovery`` (the
+:class:`StallTest`: the detector and the arm's joint limits); :func:`~.policies.load_policy` reads it
+and wraps the network in :class:`RecoveryPolicy`.
 """
 
 from __future__ import annotations
@@ -37,8 +37,8 @@ from ..errors import ConfigError
 UNTIL = ("episode", "waypoint")
 """How long the learned policy acts after a stall: to the episode's end, or until the stalled waypoint is reached."""
 
-__all__ = ["UNTIL", "RecoveryConfig", "Stall", "StallTest", "StallDetector", "StallStartEnv", "RecoveryPolicy", "stall_step",
-           "find_stalls", "arm_joint_limits"]
+__all__ = ["UNTIL", "RecoveryConfig", "Stall", "StallTest", "StallDetector", "StallStartEnv", "RecoveryPolicy",
+           "stall_step", "find_stalls", "arm_joint_limits"]
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,8 @@ class RecoveryConfig:
     :param margin: rad from a joint limit that counts as at the limit.
     :param steps: consecutive steps at a limit that make a stall.
     :param until: ``episode``: the learned policy acts from the stall to the episode's end; ``waypoint``:
-        until the stalled waypoint is reached, and each training episode ends there (truncated).
+        until the stalled waypoint is reached. A training episode then ends there, its last step
+        carrying the servo's discounted return over the rest of the episode (:class:`StallStartEnv`).
     """
 
     episodes: int = 0
