@@ -98,18 +98,18 @@ def main(argv: list[str] | None = None) -> int:
             for stall in stalls:
                 outcomes[name].append(finish_from_stall(env, stall, policy, args.margin, args.steps))
                 bar.update(1)
-    pushes: list[int] = []  # per servo failure: how many of the pushes turn it into a success
+    pushes: list[list[bool]] = []  # per servo failure, per push: whether it turns the failure into a success
     if args.pushes:
         servo_policy, directions = rows["servo"], push_directions(args.pushes, args.push_seed)
         failed = [s for s, ok in zip(stalls, outcomes["servo"]) if not ok]
         with tqdm(total=len(failed) * args.pushes, desc="pushes", unit="ep", disable=None) as bar:
             for stall in failed:
-                wins = 0
+                pushes.append([])
                 for d in directions:
-                    wins += finish_from_stall(env, stall, PushThenServo(servo_policy, d, args.push_scale,
-                                                                        args.push_steps), args.margin, args.steps)
+                    pushes[-1].append(finish_from_stall(env, stall, PushThenServo(servo_policy, d, args.push_scale,
+                                                                                  args.push_steps),
+                                                        args.margin, args.steps))
                     bar.update(1)
-                pushes.append(wins)
     env.close()
     servo = np.array(outcomes["servo"])
     print(f"\n{len(stalls)} stalls in {args.episodes} servo episodes (seeds {args.seed}-{args.seed + args.episodes - 1})\n")
@@ -120,13 +120,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {name} | {got_.sum()} / {len(stalls)} | {int(np.sum(got_ & ~servo))} of {int(np.sum(~servo))} | "
               f"{int(np.sum(~got_ & servo))} |")
     if args.pushes:
+        wins = [sum(p) for p in pushes]
         print(f"\nrandom pushes ({args.pushes} directions, scale {args.push_scale}, {args.push_steps} steps, then "
-              f"the servo): {sum(w > 0 for w in pushes)} of the servo's {len(pushes)} failures escaped by at least "
-              f"one; pushes that escape, per failure: {sorted(pushes, reverse=True)}")
+              f"the servo): {sum(w > 0 for w in wins)} of the servo's {len(wins)} failures escaped by at least "
+              f"one; pushes that escape, per failure: {sorted(wins, reverse=True)}")
     if args.json:
         write_json_atomic(args.json, {
             "pushes": {"k": args.pushes, "scale": args.push_scale, "steps": args.push_steps, "seed": args.push_seed,
-                       "escapes_per_failure": pushes},
+                       "escapes": pushes},
             "episodes": args.episodes, "seed": args.seed, "margin": args.margin, "steps": args.steps,
             "env_kwargs": env_kwargs, "stalls": [[s.seed, s.step] for s in stalls],
             "success": outcomes})
