@@ -4,9 +4,9 @@ Searches ``--episodes`` servo episodes of WaypointReach (its target distribution
 ``--env-kwarg`` says otherwise; seeds ``--seed``, ``--seed + 1``, ...) for stalls
 (:func:`at_suite.agents.recovery.find_stalls`: some arm joint within ``--margin`` rad of a limit for
 ``--steps`` steps). From each stall (replayed exactly) the servo, and then each ``--policies`` entry,
-acts to the episode's end; a row counts the episodes that end in success. For a recovery model
-(``rl-recovery``) the policy from the stall is its learned network, the part that acts after a stall;
-for any other model, the model itself.
+acts to the episode's end; a row counts the episodes that end in success. A recovery model
+(``rl-recovery``) acts as after its own detector fired there (its learned part, and with ``until:
+waypoint`` the servo again once the stalled waypoint is reached); any other model acts itself.
 
 ``--pushes K`` adds a check of how easy the servo's failures are to escape: from each stall the servo
 fails, K random pushes (unit directions in the 6 translation and rotation inputs, drawn once with
@@ -38,6 +38,8 @@ def finish_from_stall(env, stall, policy, margin: float, steps: int) -> bool:
     """Whether ``policy`` (one observation at a time) ends the episode started at ``stall`` in success."""
     start = StallStartEnv(env, [stall], margin, steps)
     obs, _ = start.reset(seed=0)
+    if isinstance(policy, RecoveryPolicy):
+        policy.start_at_stall()
     done, info = False, {"is_success": False}
     while not done:
         obs, _, terminated, truncated, info = start.step(policy.predict(obs, deterministic=True)[0])
@@ -86,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     policies = {}
     for spec in args.policies:  # every model loads before any episode runs
         policy, name = load_policy(spec, env.observation_spec, env=env)
-        policies[name] = policy.model if isinstance(policy, RecoveryPolicy) else policy
+        policies[name] = policy
     with tqdm(total=args.episodes, desc="servo episodes", unit="ep", disable=None) as bar:
         stalls = find_stalls(env, range(args.seed, args.seed + args.episodes), args.margin, args.steps,
                              progress=bar.update)

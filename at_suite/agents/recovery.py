@@ -313,6 +313,12 @@ class RecoveryPolicy:
         """Whether the learned policy acts (the detector fired this episode)."""
         return self._detector.fired
 
+    def start_at_stall(self) -> None:
+        """Start an episode at a stall (a :class:`StallStartEnv` reset): the learned policy acts from the next
+        call, as it would after the detector fired there."""
+        self.start_episode()
+        self._detector.fired = True
+
     def start_episode(self) -> None:
         self._detector.reset()
         self._progress_at_stall = None
@@ -327,11 +333,11 @@ class RecoveryPolicy:
         if episode_start is not None and np.any(episode_start):
             self.start_episode()
         observation = np.asarray(observation)
-        if self._detector.fired and self.test.until == "waypoint" and \
+        if self._detector.fired and self.test.until == "waypoint" and self._progress_at_stall is not None and \
                 float(observation[self._progress][0]) != self._progress_at_stall:  # the stalled waypoint reached
             self.start_episode()
         if self._detector.update(observation[self._joints]):
-            if self._progress_at_stall is None and self._progress is not None:
+            if self._progress_at_stall is None and self._progress is not None:  # the first call after the stall
                 self._progress_at_stall = float(observation[self._progress][0])
             return self.model.predict(observation, state, episode_start, deterministic)
         return self._servo.action(observation).astype(np.float32), state

@@ -349,3 +349,10 @@ def test_until_waypoint_ends_at_the_hand_back_with_the_servos_discounted_rest():
         assert reward == pytest.approx(rewards[handed - 1] + 0.9 * rest)
     finally:
         env.close()
+
+
+def test_a_start_at_a_stall_acts_with_the_model_at_once(spec):
+    model = _Constant(np.full(7, 0.25))
+    policy = RecoveryPolicy(model, spec, StallTest((-1.0,) * 7, (1.0,) * 7, steps=10, until="waypoint"))
+    policy.start_at_stall()
+    assert np.array_equal(policy.predict(_obs(spec, np.zeros(7)))[0], model.value)
