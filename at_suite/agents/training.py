@@ -433,6 +433,10 @@ def check_mix_observations(config: TrainConfig, main_env) -> None:
                               f"env_kwargs that make the same observation")
 
 
+_START_METHOD = "forkserver" if sys.platform != "win32" else "spawn"
+"""How worker processes (env workers, the stall search) start."""
+
+
 STALLS_FILE = "stalls.json"
 """A recovery run's servo stalls (its training starts), in its run directory."""
 
@@ -452,6 +456,7 @@ def stall_pool(config: TrainConfig, out_dir: Path, progress: bool = True) -> lis
     """A recovery run's servo stalls: read from ``out_dir``'s :data:`STALLS_FILE` when it was searched
     with the same env and detector, else searched on ``recovery.episodes`` training seeds (in
     ``n_envs`` processes) and written there."""
+    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     rec = config.recovery
@@ -472,20 +477,17 @@ def stall_pool(config: TrainConfig, out_dir: Path, progress: bool = True) -> lis
     t0 = time.time()
     if progress:
         print(f"recovery: searching {rec.episodes} servo episodes for stalls ({config.n_envs} processes)", flush=True)
-    with ProcessPoolExecutor(config.n_envs, mp_context=_mp_context()) as pool:
+    with ProcessPoolExecutor(config.n_envs, mp_context=multiprocessing.get_context(_START_METHOD)) as pool:
         found = sorted(x for part in pool.map(_search_stalls, [config.env] * len(chunks), [kwargs] * len(chunks),
                                               chunks, [rec.margin] * len(chunks), [rec.steps] * len(chunks))
                        for x in part)
     if progress:
         print(f"recovery: {len(found)} stalls in {rec.episodes} episodes ({time.time() - t0:.0f} s)", flush=True)
+    if not found:
+        raise ConfigError(f"recovery.episodes: the servo did not stall in {rec.episodes} episodes; search more "
+                          f"(or loosen recovery.margin / recovery.steps)")
     write_json_atomic(path, {"search": key, "stalls": [list(x) for x in found]})
     return [Stall(a, b) for a, b in found]
-
-
-def _mp_context():
-    import multiprocessing
-
-    return multiprocessing.get_context("forkserver" if sys.platform != "win32" else "spawn")
 
 
 def _make_vec_env(config: TrainConfig, out_dir: Path, seed: int, append: bool, stalls: Sequence[Stall] = ()):
@@ -496,7 +498,7 @@ def _make_vec_env(config: TrainConfig, out_dir: Path, seed: int, append: bool, s
     fns = [_env_factory(name, kwargs, str(out_dir / "monitor" / str(i)), append, sub, config.her, config.residual,
                         config.recovery, stalls, float(config.hyperparameters.get("gamma", 0.99)))
            for i, (name, kwargs) in enumerate(config.worker_envs())]
-    venv = SubprocVecEnv(fns, start_method="forkserver" if sys.platform != "win32" else "spawn") if sub \
+    venv = SubprocVecEnv(fns, start_method=_START_METHOD) if sub \
         else DummyVecEnv(fns)
     venv.seed(seed)
     return venv

@@ -356,3 +356,12 @@ def test_a_start_at_a_stall_acts_with_the_model_at_once(spec):
     policy = RecoveryPolicy(model, spec, StallTest((-1.0,) * 7, (1.0,) * 7, steps=10, until="waypoint"))
     policy.start_at_stall()
     assert np.array_equal(policy.predict(_obs(spec, np.zeros(7)))[0], model.value)
+
+
+@pytest.mark.slow
+def test_a_search_without_stalls_is_refused_before_training(tmp_path):
+    from at_suite.agents.training import stall_pool
+
+    config = _recovery_config(margin=0.001, steps=40).replace(recovery={"episodes": 2, "margin": 0.001, "steps": 40})
+    with pytest.raises(ConfigError, match=r"recovery\.episodes: the servo did not stall in 2 episodes"):
+        stall_pool(config, tmp_path, progress=False)
