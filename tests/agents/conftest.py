@@ -21,3 +21,13 @@ def run_episodes():
             env.close()
         return result.episodes, name
     return run
+
+
+@pytest.fixture(scope="module")
+def reach():
+    """A one-waypoint WaypointReach of 40 steps (the gymnasium adapter), shared by a test module."""
+    from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+    env = make_gymnasium_env("WaypointReach", n_waypoints=1, horizon=40)
+    yield env
+    env.close()

@@ -165,15 +165,6 @@ def test_the_policy_takes_one_observation_and_the_arm_the_test_has(spec):
 
 # ------------------------------------------------------------------------------------------ the env, training, loading
 
-@pytest.fixture(scope="module")
-def reach():
-    from at_suite.envs.gymnasium_env import make_gymnasium_env
-
-    env = make_gymnasium_env("WaypointReach", n_waypoints=1, horizon=50)
-    yield env
-    env.close()
-
-
 @pytest.mark.slow
 def test_an_episode_starts_at_a_stall_replayed_exactly(reach):
     # joint 4 starts 0.44 rad from its upper limit: a 0.5 rad margin makes every servo episode stall

@@ -160,15 +160,6 @@ def test_a_held_policy_takes_one_observation_at_a_time():
 
 # ------------------------------------------------------------------------------------------ env, zero start, loading
 
-@pytest.fixture(scope="module")
-def reach():
-    from at_suite.envs.gymnasium_env import make_gymnasium_env
-
-    env = make_gymnasium_env("WaypointReach", n_waypoints=1, horizon=40)
-    yield env
-    env.close()
-
-
 @pytest.mark.slow
 def test_the_residual_env_steps_the_servo_plus_the_correction(reach):
     from at_suite.envs.gymnasium_env import make_gymnasium_env
