@@ -6,7 +6,8 @@ Searches ``--episodes`` servo episodes of WaypointReach (its target distribution
 ``--steps`` steps). From each stall (replayed exactly) the servo, and then each ``--policies`` entry,
 acts to the episode's end; a row counts the episodes that end in success. A recovery model
 (``rl-recovery``) acts as after its own detector fired there (its learned part, and with ``until:
-waypoint`` the servo again once the stalled waypoint is reached); any other model acts itself.
+waypoint`` the servo again once the stalled waypoint is reached; ``--margin`` and ``--steps`` should be
+its own, the defaults are the shipped configs'); any other model acts itself.
 
 ``--pushes K`` adds a check of how easy the servo's failures are to escape: from each stall the servo
 fails, K random pushes (unit directions in the 6 translation and rotation inputs, drawn once with
@@ -25,6 +26,7 @@ import sys
 import numpy as np
 
 import at_suite  # noqa: F401  (registers the envs)
+from at_suite.agents.evaluation import start_episode
 from at_suite.agents.policies import load_policy
 from at_suite.agents.recovery import RecoveryPolicy, StallStartEnv, find_stalls
 from at_suite.agents.residual import RESIDUAL_DIMS, residual_action
@@ -40,6 +42,8 @@ def finish_from_stall(env, stall, policy, margin: float, steps: int) -> bool:
     obs, _ = start.reset(seed=0)
     if isinstance(policy, RecoveryPolicy):
         policy.start_at_stall()
+    else:
+        start_episode(policy)  # a held residual forgets its last episode's correction
     done, info = False, {"is_success": False}
     while not done:
         obs, _, terminated, truncated, info = start.step(policy.predict(obs, deterministic=True)[0])
@@ -54,7 +58,7 @@ class PushThenServo:
         self.servo, self.direction, self.scale, self.steps, self.calls = servo, direction, scale, steps, 0
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        base = self.servo.action(obs)
+        base = self.servo.action(obs).astype(np.float32)
         self.calls += 1
         action = residual_action(base, self.direction, self.scale) if self.calls <= self.steps else base
         return action.astype(np.float32), state

@@ -517,7 +517,7 @@ def _check_residual(env: str, algorithm: str, guide: GuideConfig, her: HerConfig
         raise ConfigError("her: not with residual (the correction reads the flat observation the servo reads)")
 
 
-def _check_recovery(env: str, algorithm: str, guide: GuideConfig, residual: ResidualConfig,
+def _check_recovery(env: str, algorithm: str, guide: GuideConfig, her: HerConfig | None, until: str,
                     mix_envs: tuple[Any, ...]) -> None:
     """A recovery learner: off-policy, on a waypoint env (the servo's), without a guide or other workers'
     envs (every episode starts at one of the main env's servo stalls); with a residual, SAC's."""
@@ -530,6 +530,9 @@ def _check_recovery(env: str, algorithm: str, guide: GuideConfig, residual: Resi
         raise ConfigError("guide.steps: a recovery learner acts from the servo's stalls on; set guide.steps: 0")
     if mix_envs:
         raise ConfigError("mix_envs: not with recovery (every worker starts at the main env's servo stalls)")
+    if her is not None and until == "waypoint":
+        raise ConfigError("her: not with recovery.until: waypoint (the hand-back's reward holds the servo's rest "
+                          "of the episode, which relabelled goals would not)")
 
 
 def _check_her(env: str, env_kwargs: Mapping[str, Any], reward: RewardConfig | None, algorithm: str,
@@ -672,7 +675,7 @@ def load_config(source: str | Path | Mapping[str, Any] | TrainConfig) -> TrainCo
 
     mix_envs = _mix_envs(data.get("mix_envs"), env, reward, her, algorithm, guide)
     if recovery.active:
-        _check_recovery(env, algorithm, guide, residual, mix_envs)
+        _check_recovery(env, algorithm, guide, her, recovery.until, mix_envs)
 
     return TrainConfig(
         env=env, env_kwargs=env_kwargs, reward=reward, algorithm=algorithm, hyperparameters=hyper,

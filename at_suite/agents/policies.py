@@ -325,11 +325,13 @@ class ModelMeta:
                                 low_open=True)
             if goal:
                 raise bad("residual", "a residual model reads the flat observation, not goals")
-            if learning not in (None, "rl-residual") and "recovery" not in data:
-                raise bad("learning", f"a residual model learned 'rl-residual', got {learning!r}")
+            if learning not in (None, "rl-residual", "rl-recovery"):
+                raise bad("learning", f"a residual model learned 'rl-residual' (or 'rl-recovery'), got {learning!r}")
             hold = integer(f"{source}: residual.hold", residual.get("hold", 1), PolicyLoadError, 1,
                            integral_floats=False)
         recovery = data.get("recovery")
+        if recovery is None and learning == "rl-recovery":
+            raise bad("recovery", "a model that learned 'rl-recovery' runs with its stall test, and this meta has none")
         if recovery is not None:
             from .recovery import StallTest
 

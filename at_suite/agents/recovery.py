@@ -185,6 +185,12 @@ def _joint_slice(observation_spec) -> slice:
     return slices["joint_pos"]
 
 
+def _servo_action(servo: Any, obs: np.ndarray) -> np.ndarray:
+    """The servo's action as a running policy sends it (float32, as evaluation and the learners do): the
+    adapter's float64 copy of a float64 action differs in the last bits, which a rollout amplifies."""
+    return servo.action(obs).astype(np.float32)
+
+
 def _servo_until_stall(env: Any, servo: Any, detector: StallDetector, seed: int, stop_at: int | None = None):
     """Reset ``env`` with ``seed`` and run the servo until ``detector`` fires (or ``stop_at`` actions, or
     the episode's end). ``(observation, info, actions taken, fired, episode over, last step's info)``."""
@@ -193,7 +199,7 @@ def _servo_until_stall(env: Any, servo: Any, detector: StallDetector, seed: int,
     detector.reset()
     step, over, last = 0, False, info
     while not detector.update(obs[joints]) and not over and (stop_at is None or step < stop_at):
-        obs, _, terminated, truncated, last = env.step(servo.action(obs))
+        obs, _, terminated, truncated, last = env.step(_servo_action(servo, obs))
         step += 1
         over = terminated or truncated
     return obs, info, step, detector.fired, over, last
@@ -227,15 +233,17 @@ class StallStartEnv(gymnasium.Wrapper):
 
     With ``until="waypoint"`` it also ends when the stalled waypoint is reached, as the agent hands back
     to the servo there: the servo runs the rest of the episode inside that step, and the step returns
-    its reward plus ``gamma`` times the servo's discounted return from there (the value of the state
-    reached under the servo), ``terminated`` and ``info["recovered"]`` (``info["servo_steps"]``: the
-    steps the servo took). So the learner's target at the hand-back is exact, not bootstrapped from a
-    state it never trains on. Later stalls in that rest are the servo's own (the running agent would
-    take over again).
+    its reward plus the servo's rewards from there, discounted as the learner discounts them:
+    ``gamma`` per decision of ``hold`` env steps (a residual's hold; the rest of the current decision
+    undiscounted, as :class:`~.residual.ResidualEnv` sums it). The step is ``terminated``, with
+    ``info["recovered"]`` (``info["servo_steps"]``: the steps the servo took). So the learner's target
+    at the hand-back is the servo's return to the episode's end (its horizon included), not
+    bootstrapped from a state it never trains on. Later stalls in that rest are the servo's own (the
+    running agent would take over again).
     """
 
     def __init__(self, env: Any, stalls: Sequence[Stall], margin: float = 0.01, steps: int = 10,
-                 until: str = "episode", gamma: float = 0.99) -> None:
+                 until: str = "episode", gamma: float = 0.99, hold: int = 1) -> None:
         super().__init__(env)
         from .servo import ServoPolicy
 
@@ -250,7 +258,9 @@ class StallStartEnv(gymnasium.Wrapper):
         _check_until(until)
         self.until = until
         self.gamma = in_interval("gamma", gamma, ConfigError, 0.0, 1.0)
+        self.hold = integer("residual.hold", hold, ConfigError, 1)
         self._reached_at_start: int | None = None
+        self._steps = 0
 
     @property
     def robosuite_env(self):
@@ -267,28 +277,33 @@ class StallStartEnv(gymnasium.Wrapper):
                                f"(stopped at {step}, stalled: {fired}); the env differs from the one searched")
         info = {**(last if step else info), "stall_seed": stall.seed, "stall_step": stall.step}
         self._reached_at_start = int(info["waypoints_reached"])
+        self._steps = 0
         return obs, info
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
+        self._steps += 1
         if self.until != "waypoint" or int(info["waypoints_reached"]) <= self._reached_at_start:
             return obs, reward, terminated, truncated, info
-        tail, discount, n, done, last = 0.0, 1.0, 0, terminated or truncated, info
+        done, n, last = terminated or truncated, 0, info
+        in_decision = (self._steps - 1) % self.hold + 1  # env steps of the current decision, this one included
+        total = float(reward)
         while not done:
-            obs, r, term, trunc, last = self.env.step(self._servo.action(obs))
-            tail += discount * float(r)
-            discount *= self.gamma
+            obs, r, term, trunc, last = self.env.step(_servo_action(self._servo, obs))
+            total += self.gamma ** ((in_decision + n) // self.hold) * float(r)
             n += 1
             done = term or trunc
         info = {**last, "recovered": True, "servo_steps": n}
-        return obs, float(reward) + self.gamma * tail, True, False, info
+        return obs, total, True, False, info
 
 
 @dataclass
 class RecoveryPolicy:
     """The servo until a :class:`StallDetector` fires, then ``model`` (anything with sb3's ``predict``
-    on the flat observation) to the episode's end. One observation at a time; call
-    :meth:`start_episode` after each reset (the evaluation loop does), or pass ``episode_start=True``."""
+    on the flat observation): to the episode's end, or with ``test.until == "waypoint"`` until the
+    stalled waypoint is reached (the ``progress`` observation changes), and then the servo again, the
+    detector watching for the next stall. One observation at a time; call :meth:`start_episode` after
+    each reset (the evaluation loop does), or pass ``episode_start=True``."""
 
     model: Any
     observation_spec: Any
@@ -340,4 +355,4 @@ class RecoveryPolicy:
             if self._progress_at_stall is None and self._progress is not None:  # the first call after the stall
                 self._progress_at_stall = float(observation[self._progress][0])
             return self.model.predict(observation, state, episode_start, deterministic)
-        return self._servo.action(observation).astype(np.float32), state
+        return _servo_action(self._servo, observation), state

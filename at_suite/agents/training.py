@@ -390,6 +390,8 @@ def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | 
                  in_subprocess: bool, her: HerConfig | None = None, residual: ResidualConfig = ResidualConfig(),
                  recovery: RecoveryConfig = RecoveryConfig(), stalls: Sequence[Stall] = (), gamma: float = 0.99
                  ) -> Callable[[], Any]:
+    """A worker's env constructor: the env, then (innermost first) the stall starts, goal relabelling,
+    the residual, the monitor. ``gamma`` is the learner's (per decision), for the stall starts' hand-back."""
     def make():
         if in_subprocess:  # Ctrl-C goes to the trainer only; it closes the workers
             signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -399,7 +401,8 @@ def _env_factory(env_name: str, env_kwargs: dict[str, Any], monitor_file: str | 
 
         env = make_gymnasium_env(env_name, **env_kwargs)
         if recovery.active:
-            env = StallStartEnv(env, stalls, recovery.margin, recovery.steps, recovery.until, gamma)
+            env = StallStartEnv(env, stalls, recovery.margin, recovery.steps, recovery.until, gamma,
+                                residual.hold if residual.active else 1)
         if her is not None:
             from ..envs.goal import GoalWaypointEnv
 
@@ -463,7 +466,8 @@ def stall_pool(config: TrainConfig, out_dir: Path, progress: bool = True) -> lis
     kwargs = config.env_construction_kwargs()
     first = train_seed(config.seed) + TRAIN_SEED_STRIDE // 2  # training seeds that no worker resets with
     key = {"env": config.env, "env_kwargs": config.to_dict()["env_kwargs"], "reward": kwargs.get("reward_config"),
-           "first_seed": first, "episodes": rec.episodes, "margin": float(rec.margin), "steps": rec.steps}
+           "first_seed": first, "episodes": rec.episodes, "margin": float(rec.margin), "steps": rec.steps,
+           "servo_actions": "float32"}
     path = out_dir / STALLS_FILE
     if path.is_file():
         try:

@@ -100,6 +100,8 @@ def test_the_shipped_recovery_config_parses():
     ({"recovery": {"episodes": 4}, "learning": "rl"}, r"learning: 'rl' does not describe this run's recovery"),
     ({"recovery": {"episodes": 4}, "env": "Push", "env_kwargs": {}}, r"recovery: .*Push has no waypoints"),
     ({"recovery": {"episodes": 4}, "n_envs": 2, "mix_envs": [{"env": "WaypointDoor"}]}, r"mix_envs: not with recovery"),
+    ({"recovery": {"episodes": 4, "until": "waypoint"}, "her": {"n_sampled_goal": 4}, "env_kwargs": {"horizon": 50},
+      "reward": {"reached_credit": 0.0}}, r"her: not with recovery\.until: waypoint"),
 ])
 def test_bad_recovery_configs_name_the_field(change, message):
     data = {"env": "WaypointReach", "env_kwargs": {"n_waypoints": 1, "horizon": 50}, **change}
@@ -173,12 +175,11 @@ def test_an_episode_starts_at_a_stall_replayed_exactly(reach):
     servo = ServoPolicy(reach.observation_spec)
     obs, _ = reach.reset(seed=stalls[0].seed)
     for _ in range(stalls[0].step):
-        obs, *_ = reach.step(servo.action(obs))
+        obs, *_ = reach.step(servo.predict(obs)[0])
     env = StallStartEnv(reach, stalls[:1], margin=0.5, steps=3)
     start, info = env.reset(seed=0)
     assert np.array_equal(start, obs)
     assert info["stall_seed"] == stalls[0].seed and info["stall_step"] == stalls[0].step
-    env.step(np.zeros(7, dtype=np.float32))
     bad = StallStartEnv(reach, [Stall(stalls[0].seed, stalls[0].step + 5)], margin=0.5, steps=3)
     with pytest.raises(RuntimeError, match="did not stall at step"):
         bad.reset(seed=0)
@@ -238,6 +239,7 @@ def test_a_resumed_recovery_run_reads_its_saved_stalls(trained, tmp_path, monkey
     ({"margin": 0.5, "steps": 0, "lower": [0.0], "upper": [1.0]}, {}, r"recovery\.steps: must be >= 1"),
     ({"margin": 0.5, "steps": 3, "lower": [0.0], "upper": [1.0]}, {"learning": "rl"},
      r"learning: a recovery model learned 'rl-recovery'"),
+    (None, {}, r"recovery: a model that learned 'rl-recovery' runs with its stall test, and this meta has none"),
 ])
 def test_a_bad_recovery_meta_is_refused(trained, tmp_path, recovery, extra, message):
     import shutil
@@ -314,7 +316,8 @@ def test_until_is_checked_and_recorded_only_when_not_episode():
 
 
 @pytest.mark.slow
-def test_until_waypoint_ends_at_the_hand_back_with_the_servos_discounted_rest():
+@pytest.mark.parametrize("hold", [1, 4])
+def test_until_waypoint_ends_at_the_hand_back_with_the_servos_rest_discounted_per_decision(hold):
     from at_suite.envs.gymnasium_env import make_gymnasium_env
 
     env = make_gymnasium_env("WaypointReach", n_waypoints=2, horizon=120)
@@ -324,20 +327,26 @@ def test_until_waypoint_ends_at_the_hand_back_with_the_servos_discounted_rest():
         obs, _ = env.reset(seed=5)  # the servo's whole episode, its rewards step by step
         rewards, done = [], False
         while not done:
-            obs, r, terminated, truncated, _ = env.step(servo.action(obs))
+            obs, r, terminated, truncated, _ = env.step(servo.predict(obs)[0])
             rewards.append(float(r))
             done = terminated or truncated
-        start = StallStartEnv(env, [stall], margin=0.5, steps=3, until="waypoint", gamma=0.9)
+        start = StallStartEnv(env, [stall], margin=0.5, steps=3, until="waypoint", gamma=0.9, hold=hold)
         obs, info = start.reset(seed=0)
         before, done, steps = info["waypoints_reached"], False, 0
         while not done:
-            obs, reward, terminated, truncated, info = start.step(servo.action(obs))
+            obs, reward, terminated, truncated, info = start.step(servo.predict(obs)[0])
             done, steps = terminated or truncated, steps + 1
         assert terminated and not truncated and info["recovered"] and info["waypoints_reached"] >= before + 1
         handed = stall.step + steps  # the steps before the hand-back's, and the hand-back's own
         assert handed + info["servo_steps"] == 120 == len(rewards)
-        rest = sum(0.9 ** k * r for k, r in enumerate(rewards[handed:]))
-        assert reward == pytest.approx(rewards[handed - 1] + 0.9 * rest)
+        # the learner's decisions of `hold` steps start at the stall: the rest of the hand-back's
+        # decision counts in full, each later decision's steps at 0.9 per decision
+        in_decision = (steps - 1) % hold + 1
+        rest = sum(0.9 ** ((in_decision + k) // hold) * r for k, r in enumerate(rewards[handed:]))
+        assert reward == pytest.approx(rewards[handed - 1] + rest)
+        if hold == 1:
+            assert reward == pytest.approx(rewards[handed - 1] + 0.9 * sum(0.9 ** k * r for k, r in
+                                                                           enumerate(rewards[handed:])))
     finally:
         env.close()
 
