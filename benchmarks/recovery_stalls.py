@@ -4,7 +4,8 @@ Searches ``--episodes`` servo episodes of WaypointReach (its target distribution
 ``--env-kwarg`` says otherwise; seeds ``--seed``, ``--seed + 1``, ...) for stalls
 (:func:`at_suite.agents.recovery.find_stalls`: some arm joint within ``--margin`` rad of a limit for
 ``--steps`` steps). From each stall (replayed exactly) the servo, and then each ``--policies`` entry,
-acts to the episode's end; a row counts the episodes that end in success. A recovery model
+acts to the episode's end; a row counts the episodes that end in success (a stall after the last
+waypoint was reached counts too: the line above the table says how many there are). A recovery model
 (``rl-recovery``) acts as after its own detector fired there (its learned part, and with ``until:
 waypoint`` the servo again once the stalled waypoint is reached; ``--margin`` and ``--steps`` should be
 its own, the defaults are the shipped configs'); any other model acts itself.
@@ -70,6 +71,12 @@ def push_directions(k: int, seed: int) -> np.ndarray:
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
+def sequence_done_at(env, stall, margin: float, steps: int) -> bool:
+    """Whether every waypoint was reached before ``stall`` (the episode's success is decided there)."""
+    _, info = StallStartEnv(env, [stall], margin, steps).reset(seed=0)
+    return info["waypoints_reached"] >= info["n_waypoints"]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policies", nargs="*", default=[], help="models (zips, run directories or shipped names)")
@@ -96,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     with tqdm(total=args.episodes, desc="servo episodes", unit="ep", disable=None) as bar:
         stalls = find_stalls(env, range(args.seed, args.seed + args.episodes), args.margin, args.steps,
                              progress=bar.update)
+    decided = [i for i, stall in enumerate(stalls) if sequence_done_at(env, stall, args.margin, args.steps)]
     rows = {"servo": ServoPolicy(env.observation_spec), **policies}
     outcomes: dict[str, list[bool]] = {}
     with tqdm(total=len(stalls) * len(rows), desc="from the stalls", unit="ep", disable=None) as bar:
@@ -118,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
                     bar.update(1)
     env.close()
     servo = np.array(outcomes["servo"])
-    print(f"\n{len(stalls)} stalls in {args.episodes} servo episodes (seeds {args.seed}-{args.seed + args.episodes - 1})\n")
+    print(f"\n{len(stalls)} stalls in {args.episodes} servo episodes (seeds {args.seed}-{args.seed + args.episodes - 1}); "
+          f"{len(decided)} of them after the last waypoint was reached (their success is decided there)\n")
     print("| from the stall | episodes ending in success | servo failures it solves | servo successes it loses |")
     print("|---|---|---|---|")
     for name, got in outcomes.items():
@@ -135,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
             "pushes": {"k": args.pushes, "scale": args.push_scale, "steps": args.push_steps, "seed": args.push_seed,
                        "escapes": pushes},
             "episodes": args.episodes, "seed": args.seed, "margin": args.margin, "steps": args.steps,
-            "env_kwargs": env_kwargs, "stalls": [[s.seed, s.step] for s in stalls],
+            "env_kwargs": env_kwargs, "sequence_done_at_stall": decided, "stalls": [[s.seed, s.step] for s in stalls],
             "success": outcomes})
     return 0
 
