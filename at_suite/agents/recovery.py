@@ -206,17 +206,20 @@ def _servo_until_stall(env: Any, servo: Any, detector: StallDetector, seed: int,
 
 
 def find_stalls(env: Any, seeds: Iterable[int], margin: float = 0.01, steps: int = 10,
-                progress: Callable[[int], None] | None = None) -> list[Stall]:
+                progress: Callable[[int], None] | None = None, open_only: bool = False) -> list[Stall]:
     """The servo's stalls (:func:`stall_step`) on ``env`` (a waypoint env's gymnasium adapter), one
-    episode per seed; episodes without a stall give none. ``progress(1)`` after each episode."""
+    episode per seed; episodes without a stall give none. ``open_only``: leave out a stall that comes
+    after the last waypoint was reached (the episode's success is decided there). ``progress(1)`` after
+    each episode."""
     from .servo import ServoPolicy
 
     servo = ServoPolicy(env.observation_spec)
     detector = StallDetector(StallTest.of_env(env, margin, steps))
     out = []
     for seed in seeds:
-        _, _, step, fired, over, _ = _servo_until_stall(env, servo, detector, int(seed))
-        if fired and not over:
+        _, info, step, fired, over, last = _servo_until_stall(env, servo, detector, int(seed))
+        at = last if step else info
+        if fired and not over and not (open_only and at["waypoints_reached"] >= at["n_waypoints"]):
             out.append(Stall(int(seed), step))
         if progress is not None:
             progress(1)

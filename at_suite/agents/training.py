@@ -450,7 +450,7 @@ def _search_stalls(env_name: str, env_kwargs: dict[str, Any], seeds: list[int], 
 
     env = make_gymnasium_env(env_name, **env_kwargs)
     try:
-        return [(s.seed, s.step) for s in find_stalls(env, seeds, margin, steps)]
+        return [(s.seed, s.step) for s in find_stalls(env, seeds, margin, steps, open_only=True)]
     finally:
         env.close()
 
@@ -458,7 +458,8 @@ def _search_stalls(env_name: str, env_kwargs: dict[str, Any], seeds: list[int], 
 def stall_pool(config: TrainConfig, out_dir: Path, progress: bool = True) -> list[Stall]:
     """A recovery run's servo stalls: read from ``out_dir``'s :data:`STALLS_FILE` when it was searched
     with the same env and detector, else searched on ``recovery.episodes`` training seeds (in
-    ``n_envs`` processes) and written there."""
+    ``n_envs`` processes) and written there. Only stalls before the last waypoint is reached
+    (``find_stalls(open_only=True)``): after it, the episode is already won."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
@@ -467,7 +468,7 @@ def stall_pool(config: TrainConfig, out_dir: Path, progress: bool = True) -> lis
     first = train_seed(config.seed) + TRAIN_SEED_STRIDE // 2  # training seeds that no worker resets with
     key = {"env": config.env, "env_kwargs": config.to_dict()["env_kwargs"], "reward": kwargs.get("reward_config"),
            "first_seed": first, "episodes": rec.episodes, "margin": float(rec.margin), "steps": rec.steps,
-           "servo_actions": "float32"}
+           "servo_actions": "float32", "open_only": True}
     path = out_dir / STALLS_FILE
     if path.is_file():
         try:

@@ -365,3 +365,16 @@ def test_a_search_without_stalls_is_refused_before_training(tmp_path):
     config = _recovery_config(margin=0.001, steps=40).replace(recovery={"episodes": 2, "margin": 0.001, "steps": 40})
     with pytest.raises(ConfigError, match=r"recovery\.episodes: the servo did not stall in 2 episodes"):
         stall_pool(config, tmp_path, progress=False)
+
+
+@pytest.mark.slow
+def test_a_stall_after_the_last_waypoint_is_left_out_when_asked():
+    from at_suite.envs.gymnasium_env import make_gymnasium_env
+
+    env = make_gymnasium_env("WaypointReach", n_waypoints=1, horizon=80)
+    try:  # joint 4 stays within 1 rad of its limit: a 50-step test fires only after the waypoint is reached
+        late = find_stalls(env, [8], margin=1.0, steps=50)
+        assert len(late) == 1 and find_stalls(env, [8], margin=1.0, steps=50, open_only=True) == []
+        assert find_stalls(env, [8], margin=1.0, steps=3, open_only=True) == find_stalls(env, [8], margin=1.0, steps=3)
+    finally:
+        env.close()
