@@ -71,12 +71,6 @@ def push_directions(k: int, seed: int) -> np.ndarray:
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
-def sequence_done_at(env, stall, margin: float, steps: int) -> bool:
-    """Whether every waypoint was reached before ``stall`` (the episode's success is decided there)."""
-    _, info = StallStartEnv(env, [stall], margin, steps).reset(seed=0)
-    return info["waypoints_reached"] >= info["n_waypoints"]
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policies", nargs="*", default=[], help="models (zips, run directories or shipped names)")
@@ -103,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     with tqdm(total=args.episodes, desc="servo episodes", unit="ep", disable=None) as bar:
         stalls = find_stalls(env, range(args.seed, args.seed + args.episodes), args.margin, args.steps,
                              progress=bar.update)
-    decided = [i for i, stall in enumerate(stalls) if sequence_done_at(env, stall, args.margin, args.steps)]
+    decided = [i for i, stall in enumerate(stalls) if stall.decided]
     rows = {"servo": ServoPolicy(env.observation_spec), **policies}
     outcomes: dict[str, list[bool]] = {}
     with tqdm(total=len(stalls) * len(rows), desc="from the stalls", unit="ep", disable=None) as bar:

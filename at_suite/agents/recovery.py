@@ -85,10 +85,13 @@ def _check_until(until: Any) -> None:
 
 @dataclass(frozen=True)
 class Stall:
-    """Where the servo stalled: the episode's reset seed and the step (actions taken) at the stall."""
+    """Where the servo stalled: the episode's reset seed and the step (actions taken) at the stall.
+    ``decided``: every waypoint was reached before it, so the episode's success is decided there
+    (:func:`find_stalls` sets it; a run's saved pool holds only undecided stalls)."""
 
     seed: int
     step: int
+    decided: bool = False
 
 
 def arm_joint_limits(env: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -193,34 +196,34 @@ def _servo_action(servo: Any, obs: np.ndarray) -> np.ndarray:
 
 def _servo_until_stall(env: Any, servo: Any, detector: StallDetector, seed: int, stop_at: int | None = None):
     """Reset ``env`` with ``seed`` and run the servo until ``detector`` fires (or ``stop_at`` actions, or
-    the episode's end). ``(observation, info, actions taken, fired, episode over, last step's info)``."""
+    the episode's end). ``(observation, its info, actions taken, fired, episode over)``: the info is
+    the last step's (the reset's when none was taken)."""
     joints = _joint_slice(env.observation_spec)
     obs, info = env.reset(seed=seed)
     detector.reset()
-    step, over, last = 0, False, info
+    step, over = 0, False
     while not detector.update(obs[joints]) and not over and (stop_at is None or step < stop_at):
-        obs, _, terminated, truncated, last = env.step(_servo_action(servo, obs))
+        obs, _, terminated, truncated, info = env.step(_servo_action(servo, obs))
         step += 1
         over = terminated or truncated
-    return obs, info, step, detector.fired, over, last
+    return obs, info, step, detector.fired, over
 
 
 def find_stalls(env: Any, seeds: Iterable[int], margin: float = 0.01, steps: int = 10,
                 progress: Callable[[int], None] | None = None, open_only: bool = False) -> list[Stall]:
     """The servo's stalls (:func:`stall_step`) on ``env`` (a waypoint env's gymnasium adapter), one
-    episode per seed; episodes without a stall give none. ``open_only``: leave out a stall that comes
-    after the last waypoint was reached (the episode's success is decided there). ``progress(1)`` after
-    each episode."""
+    episode per seed; episodes without a stall give none. Each stall says whether it is ``decided``;
+    ``open_only`` leaves the decided ones out. ``progress(1)`` after each episode."""
     from .servo import ServoPolicy
 
     servo = ServoPolicy(env.observation_spec)
     detector = StallDetector(StallTest.of_env(env, margin, steps))
     out = []
     for seed in seeds:
-        _, info, step, fired, over, last = _servo_until_stall(env, servo, detector, int(seed))
-        at = last if step else info
-        if fired and not over and not (open_only and at["waypoints_reached"] >= at["n_waypoints"]):
-            out.append(Stall(int(seed), step))
+        _, info, step, fired, over = _servo_until_stall(env, servo, detector, int(seed))
+        decided = info["waypoints_reached"] >= info["n_waypoints"]
+        if fired and not over and not (open_only and decided):
+            out.append(Stall(int(seed), step, bool(decided)))
         if progress is not None:
             progress(1)
     return out
@@ -273,12 +276,12 @@ class StallStartEnv(gymnasium.Wrapper):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         stall = self.stalls[int(self._rng.integers(len(self.stalls)))]
-        obs, info, step, fired, over, last = _servo_until_stall(self.env, self._servo, self._detector, stall.seed,
-                                                                stop_at=stall.step)
+        obs, info, step, fired, over = _servo_until_stall(self.env, self._servo, self._detector, stall.seed,
+                                                          stop_at=stall.step)
         if over or step != stall.step or not fired:
             raise RuntimeError(f"StallStartEnv: replaying seed {stall.seed} did not stall at step {stall.step} "
                                f"(stopped at {step}, stalled: {fired}); the env differs from the one searched")
-        info = {**(last if step else info), "stall_seed": stall.seed, "stall_step": stall.step}
+        info = {**info, "stall_seed": stall.seed, "stall_step": stall.step}
         self._reached_at_start = int(info["waypoints_reached"])
         self._steps = 0
         return obs, info

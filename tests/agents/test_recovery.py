@@ -368,13 +368,15 @@ def test_a_search_without_stalls_is_refused_before_training(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_stall_after_the_last_waypoint_is_left_out_when_asked():
+def test_a_stall_after_the_last_waypoint_is_decided_and_left_out_when_asked():
     from at_suite.envs.gymnasium_env import make_gymnasium_env
 
     env = make_gymnasium_env("WaypointReach", n_waypoints=1, horizon=80)
     try:  # joint 4 stays within 1 rad of its limit: a 50-step test fires only after the waypoint is reached
         late = find_stalls(env, [8], margin=1.0, steps=50)
-        assert len(late) == 1 and find_stalls(env, [8], margin=1.0, steps=50, open_only=True) == []
-        assert find_stalls(env, [8], margin=1.0, steps=3, open_only=True) == find_stalls(env, [8], margin=1.0, steps=3)
+        assert len(late) == 1 and late[0].decided and find_stalls(env, [8], margin=1.0, steps=50, open_only=True) == []
+        early = find_stalls(env, [8], margin=1.0, steps=3)
+        assert len(early) == 1 and not early[0].decided
+        assert find_stalls(env, [8], margin=1.0, steps=3, open_only=True) == early
     finally:
         env.close()

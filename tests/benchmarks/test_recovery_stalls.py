@@ -55,17 +55,3 @@ def test_a_push_is_added_for_its_steps_and_then_the_servo_acts_alone(load_benchm
     push = bench.PushThenServo(servo, direction, 0.5, 2)
     acts = [push.predict(obs)[0] for _ in range(3)]
     assert acts[0][0] == acts[1][0] == 0.5 and np.array_equal(acts[2], servo.action(obs).astype(np.float32))
-
-
-@pytest.mark.slow
-def test_a_stall_after_the_last_waypoint_is_told_apart(load_benchmark):
-    from at_suite.agents.recovery import find_stalls
-    from at_suite.envs.gymnasium_env import make_gymnasium_env
-
-    bench = load_benchmark("recovery_stalls")
-    env = make_gymnasium_env("WaypointReach", n_waypoints=1, horizon=80)
-    try:  # joint 4 stays within 1 rad of its limit: a 3-step test fires at once, a 50-step one after the reach
-        assert not bench.sequence_done_at(env, find_stalls(env, [8], margin=1.0, steps=3)[0], 1.0, 3)
-        assert bench.sequence_done_at(env, find_stalls(env, [8], margin=1.0, steps=50)[0], 1.0, 50)
-    finally:
-        env.close()
