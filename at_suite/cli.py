@@ -656,6 +656,58 @@ def cmd_train(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# ------------------------------------------------------------------------------------------ train-pushes
+
+def _register_train_pushes(sub) -> None:
+    from at_suite.agents.push_training import PushTraining
+    from at_suite.agents.pushes import PushConfig
+
+    d, dp = PushTraining(), PushConfig()
+    p = sub.add_parser("train-pushes", help="train a push recovery agent: the servo, and a learned push where it gets stuck",
+                       description="Explore every push from the servo's stuck states on training seeds, fit each push's "
+                                   "value (its return) and write OUT/push_model.json (at_suite.agents.push_training). "
+                                   "Explored chunks are kept in OUT/outcomes/: a rerun with the same settings explores "
+                                   "only what is missing.")
+    p.add_argument("--out", required=True, metavar="DIR", type=non_empty_path, help="run directory")
+    p.add_argument("--episodes", type=positive_int, default=d.episodes, help=f"servo episodes explored (default {d.episodes})")
+    p.add_argument("--first-seed", type=non_negative_int, default=d.first_seed,
+                   help=f"reset seed of the first episode (default {d.first_seed}, a training range)")
+    p.add_argument("--n-procs", type=positive_int, default=d.n_procs, help=f"exploring processes (default {d.n_procs})")
+    p.add_argument("--chunk", type=positive_int, default=d.chunk, help=f"seeds per saved chunk (default {d.chunk})")
+    p.add_argument("--directions", type=positive_int, default=dp.directions,
+                   help=f"random push directions (default {dp.directions}; arm 0 is no push)")
+    p.add_argument("--direction-seed", type=non_negative_int, default=dp.direction_seed, help="seed of the directions")
+    p.add_argument("--scale", type=float, default=dp.scale, help=f"a push's size in action units (default {dp.scale})")
+    p.add_argument("--hold", type=positive_int, default=dp.hold, help=f"steps a push lasts (default {dp.hold})")
+    p.add_argument("--patience", type=non_negative_int, default=dp.patience,
+                   help=f"steps after a stall without reaching the waypoint that make the servo stuck (default {dp.patience})")
+    p.add_argument("--margin", type=float, default=dp.margin, help=f"rad from a joint limit (default {dp.margin})")
+    p.add_argument("--stall-steps", type=positive_int, default=dp.steps, help=f"steps at a limit that make a stall (default {dp.steps})")
+    p.add_argument("--members", type=positive_int, default=d.members, help=f"value networks averaged (default {d.members})")
+    p.add_argument("--hidden", type=positive_int, default=d.hidden, help=f"units per hidden layer (default {d.hidden})")
+    p.add_argument("--epochs", type=positive_int, default=d.epochs, help=f"full-batch fit steps (default {d.epochs})")
+    p.add_argument("--env-kwarg", type=env_kwarg, action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train_pushes)
+
+
+def cmd_train_pushes(args: argparse.Namespace) -> int:
+    """``at-suite train-pushes --out DIR``."""
+    from at_suite.agents.push_training import PushTraining, train_pushes
+    from at_suite.agents.pushes import PushConfig
+    from at_suite.outputs import check_dir_writable
+
+    check_dir_writable(args.out, "--out")
+    push = PushConfig(directions=args.directions, direction_seed=args.direction_seed, scale=args.scale, hold=args.hold,
+                      patience=args.patience, margin=args.margin, steps=args.stall_steps)
+    training = PushTraining(push=push, episodes=args.episodes, first_seed=args.first_seed, n_procs=args.n_procs,
+                            chunk=args.chunk, env_kwargs=dict(args.env_kwarg), hidden=args.hidden, members=args.members,
+                            epochs=args.epochs)
+    path = train_pushes(training, args.out, progress=not args.quiet)
+    print(f"wrote {path}")
+    return EXIT_OK
+
+
 def _fmt_number(value, spec: str, scale: float = 1.0) -> str:
     """``value * scale`` formatted, or ``n/a`` for a non-finite number (or the ``null`` it is written as)."""
     return "n/a" if value is None or not math.isfinite(value) else format(scale * value, spec)
@@ -800,7 +852,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 #: Subcommand registration functions, in help order.
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _register_validate, _register_show, _register_run, _register_evaluate,
-    _register_train, _register_plot, _register_interpolate, _register_record, _register_sweep,
+    _register_train, _register_train_pushes, _register_plot, _register_interpolate, _register_record, _register_sweep,
 ]
 
 

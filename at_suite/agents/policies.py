@@ -470,6 +470,9 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
     factory = _named(spec, env)
     if factory is not None:
         return factory(observation_spec, env, seed), str(spec)
+    push = _push_model_path(spec)
+    if push is not None:
+        return _push_policy(push, observation_spec), str(spec)
     path = resolve_model_path(spec, env)
     name = "agent" if spec in (None, "agent") else str(spec)
     meta = model_meta(path)
@@ -494,6 +497,36 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
         except ConfigError as e:
             raise PolicyLoadError(f"policy: {path.name} is a recovery model of the servo: {e}") from None
     return _network_policy(policy, path, meta, observation_spec), name
+
+
+def _push_model_path(spec: Any) -> Path | None:
+    """The push model (:mod:`.pushes`) ``spec`` names: a run directory of ``at-suite train-pushes`` or its
+    ``push_model.json``; None for anything else."""
+    from .push_training import PUSH_MODEL_FILE
+
+    if spec is None or not isinstance(spec, (str, Path)):
+        return None
+    path = Path(spec)
+    if path.is_dir() and (path / PUSH_MODEL_FILE).is_file():
+        return path / PUSH_MODEL_FILE
+    return path if path.suffix == ".json" and path.is_file() else None
+
+
+def _push_policy(path: Path, observation_spec: ObservationSpec) -> Any:
+    from .pushes import PushModelError, PushRecoveryPolicy, load_push_model
+
+    try:
+        value, config, record = load_push_model(path)
+    except PushModelError as e:
+        raise PolicyLoadError(f"policy: {e}") from None
+    layout = record.get("observation_layout")
+    if layout is not None and [list(c) for c in layout] != observation_spec.to_list():
+        raise PolicyLoadError(f"policy: {path} was trained on observation layout {_fmt_layout(layout)}, but this "
+                              f"environment gives {_fmt_layout(observation_spec.to_list())}")
+    try:
+        return PushRecoveryPolicy(value, observation_spec, config)
+    except ConfigError as e:
+        raise PolicyLoadError(f"policy: {path} is a push recovery model of the servo: {e}") from None
 
 
 def _network_policy(policy: Any, path: Path, meta: ModelMeta, observation_spec: ObservationSpec) -> Any:

@@ -1,0 +1,172 @@
+"""Train a push recovery agent (:mod:`.pushes`): explore every push at the servo's stuck states, fit the value.
+
+:func:`train_pushes` is the whole run, in order:
+
+1. **Explore.** ``episodes`` servo episodes on training seeds (``first_seed`` on; never an evaluation
+   or held-out seed) are searched in ``n_procs`` processes, in chunks of ``chunk`` seeds. From each
+   stuck state every arm is tried to the episode's end (:func:`~.pushes.collect_push_outcomes`). Each
+   finished chunk is written to ``OUT/outcomes/<first seed>.json`` at once, so an interrupted run
+   loses at most the chunks in flight, and a rerun with the same settings only explores the rest.
+2. **Fit.** The value of each arm (:func:`~.pushes.fit_push_value`) on all the chunks.
+3. **Save.** ``OUT/push_model.json`` (:func:`~.pushes.save_push_model`), with a record of the env, the
+   seeds and the data, and ``OUT/run.json``.
+
+Evaluate the result like any model: ``at-suite evaluate --model OUT`` or the benchmarks
+(``episode_outcomes.py``, ``recovery_stalls.py``) read ``OUT`` through :func:`~.policies.load_policy`.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..checks import integer, mapping
+from ..errors import ConfigError
+from ..outputs import write_json_atomic
+from .pushes import PushConfig, PushOutcomes, collect_push_outcomes, fit_push_value, save_push_model
+
+__all__ = ["PushTraining", "train_pushes", "PUSH_MODEL_FILE", "OUTCOMES_DIR"]
+
+PUSH_MODEL_FILE = "push_model.json"
+"""A push run's model, in its run directory."""
+OUTCOMES_DIR = "outcomes"
+"""A push run's explored chunks (one JSON file per chunk), in its run directory."""
+
+
+@dataclass(frozen=True)
+class PushTraining:
+    """A push run's settings (every field has a flag of ``at-suite train-pushes``).
+
+    :param push: the agent's options (:class:`~.pushes.PushConfig`).
+    :param episodes: servo episodes explored.
+    :param first_seed: the first episode's reset seed (the rest follow it). The default lies in no
+        evaluation range (10000-10099, the held-out 1000-1099 and 2000-2099, the benchmarks' 20000 on).
+    :param n_procs: processes that explore.
+    :param chunk: seeds per written chunk.
+    :param env: the waypoint env.
+    :param env_kwargs: its construction arguments.
+    :param hidden, members, epochs, learning_rate, weight_decay, fit_seed: the value's fit
+        (:func:`~.pushes.fit_push_value`).
+    """
+
+    push: PushConfig = field(default_factory=PushConfig)
+    episodes: int = 5000
+    first_seed: int = 700000
+    n_procs: int = 2
+    chunk: int = 100
+    env: str = "WaypointReach"
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    hidden: int = 64
+    members: int = 3
+    epochs: int = 800
+    learning_rate: float = 1e-3
+    weight_decay: float = 1e-3
+    fit_seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name, minimum in (("episodes", 1), ("first_seed", 0), ("n_procs", 1), ("chunk", 1), ("hidden", 1),
+                              ("members", 1), ("epochs", 1), ("fit_seed", 0)):
+            object.__setattr__(self, name, integer(name, getattr(self, name), ConfigError, minimum))
+        object.__setattr__(self, "env_kwargs", mapping("env_kwargs", self.env_kwargs, ConfigError))
+
+    def exploration_key(self) -> dict[str, Any]:
+        """What a chunk's outcomes depend on: a saved chunk with another key is explored again."""
+        return {"env": self.env, "env_kwargs": self.env_kwargs, "push": self.push.to_dict(),
+                "servo_actions": "float32"}
+
+
+def _explore(env_name: str, env_kwargs: dict[str, Any], seeds: list[int], push: PushConfig) -> dict[str, Any]:
+    from ..envs.gymnasium_env import make_gymnasium_env
+
+    env = make_gymnasium_env(env_name, **env_kwargs)
+    try:
+        return collect_push_outcomes(env, seeds, push).to_dict()
+    finally:
+        env.close()
+
+
+def _saved_chunk(path: Path, key: dict[str, Any], seeds: list[int]) -> PushOutcomes | None:
+    try:
+        saved = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(saved, dict) or saved.get("key") != key or saved.get("seeds") != seeds:
+        return None
+    return PushOutcomes.from_dict(saved["outcomes"])
+
+
+def train_pushes(training: PushTraining, out_dir: str | Path, progress: bool = True) -> Path:
+    """Explore, fit and save (the module docstring); returns the model's path."""
+    from .recovery import StallTest
+    from .training import _START_METHOD, versions
+    from ..envs.gymnasium_env import make_gymnasium_env
+
+    out = Path(out_dir)
+    (out / OUTCOMES_DIR).mkdir(parents=True, exist_ok=True)
+    env = make_gymnasium_env(training.env, **training.env_kwargs)
+    try:
+        test = StallTest.of_env(env, training.push.margin, training.push.steps)
+        size = env.observation_spec.size
+        layout = env.observation_spec.to_list()
+    finally:
+        env.close()
+    key = training.exploration_key()
+    t0 = time.time()
+    seeds = list(range(training.first_seed, training.first_seed + training.episodes))
+    chunks = [seeds[i:i + training.chunk] for i in range(0, len(seeds), training.chunk)]
+    parts: dict[int, PushOutcomes] = {}
+    todo = []
+    for chunk in chunks:
+        saved = _saved_chunk(out / OUTCOMES_DIR / f"{chunk[0]}.json", key, chunk)
+        if saved is None:
+            todo.append(chunk)
+        else:
+            parts[chunk[0]] = saved
+    from tqdm.auto import tqdm
+
+    with tqdm(total=len(seeds), initial=len(seeds) - sum(map(len, todo)), desc="exploring pushes", unit="ep",
+              disable=not progress or None) as bar:
+        if todo:
+            with ProcessPoolExecutor(min(training.n_procs, len(todo)),
+                                     mp_context=multiprocessing.get_context(_START_METHOD)) as pool:
+                futures = {pool.submit(_explore, training.env, training.env_kwargs, chunk, training.push): chunk
+                           for chunk in todo}
+                for future in as_completed(futures):
+                    chunk = futures[future]
+                    result = future.result()
+                    write_json_atomic(out / OUTCOMES_DIR / f"{chunk[0]}.json",
+                                      {"key": key, "seeds": chunk, "outcomes": result})
+                    parts[chunk[0]] = PushOutcomes.from_dict(result)
+                    bar.update(len(chunk))
+    explored = time.time() - t0
+    outcomes = PushOutcomes.concatenate([parts[c[0]] for c in chunks], training.push.arms, size)
+    if len(outcomes) < 2:
+        raise ConfigError(f"episodes: the servo was stuck in {len(outcomes)} of {training.episodes} episodes; "
+                          f"explore more")
+    value = fit_push_value(outcomes, test.lower, test.upper, hidden=training.hidden, members=training.members,
+                           epochs=training.epochs, learning_rate=training.learning_rate,
+                           weight_decay=training.weight_decay, seed=training.fit_seed)
+    servo_ok, best = outcomes.success[:, 0], outcomes.success.any(axis=1)
+    record = {"env": training.env, "env_kwargs": training.env_kwargs, "observation_layout": layout,
+              "first_seed": training.first_seed, "episodes": training.episodes, "stuck_states": len(outcomes),
+              "servo_success_when_stuck": int(servo_ok.sum()), "some_push_succeeds": int(best.sum()),
+              "fit": {"hidden": training.hidden, "members": training.members, "epochs": training.epochs,
+                      "learning_rate": training.learning_rate, "weight_decay": training.weight_decay,
+                      "seed": training.fit_seed},
+              "versions": versions()}
+    path = out / PUSH_MODEL_FILE
+    save_push_model(path, value, training.push, record)
+    write_json_atomic(out / "run.json", {"kind": "push-recovery", "model": PUSH_MODEL_FILE, **record,
+                                         "exploration_seconds": round(explored, 1),
+                                         "wall_time": round(time.time() - t0, 1)})
+    if progress:
+        print(f"push recovery: stuck in {len(outcomes)} of {training.episodes} episodes; the servo alone succeeded "
+              f"from {int(servo_ok.sum())}, some push from {int(best.sum())}", flush=True)
+    return path
