@@ -65,9 +65,9 @@ class PushTraining:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     hidden: int = 64
     members: int = 3
-    epochs: int = 800
+    epochs: int = 300
     learning_rate: float = 1e-3
-    weight_decay: float = 1e-3
+    weight_decay: float = 1e-2
     fit_seed: int = 0
 
     def __post_init__(self) -> None:

@@ -325,7 +325,7 @@ class PushValue:
 
 
 def fit_push_value(outcomes: PushOutcomes, lower: Sequence[float], upper: Sequence[float], *, hidden: int = 64,
-                   members: int = 3, epochs: int = 800, learning_rate: float = 1e-3, weight_decay: float = 1e-3,
+                   members: int = 3, epochs: int = 300, learning_rate: float = 1e-3, weight_decay: float = 1e-2,
                    seed: int = 0) -> PushValue:
     """Regress every arm's return in ``outcomes`` on the stuck state's features (full-batch AdamW on the
     mean squared error, ``members`` networks of two ``hidden``-unit layers, each from its own seed
