@@ -8,7 +8,8 @@ acts to the episode's end; a row counts the episodes that end in success (a stal
 waypoint was reached counts too: the line above the table says how many there are). A recovery model
 (``rl-recovery``) acts as after its own detector fired there (its learned part, and with ``until:
 waypoint`` the servo again once the stalled waypoint is reached; ``--margin`` and ``--steps`` should be
-its own, the defaults are the shipped configs'); any other model acts itself.
+its own, the defaults are the shipped configs'); a push recovery model (``at-suite train-pushes``) too:
+the servo for its patience from there, then its push if the servo is stuck. Any other model acts itself.
 
 ``--pushes K`` adds a check of how easy the servo's failures are to escape: from each stall the servo
 fails, K random pushes (unit directions in the 6 translation and rotation inputs, drawn once with
@@ -29,6 +30,7 @@ import numpy as np
 import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.evaluation import start_episode
 from at_suite.agents.policies import load_policy
+from at_suite.agents.pushes import PushRecoveryPolicy, push_directions
 from at_suite.agents.recovery import RecoveryPolicy, StallStartEnv, find_stalls
 from at_suite.agents.residual import RESIDUAL_DIMS, residual_action
 from at_suite.agents.servo import ServoPolicy
@@ -41,7 +43,7 @@ def finish_from_stall(env, stall, policy, margin: float, steps: int) -> bool:
     """Whether ``policy`` (one observation at a time) ends the episode started at ``stall`` in success."""
     start = StallStartEnv(env, [stall], margin, steps)
     obs, _ = start.reset(seed=0)
-    if isinstance(policy, RecoveryPolicy):
+    if isinstance(policy, (RecoveryPolicy, PushRecoveryPolicy)):
         policy.start_at_stall()
     else:
         start_episode(policy)  # a held residual forgets its last episode's correction
@@ -63,12 +65,6 @@ class PushThenServo:
         self.calls += 1
         action = residual_action(base, self.direction, self.scale) if self.calls <= self.steps else base
         return action.astype(np.float32), state
-
-
-def push_directions(k: int, seed: int) -> np.ndarray:
-    """``k`` unit directions in the corrected inputs, uniform on the sphere."""
-    d = np.random.default_rng(seed).normal(size=(k, RESIDUAL_DIMS))
-    return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -108,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
                 bar.update(1)
     pushes: list[list[bool]] = []  # per servo failure, per push: whether it turns the failure into a success
     if args.pushes:
-        servo_policy, directions = rows["servo"], push_directions(args.pushes, args.push_seed)
+        servo_policy, directions = rows["servo"], push_directions(args.pushes, args.push_seed)[1:]
         failed = [s for s, ok in zip(stalls, outcomes["servo"]) if not ok]
         with tqdm(total=len(failed) * args.pushes, desc="pushes", unit="ep", disable=None) as bar:
             for stall in failed:

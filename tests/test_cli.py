@@ -482,3 +482,15 @@ def test_a_stop_before_the_videos_last_episode_says_no_video_was_written(tmp_pat
         "at-suite run: no video written (interrupted before its 3 episode(s) ended)"]
     assert f"wrote {video}" not in captured.out and not video.exists()
     assert json.loads(out.read_text())["episodes"] == 1
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--scale", "-1"], "push.scale"),
+    (["--margin", "0"], "push.margin"),
+    (["--episodes", "0"], "--episodes"),
+])
+def test_train_pushes_bad_options_are_one_line_before_any_episode(extra, needle, tmp_path, capsys):
+    assert main(["train-pushes", "--out", str(tmp_path / "run"), *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+    assert not (tmp_path / "run").exists()

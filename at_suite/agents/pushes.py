@@ -385,6 +385,12 @@ class PushRecoveryPolicy:
         self._arms = push_directions(config.directions, config.direction_seed)
         self.start_episode()
 
+    def start_at_stall(self) -> None:
+        """Start an episode at a stall (a :class:`~.recovery.StallStartEnv` reset): the trigger counts the
+        patience from the next observation on, as after the stall detector fired there."""
+        self.start_episode()
+        self._trigger.detector.fired = True
+
     def start_episode(self) -> None:
         self._trigger.reset()
         self._push: np.ndarray | None = None

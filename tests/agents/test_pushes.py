@@ -180,6 +180,9 @@ def test_reaching_the_waypoint_makes_every_arm_untried_again(spec):
     assert policy.chosen == [1, 1]
     policy.start_episode()
     assert policy.chosen == []
+    policy.start_at_stall()  # as after the stall detector fired: stuck at the next observation (patience 0)
+    policy.predict(_obs(spec, 0.0))
+    assert policy.chosen == [1]
 
 
 def test_the_policy_checks_its_value_against_the_observation_and_config(spec):

@@ -32,15 +32,6 @@ def test_the_servo_from_its_stall_ends_as_its_whole_episode_does(load_benchmark,
     assert record["success"]["servo"] == whole
 
 
-def test_push_directions_are_unit_and_drawn_from_their_seed(load_benchmark):
-    import numpy as np
-
-    bench = load_benchmark("recovery_stalls")
-    d = bench.push_directions(5, 3)
-    assert d.shape == (5, 6) and np.allclose(np.linalg.norm(d, axis=1), 1.0)
-    assert np.array_equal(d, bench.push_directions(5, 3)) and not np.array_equal(d, bench.push_directions(5, 4))
-
-
 def test_a_push_is_added_for_its_steps_and_then_the_servo_acts_alone(load_benchmark):
     import numpy as np
 
