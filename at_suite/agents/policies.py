@@ -412,7 +412,7 @@ def observation_kwargs(spec: str | Path | None, env: str | None = None) -> dict[
     that is not valid, a name that is not a policy of ``env`` (see :func:`named_policies`) or a model whose
     observation arguments ``env`` does not take raises :class:`PolicyLoadError` before any env is built.
     """
-    if _named(spec, env) is not None:
+    if _named(spec, env) is not None or _push_model_path(spec) is not None:  # a push model reads the default
         return {}
     path = resolve_model_path(spec, env)
     meta = model_meta(path)

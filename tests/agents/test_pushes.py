@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from at_suite.agents.policies import PolicyLoadError, load_policy
+from at_suite.agents.policies import PolicyLoadError, load_policy, observation_kwargs
 from at_suite.agents.pushes import (PushConfig, PushModelError, PushOutcomes, PushRecoveryPolicy, PushValue,
                                     StuckTrigger, fit_push_value, load_push_model, push_directions, push_features,
                                     save_push_model)
@@ -200,6 +200,7 @@ def test_a_model_file_round_trips_and_bad_fields_are_named(tmp_path, spec):
     assert config == PushConfig(directions=2) and record == {"env": "WaypointReach"}
     policy, name = load_policy(tmp_path, spec)
     assert isinstance(policy, PushRecoveryPolicy) and name == str(tmp_path)
+    assert observation_kwargs(tmp_path, "WaypointReach") == {}
     data = json.loads(path.read_text())
     for change, message in ((lambda d: d.update(kind="sb3"), "kind: expected 'push-recovery'"),
                             (lambda d: d["config"].update(directions=5), "scores 3 arms, config.directions gives 6"),
