@@ -138,13 +138,18 @@ def train_pushes(training: PushTraining, out_dir: str | Path, progress: bool = T
                                      mp_context=multiprocessing.get_context(_START_METHOD)) as pool:
                 futures = {pool.submit(_explore, training.env, training.env_kwargs, chunk, training.push): chunk
                            for chunk in todo}
-                for future in as_completed(futures):
-                    chunk = futures[future]
-                    result = future.result()
-                    write_json_atomic(out / OUTCOMES_DIR / f"{chunk[0]}.json",
-                                      {"key": key, "seeds": chunk, "outcomes": result})
-                    parts[chunk[0]] = PushOutcomes.from_dict(result)
-                    bar.update(len(chunk))
+                try:
+                    for future in as_completed(futures):
+                        chunk = futures[future]
+                        result = future.result()
+                        write_json_atomic(out / OUTCOMES_DIR / f"{chunk[0]}.json",
+                                          {"key": key, "seeds": chunk, "outcomes": result})
+                        parts[chunk[0]] = PushOutcomes.from_dict(result)
+                        bar.update(len(chunk))
+                except BaseException:  # Ctrl-C or an error: the chunks not started are not explored
+                    for future in futures:
+                        future.cancel()
+                    raise
     explored = time.time() - t0
     outcomes = PushOutcomes.concatenate([parts[c[0]] for c in chunks], training.push.arms, size)
     if len(outcomes) < 2:

@@ -211,11 +211,13 @@ class PushOutcomes:
 
     @classmethod
     def concatenate(cls, parts: Iterable[PushOutcomes], arms: int, size: int) -> PushOutcomes:
+        """One set of outcomes from ``parts`` in order (``arms`` and ``size``: the shape of an empty one)."""
         parts = list(parts)
-        return cls(tuple(s for p in parts for s in p.seeds), tuple(s for p in parts for s in p.steps),
-                   np.concatenate([p.observations for p in parts]) if parts else np.zeros((0, size)),
-                   np.concatenate([p.returns for p in parts]) if parts else np.zeros((0, arms)),
-                   np.concatenate([p.success for p in parts]) if parts else np.zeros((0, arms), bool),
+        full = [p for p in parts if len(p)]
+        return cls(tuple(s for p in full for s in p.seeds), tuple(s for p in full for s in p.steps),
+                   np.concatenate([p.observations for p in full]) if full else np.zeros((0, size)),
+                   np.concatenate([p.returns for p in full]) if full else np.zeros((0, arms)),
+                   np.concatenate([p.success for p in full]) if full else np.zeros((0, arms), bool),
                    sum(p.searched for p in parts))
 
     def to_dict(self) -> dict[str, Any]:
@@ -225,7 +227,7 @@ class PushOutcomes:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> PushOutcomes:
         n = len(d["seeds"])
-        obs, ret, ok = (np.asarray(d[k], dtype=t).reshape(n, -1) for k, t in
+        obs, ret, ok = (np.asarray(d[k], dtype=t).reshape(n, -1) if n else np.zeros((0, 0), dtype=t) for k, t in
                         (("observations", np.float64), ("returns", np.float64), ("success", bool)))
         return cls(tuple(int(s) for s in d["seeds"]), tuple(int(s) for s in d["steps"]), obs, ret, ok,
                    int(d["searched"]))

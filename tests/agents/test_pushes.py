@@ -123,6 +123,10 @@ def test_outcomes_round_trip_and_concatenate():
     assert back.seeds == both.seeds and np.array_equal(back.returns, both.returns)
     assert np.array_equal(back.success, both.success) and np.allclose(back.observations, both.observations)
     assert len(PushOutcomes.concatenate([], 3, 10)) == 0
+    empty = PushOutcomes.from_dict(PushOutcomes((), (), np.zeros((0, 10)), np.zeros((0, 3)), np.zeros((0, 3), bool),
+                                                7).to_dict())
+    mixed = PushOutcomes.concatenate([a, empty, b], 3, 10)
+    assert mixed.seeds == both.seeds and mixed.searched == 12 and mixed.observations.shape == (5, 10)
 
 
 def test_too_few_stuck_states_are_refused():
@@ -226,12 +230,12 @@ def test_a_run_explores_every_arm_from_an_exact_replay_fits_and_resumes(tmp_path
     from at_suite.envs.gymnasium_env import make_gymnasium_env
 
     # of seeds 700010-700029 the servo is stuck in 700010 (at step 140) and 700029 (at 195) only
-    training = PushTraining(push=PushConfig(directions=2), episodes=20, first_seed=700010, n_procs=2, chunk=10,
+    training = PushTraining(push=PushConfig(directions=2), episodes=20, first_seed=700010, n_procs=2, chunk=5,
                             members=1, epochs=20)
     path = train_pushes(training, tmp_path, progress=False)
     assert path == tmp_path / PUSH_MODEL_FILE
     chunks = sorted((tmp_path / OUTCOMES_DIR).glob("*.json"))
-    assert [c.name for c in chunks] == ["700010.json", "700020.json"]
+    assert [c.name for c in chunks] == ["700010.json", "700015.json", "700020.json", "700025.json"]  # 2 empty
     got = PushOutcomes.concatenate([PushOutcomes.from_dict(json.loads(c.read_text())["outcomes"]) for c in chunks],
                                    3, 43)
     assert got.seeds == (700010, 700029) and got.steps == (140, 195)
