@@ -1,7 +1,7 @@
 """How well a push run's value picks pushes at stuck states it was not fitted on (k-fold cross-validation).
 
-Reads the explored outcomes of an ``at-suite train-pushes`` run directory (``OUT/outcomes/``: every
-arm's return and success from each stuck state), fits the value (:func:`at_suite.agents.pushes.fit_push_value`,
+Reads the explored outcomes of an ``at-suite train-pushes`` run directory (the chunks in ``OUT/outcomes/``
+of its model's exploration and seeds: every arm's return and success from each stuck state), fits the value (:func:`at_suite.agents.pushes.fit_push_value`,
 the run's own fit settings unless overridden) on all folds but one and picks, on the held-out fold,
 the arm of highest value. It prints the success of those picks beside the servo alone (arm 0), the
 best single arm (chosen on the training folds) and the oracle (some arm succeeds), and how many of
@@ -20,20 +20,22 @@ from pathlib import Path
 
 import numpy as np
 
-from at_suite.agents.push_training import OUTCOMES_DIR
-from at_suite.agents.pushes import PushOutcomes, fit_push_value
+from at_suite.agents.push_training import OUTCOMES_DIR, exploration_key, saved_outcomes
+from at_suite.agents.pushes import PushConfig, PushOutcomes, fit_push_value
 from at_suite.agents.recovery import StallTest
 from at_suite.cli import non_negative_int, positive_int
 from at_suite.outputs import write_json_atomic
 
 
-def load_outcomes(run: Path, arms: int, size: int) -> PushOutcomes:
-    """All explored chunks of ``run``, in seed order."""
-    parts = [PushOutcomes.from_dict(json.loads(p.read_text())["outcomes"])
-             for p in sorted((run / OUTCOMES_DIR).glob("*.json"), key=lambda p: int(p.stem))]
+def load_outcomes(run: Path, model: dict) -> PushOutcomes:
+    """The run's explored chunks that match its model's exploration (env, push options) and seeds."""
+    record, config = model["record"], PushConfig.from_dict(model["config"], "config")
+    key = exploration_key(record["env"], record["env_kwargs"], config)
+    seeds = range(record["first_seed"], record["first_seed"] + record["episodes"])
+    parts = saved_outcomes(run, key, seeds)
     if not parts:
-        raise SystemExit(f"push_value_cv: no explored chunks in {run / OUTCOMES_DIR}")
-    return PushOutcomes.concatenate(parts, arms, size)
+        raise SystemExit(f"push_value_cv: no explored chunks of this model's exploration in {run / OUTCOMES_DIR}")
+    return PushOutcomes.concatenate(parts, config.arms, sum(n for _, n in record["observation_layout"]))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,8 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     fit = {**model["record"]["fit"], **{k: v for k, v in (("members", args.members), ("epochs", args.epochs)) if v}}
     lower, upper = model["value"]["lower"], model["value"]["upper"]
     StallTest(lower, upper)  # checks the limits
-    data = load_outcomes(args.run, model["config"]["directions"] + 1,
-                         sum(n for _, n in model["record"]["observation_layout"]))
+    data = load_outcomes(args.run, model)
     n = len(data)
     folds = np.random.default_rng(args.seed).permutation(n) % args.folds
     picks, fixed = np.zeros(n, int), np.zeros(n, int)
@@ -76,8 +77,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nthe value picked no push at {int(np.sum(picks == 0))} of {n} states")
     if args.json:
         write_json_atomic(args.json, {"run": str(args.run), "folds": args.folds, "seed": args.seed, "fit": fit,
-                                      "seeds": list(data.seeds), "picks": picks.tolist(), "servo": servo.tolist(),
-                                      "picked_success": picked.tolist()})
+                                      "searched": data.searched, "seeds": list(data.seeds), "picks": picks.tolist(),
+                                      "best_single_arm": fixed.tolist(), "success": data.success.tolist(),
+                                      "returns": data.returns.round(3).tolist()})
     return 0
 
 

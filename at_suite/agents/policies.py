@@ -405,7 +405,8 @@ def resolve_model_path(spec: str | Path | None, env: Any = None) -> Path:
 
 
 def observation_kwargs(spec: str | Path | None, env: str | None = None) -> dict[str, Any]:
-    """Env arguments that give the observation layout a policy needs ({} for a named policy or without meta).
+    """Env arguments that give the observation layout a policy needs ({} for a named policy, a push model
+    (:mod:`.pushes`, the default layout) or a model without meta).
 
     ``make_gymnasium_env(env, **observation_kwargs(spec, env))`` builds an env that ``load_policy(spec, ...,
     env=env)`` fits. The arguments are validated by the env's own checker first: a missing model, a meta

@@ -32,7 +32,8 @@ from ..errors import ConfigError
 from ..outputs import write_json_atomic
 from .pushes import PushConfig, PushOutcomes, collect_push_outcomes, fit_push_value, save_push_model
 
-__all__ = ["PushTraining", "train_pushes", "PUSH_MODEL_FILE", "OUTCOMES_DIR"]
+__all__ = ["PushTraining", "train_pushes", "exploration_key", "saved_outcomes", "PUSH_MODEL_FILE", "OUTCOMES_DIR",
+           "EXPLORATION_VERSION"]
 
 PUSH_MODEL_FILE = "push_model.json"
 """A push run's model, in its run directory."""
@@ -42,12 +43,14 @@ OUTCOMES_DIR = "outcomes"
 
 @dataclass(frozen=True)
 class PushTraining:
-    """A push run's settings (every field has a flag of ``at-suite train-pushes``).
+    """A push run's settings (``at-suite train-pushes`` has a flag for each but ``env``, ``learning_rate``,
+    ``weight_decay`` and ``fit_seed``).
 
     :param push: the agent's options (:class:`~.pushes.PushConfig`).
     :param episodes: servo episodes explored.
     :param first_seed: the first episode's reset seed (the rest follow it). The default lies in no
-        evaluation range (10000-10099, the held-out 1000-1099 and 2000-2099, the benchmarks' 20000 on).
+        evaluation range (10000-10099, the held-out 1000-1099 and 2000-2099, the stall benchmark's
+        20000-20599).
     :param n_procs: processes that explore.
     :param chunk: seeds per written chunk.
     :param env: the waypoint env.
@@ -78,8 +81,17 @@ class PushTraining:
 
     def exploration_key(self) -> dict[str, Any]:
         """What a chunk's outcomes depend on: a saved chunk with another key is explored again."""
-        return {"env": self.env, "env_kwargs": self.env_kwargs, "push": self.push.to_dict(),
-                "servo_actions": "float32"}
+        return exploration_key(self.env, self.env_kwargs, self.push)
+
+
+EXPLORATION_VERSION = 1
+"""The version of the exploration (the stuck test, the arms, the replay): saved chunks of another are explored again."""
+
+
+def exploration_key(env: str, env_kwargs: dict[str, Any], push: PushConfig) -> dict[str, Any]:
+    """What an explored chunk's outcomes depend on; a saved chunk with another key is explored again."""
+    return {"env": env, "env_kwargs": env_kwargs, "push": push.to_dict(), "servo_actions": "float32",
+            "exploration": EXPLORATION_VERSION}
 
 
 def _explore(env_name: str, env_kwargs: dict[str, Any], seeds: list[int], push: PushConfig) -> dict[str, Any]:
@@ -99,7 +111,25 @@ def _saved_chunk(path: Path, key: dict[str, Any], seeds: list[int]) -> PushOutco
         return None
     if not isinstance(saved, dict) or saved.get("key") != key or saved.get("seeds") != seeds:
         return None
-    return PushOutcomes.from_dict(saved["outcomes"])
+    try:
+        return PushOutcomes.from_dict(saved["outcomes"])
+    except (KeyError, TypeError, ValueError):  # not a chunk this code wrote: explored again
+        return None
+
+
+def saved_outcomes(out_dir: str | Path, key: dict[str, Any], seeds: range) -> list[PushOutcomes]:
+    """The explored chunks saved in ``out_dir`` with exploration ``key`` whose seeds lie in ``seeds``, in seed order."""
+    parts = []
+    for path in sorted((Path(out_dir) / OUTCOMES_DIR).glob("*.json"), key=lambda p: (len(p.stem), p.stem)):
+        try:
+            chunk = json.loads(path.read_text()).get("seeds")
+        except (OSError, ValueError, AttributeError):
+            continue
+        if isinstance(chunk, list) and chunk and all(isinstance(s, int) and s in seeds for s in chunk):
+            part = _saved_chunk(path, key, chunk)
+            if part is not None:
+                parts.append(part)
+    return parts
 
 
 def train_pushes(training: PushTraining, out_dir: str | Path, progress: bool = True) -> Path:
@@ -146,9 +176,13 @@ def train_pushes(training: PushTraining, out_dir: str | Path, progress: bool = T
                                           {"key": key, "seeds": chunk, "outcomes": result})
                         parts[chunk[0]] = PushOutcomes.from_dict(result)
                         bar.update(len(chunk))
-                except BaseException:  # Ctrl-C or an error: the chunks not started are not explored
-                    for future in futures:
-                        future.cancel()
+                except BaseException:  # Ctrl-C or an error: keep what finished, drop what has not started
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    for future, chunk in futures.items():
+                        if future.done() and not future.cancelled() and future.exception() is None \
+                                and chunk[0] not in parts:
+                            write_json_atomic(out / OUTCOMES_DIR / f"{chunk[0]}.json",
+                                              {"key": key, "seeds": chunk, "outcomes": future.result()})
                     raise
     explored = time.time() - t0
     outcomes = PushOutcomes.concatenate([parts[c[0]] for c in chunks], training.push.arms, size)
@@ -160,7 +194,8 @@ def train_pushes(training: PushTraining, out_dir: str | Path, progress: bool = T
                            weight_decay=training.weight_decay, seed=training.fit_seed)
     servo_ok, best = outcomes.success[:, 0], outcomes.success.any(axis=1)
     record = {"env": training.env, "env_kwargs": training.env_kwargs, "observation_layout": layout,
-              "first_seed": training.first_seed, "episodes": training.episodes, "stuck_states": len(outcomes),
+              "first_seed": training.first_seed, "episodes": training.episodes, "chunk": training.chunk,
+              "exploration": EXPLORATION_VERSION, "stuck_states": len(outcomes),
               "servo_success_when_stuck": int(servo_ok.sum()), "some_push_succeeds": int(best.sum()),
               "fit": {"hidden": training.hidden, "members": training.members, "epochs": training.epochs,
                       "learning_rate": training.learning_rate, "weight_decay": training.weight_decay,

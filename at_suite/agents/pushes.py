@@ -310,20 +310,52 @@ class PushValue:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> PushValue:
-        layers = tuple(tuple((np.asarray(w, dtype=np.float64), np.asarray(b, dtype=np.float64)) for w, b in member)
-                       for member in d["layers"])
-        value = cls(tuple(float(x) for x in d["lower"]), tuple(float(x) for x in d["upper"]),
-                    np.asarray(d["mean"], dtype=np.float64), np.asarray(d["std"], dtype=np.float64),
-                    float(d["target_mean"]), float(d["target_std"]), layers)
-        width = len(value.mean)
-        for member in layers:
-            for w, b in member:
+        """The value :meth:`to_dict` wrote; ValueError names the field (``layers``, ``mean``...) that is wrong."""
+        def floats(name: str) -> np.ndarray:
+            try:
+                return np.asarray(d[name], dtype=np.float64)
+            except KeyError:
+                raise ValueError(f"{name}: missing") from None
+            except (TypeError, ValueError):
+                raise ValueError(f"{name}: expected numbers") from None
+
+        lower, upper, mean, std = (floats(k) for k in ("lower", "upper", "mean", "std"))
+        if lower.ndim != 1 or lower.shape != upper.shape or not np.all(lower < upper):
+            raise ValueError(f"lower/upper: expected two equal-length lists with lower < upper")
+        if mean.ndim != 1 or mean.shape != std.shape or not np.all(std > 0):
+            raise ValueError("mean/std: expected two equal-length lists, std > 0")
+        members = d.get("layers")
+        if not isinstance(members, list) or not members:
+            raise ValueError("layers: expected a non-empty list of members")
+        layers, arms = [], None
+        for i, member in enumerate(members):
+            width, pairs = len(mean), []
+            if not isinstance(member, list) or not member:
+                raise ValueError(f"layers[{i}]: expected a non-empty list of [weight, bias] pairs")
+            for j, pair in enumerate(member):
+                try:
+                    w, b = (np.asarray(x, dtype=np.float64) for x in pair)
+                except (TypeError, ValueError):
+                    raise ValueError(f"layers[{i}][{j}]: expected [weight, bias] of numbers") from None
                 if w.ndim != 2 or w.shape[0] != width or b.shape != (w.shape[1],):
-                    raise ValueError(f"a layer of shape {w.shape} (bias {b.shape}) does not follow one of width "
-                                     f"{width}")
+                    raise ValueError(f"layers[{i}][{j}]: a weight of shape {w.shape} (bias {b.shape}) does not "
+                                     f"follow a layer of width {width}")
                 width = w.shape[1]
-            width = len(value.mean)
-        return value
+                pairs.append((w, b))
+            if arms is not None and width != arms:
+                raise ValueError(f"layers[{i}]: outputs {width} values, member 0 {arms}")
+            arms = width
+            layers.append(tuple(pairs))
+        try:
+            target_mean, target_std = float(d["target_mean"]), float(d["target_std"])
+        except (KeyError, TypeError, ValueError):
+            raise ValueError("target_mean/target_std: expected numbers") from None
+        return cls(tuple(lower.tolist()), tuple(upper.tolist()), mean, std, target_mean, target_std, tuple(layers))
+
+    def check_observation(self, size: int) -> None:
+        """ValueError unless the value reads observations of ``size`` entries (its features: those, and 3 per joint)."""
+        if len(self.mean) != size + 3 * len(self.lower):
+            raise ValueError(f"reads {len(self.mean) - 3 * len(self.lower)}-entry observations, not {size}")
 
 
 def fit_push_value(outcomes: PushOutcomes, lower: Sequence[float], upper: Sequence[float], *, hidden: int = 64,
@@ -379,6 +411,12 @@ class PushRecoveryPolicy:
                               f"{joints.stop - joints.start} joints")
         if value.arms != config.arms:
             raise ConfigError(f"push: the value scores {value.arms} arms, the config has {config.arms}")
+        check = getattr(value, "check_observation", None)
+        if check is not None:
+            try:
+                check(observation_spec.size)
+            except ValueError as e:
+                raise ConfigError(f"push: the value {e}") from None
         self.value, self.config = value, config
         self._servo = ServoPolicy(observation_spec)
         self._trigger = StuckTrigger(StallTest(value.lower, value.upper, config.margin, config.steps),
@@ -389,7 +427,7 @@ class PushRecoveryPolicy:
 
     def start_at_stall(self) -> None:
         """Start an episode at a stall (a :class:`~.recovery.StallStartEnv` reset): the trigger counts the
-        patience from the next observation on, as after the stall detector fired there."""
+        patience from the first observation it is given (the stall's), as if the stall detector fired there."""
         self.start_episode()
         self._trigger.detector.fired = True
 
@@ -400,7 +438,7 @@ class PushRecoveryPolicy:
         self._tried: set[int] = set()
         self._progress_at_try: float | None = None
         self.chosen: list[int] = []
-        """The arms chosen this episode, in order."""
+        """The arms chosen this episode, in order (-1: the servo was stuck with every arm tried)."""
 
     def choose(self, observation: np.ndarray) -> int:
         """The untried arm of highest value at ``observation`` (-1 when every arm was tried)."""
@@ -459,12 +497,16 @@ def load_push_model(path: str | Path) -> tuple[PushValue, PushConfig, dict[str, 
                              f"{data.get('kind') if isinstance(data, dict) else data!r}")
     try:
         config = PushConfig.from_dict(data.get("config"), "config")
-    except ConfigError as e:
-        raise PushModelError(f"push model {path}: {e}") from None
+    except ConfigError as e:  # the field as the file names it: config.hold, not push.hold
+        raise PushModelError(f"push model {path}: {str(e).replace('push.', 'config.', 1)}") from None
+    if data.get("learning") != PUSH_LEARNING:
+        raise PushModelError(f"push model {path}: learning: expected {PUSH_LEARNING!r}, got {data.get('learning')!r}")
+    if not isinstance(data.get("value"), dict):
+        raise PushModelError(f"push model {path}: value: expected a mapping")
     try:
         value = PushValue.from_dict(data["value"])
-    except (KeyError, TypeError, ValueError) as e:
-        raise PushModelError(f"push model {path}: value: {e!r}") from None
+    except ValueError as e:
+        raise PushModelError(f"push model {path}: value.{e}") from None
     if value.arms != config.arms:
         raise PushModelError(f"push model {path}: value: scores {value.arms} arms, config.directions gives "
                              f"{config.arms}")

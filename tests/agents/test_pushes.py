@@ -93,10 +93,10 @@ def test_bad_push_options_name_the_field():
     assert PushConfig.from_dict(PushConfig(directions=4).to_dict()) == PushConfig(directions=4)
 
 
-def _outcomes(n=60, arms=3, seed=0):
+def _outcomes(n=60, arms=3, seed=0, size=10):
     """Stuck states where arm 1 pays when joint 0 is low and arm 2 when it is high; arm 0 pays a little."""
     rng = np.random.default_rng(seed)
-    obs = rng.uniform(-1, 1, size=(n, 10))
+    obs = rng.uniform(-1, 1, size=(n, size))
     ret = np.zeros((n, arms))
     ret[:, 0] = 1.0
     ret[:, 1] = np.where(obs[:, 0] < 0, 5.0, 0.0)
@@ -171,7 +171,7 @@ def test_the_policy_is_the_servo_until_stuck_then_pushes_for_hold_steps(spec):
     assert policy.chosen == [2, 0]  # stuck again: the next best arm, no push, is a servo phase
     # every arm was tried at this waypoint: the servo alone from now on
     more = [policy.predict(limit)[0] for _ in range(12)]
-    assert policy.chosen[:3] == [2, 0, 1] and set(policy.chosen[3:]) <= {-1}
+    assert policy.chosen == [2, 0, 1, -1]
     assert np.array_equal(more[-1], base)
 
 
@@ -197,7 +197,7 @@ def test_the_policy_checks_its_value_against_the_observation_and_config(spec):
 
 
 def test_a_model_file_round_trips_and_bad_fields_are_named(tmp_path, spec):
-    value = fit_push_value(_outcomes(), *LIMITS, hidden=8, members=1, epochs=5)
+    value = fit_push_value(_outcomes(size=spec.size), *LIMITS, hidden=8, members=1, epochs=5)
     path = tmp_path / "push_model.json"
     save_push_model(path, value, PushConfig(directions=2), {"env": "WaypointReach"})
     got, config, record = load_push_model(path)
@@ -205,11 +205,21 @@ def test_a_model_file_round_trips_and_bad_fields_are_named(tmp_path, spec):
     policy, name = load_policy(tmp_path, spec)
     assert isinstance(policy, PushRecoveryPolicy) and name == str(tmp_path)
     assert observation_kwargs(tmp_path, "WaypointReach") == {}
+    other = tmp_path / "other.json"
+    save_push_model(other, fit_push_value(_outcomes(), *LIMITS, hidden=8, members=1, epochs=5), PushConfig(directions=2),
+                    {})
+    with pytest.raises(PolicyLoadError, match="reads 10-entry observations, not 43"):
+        load_policy(other, spec)
     data = json.loads(path.read_text())
     for change, message in ((lambda d: d.update(kind="sb3"), "kind: expected 'push-recovery'"),
                             (lambda d: d["config"].update(directions=5), "scores 3 arms, config.directions gives 6"),
-                            (lambda d: d["config"].update(hold=0), "push.hold"),
-                            (lambda d: d["value"]["layers"][0][0].pop(), "value:")):
+                            (lambda d: d["config"].update(hold=0), "config.hold"),
+                            (lambda d: d.update(learning="rl"), "learning: expected 'rl-push'"),
+                            (lambda d: d["value"]["layers"][0][0].pop(), r"value.layers\[0\]\[0\]: expected \[weight, bias\]"),
+                            (lambda d: d["value"].update(layers=[]), "value.layers: expected a non-empty list"),
+                            (lambda d: d["value"]["layers"][0][-1][1].pop(), r"value.layers\[0\]\[2\]: a weight of shape"),
+                            (lambda d: d["value"].update(std=[0.0] * len(d["value"]["std"])), "value.mean/std"),
+                            (lambda d: d["value"].pop("target_std"), "value.target_mean/target_std")):
         bad = json.loads(json.dumps(data))
         change(bad)
         path.write_text(json.dumps(bad))
