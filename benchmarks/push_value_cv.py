@@ -22,7 +22,6 @@ import numpy as np
 
 from at_suite.agents.push_training import OUTCOMES_DIR, exploration_key, saved_outcomes
 from at_suite.agents.pushes import PushConfig, PushOutcomes, fit_push_value
-from at_suite.agents.recovery import StallTest
 from at_suite.cli import non_negative_int, positive_int
 from at_suite.outputs import write_json_atomic
 
@@ -50,7 +49,6 @@ def main(argv: list[str] | None = None) -> int:
     model = json.loads((args.run / "push_model.json").read_text())
     fit = {**model["record"]["fit"], **{k: v for k, v in (("members", args.members), ("epochs", args.epochs)) if v}}
     lower, upper = model["value"]["lower"], model["value"]["upper"]
-    StallTest(lower, upper)  # checks the limits
     data = load_outcomes(args.run, model)
     n = len(data)
     folds = np.random.default_rng(args.seed).permutation(n) % args.folds

@@ -104,11 +104,8 @@ def _explore(env_name: str, env_kwargs: dict[str, Any], seeds: list[int], push: 
         env.close()
 
 
-def _saved_chunk(path: Path, key: dict[str, Any], seeds: list[int]) -> PushOutcomes | None:
-    try:
-        saved = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
+def _chunk(saved: Any, key: dict[str, Any], seeds: list[int]) -> PushOutcomes | None:
+    """The outcomes of a parsed chunk file when it was explored with ``key`` on ``seeds``, else None."""
     if not isinstance(saved, dict) or saved.get("key") != key or saved.get("seeds") != seeds:
         return None
     try:
@@ -117,16 +114,21 @@ def _saved_chunk(path: Path, key: dict[str, Any], seeds: list[int]) -> PushOutco
         return None
 
 
+def _read(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
 def saved_outcomes(out_dir: str | Path, key: dict[str, Any], seeds: range) -> list[PushOutcomes]:
     """The explored chunks saved in ``out_dir`` with exploration ``key`` whose seeds lie in ``seeds``, in seed order."""
     parts = []
     for path in sorted((Path(out_dir) / OUTCOMES_DIR).glob("*.json"), key=lambda p: (len(p.stem), p.stem)):
-        try:
-            chunk = json.loads(path.read_text()).get("seeds")
-        except (OSError, ValueError, AttributeError):
-            continue
+        saved = _read(path)
+        chunk = saved.get("seeds") if isinstance(saved, dict) else None
         if isinstance(chunk, list) and chunk and all(isinstance(s, int) and s in seeds for s in chunk):
-            part = _saved_chunk(path, key, chunk)
+            part = _chunk(saved, key, chunk)
             if part is not None:
                 parts.append(part)
     return parts
@@ -154,7 +156,7 @@ def train_pushes(training: PushTraining, out_dir: str | Path, progress: bool = T
     parts: dict[int, PushOutcomes] = {}
     todo = []
     for chunk in chunks:
-        saved = _saved_chunk(out / OUTCOMES_DIR / f"{chunk[0]}.json", key, chunk)
+        saved = _chunk(_read(out / OUTCOMES_DIR / f"{chunk[0]}.json"), key, chunk)
         if saved is None:
             todo.append(chunk)
         else:

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..checks import in_interval, integer, positive
 from ..errors import ConfigError
-from .recovery import StallDetector, StallTest, _joint_slice, _servo_action
+from .recovery import StallDetector, StallTest, _joint_slice, _servo_action, arm_joint_limits
 from .residual import RESIDUAL_DIMS, residual_action
 
 __all__ = ["PushConfig", "PushOutcomes", "PushValue", "PushRecoveryPolicy", "StuckTrigger", "PushModelError",
@@ -155,12 +155,19 @@ class StuckTrigger:
         return self.fired
 
 
-def _trigger(env: Any, config: PushConfig) -> StuckTrigger:
-    slices = env.observation_spec.slices()
+def _trigger(observation_spec: Any, lower: Sequence[float], upper: Sequence[float],
+             config: PushConfig) -> StuckTrigger:
+    """The stuck test of ``config`` for an arm with joint limits ``lower``/``upper`` on ``observation_spec``;
+    :class:`~at_suite.errors.ConfigError` when the observation lacks ``progress`` or has another joint count."""
+    slices = observation_spec.slices()
     if "progress" not in slices:
         raise ConfigError("push: the stuck test reads 'progress' from the observation, which has none")
-    return StuckTrigger(StallTest.of_env(env, config.margin, config.steps), config.patience,
-                        _joint_slice(env.observation_spec), slices["progress"])
+    joints = _joint_slice(observation_spec)
+    if joints.stop - joints.start != len(lower):
+        raise ConfigError(f"push: the value has {len(lower)} joint limits, the observation "
+                          f"{joints.stop - joints.start} joints")
+    return StuckTrigger(StallTest(tuple(lower), tuple(upper), config.margin, config.steps), config.patience, joints,
+                        slices["progress"])
 
 
 def _servo_until_stuck(env: Any, servo: Any, trigger: StuckTrigger, seed: int):
@@ -243,7 +250,7 @@ def collect_push_outcomes(env: Any, seeds: Iterable[int], config: PushConfig,
     from .servo import ServoPolicy
 
     servo = ServoPolicy(env.observation_spec)
-    trigger = _trigger(env, config)
+    trigger = _trigger(env.observation_spec, *arm_joint_limits(env), config)
     arms = push_directions(config.directions, config.direction_seed)
     rows: list[tuple[int, int, np.ndarray, list[float], list[bool]]] = []
     searched = 0
@@ -402,26 +409,16 @@ class PushRecoveryPolicy:
     def __init__(self, value: PushValue, observation_spec: Any, config: PushConfig) -> None:
         from .servo import ServoPolicy
 
-        slices = observation_spec.slices()
-        if "progress" not in slices:
-            raise ConfigError("push: the stuck test reads 'progress' from the observation, which has none")
-        joints = _joint_slice(observation_spec)
-        if joints.stop - joints.start != len(value.lower):
-            raise ConfigError(f"push: the value has {len(value.lower)} joint limits, the observation "
-                              f"{joints.stop - joints.start} joints")
+        self._trigger = _trigger(observation_spec, value.lower, value.upper, config)
         if value.arms != config.arms:
             raise ConfigError(f"push: the value scores {value.arms} arms, the config has {config.arms}")
-        check = getattr(value, "check_observation", None)
-        if check is not None:
-            try:
-                check(observation_spec.size)
-            except ValueError as e:
-                raise ConfigError(f"push: the value {e}") from None
+        try:
+            value.check_observation(observation_spec.size)
+        except ValueError as e:
+            raise ConfigError(f"push: the value {e}") from None
         self.value, self.config = value, config
         self._servo = ServoPolicy(observation_spec)
-        self._trigger = StuckTrigger(StallTest(value.lower, value.upper, config.margin, config.steps),
-                                     config.patience, joints, slices["progress"])
-        self._progress = slices["progress"]
+        self._progress = observation_spec.slices()["progress"]
         self._arms = push_directions(config.directions, config.direction_seed)
         self.start_episode()
 

@@ -149,6 +149,9 @@ class _Prefers:
     def arms(self):
         return len(self.order)
 
+    def check_observation(self, size):
+        pass
+
     lower, upper = LIMITS
 
 
