@@ -505,7 +505,7 @@ def _push_model_path(spec: Any) -> Path | None:
     ``push_model.json``; None for anything else."""
     from .push_training import PUSH_MODEL_FILE
 
-    if spec is None or not isinstance(spec, (str, Path)):
+    if spec in (None, "agent") or not isinstance(spec, (str, Path)):  # "agent" is the shipped agent, not a folder
         return None
     path = Path(spec)
     if path.is_dir() and (path / PUSH_MODEL_FILE).is_file():

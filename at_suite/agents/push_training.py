@@ -6,7 +6,8 @@
    or held-out seed) are searched in ``n_procs`` processes, in chunks of ``chunk`` seeds. From each
    stuck state every arm is tried to the episode's end (:func:`~.pushes.collect_push_outcomes`). Each
    finished chunk is written to ``OUT/outcomes/<first seed>.json`` at once, so an interrupted run
-   loses at most the chunks in flight, and a rerun with the same settings only explores the rest.
+   loses at most the chunks in flight, and a rerun with the same settings only explores the rest (one
+   with other push options or another env is refused rather than overwrite them).
 2. **Fit.** The value of each arm (:func:`~.pushes.fit_push_value`) on all the chunks.
 3. **Save.** ``OUT/push_model.json`` (:func:`~.pushes.save_push_model`), with a record of the env, the
    seeds and the data, and ``OUT/run.json``.
@@ -113,6 +114,30 @@ def _chunk(saved: Any, key: dict[str, Any], seeds: list[int]) -> PushOutcomes | 
         return None
 
 
+def _key_differences(saved: dict[str, Any], key: dict[str, Any]) -> list[str]:
+    """The fields (``push.hold``, ``env``) in which two exploration keys differ."""
+    out = []
+    for name in sorted(set(saved) | set(key)):
+        a, b = saved.get(name), key.get(name)
+        if isinstance(a, dict) and isinstance(b, dict) and name == "push":
+            out += [f"push.{f}" for f in sorted(set(a) | set(b)) if a.get(f) != b.get(f)]
+        elif a != b:
+            out.append(name)
+    return out
+
+
+def _resumed(path: Path, key: dict[str, Any], seeds: list[int]) -> PushOutcomes | None:
+    """The chunk saved at ``path`` when it was explored with ``key`` on ``seeds``; None when there is none
+    or it cannot be read (explored again). :class:`~at_suite.errors.ConfigError` when it was explored
+    with other settings: a rerun never overwrites another exploration."""
+    saved = _read(path)
+    if isinstance(saved, dict) and isinstance(saved.get("key"), dict) and saved["key"] != key:
+        raise ConfigError(f"{path}: explored with other settings (they differ in "
+                          f"{', '.join(_key_differences(saved['key'], key))}); explore into another run "
+                          f"directory, or delete {path.parent} to explore again")
+    return _chunk(saved, key, seeds)
+
+
 def _read(path: Path) -> Any:
     try:
         return json.loads(path.read_text())
@@ -155,7 +180,7 @@ def train_pushes(training: PushTraining, out_dir: str | Path, progress: bool = T
     parts: dict[int, PushOutcomes] = {}
     todo = []
     for chunk in chunks:
-        saved = _chunk(_read(out / OUTCOMES_DIR / f"{chunk[0]}.json"), key, chunk)
+        saved = _resumed(out / OUTCOMES_DIR / f"{chunk[0]}.json", key, chunk)
         if saved is None:
             todo.append(chunk)
         else:

@@ -235,6 +235,35 @@ def test_a_model_file_round_trips_and_bad_fields_are_named(tmp_path, spec):
         load_push_model(path)
 
 
+def test_a_folder_named_agent_does_not_shadow_the_shipped_agent(tmp_path, spec, monkeypatch):
+    from at_suite.agents.policies import _push_model_path
+
+    (tmp_path / "agent").mkdir()
+    save_push_model(tmp_path / "agent" / "push_model.json",
+                    fit_push_value(_outcomes(size=spec.size), *LIMITS, hidden=8, members=1, epochs=5),
+                    PushConfig(directions=2), {})
+    monkeypatch.chdir(tmp_path)
+    assert _push_model_path("agent") is None  # the name: the shipped agent
+    assert isinstance(load_policy("./agent", spec)[0], PushRecoveryPolicy)  # the folder, named as a path
+
+
+def test_saved_chunks_of_other_settings_are_refused_not_overwritten(tmp_path):
+    from at_suite.agents.push_training import _resumed, exploration_key
+
+    key = exploration_key("WaypointReach", {}, PushConfig())
+    path = tmp_path / "700000.json"
+    assert _resumed(path, key, [700000]) is None  # none saved: explore
+    path.write_text("{")
+    assert _resumed(path, key, [700000]) is None  # unreadable: explore again
+    part = _outcomes(size=4)
+    path.write_text(json.dumps({"key": key, "seeds": list(part.seeds), "outcomes": part.to_dict()}))
+    assert _resumed(path, key, list(part.seeds)).seeds == part.seeds
+    for other, fields in ((exploration_key("WaypointReach", {}, PushConfig(hold=10, scale=0.5)), "push.hold, push.scale"),
+                          (exploration_key("WaypointDoor", {}, PushConfig()), "env")):
+        with pytest.raises(ConfigError, match=f"{path.name}: explored with other settings \\(they differ in {fields}\\)"):
+            _resumed(path, other, list(part.seeds))
+
+
 # ------------------------------------------------------------------------------------------ with the simulator
 
 @pytest.mark.slow
