@@ -18,12 +18,15 @@ then the servo acts alone; it counts the failures that at least one push turns i
 
     python benchmarks/recovery_stalls.py --policies rl runs/waypoint_rl_recovery --episodes 1000 --seed 20000 [--json FILE]
     python benchmarks/recovery_stalls.py --pushes 12 --episodes 600 --seed 20000
+    python benchmarks/recovery_stalls.py --policies M --stalls EARLIER.json   # the stalls of an earlier --json
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -31,7 +34,7 @@ import at_suite  # noqa: F401  (registers the envs)
 from at_suite.agents.evaluation import start_episode
 from at_suite.agents.policies import load_policy
 from at_suite.agents.pushes import PushRecoveryPolicy, push_directions
-from at_suite.agents.recovery import RecoveryPolicy, StallStartEnv, find_stalls
+from at_suite.agents.recovery import RecoveryPolicy, Stall, StallStartEnv, find_stalls
 from at_suite.agents.residual import RESIDUAL_DIMS, residual_action
 from at_suite.agents.servo import ServoPolicy
 from at_suite.cli import env_kwarg, non_negative_int, positive_int
@@ -67,6 +70,21 @@ class PushThenServo:
         return action.astype(np.float32), state
 
 
+def read_stalls(path: Path) -> dict:
+    """The stalls and search settings of an earlier ``--json`` (``stalls`` as :class:`Stall`, with ``decided``
+    from its ``sequence_done_at_stall``); SystemExit naming the file and field it cannot use."""
+    try:
+        record = json.loads(path.read_text())
+        out = {k: record[k] for k in ("episodes", "seed", "margin", "steps", "env_kwargs")}
+        done = set(record["sequence_done_at_stall"])
+        out["stalls"] = [Stall(int(seed), int(step), i in done) for i, (seed, step) in enumerate(record["stalls"])]
+    except (OSError, ValueError) as e:
+        raise SystemExit(f"recovery_stalls: --stalls {path}: cannot read it as JSON ({e})") from None
+    except (KeyError, TypeError) as e:
+        raise SystemExit(f"recovery_stalls: --stalls {path}: not a --json of this benchmark (field {e})") from None
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policies", nargs="*", default=[], help="models (zips, run directories or shipped names)")
@@ -80,19 +98,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--push-scale", type=float, default=1.0, help="a push's size in action units (default 1)")
     parser.add_argument("--push-steps", type=positive_int, default=30, help="steps a push lasts (default 30)")
     parser.add_argument("--push-seed", type=non_negative_int, default=0, help="seed of the push directions")
+    parser.add_argument("--stalls", type=Path, help="an earlier --json of this benchmark: its stalls, not a new search "
+                        "(its --episodes, --seed, --margin, --steps and env arguments are used)")
     parser.add_argument("--json", help="write the per-stall outcomes here")
     args = parser.parse_args(argv)
     from tqdm.auto import tqdm
 
     env_kwargs = {**dict(args.env_kwarg), **({"horizon": args.horizon} if args.horizon else {})}
+    saved = read_stalls(args.stalls) if args.stalls else None
+    if saved is not None:
+        args.episodes, args.seed, args.margin, args.steps, env_kwargs = (saved[k] for k in (
+            "episodes", "seed", "margin", "steps", "env_kwargs"))
     env = make_gymnasium_env("WaypointReach", **env_kwargs)
     policies = {}
     for spec in args.policies:  # every model loads before any episode runs
         policy, name = load_policy(spec, env.observation_spec, env=env)
         policies[name] = policy
-    with tqdm(total=args.episodes, desc="servo episodes", unit="ep", disable=None) as bar:
-        stalls = find_stalls(env, range(args.seed, args.seed + args.episodes), args.margin, args.steps,
-                             progress=bar.update)
+    if saved is not None:
+        stalls = saved["stalls"]
+    else:
+        with tqdm(total=args.episodes, desc="servo episodes", unit="ep", disable=None) as bar:
+            stalls = find_stalls(env, range(args.seed, args.seed + args.episodes), args.margin, args.steps,
+                                 progress=bar.update)
     decided = [i for i, stall in enumerate(stalls) if stall.decided]
     rows = {"servo": ServoPolicy(env.observation_spec), **policies}
     outcomes: dict[str, list[bool]] = {}

@@ -30,6 +30,25 @@ def test_the_servo_from_its_stall_ends_as_its_whole_episode_does(load_benchmark,
         whole.append(bool(info["is_success"]))
     env.close()
     assert record["success"]["servo"] == whole
+    again = tmp_path / "again.json"  # the saved stalls, with their search settings, and no new search
+    assert bench.main(["--policies", "servo", "--stalls", str(out), "--json", str(again)]) == 0
+    assert json.loads(again.read_text()) == record
+
+
+def test_saved_stalls_that_are_not_this_benchmarks_are_named(load_benchmark, tmp_path):
+    bench = load_benchmark("recovery_stalls")
+    path = tmp_path / "stalls.json"
+    record = {"episodes": 4, "seed": 7, "margin": 0.5, "steps": 3, "env_kwargs": {}, "stalls": [[7, 12], [9, 30]],
+              "sequence_done_at_stall": [1]}
+    path.write_text(json.dumps(record))
+    got = bench.read_stalls(path)
+    assert [(s.seed, s.step, s.decided) for s in got["stalls"]] == [(7, 12, False), (9, 30, True)]
+    path.write_text(json.dumps({k: v for k, v in record.items() if k != "margin"}))
+    with pytest.raises(SystemExit, match="not a --json of this benchmark \\(field 'margin'\\)"):
+        bench.read_stalls(path)
+    path.write_text("{")
+    with pytest.raises(SystemExit, match="cannot read it as JSON"):
+        bench.read_stalls(path)
 
 
 def test_a_push_is_added_for_its_steps_and_then_the_servo_acts_alone(load_benchmark):
