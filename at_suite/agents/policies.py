@@ -41,7 +41,7 @@ from .servo import ServoPolicy
 
 __all__ = ["PolicyLoadError", "zip_weights", "SHIPPED_BY_LEARNING", "SHIPPED_NAMES", "shipped_by_learning",
            "SHIPPED_AGENT", "SHIPPED_AGENTS", "SHIPPED_RL_WAYPOINT", "SHIPPED_RL_WAYPOINT_BASE",
-           "SHIPPED_RL_WAYPOINT_DOOR", "SHIPPED_PAPER_WAYPOINT", "shipped_agent", "ModelMeta", "TrainedPolicy",
+           "SHIPPED_RL_WAYPOINT_DOOR", "SHIPPED_PAPER_WAYPOINT", "SHIPPED_PUSH_WAYPOINT", "shipped_agent", "ModelMeta", "TrainedPolicy",
            "load_policy", "meta_path", "read_meta", "model_meta", "resolve_model_path", "observation_kwargs",
            "named_policies", "POLICY_NAMES"]
 
@@ -72,19 +72,25 @@ SHIPPED_PAPER_WAYPOINT = SHIPPED_AGENT.parent / "waypoint_paper" / "waypoint_pap
 """The waypoint envs' ``"rl-paper"`` model: SAC with goal relabelling on the seed paper's setting (position
 and gripper rewarded, orientation neither rewarded nor checked; ``configs/waypoint_paper.yaml``)."""
 
+SHIPPED_PUSH_WAYPOINT = SHIPPED_AGENT.parent / "waypoint_push" / "push_model.json"
+"""The waypoint envs' ``"rl-push"`` model: the servo, and a push chosen when it is stuck by a value fitted
+to each push's return (:mod:`.pushes`, ``at-suite train-pushes`` on WaypointReach)."""
+
 SHIPPED_BY_LEARNING: Mapping[str, Mapping[str, Path]] = {
-    "waypoint": {"clone": SHIPPED_AGENT, "rl": SHIPPED_RL_WAYPOINT, "rl-paper": SHIPPED_PAPER_WAYPOINT},
+    "waypoint": {"clone": SHIPPED_AGENT, "rl": SHIPPED_RL_WAYPOINT, "rl-paper": SHIPPED_PAPER_WAYPOINT,
+                 "rl-push": SHIPPED_PUSH_WAYPOINT},
     "Push": {"rl": SHIPPED_AGENTS["Push"]},
     "Navigation": {"rl": SHIPPED_AGENTS["Navigation"]},
     "SequentialReach": {"rl": SHIPPED_AGENTS["SequentialReach"]},
 }
 """The shipped models by how their actor learned, or ``rl-paper`` (``rl``: from the reward alone;
 ``rl-paper``: from the reward alone, in the seed paper's setting, a setting rather than a way of learning;
-``rl-from-demos``: the servo's demonstrations seeded it, the reward drove it after; ``clone``: it cloned
+``rl-from-demos``: the servo's demonstrations seeded it, the reward drove it after; ``rl-push``: the
+servo acts, and the push it adds when stuck was chosen from the reward's returns; ``clone``: it cloned
 the servo), per env (``"waypoint"``: every waypoint env). ``"agent"`` is the best measured one of each
 env (:func:`shipped_agent`)."""
 
-SHIPPED_NAMES = ("rl", "rl-paper", "rl-from-demos", "clone")
+SHIPPED_NAMES = ("rl", "rl-paper", "rl-from-demos", "rl-push", "clone")
 """Model specs that name a shipped model by how it learned, or ``rl-paper`` (:data:`SHIPPED_BY_LEARNING`)."""
 
 OBSERVATION_KWARGS = ("orientation_repr", "observation", "action_repr", "distance_sensors", "joint_ranges",
@@ -371,7 +377,8 @@ def resolve_model_path(spec: str | Path | None, env: Any = None) -> Path:
 
     A run directory gives its ``best_model.zip``, else ``final_model.zip``, else its latest
     ``checkpoints/step_<N>.zip``; a file gives itself; ``"agent"``/``None`` the shipped agent of ``env``
-    (:func:`shipped_agent`); ``"rl"``, ``"rl-paper"``, ``"rl-from-demos"``, ``"clone"`` the shipped model of
+    (:func:`shipped_agent`); ``"rl"``, ``"rl-paper"``, ``"rl-from-demos"``, ``"rl-push"`` (a push model's
+    JSON), ``"clone"`` the shipped model of
     ``env`` that learned so (:func:`shipped_by_learning`; a file or directory of that name wins). Raises :class:`PolicyLoadError` when there is no such model.
     """
     if isinstance(spec, str) and spec in POLICY_NAMES:
@@ -413,7 +420,7 @@ def observation_kwargs(spec: str | Path | None, env: str | None = None) -> dict[
     that is not valid, a name that is not a policy of ``env`` (see :func:`named_policies`) or a model whose
     observation arguments ``env`` does not take raises :class:`PolicyLoadError` before any env is built.
     """
-    if _named(spec, env) is not None or _push_model_path(spec) is not None:  # a push model reads the default
+    if _named(spec, env) is not None or _push_model_path(spec, env) is not None:  # a push model reads the default
         return {}
     path = resolve_model_path(spec, env)
     meta = model_meta(path)
@@ -471,7 +478,7 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
     factory = _named(spec, env)
     if factory is not None:
         return factory(observation_spec, env, seed), str(spec)
-    push = _push_model_path(spec)
+    push = _push_model_path(spec, env)
     if push is not None:
         return _push_policy(push, observation_spec), str(spec)
     path = resolve_model_path(spec, env)
@@ -500,13 +507,16 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
     return _network_policy(policy, path, meta, observation_spec), name
 
 
-def _push_model_path(spec: Any) -> Path | None:
-    """The push model (:mod:`.pushes`) ``spec`` names: a run directory of ``at-suite train-pushes`` or its
-    ``push_model.json``; None for anything else."""
+def _push_model_path(spec: Any, env: Any = None) -> Path | None:
+    """The push model (:mod:`.pushes`) ``spec`` names: a run directory of ``at-suite train-pushes``, its
+    ``push_model.json``, or a shipped name of ``env`` whose model is one (``rl-push``); None for anything else."""
     from .push_training import PUSH_MODEL_FILE
 
     if spec in (None, "agent") or not isinstance(spec, (str, Path)):  # "agent" is the shipped agent, not a folder
         return None
+    if isinstance(spec, str) and spec in SHIPPED_NAMES and not Path(spec).exists():
+        shipped = shipped_by_learning(env).get(spec)
+        return shipped if shipped is not None and shipped.suffix == ".json" and shipped.is_file() else None
     path = Path(spec)
     if path.is_dir() and (path / PUSH_MODEL_FILE).is_file():
         return path / PUSH_MODEL_FILE

@@ -280,8 +280,9 @@ def test_a_push_model_records_and_gets_its_action_form(tmp_path):
 
 
 def test_shipped_models_are_named_by_how_they_learned():
-    from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_AGENTS, SHIPPED_PAPER_WAYPOINT, SHIPPED_RL_WAYPOINT,
-                                          model_meta, resolve_model_path, shipped_by_learning)
+    from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_AGENTS, SHIPPED_PAPER_WAYPOINT, SHIPPED_PUSH_WAYPOINT,
+                                          SHIPPED_RL_WAYPOINT, model_meta, resolve_model_path, shipped_by_learning)
+    from at_suite.agents.pushes import load_push_model
 
     assert resolve_model_path("clone", "WaypointReach") == SHIPPED_AGENT
     assert resolve_model_path("clone") == SHIPPED_AGENT
@@ -291,10 +292,14 @@ def test_shipped_models_are_named_by_how_they_learned():
     assert resolve_model_path("rl", "Push") == SHIPPED_AGENTS["Push"]
     assert resolve_model_path("rl", "Navigation") == SHIPPED_AGENTS["Navigation"]
     assert resolve_model_path("rl", "SequentialReach") == SHIPPED_AGENTS["SequentialReach"]
+    assert resolve_model_path("rl-push", "WaypointReach") == SHIPPED_PUSH_WAYPOINT
     for env in ("WaypointReach", "Push", "Navigation", "SequentialReach"):
         for learning, path in shipped_by_learning(env).items():
             # each shipped meta records how it learned (the paper's setting is a setting, not a way of learning)
-            assert model_meta(path).learning == learning.removesuffix("-paper")
+            if path.suffix == ".json":  # a push model: its file says how it learned
+                assert learning == json.loads(path.read_text())["learning"] == "rl-push" and load_push_model(path)
+            else:
+                assert model_meta(path).learning == learning.removesuffix("-paper")
     with pytest.raises(PolicyLoadError, match=r"^policy: no shipped 'clone' model for Push \(shipped: 'rl', and 'agent'"):
         resolve_model_path("clone", "Push")
 

@@ -247,6 +247,14 @@ def test_a_folder_named_agent_does_not_shadow_the_shipped_agent(tmp_path, spec, 
     assert isinstance(load_policy("./agent", spec)[0], PushRecoveryPolicy)  # the folder, named as a path
 
 
+def test_the_shipped_push_model_loads_by_its_name_on_the_waypoint_envs_only(spec):
+    policy, name = load_policy("rl-push", spec, env="WaypointReach")
+    assert isinstance(policy, PushRecoveryPolicy) and name == "rl-push" and policy.config == PushConfig()
+    assert observation_kwargs("rl-push", "WaypointReach") == {}
+    with pytest.raises(PolicyLoadError, match=r"no shipped 'rl-push' model for Push"):
+        load_policy("rl-push", spec, env="Push")
+
+
 def test_saved_chunks_of_other_settings_are_refused_not_overwritten(tmp_path):
     from at_suite.agents.push_training import _resumed, exploration_key
 
