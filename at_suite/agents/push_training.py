@@ -50,7 +50,7 @@ class PushTraining:
     :param episodes: servo episodes explored.
     :param first_seed: the first episode's reset seed (the rest follow it). The default lies in no
         evaluation range (10000-10099, the held-out 1000-1099 and 2000-2099, the stall benchmark's
-        20000-20599).
+        20000-21999).
     :param n_procs: processes that explore.
     :param chunk: seeds per written chunk.
     :param env: the waypoint env.
@@ -60,7 +60,7 @@ class PushTraining:
     """
 
     push: PushConfig = field(default_factory=PushConfig)
-    episodes: int = 5000
+    episodes: int = 10000
     first_seed: int = 700000
     n_procs: int = 2
     chunk: int = 100
