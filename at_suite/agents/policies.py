@@ -515,8 +515,8 @@ def _push_model_path(spec: Any, env: Any = None) -> Path | None:
     if spec in (None, "agent") or not isinstance(spec, (str, Path)):  # "agent" is the shipped agent, not a folder
         return None
     if isinstance(spec, str) and spec in SHIPPED_NAMES and not Path(spec).exists():
-        shipped = shipped_by_learning(env).get(spec)
-        return shipped if shipped is not None and shipped.suffix == ".json" and shipped.is_file() else None
+        path = resolve_model_path(spec, env)  # the shipped model of that name, or PolicyLoadError
+        return path if path.suffix == ".json" else None
     path = Path(spec)
     if path.is_dir() and (path / PUSH_MODEL_FILE).is_file():
         return path / PUSH_MODEL_FILE

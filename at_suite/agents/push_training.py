@@ -80,16 +80,17 @@ class PushTraining:
         object.__setattr__(self, "env_kwargs", mapping("env_kwargs", self.env_kwargs, ConfigError))
 
     def exploration_key(self) -> dict[str, Any]:
-        """What a chunk's outcomes depend on: a saved chunk with another key is explored again."""
+        """What a chunk's outcomes depend on (:func:`exploration_key`)."""
         return exploration_key(self.env, self.env_kwargs, self.push)
 
 
 EXPLORATION_VERSION = 1
-"""The version of the exploration (the stuck test, the arms, the replay): saved chunks of another are explored again."""
+"""The version of the exploration (the stuck test, the arms, the replay), part of :func:`exploration_key`."""
 
 
 def exploration_key(env: str, env_kwargs: dict[str, Any], push: PushConfig) -> dict[str, Any]:
-    """What an explored chunk's outcomes depend on; a saved chunk with another key is explored again."""
+    """What an explored chunk's outcomes depend on: :func:`train_pushes` refuses to resume from a saved chunk
+    with another key, and :func:`saved_outcomes` leaves such chunks out."""
     return {"env": env, "env_kwargs": env_kwargs, "push": push.to_dict(), "servo_actions": "float32",
             "exploration": EXPLORATION_VERSION}
 
@@ -115,12 +116,12 @@ def _chunk(saved: Any, key: dict[str, Any], seeds: list[int]) -> PushOutcomes | 
 
 
 def _key_differences(saved: dict[str, Any], key: dict[str, Any]) -> list[str]:
-    """The fields (``push.hold``, ``env``) in which two exploration keys differ."""
+    """The fields (``push.hold``, ``env_kwargs.horizon``, ``env``) in which two exploration keys differ."""
     out = []
     for name in sorted(set(saved) | set(key)):
         a, b = saved.get(name), key.get(name)
-        if isinstance(a, dict) and isinstance(b, dict) and name == "push":
-            out += [f"push.{f}" for f in sorted(set(a) | set(b)) if a.get(f) != b.get(f)]
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += [f"{name}.{f}" for f in sorted(set(a) | set(b)) if a.get(f) != b.get(f)]
         elif a != b:
             out.append(name)
     return out

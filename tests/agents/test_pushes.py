@@ -267,7 +267,8 @@ def test_saved_chunks_of_other_settings_are_refused_not_overwritten(tmp_path):
     path.write_text(json.dumps({"key": key, "seeds": list(part.seeds), "outcomes": part.to_dict()}))
     assert _resumed(path, key, list(part.seeds)).seeds == part.seeds
     for other, fields in ((exploration_key("WaypointReach", {}, PushConfig(hold=10, scale=0.5)), "push.hold, push.scale"),
-                          (exploration_key("WaypointDoor", {}, PushConfig()), "env")):
+                          (exploration_key("WaypointDoor", {}, PushConfig()), "env"),
+                          (exploration_key("WaypointReach", {"horizon": 200}, PushConfig()), "env_kwargs.horizon")):
         with pytest.raises(ConfigError, match=f"{path.name}: explored with other settings \\(they differ in {fields}\\)"):
             _resumed(path, other, list(part.seeds))
 
