@@ -21,7 +21,7 @@ reward:
   orientation_coarse_weight: 0.5
   orientation_coarse_scale: 1.0
   reached_credit: 1.0
-init_from: at_suite/agents/shipped/waypoint_agent.zip
+init_from: at_suite/agents/shipped/waypoint_clone/waypoint_agent.zip
 algorithm: SAC
 hyperparameters:
   gamma: 0.99

@@ -26,7 +26,7 @@ from typing import Any
 
 from ..errors import ConfigError
 from .checkpoints import file_sha256, model_num_timesteps, seal_unit, temporary_zip
-from .policies import ModelMeta, PolicyLoadError, model_meta, read_meta, resolve_model_path, zip_weights
+from .policies import ModelMeta, PolicyLoadError, model_meta, network_model_path, read_meta, zip_weights
 
 __all__ = ["InterpolationError", "interpolate_weights", "interpolate_models"]
 
@@ -80,7 +80,7 @@ def _source(name: str, path: Path) -> dict[str, Any]:
 def _load(name: str, spec: str | Path, env: str | None) -> tuple[Path, ModelMeta, dict[str, Any], dict[str, Any]]:
     """``(path, meta, raw meta, weights)`` of one source; :class:`InterpolationError` named ``name``."""
     try:
-        path = Path(resolve_model_path(str(spec), env))
+        path = Path(network_model_path(str(spec), env))
         meta = model_meta(path)
         weights = zip_weights(path)
     except PolicyLoadError as e:
@@ -96,7 +96,7 @@ def interpolate_models(base: str | Path, tuned: str | Path, alpha: float, out: s
                        env: str | None = None, overwrite: bool = False) -> Path:
     """Write the model ``out`` (a ``.zip``, its meta and manifest beside it) whose weights are
     ``(1 - alpha) * base + alpha * tuned``. ``base`` and ``tuned`` are model zips, run directories or
-    shipped names (:func:`~.policies.resolve_model_path`, ``env`` picks the shipped set; the shipped
+    shipped names (:func:`~.policies.network_model_path`, ``env`` picks the shipped set; the shipped
     ``rl`` is itself an interpolation, refused as a source). An existing ``out`` is replaced only with
     ``overwrite``. Returns ``out``'s path. :class:`InterpolationError` names the argument at fault.
 

@@ -40,44 +40,51 @@ from .config import LEARNING as _LEARNING
 from .servo import ServoPolicy
 
 __all__ = ["PolicyLoadError", "zip_weights", "SHIPPED_BY_LEARNING", "SHIPPED_NAMES", "shipped_by_learning",
-           "SHIPPED_AGENT", "SHIPPED_AGENTS", "SHIPPED_RL_WAYPOINT", "SHIPPED_RL_WAYPOINT_BASE",
+           "SHIPPED_AGENT", "SHIPPED_AGENTS", "SHIPPED_CLONE_WAYPOINT", "SHIPPED_RL_WAYPOINT", "SHIPPED_RL_WAYPOINT_BASE",
            "SHIPPED_RL_WAYPOINT_DOOR", "SHIPPED_PAPER_WAYPOINT", "SHIPPED_PUSH_WAYPOINT", "shipped_agent", "ModelMeta", "TrainedPolicy",
-           "load_policy", "meta_path", "read_meta", "model_meta", "resolve_model_path", "observation_kwargs",
-           "named_policies", "POLICY_NAMES"]
+           "load_policy", "meta_path", "read_meta", "model_meta", "resolve_model_path", "network_model_path",
+           "observation_kwargs", "named_policies", "POLICY_NAMES"]
 
-SHIPPED_AGENT = Path(__file__).resolve().parent / "shipped" / "waypoint_agent.zip"
-"""The waypoint agent shipped with the package (trained on WaypointReach): ``"agent"`` of the waypoint envs."""
+_SHIPPED = Path(__file__).resolve().parent / "shipped"
+
+SHIPPED_CLONE_WAYPOINT = _SHIPPED / "waypoint_clone" / "waypoint_agent.zip"
+"""The waypoint envs' ``"clone"`` model: a behaviour clone of the servo, trained on WaypointReach
+(``configs/waypoint_agent.yaml``; its actor learned only by cloning)."""
 
 SHIPPED_AGENTS: Mapping[str, Path] = {
-    "Push": SHIPPED_AGENT.parent / "push" / "push_agent.zip",
-    "Navigation": SHIPPED_AGENT.parent / "navigation" / "navigation_agent.zip",
-    "SequentialReach": SHIPPED_AGENT.parent / "sequential_reach" / "sequential_reach_agent.zip",
+    "Push": _SHIPPED / "push" / "push_agent.zip",
+    "Navigation": _SHIPPED / "navigation" / "navigation_agent.zip",
+    "SequentialReach": _SHIPPED / "sequential_reach" / "sequential_reach_agent.zip",
 }
 """The shipped agent of each env that has its own (``"agent"`` elsewhere is :data:`SHIPPED_AGENT`)."""
 
-SHIPPED_RL_WAYPOINT_BASE = SHIPPED_AGENT.parent / "waypoint_rl" / "waypoint_rl_agent.zip"
+SHIPPED_RL_WAYPOINT_BASE = _SHIPPED / "waypoint_rl" / "waypoint_rl_agent.zip"
 """SAC with goal relabelling on the target distribution (position, orientation and gripper rewarded;
 ``configs/waypoint_rl.yaml``), from the reward alone: the base of :data:`SHIPPED_RL_WAYPOINT`."""
 
-SHIPPED_RL_WAYPOINT_DOOR = SHIPPED_AGENT.parent / "waypoint_rl_door" / "waypoint_rl_door_agent.zip"
+SHIPPED_RL_WAYPOINT_DOOR = _SHIPPED / "waypoint_rl_door" / "waypoint_rl_door_agent.zip"
 """:data:`SHIPPED_RL_WAYPOINT_BASE` fine-tuned from the reward alone with door workers
 (``configs/waypoint_rl_door_budget.yaml``, its 12k-step checkpoint)."""
 
-SHIPPED_RL_WAYPOINT = SHIPPED_AGENT.parent / "waypoint_rl_interpolated" / "waypoint_rl_interpolated_agent.zip"
+SHIPPED_RL_WAYPOINT = _SHIPPED / "waypoint_rl_interpolated" / "waypoint_rl_interpolated_agent.zip"
 """The waypoint envs' ``"rl"`` model: the weights ``0.25 * base + 0.75 * door fine-tune``
 (:data:`SHIPPED_RL_WAYPOINT_BASE`, :data:`SHIPPED_RL_WAYPOINT_DOOR`; :mod:`.interpolation`), both
 learned from the reward alone."""
 
-SHIPPED_PAPER_WAYPOINT = SHIPPED_AGENT.parent / "waypoint_paper" / "waypoint_paper_agent.zip"
+SHIPPED_PAPER_WAYPOINT = _SHIPPED / "waypoint_paper" / "waypoint_paper_agent.zip"
 """The waypoint envs' ``"rl-paper"`` model: SAC with goal relabelling on the seed paper's setting (position
 and gripper rewarded, orientation neither rewarded nor checked; ``configs/waypoint_paper.yaml``)."""
 
-SHIPPED_PUSH_WAYPOINT = SHIPPED_AGENT.parent / "waypoint_push" / "push_model.json"
+SHIPPED_PUSH_WAYPOINT = _SHIPPED / "waypoint_push" / "push_model.json"
 """The waypoint envs' ``"rl-push"`` model: the servo, and a push chosen when it is stuck by a value fitted
 to each push's return (:mod:`.pushes`, ``at-suite train-pushes`` on WaypointReach)."""
 
+SHIPPED_AGENT = SHIPPED_PUSH_WAYPOINT
+"""``"agent"`` of the waypoint envs, the best measured of their shipped models: :data:`SHIPPED_PUSH_WAYPOINT`
+(``rl-push``; docs/results.md compares them on the same held-out seeds)."""
+
 SHIPPED_BY_LEARNING: Mapping[str, Mapping[str, Path]] = {
-    "waypoint": {"clone": SHIPPED_AGENT, "rl": SHIPPED_RL_WAYPOINT, "rl-paper": SHIPPED_PAPER_WAYPOINT,
+    "waypoint": {"clone": SHIPPED_CLONE_WAYPOINT, "rl": SHIPPED_RL_WAYPOINT, "rl-paper": SHIPPED_PAPER_WAYPOINT,
                  "rl-push": SHIPPED_PUSH_WAYPOINT},
     "Push": {"rl": SHIPPED_AGENTS["Push"]},
     "Navigation": {"rl": SHIPPED_AGENTS["Navigation"]},
@@ -373,7 +380,8 @@ def shipped_by_learning(env: Any = None) -> Mapping[str, Path]:
 
 
 def resolve_model_path(spec: str | Path | None, env: Any = None) -> Path:
-    """The model zip a policy spec names (its sidecar meta is :func:`read_meta` of the result).
+    """The model file a policy spec names: a zip (its sidecar meta is :func:`read_meta` of the result) or a
+    push model's JSON (:mod:`.pushes`; :func:`network_model_path` refuses those).
 
     A run directory gives its ``best_model.zip``, else ``final_model.zip``, else its latest
     ``checkpoints/step_<N>.zip``; a file gives itself; ``"agent"``/``None`` the shipped agent of ``env``
@@ -408,6 +416,18 @@ def resolve_model_path(spec: str | Path | None, env: Any = None) -> Path:
         return ckpt
     if not path.is_file():
         raise PolicyLoadError(f"policy: no such model file: {spec}")
+    return path
+
+
+def network_model_path(spec: str | Path | None, env: Any = None) -> Path:
+    """:func:`resolve_model_path` for a use that needs a network's weights (warm starts, interpolation):
+    :class:`PolicyLoadError` when ``spec`` names a push model, which holds the servo and a push value, no
+    actor to load."""
+    path = resolve_model_path(spec, env)
+    if path.suffix == ".json":
+        named = f"{spec!r} is {path}, " if isinstance(spec, str) and spec in SHIPPED_NAMES + ("agent",) else ""
+        raise PolicyLoadError(f"policy: {named}a push model (the servo and a learned push, at_suite.agents.pushes) "
+                              f"with no network weights to load; name a model zip, a run directory or 'clone'/'rl'")
     return path
 
 
@@ -478,11 +498,11 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
     factory = _named(spec, env)
     if factory is not None:
         return factory(observation_spec, env, seed), str(spec)
+    name = "agent" if spec in (None, "agent") else str(spec)
     push = _push_model_path(spec, env)
     if push is not None:
-        return _push_policy(push, observation_spec), str(spec)
+        return _push_policy(push, observation_spec), name
     path = resolve_model_path(spec, env)
-    name = "agent" if spec in (None, "agent") else str(spec)
     meta = model_meta(path)
     layout = meta.observation_layout
     if layout is not None and [list(c) for c in layout] != observation_spec.to_list():
@@ -509,14 +529,15 @@ def load_policy(spec: str | Path | None, observation_spec: ObservationSpec, devi
 
 def _push_model_path(spec: Any, env: Any = None) -> Path | None:
     """The push model (:mod:`.pushes`) ``spec`` names: a run directory of ``at-suite train-pushes``, its
-    ``push_model.json``, or a shipped name of ``env`` whose model is one (``rl-push``); None for anything else."""
+    ``push_model.json``, or a shipped name of ``env`` whose model is one (``rl-push``, and ``agent`` of the
+    waypoint envs); None for anything else."""
     from .push_training import PUSH_MODEL_FILE
 
-    if spec in (None, "agent") or not isinstance(spec, (str, Path)):  # "agent" is the shipped agent, not a folder
-        return None
-    if isinstance(spec, str) and spec in SHIPPED_NAMES and not Path(spec).exists():
-        path = resolve_model_path(spec, env)  # the shipped model of that name, or PolicyLoadError
+    if spec in (None, "agent") or (isinstance(spec, str) and spec in SHIPPED_NAMES and not Path(spec).exists()):
+        path = resolve_model_path(spec, env)  # the shipped model ("agent" is never a folder), or PolicyLoadError
         return path if path.suffix == ".json" else None
+    if not isinstance(spec, (str, Path)):
+        return None
     path = Path(spec)
     if path.is_dir() and (path / PUSH_MODEL_FILE).is_file():
         return path / PUSH_MODEL_FILE

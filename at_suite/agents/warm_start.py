@@ -22,18 +22,18 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
-from .policies import PolicyLoadError, resolve_model_path, zip_weights
+from .policies import PolicyLoadError, network_model_path, zip_weights
 
 __all__ = ["init_weights", "init_optimizers", "CriticWarmupMixin", "LEARNED_VARIABLES"]
 
 
 def init_weights(model: Any, spec: str | Path, env: str) -> Path:
-    """Load the policy weights of model ``spec`` (a zip or run directory: :func:`~.policies.resolve_model_path`)
+    """Load the policy weights of model ``spec`` (a zip or run directory: :func:`~.policies.network_model_path`)
     into ``model``'s policy (every network the policy holds: actor, critics and their target copies),
     strictly; never unpickles anything. Returns the zip's path.
     :class:`ConfigError` naming ``init_from`` when the file is missing or its network does not fit."""
     try:
-        path = resolve_model_path(str(spec), env)
+        path = network_model_path(str(spec), env)
         state = zip_weights(path)
     except PolicyLoadError as e:
         raise ConfigError(f"init_from: {e}") from None

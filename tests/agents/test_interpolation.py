@@ -15,7 +15,7 @@ import torch
 
 from at_suite.agents.checkpoints import file_sha256, read_unit
 from at_suite.agents.interpolation import InterpolationError, interpolate_models, interpolate_weights
-from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_RL_WAYPOINT_BASE, load_policy, meta_path, observation_kwargs,
+from at_suite.agents.policies import (SHIPPED_CLONE_WAYPOINT, SHIPPED_RL_WAYPOINT_BASE, load_policy, meta_path, observation_kwargs,
                                       read_meta, zip_weights)
 from at_suite.cli import main
 
@@ -110,7 +110,7 @@ def test_alpha_zero_acts_as_the_base(tuned, tmp_path):
 
 def test_models_of_different_kinds_or_paths_are_refused(tuned, tmp_path):
     with pytest.raises(InterpolationError, match=r"^tuned: its (observation_layout|learning|goal_conditioned)"):
-        interpolate_models(SHIPPED_AGENT, tuned, 0.5, tmp_path / "x.zip")  # the clone and an RL model
+        interpolate_models(SHIPPED_CLONE_WAYPOINT, tuned, 0.5, tmp_path / "x.zip")  # the clone and an RL model
     with pytest.raises(InterpolationError, match="^out: .* is one of the two models"):
         interpolate_models(BASE, tuned, 0.5, tuned)
     with pytest.raises(InterpolationError, match=r"^out: expected a \.zip path"):
@@ -148,5 +148,9 @@ def test_cli_interpolate(tuned, tmp_path, capsys):
     assert main(["interpolate", str(BASE), str(tuned), "--alpha", "0.5", "--out", str(out)]) == 2
     assert "exists" in capsys.readouterr().err
     assert main(["interpolate", str(BASE), str(tuned), "--alpha", "0.5", "--out", str(out), "--force"]) == 0
-    assert main(["interpolate", "agent", str(tuned), "--alpha", "0.5", "--out", str(tmp_path / "y.zip")]) == 2
+    assert main(["interpolate", "clone", str(tuned), "--alpha", "0.5", "--out", str(tmp_path / "y.zip")]) == 2
     assert capsys.readouterr().err.startswith("at-suite interpolate: tuned: its ")
+    # the waypoint envs' agent is a push model (the servo and its pushes): no network to interpolate
+    assert main(["interpolate", "agent", str(tuned), "--alpha", "0.5", "--out", str(tmp_path / "y.zip")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("at-suite interpolate: base: 'agent' is ") and "a push model" in err, err

@@ -14,7 +14,7 @@ import pytest
 import torch
 from stable_baselines3 import PPO, SAC, TD3
 
-from at_suite.agents.policies import (SHIPPED_AGENT, PolicyLoadError, TrainedPolicy, load_policy, meta_path,
+from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_CLONE_WAYPOINT, PolicyLoadError, TrainedPolicy, load_policy, meta_path,
                                       observation_kwargs, read_meta)
 from at_suite.cli import main
 from at_suite.envs import ObservationSpec
@@ -226,14 +226,14 @@ def test_run_refuses_a_bad_meta_before_building_an_env(tmp_path, monkeypatch, ca
 
 
 @pytest.mark.slow  # loads the shipped agent and builds its env
-def test_the_shipped_agent_acts_as_sb3_load_makes_it_act():
+def test_the_shipped_clone_acts_as_sb3_load_makes_it_act():
     from at_suite.envs.gymnasium_env import make_gymnasium_env
 
-    env = make_gymnasium_env("WaypointReach", **observation_kwargs("agent"))
+    env = make_gymnasium_env("WaypointReach", **observation_kwargs("clone"))
     try:
-        policy, name = load_policy("agent", env.observation_spec)
-        assert name == "agent" and isinstance(policy, TrainedPolicy) and policy.algorithm == "SAC"
-        reference = SAC.load(SHIPPED_AGENT, device="cpu")
+        policy, name = load_policy("clone", env.observation_spec)
+        assert name == "clone" and isinstance(policy, TrainedPolicy) and policy.algorithm == "SAC"
+        reference = SAC.load(SHIPPED_CLONE_WAYPOINT, device="cpu")
         obs, _ = env.reset(seed=100)
         for _ in range(5):
             action = policy.predict(obs, deterministic=True)[0]
@@ -250,12 +250,12 @@ def test_the_shipped_agent_acts_as_sb3_load_makes_it_act():
 def test_each_env_has_its_shipped_agent_and_named_policies():
     import gymnasium
 
-    from at_suite.agents.policies import (SHIPPED_AGENTS, RandomPolicy, named_policies, resolve_model_path,
-                                          shipped_agent)
+    from at_suite.agents.policies import (SHIPPED_AGENTS, SHIPPED_PUSH_WAYPOINT, RandomPolicy, named_policies,
+                                          resolve_model_path, shipped_agent)
 
     assert shipped_agent("Push") == SHIPPED_AGENTS["Push"] != SHIPPED_AGENT
-    assert shipped_agent("WaypointReach") == shipped_agent(None) == SHIPPED_AGENT
-    assert resolve_model_path("agent") == SHIPPED_AGENT
+    assert shipped_agent("WaypointReach") == shipped_agent(None) == SHIPPED_AGENT == SHIPPED_PUSH_WAYPOINT
+    assert resolve_model_path("agent") == resolve_model_path(None) == SHIPPED_AGENT
     assert set(named_policies("Push")) == {"scripted", "random"}
     assert set(named_policies("BallValve")) == {"servo"}
     space = gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -280,15 +280,16 @@ def test_a_push_model_records_and_gets_its_action_form(tmp_path):
 
 
 def test_shipped_models_are_named_by_how_they_learned():
-    from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_AGENTS, SHIPPED_PAPER_WAYPOINT, SHIPPED_PUSH_WAYPOINT,
+    from at_suite.agents.policies import (SHIPPED_AGENTS, SHIPPED_PAPER_WAYPOINT, SHIPPED_PUSH_WAYPOINT,
                                           SHIPPED_RL_WAYPOINT, model_meta, resolve_model_path, shipped_by_learning)
     from at_suite.agents.pushes import load_push_model
 
-    assert resolve_model_path("clone", "WaypointReach") == SHIPPED_AGENT
-    assert resolve_model_path("clone") == SHIPPED_AGENT
+    assert resolve_model_path("clone", "WaypointReach") == SHIPPED_CLONE_WAYPOINT
+    assert resolve_model_path("clone") == SHIPPED_CLONE_WAYPOINT
     assert resolve_model_path("rl", "WaypointReach") == resolve_model_path("rl", "BallValve") == SHIPPED_RL_WAYPOINT
     assert resolve_model_path("rl-paper", "WaypointDoor") == SHIPPED_PAPER_WAYPOINT
-    assert resolve_model_path("agent", "WaypointReach") == SHIPPED_AGENT  # the best measured: the clone
+    # the best measured on the waypoint envs (docs/results.md): the servo with its learned pushes
+    assert resolve_model_path("agent", "WaypointReach") == resolve_model_path("agent", "BallValve") == SHIPPED_PUSH_WAYPOINT
     assert resolve_model_path("rl", "Push") == SHIPPED_AGENTS["Push"]
     assert resolve_model_path("rl", "Navigation") == SHIPPED_AGENTS["Navigation"]
     assert resolve_model_path("rl", "SequentialReach") == SHIPPED_AGENTS["SequentialReach"]

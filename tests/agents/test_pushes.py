@@ -236,14 +236,15 @@ def test_a_model_file_round_trips_and_bad_fields_are_named(tmp_path, spec):
 
 
 def test_a_folder_named_agent_does_not_shadow_the_shipped_agent(tmp_path, spec, monkeypatch):
-    from at_suite.agents.policies import _push_model_path
+    from at_suite.agents.policies import SHIPPED_AGENT, _push_model_path
 
     (tmp_path / "agent").mkdir()
     save_push_model(tmp_path / "agent" / "push_model.json",
                     fit_push_value(_outcomes(size=spec.size), *LIMITS, hidden=8, members=1, epochs=5),
                     PushConfig(directions=2), {})
     monkeypatch.chdir(tmp_path)
-    assert _push_model_path("agent") is None  # the name: the shipped agent
+    assert _push_model_path("agent") == SHIPPED_AGENT  # the name: the shipped agent, not the folder
+    assert _push_model_path("agent", "Push") is None  # Push's agent is a network zip
     assert isinstance(load_policy("./agent", spec)[0], PushRecoveryPolicy)  # the folder, named as a path
 
 

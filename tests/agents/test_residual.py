@@ -287,13 +287,13 @@ def test_a_bad_residual_meta_is_refused(trained, tmp_path, residual, extra, mess
 
 @pytest.mark.slow
 def test_a_residual_meta_on_a_full_action_network_is_refused(reach, tmp_path):
-    from at_suite.agents.policies import SHIPPED_AGENT
+    from at_suite.agents.policies import SHIPPED_CLONE_WAYPOINT
 
     import shutil
 
     copy = tmp_path / "agent.zip"
-    shutil.copy(SHIPPED_AGENT, copy)
-    meta = json.loads(meta_path(SHIPPED_AGENT).read_text())
+    shutil.copy(SHIPPED_CLONE_WAYPOINT, copy)
+    meta = json.loads(meta_path(SHIPPED_CLONE_WAYPOINT).read_text())
     meta_path(copy).write_text(json.dumps({**meta, "learning": "rl-residual", "residual": {"scale": 0.3}}))
     with pytest.raises(PolicyLoadError, match=r"is a residual model, but its network outputs 7 actions"):
         load_policy(str(copy), reach.observation_spec, env="WaypointReach")

@@ -1,16 +1,19 @@
-"""The shipped waypoint agent: present with its run record, and it completes every template action and
-WaypointReach on fixed seeds (the template seeds 100-119 of docs/results.md, where it succeeds)."""
+"""The shipped waypoint models: the clone with its run record, and ``agent`` (``rl-push``, the servo with its
+learned pushes). Each completes every template action and WaypointReach on fixed seeds (the template seeds
+100-119 of docs/results.md, where both succeed)."""
 
 import json
 
 import pytest
 
-from at_suite.agents.policies import SHIPPED_AGENT, load_policy, meta_path, read_meta
+from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_CLONE_WAYPOINT, SHIPPED_PUSH_WAYPOINT, TrainedPolicy,
+                                      load_policy, meta_path, observation_kwargs, read_meta)
+from at_suite.agents.pushes import PushRecoveryPolicy
 from at_suite.cli import main
 from at_suite.envs.gymnasium_env import make_gymnasium_env
 from at_suite.templates import list_templates, load
 
-# every test loads the shipped agent (torch) or runs whole episodes with it
+# every test loads a shipped model (torch) or runs whole episodes with it
 pytestmark = pytest.mark.slow
 
 RUN_KEYS = {"env", "template", "action", "policy", "episodes", "success_rate", "return_mean", "return_std",
@@ -21,23 +24,37 @@ TEMPLATE_ACTIONS = [(name, action) for name in list_templates() if load(name).en
                     for action in load(name).action_names]
 
 
-def test_shipped_agent_has_its_run_record_and_layout():
-    assert SHIPPED_AGENT.is_file() and meta_path(SHIPPED_AGENT).is_file()
-    run = json.loads((SHIPPED_AGENT.parent / "run.json").read_text())
-    meta = read_meta(SHIPPED_AGENT)
-    assert meta["env"] == "WaypointReach" and meta["algorithm"] == "SAC"
+def test_shipped_clone_has_its_run_record_and_layout():
+    assert SHIPPED_CLONE_WAYPOINT.is_file() and meta_path(SHIPPED_CLONE_WAYPOINT).is_file()
+    run = json.loads((SHIPPED_CLONE_WAYPOINT.parent / "run.json").read_text())
+    meta = read_meta(SHIPPED_CLONE_WAYPOINT)
+    assert meta["env"] == "WaypointReach" and meta["algorithm"] == "SAC" and meta["learning"] == "clone"
     assert run["config"]["env"] == "WaypointReach" and run["finished"]
     env = make_gymnasium_env("WaypointReach", **meta["observation_kwargs"])
     assert meta["observation_layout"] == env.observation_spec.to_list()
-    model, name = load_policy("agent", env.observation_spec)
-    assert name == "agent" and model.observation_space.shape == (env.observation_spec.size,)
+    model, name = load_policy("clone", env.observation_spec)
+    assert name == "clone" and isinstance(model, TrainedPolicy)
+    assert model.observation_space.shape == (env.observation_spec.size,)
     env.close()
 
 
-def run_json(argv: list[str], out) -> dict:
+def test_the_waypoint_agent_is_the_servo_with_its_learned_pushes():
+    assert SHIPPED_AGENT == SHIPPED_PUSH_WAYPOINT
+    run = json.loads((SHIPPED_AGENT.parent / "run.json").read_text())
+    assert run["env"] == "WaypointReach" and run["episodes"] == 10_000 and run["stuck_states"] > 0
+    assert observation_kwargs("agent", "WaypointReach") == observation_kwargs(None) == {}  # the default layout
+    env = make_gymnasium_env("BallValve")
+    assert run["observation_layout"] == env.observation_spec.to_list()
+    for spec in ("agent", None):
+        model, name = load_policy(spec, env.observation_spec, env=env)
+        assert name == "agent" and isinstance(model, PushRecoveryPolicy)
+    env.close()
+
+
+def run_json(argv: list[str], out, policy: str = "agent") -> dict:
     assert main([*argv, "--json", str(out), "--quiet"]) == 0
     data = json.loads(out.read_text())
-    assert RUN_KEYS <= set(data) and data["policy"] == "agent"
+    assert RUN_KEYS <= set(data) and data["policy"] == policy
     assert all(EPISODE_KEYS <= set(ep) and isinstance(ep["success"], bool) for ep in data["per_episode"])
     return data
 
@@ -53,6 +70,13 @@ def test_shipped_agent_completes_each_template_action(template, action, tmp_path
     # the default policy is the shipped agent: no task-specific model anywhere; the env's own horizon
     data = run_json(["run", template, "--action", action, "--episodes", "1", "--seed", "100"], tmp_path / "r.json")
     assert (data["template"], data["action"]) == (template, action)
+    assert_completed(data, episodes=1)
+
+
+@pytest.mark.parametrize("template,action", TEMPLATE_ACTIONS, ids=[f"{t}:{a}" for t, a in TEMPLATE_ACTIONS])
+def test_shipped_clone_completes_each_template_action(template, action, tmp_path):
+    data = run_json(["run", template, "--action", action, "--policy", "clone", "--episodes", "1", "--seed", "100"],
+                    tmp_path / "r.json", policy="clone")
     assert_completed(data, episodes=1)
 
 

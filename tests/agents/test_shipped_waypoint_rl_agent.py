@@ -13,7 +13,7 @@ import torch
 from at_suite.agents.config import load_config
 from at_suite.agents.checkpoints import file_sha256, read_unit
 from at_suite.agents.interpolation import interpolate_weights
-from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_RL_WAYPOINT, SHIPPED_RL_WAYPOINT_BASE,
+from at_suite.agents.policies import (SHIPPED_PUSH_WAYPOINT, SHIPPED_RL_WAYPOINT, SHIPPED_RL_WAYPOINT_BASE,
                                       SHIPPED_RL_WAYPOINT_DOOR, meta_path, read_meta, resolve_model_path, zip_weights)
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -74,7 +74,7 @@ def test_the_rl_model_is_the_interpolation_of_the_two_within_the_budget():
     assert shipped.keys() == expected.keys() and all(torch.equal(shipped[k], expected[k]) for k in shipped)
     for env in ("WaypointReach", "BallValve", "WaypointDoor"):
         assert resolve_model_path("rl", env) == SHIPPED_RL_WAYPOINT
-    assert resolve_model_path("agent", "WaypointReach") == SHIPPED_AGENT  # the clone measures better
+    assert resolve_model_path("agent", "WaypointReach") == SHIPPED_PUSH_WAYPOINT  # rl-push measures better
 
 
 @pytest.mark.slow

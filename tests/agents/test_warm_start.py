@@ -161,3 +161,11 @@ def test_warm_start_config_fields():
     with pytest.raises(ConfigError, match=r"^critic_warmup_steps: not with a guide"):
         load_config({**base, "learning": "clone", "critic_warmup_steps": 10,
                      "guide": {"steps": 5000, "bc_learning_rate": 1e-3}})
+
+
+def test_init_from_a_push_model_is_refused_naming_init_from():
+    from at_suite.agents.warm_start import init_weights
+
+    # the waypoint envs' "agent" is the servo with learned pushes: it holds no network to start from
+    with pytest.raises(ConfigError, match=r"^init_from: policy: 'agent' is .*push_model\.json, a push model"):
+        init_weights(_sac(), "agent", "WaypointReach")
