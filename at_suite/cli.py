@@ -416,7 +416,7 @@ def _register_run(sub) -> None:
     p.add_argument("template", metavar="TEMPLATE", type=non_empty_path, help="template .json file or builtin name")
     p.add_argument("--action", help="action name (default: the template's first action)")
     p.add_argument("--policy", default="agent", type=non_empty_path,
-                   help="'agent' (the shipped agent, default), a named policy of the template's env ('servo', "
+                   help="'agent' (the env's best measured shipped model, default; the waypoint envs': 'rl-push'), a named policy of the template's env ('servo', "
                         "the scripted baseline, for the waypoint envs; 'scripted' or 'random' for Push, seeded per "
                         "episode with its seed), a shipped model by how it learned ('rl', 'rl-paper', 'rl-push', "
                         "'clone') or a model path (weights and JSON only are read from it, nothing is unpickled)")
@@ -430,7 +430,8 @@ def _register_evaluate(sub) -> None:
                                    "errors, waypoints reached, steps, wall time; for Push: pushes to success, "
                                    "invalid-action rate, final distance, control steps per push).")
     p.add_argument("--model", required=True, type=non_empty_path,
-                   help="model .zip (or a run directory, or a push model's JSON), 'agent', a shipped model by how "
+                   help="model .zip (or a run directory, or a push model's JSON), 'agent' (the env's best measured shipped "
+                        "model), a shipped model by how "
                         "it learned ('rl', 'rl-paper', 'rl-push', 'clone'), or a named policy of the env: 'servo' for the "
                         "waypoint envs, 'scripted' or 'random' (seeded per episode with its seed) for Push "
                         "(weights and JSON only "

@@ -227,8 +227,8 @@ def test_shipped_configs_parse():
     assert (agent.algorithm, agent.n_envs) == ("SAC", 2)
     assert agent.guide.steps >= agent.total_steps and agent.guide.bc_learning_rate > 0  # the servo acts throughout, cloning
     assert agent.hyperparameters["policy_kwargs"]["net_arch"] == [256, 256]
-    # the config is the shipped agent's recipe, field for field
-    shipped = ROOT / "at_suite" / "agents" / "shipped"
+    # the config is the shipped clone's recipe, field for field
+    shipped = ROOT / "at_suite" / "agents" / "shipped" / "waypoint_clone"
     assert agent.to_dict() == json.loads((shipped / "config.json").read_text()) \
         == json.loads((shipped / "run.json").read_text())["config"]
 

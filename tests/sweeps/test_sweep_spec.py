@@ -75,7 +75,7 @@ def test_the_shipped_specs_parse():
     templates = load_sweep(ROOT / "sweeps" / "templates.yaml").evaluate
     assert {(c.template, c.action) for c in templates.cells} == {
         (None, None), ("ball_valve", "push_turn"), ("ball_valve", "grasp_turn"), ("door", "unlock_and_open")}
-    assert {c.policy for c in templates.cells} == {"servo", "agent", "rl"}
+    assert {c.policy for c in templates.cells} == {"servo", "agent", "clone", "rl"}
     assert {c.seeds for c in templates.cells} == {SeedRange(100, 100)}
     study = load_sweep(ROOT / "sweeps" / "paper_reward_study.yaml").train
     assert len(study.trials) == 15
