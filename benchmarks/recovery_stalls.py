@@ -70,6 +70,10 @@ class PushThenServo:
         return action.astype(np.float32), state
 
 
+SEARCH = {"episodes": 1000, "seed": 20000, "margin": 0.01, "steps": 10}
+"""The stall search's settings and their defaults (``--stalls`` reads them from its file instead)."""
+
+
 def read_stalls(path: Path) -> dict:
     """The stalls and search settings of an earlier ``--json`` (``stalls`` as :class:`Stall`, with ``decided``
     from its ``sequence_done_at_stall``); SystemExit naming the file and field it cannot use."""
@@ -88,10 +92,10 @@ def read_stalls(path: Path) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policies", nargs="*", default=[], help="models (zips, run directories or shipped names)")
-    parser.add_argument("--episodes", type=positive_int, default=1000, help="servo episodes searched (default 1000)")
-    parser.add_argument("--seed", type=non_negative_int, default=20000, help="seed of the first episode (default 20000)")
-    parser.add_argument("--margin", type=float, default=0.01, help="rad from a joint limit (default 0.01)")
-    parser.add_argument("--steps", type=positive_int, default=10, help="steps at a limit (default 10)")
+    parser.add_argument("--episodes", type=positive_int, help=f"servo episodes searched (default {SEARCH['episodes']})")
+    parser.add_argument("--seed", type=non_negative_int, help=f"seed of the first episode (default {SEARCH['seed']})")
+    parser.add_argument("--margin", type=float, help=f"rad from a joint limit (default {SEARCH['margin']})")
+    parser.add_argument("--steps", type=positive_int, help=f"steps at a limit (default {SEARCH['steps']})")
     parser.add_argument("--horizon", type=positive_int, help="episode length in steps (default: the env's)")
     parser.add_argument("--env-kwarg", type=env_kwarg, action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--pushes", type=non_negative_int, default=0, help="random pushes tried from each servo failure")
@@ -99,16 +103,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--push-steps", type=positive_int, default=30, help="steps a push lasts (default 30)")
     parser.add_argument("--push-seed", type=non_negative_int, default=0, help="seed of the push directions")
     parser.add_argument("--stalls", type=Path, help="an earlier --json of this benchmark: its stalls, not a new search "
-                        "(its --episodes, --seed, --margin, --steps and env arguments are used)")
+                        "(with its --episodes, --seed, --margin, --steps and env arguments, which cannot be given too)")
     parser.add_argument("--json", help="write the per-stall outcomes here")
     args = parser.parse_args(argv)
     from tqdm.auto import tqdm
 
+    given = [f"--{k}" for k in SEARCH if getattr(args, k) is not None]
+    given += ["--horizon"] * (args.horizon is not None) + ["--env-kwarg"] * bool(args.env_kwarg)
+    if args.stalls and given:
+        parser.error(f"--stalls reuses the search settings its file records; drop {', '.join(given)}")
     env_kwargs = {**dict(args.env_kwarg), **({"horizon": args.horizon} if args.horizon else {})}
     saved = read_stalls(args.stalls) if args.stalls else None
     if saved is not None:
         args.episodes, args.seed, args.margin, args.steps, env_kwargs = (saved[k] for k in (
             "episodes", "seed", "margin", "steps", "env_kwargs"))
+    else:
+        for k, default in SEARCH.items():
+            setattr(args, k, default if getattr(args, k) is None else getattr(args, k))
     env = make_gymnasium_env("WaypointReach", **env_kwargs)
     policies = {}
     for spec in args.policies:  # every model loads before any episode runs

@@ -8,7 +8,7 @@ import pytest
 
 
 @pytest.mark.slow
-def test_the_servo_from_its_stall_ends_as_its_whole_episode_does(load_benchmark, tmp_path):
+def test_the_servo_from_its_stall_ends_as_its_whole_episode_does(load_benchmark, tmp_path, capsys):
     from at_suite.agents.servo import ServoPolicy
     from at_suite.envs.gymnasium_env import make_gymnasium_env
 
@@ -33,6 +33,10 @@ def test_the_servo_from_its_stall_ends_as_its_whole_episode_does(load_benchmark,
     again = tmp_path / "again.json"  # the saved stalls, with their search settings, and no new search
     assert bench.main(["--policies", "servo", "--stalls", str(out), "--json", str(again)]) == 0
     assert json.loads(again.read_text()) == record
+    for clash in (["--seed", "7"], ["--episodes", "4"], ["--horizon", "40"], ["--env-kwarg", "n_waypoints=1"]):
+        with pytest.raises(SystemExit) as e:  # a search setting beside --stalls would be ignored: refused instead
+            bench.main(["--stalls", str(out), *clash])
+        assert e.value.code == 2 and f"drop {clash[0]}" in capsys.readouterr().err
 
 
 def test_saved_stalls_that_are_not_this_benchmarks_are_named(load_benchmark, tmp_path):
