@@ -167,6 +167,18 @@ def train_pushes(training: PushTraining, out_dir: str | Path, progress: bool = T
 
     out = Path(out_dir)
     (out / OUTCOMES_DIR).mkdir(parents=True, exist_ok=True)
+    key = training.exploration_key()
+    t0 = time.time()
+    seeds = list(range(training.first_seed, training.first_seed + training.episodes))
+    chunks = [seeds[i:i + training.chunk] for i in range(0, len(seeds), training.chunk)]
+    parts: dict[int, PushOutcomes] = {}
+    todo = []
+    for chunk in chunks:  # saved chunks of other settings are refused before any env is built
+        saved = _resumed(out / OUTCOMES_DIR / f"{chunk[0]}.json", key, chunk)
+        if saved is None:
+            todo.append(chunk)
+        else:
+            parts[chunk[0]] = saved
     env = make_gymnasium_env(training.env, **training.env_kwargs)
     try:
         test = StallTest.of_env(env, training.push.margin, training.push.steps)
@@ -174,18 +186,6 @@ def train_pushes(training: PushTraining, out_dir: str | Path, progress: bool = T
         layout = env.observation_spec.to_list()
     finally:
         env.close()
-    key = training.exploration_key()
-    t0 = time.time()
-    seeds = list(range(training.first_seed, training.first_seed + training.episodes))
-    chunks = [seeds[i:i + training.chunk] for i in range(0, len(seeds), training.chunk)]
-    parts: dict[int, PushOutcomes] = {}
-    todo = []
-    for chunk in chunks:
-        saved = _resumed(out / OUTCOMES_DIR / f"{chunk[0]}.json", key, chunk)
-        if saved is None:
-            todo.append(chunk)
-        else:
-            parts[chunk[0]] = saved
     from tqdm.auto import tqdm
 
     with tqdm(total=len(seeds), initial=len(seeds) - sum(map(len, todo)), desc="exploring pushes", unit="ep",

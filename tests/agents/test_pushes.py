@@ -274,6 +274,25 @@ def test_saved_chunks_of_other_settings_are_refused_not_overwritten(tmp_path):
             _resumed(path, other, list(part.seeds))
 
 
+def test_a_rerun_with_other_settings_is_refused_before_any_env_is_built(tmp_path, monkeypatch):
+    import at_suite.envs.gymnasium_env as gymnasium_env
+    from at_suite.agents.push_training import OUTCOMES_DIR, PushTraining, exploration_key, train_pushes
+
+    training = PushTraining(episodes=5, first_seed=700000, chunk=5)
+    part = _outcomes(size=4)
+    (tmp_path / OUTCOMES_DIR).mkdir()
+    (tmp_path / OUTCOMES_DIR / "700000.json").write_text(json.dumps(
+        {"key": exploration_key("WaypointReach", {}, PushConfig(hold=10)), "seeds": list(range(700000, 700005)),
+         "outcomes": part.to_dict()}))
+
+    def no_env(*args, **kwargs):
+        raise AssertionError("an env was built before the saved chunks were checked")
+
+    monkeypatch.setattr(gymnasium_env, "make_gymnasium_env", no_env)
+    with pytest.raises(ConfigError, match=r"700000\.json: explored with other settings \(they differ in push\.hold\)"):
+        train_pushes(training, tmp_path, progress=False)
+
+
 # ------------------------------------------------------------------------------------------ with the simulator
 
 @pytest.mark.slow
