@@ -1,7 +1,8 @@
 """PNGs of a sweep directory (``at-suite plot DIR`` on a directory with ``sweep.json``).
 
-``cells.png``: one bar per evaluation cell, success rate and return mean ± std (a failed or pending cell
-is a hatched empty bar labelled with its status); ``trials.png``: each training trial's evaluation
+``cells.png``: the evaluation cells grouped by task (:func:`cell_grid`), one bar colour per policy, success
+rate (its value written above) and return mean ± std (a failed or pending cell is a hatched empty bar
+labelled with its status); ``trials.png``: each training trial's evaluation
 success rate and return against training steps (its run directory's ``evaluations.json``). Reads the
 JSON only (no Ray).
 """
@@ -14,37 +15,78 @@ from pathlib import Path
 from ..errors import ATSuiteError
 from .report import SWEEP_JSON
 
-__all__ = ["plot_sweep"]
+__all__ = ["plot_sweep", "cell_grid"]
 
 
-def _cell_label(c: dict) -> str:
-    cell = c["cell"]
-    task = f"{cell['template']}:{cell['action']}" if cell.get("template") else cell["env"]
-    return f"{task}\n{Path(cell['policy']).name}"
+def _task(cell: dict) -> str:
+    return f"{cell['template']}:{cell['action']}" if cell.get("template") else cell["env"]
+
+
+def _setting(cell: dict) -> str:
+    """What besides the task tells a cell's group apart: seeds, env arguments, horizon, robot."""
+    parts = [f"seeds {cell['seeds']['start']}+{cell['seeds']['episodes']}"] if cell.get("seeds") else []
+    parts += [f"{k}={v}" for k, v in sorted((cell.get("env_kwargs") or {}).items())]
+    parts += [f"{k}={cell[k]}" for k in ("horizon", "robot") if cell.get(k) is not None]
+    return ", ".join(parts)
+
+
+def cell_grid(cells: list[dict]) -> tuple[list[str], list[str], dict[tuple[int, int], dict]]:
+    """``(groups, policies, cells by (group, policy) index)``: the cells grouped by everything but their
+    policy (a group is one task at one setting), each in order of first appearance. A group is labelled
+    by its task, and by its setting too where two groups share a task."""
+    keys: list[str] = []
+    policies: list[str] = []
+    grid: dict[tuple[int, int], dict] = {}
+    first: dict[str, dict] = {}
+    for c in cells:
+        cell = c["cell"]
+        key = json.dumps({k: v for k, v in cell.items() if k != "policy"}, sort_keys=True)
+        policy = Path(cell["policy"]).name
+        if key not in keys:
+            keys.append(key)
+            first[key] = cell
+        if policy not in policies:
+            policies.append(policy)
+        grid[keys.index(key), policies.index(policy)] = c
+    tasks = [_task(first[k]) for k in keys]
+    groups = [t if tasks.count(t) == 1 else f"{t}\n{_setting(first[k])}" for t, k in zip(tasks, keys)]
+    return groups, policies, grid
 
 
 def _plot_cells(cells: list[dict], name: str, path: Path) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    x = np.arange(len(cells))
-    ok = [c["status"] == "ok" for c in cells]
-    success = [c["record"]["success_rate"] if k else 0.0 for c, k in zip(cells, ok)]
-    ret = [c["record"]["return_mean"] if k else 0.0 for c, k in zip(cells, ok)]
-    std = [c["record"]["return_std"] if k else 0.0 for c, k in zip(cells, ok)]
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(max(8, 1.2 * len(cells) + 4), 4.5))
-    for ax, values, err, ylabel in ((a1, success, None, "success rate"), (a2, ret, std, "return (mean +- std)")):
-        bars = ax.bar(x, values, yerr=err, capsize=3, color=["tab:blue" if k else "none" for k in ok],
-                      edgecolor=["tab:blue" if k else "tab:red" for k in ok])
-        for bar, c, k in zip(bars, cells, ok):
-            if not k:
-                bar.set_hatch("//")
-                ax.annotate(c["status"], (bar.get_x() + bar.get_width() / 2, 0), ha="center", va="bottom",
-                            color="tab:red", rotation=90, fontsize=8)
-        ax.set_xticks(x, [_cell_label(c) for c in cells], rotation=45, ha="right", fontsize=8)
+    groups, policies, grid = cell_grid(cells)
+    width = 0.8 / len(policies)
+    colors = plt.get_cmap("tab10").colors
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(max(8, (0.35 * len(policies) + 0.5) * len(groups) + 4), 4.5))
+    for j, policy in enumerate(policies):
+        at = [(i, grid[i, j]) for i in range(len(groups)) if (i, j) in grid]
+        x = np.array([i for i, _ in at]) - 0.4 + width * (j + 0.5)
+        ok = [c["status"] == "ok" for _, c in at]
+        success = [c["record"]["success_rate"] if k else 0.0 for (_, c), k in zip(at, ok)]
+        ret = [c["record"]["return_mean"] if k else 0.0 for (_, c), k in zip(at, ok)]
+        std = [c["record"]["return_std"] if k else 0.0 for (_, c), k in zip(at, ok)]
+        color = colors[j % len(colors)]
+        for ax, values, err in ((a1, success, None), (a2, ret, std)):
+            bars = ax.bar(x, values, width, yerr=err, capsize=2, label=policy,
+                          color=[color if k else "none" for k in ok], edgecolor=[color if k else "tab:red" for k in ok])
+            for bar, (_, c), k in zip(bars, at, ok):
+                if not k:
+                    bar.set_hatch("//")
+                    ax.annotate(c["status"], (bar.get_x() + bar.get_width() / 2, 0), ha="center", va="bottom",
+                                color="tab:red", rotation=90, fontsize=7)
+        for xi, v, k in zip(x, success, ok):
+            if k:
+                a1.annotate(f"{v:.0%}", (xi, v), ha="center", va="bottom", fontsize=6, rotation=90,
+                            xytext=(0, 2), textcoords="offset points")
+    for ax, ylabel in ((a1, "success rate"), (a2, "return (mean +- std)")):
+        ax.set_xticks(np.arange(len(groups)), groups, rotation=30, ha="right", fontsize=8)
         ax.set(ylabel=ylabel)
         ax.grid(alpha=0.3, axis="y")
-    a1.set_ylim(0, 1.05)
+    a1.set_ylim(0, 1.15)
+    a2.legend(fontsize=7, loc="best", title="policy", title_fontsize=7)
     fig.suptitle(f"{name}: evaluation cells")
     fig.tight_layout()
     fig.savefig(path, dpi=100)

@@ -1,0 +1,41 @@
+"""The sweep plot's grouping of evaluation cells (pure: no Ray, no figure)."""
+
+from __future__ import annotations
+
+import json
+
+from at_suite.sweeps.plots import cell_grid, plot_sweep
+
+
+def _cell(policy: str, env: str = "WaypointReach", template=None, action=None, start: int = 100,
+          env_kwargs=None, status: str = "ok") -> dict:
+    cell = {"env": env, "template": template, "action": action, "policy": policy,
+            "seeds": {"start": start, "episodes": 10}, "env_kwargs": env_kwargs or {}, "horizon": None, "robot": None}
+    record = {"success_rate": 0.5, "return_mean": 1.0, "return_std": 0.1} if status == "ok" else None
+    return {"cell": cell, "status": status, "record": record}
+
+
+def test_cells_are_grouped_by_task_with_one_slot_per_policy():
+    cells = [_cell("servo"), _cell("runs/x/best_model.zip"), _cell("servo", "BallValve", "ball_valve", "push_turn"),
+             _cell("agent", "BallValve", "ball_valve", "push_turn", status="failed")]
+    groups, policies, grid = cell_grid(cells)
+    assert groups == ["WaypointReach", "ball_valve:push_turn"]
+    assert policies == ["servo", "best_model.zip", "agent"]  # a model path by its file name
+    assert grid[0, 0] is cells[0] and grid[0, 1] is cells[1] and grid[1, 0] is cells[2] and grid[1, 2] is cells[3]
+    assert (1, 1) not in grid and (0, 2) not in grid  # no such cell: a gap, not a zero
+
+
+def test_groups_of_one_task_are_told_apart_by_their_setting():
+    cells = [_cell("servo", env_kwargs={"n_waypoints": 1}), _cell("servo", env_kwargs={"n_waypoints": 3}),
+             _cell("servo", start=200, env_kwargs={"n_waypoints": 3})]
+    groups, policies, _ = cell_grid(cells)
+    assert groups == ["WaypointReach\nseeds 100+10, n_waypoints=1", "WaypointReach\nseeds 100+10, n_waypoints=3",
+                      "WaypointReach\nseeds 200+10, n_waypoints=3"]
+    assert policies == ["servo"]
+
+
+def test_a_sweep_with_a_failed_cell_is_drawn(tmp_path):
+    doc = {"cells": [_cell("servo"), _cell("agent", status="failed")], "trials": []}
+    (tmp_path / "sweep.json").write_text(json.dumps(doc))
+    (path,) = plot_sweep(tmp_path)
+    assert path == tmp_path / "plots" / "cells.png" and path.stat().st_size > 0
