@@ -355,8 +355,8 @@ def _show_scene(args: argparse.Namespace) -> int:
     try:
         env = scene.make_scene_env(args.scene, seed=args.seed, robot=args.robot, render=args.png is not None)
     except ConfigError as e:  # "env: ...", named as the option
-        if str(e).startswith("env: "):
-            raise _UsageError(f"--scene: {str(e)[len('env: '):]}") from None
+        if e.field == "env":
+            raise _UsageError(f"--scene: {e.detail}") from None
         raise
     try:
         frames = scene.scene_frames(env, args.seed)
@@ -489,7 +489,7 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
     try:
         env = spec.make_env(render_mode="rgb_array" if args.video else None)
     except EnvConfigError as e:
-        if str(e).split(":", 1)[0] in env_kwargs:  # the user's --env-kwarg, named as the option
+        if e.field in env_kwargs:  # the user's --env-kwarg, named as the option
             raise _UsageError(f"--env-kwarg {e}") from None
         raise
     rc = EXIT_OK

@@ -276,7 +276,7 @@ class ModelMeta:
         try:
             algorithm = algorithm_name(data.get("algorithm", "SAC"))
         except ConfigError as e:
-            raise bad("algorithm", str(e).removeprefix("algorithm: ")) from None
+            raise bad("algorithm", e.detail) from None
         env = data.get("env")
         if env is not None and not isinstance(env, str):
             raise bad("env", f"expected an env name, got {env!r}")
@@ -309,10 +309,9 @@ class ModelMeta:
             if env is not None:
                 check_env_kwargs(env, kwargs)
         except EnvConfigError as e:  # its message starts with the argument's name
-            message = str(e)
-            if message.startswith("env:"):
-                raise bad("env", message.removeprefix("env: ")) from None
-            raise PolicyLoadError(f"{source}: observation_kwargs.{message}") from None
+            if e.field == "env":
+                raise bad("env", e.detail) from None
+            raise PolicyLoadError(f"{source}: observation_kwargs.{e}") from None
         policy_kwargs = data.get("policy_kwargs")
         if policy_kwargs is not None:
             policy_kwargs = _plain_policy_kwargs(policy_kwargs, lambda m: bad("policy_kwargs", m))
