@@ -470,6 +470,7 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
     from at_suite.agents.evaluation import (EVAL_WALL_TIME_KEY, WORKERS_KEY, EvaluationInterrupted, evaluate,
                                             format_metrics)
     from at_suite.agents.parallel import EvaluationSpec, default_workers
+    from at_suite.agents.policies import model_record
     from at_suite.envs import EnvConfigError
     from at_suite.outputs import check_writable, write_json_atomic
 
@@ -495,6 +496,10 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
     rc = EXIT_OK
     try:
         policy, policy_name = spec.episode_policies(env, seed=args.seed)
+        model = model_record(policy_spec, env_name)
+        if model is not None and not args.quiet:
+            print(f"{policy_name}: {model['path']} (learning: {model['learning'] or 'not recorded'}, "
+                  f"sha256 {model['sha256'][:12]})")
         formats = getattr(env.unwrapped.robosuite_env, "metric_formats", {})
         report = getattr(env.unwrapped.robosuite_env, "success_report", None)
         success = report() if report is not None else {"source": "env"}  # the template's, or the env's default
@@ -532,7 +537,7 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
         record = result.to_dict()
         head = {k: record[k] for k in ("env", "template", "action")}
         timing = {WORKERS_KEY: result.workers, EVAL_WALL_TIME_KEY: elapsed}
-        write_json_atomic(args.json, {**head, "success": success, **timing, **record})
+        write_json_atomic(args.json, {**head, "success": success, "model": model, **timing, **record})
         print(f"wrote {args.json}")
     if args.video:
         if len(result.episodes) >= min(args.video_episodes, args.episodes):

@@ -149,6 +149,7 @@ def test_run_servo_writes_documented_json(tmp_path, capsys):
     assert (data["env"], data["template"], data["action"], data["policy"], data["episodes"]) == \
         ("BallValve", "ball_valve", "push_turn", "servo", 1)
     assert EPISODE_KEYS <= set(data["per_episode"][0])
+    assert data["model"] is None  # a named policy: no model file
     assert data["per_episode"][0]["success"] is True and data["success_rate"] == 1.0
     labels = [w.label or f"#{w.index}" for w in load("ball_valve").action("push_turn").waypoints()]
     assert data["per_episode"][0]["waypoint_labels"] == labels

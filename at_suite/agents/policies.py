@@ -35,14 +35,14 @@ from ..checks import in_interval, integer
 from ..envs import EnvConfigError, ObservationSpec, check_env_kwargs, check_observation_options
 from ..errors import ATSuiteError, ConfigError
 from .algorithms import OFF_POLICY, algorithm_class, algorithm_name
-from .checkpoints import latest_checkpoint
+from .checkpoints import file_sha256, latest_checkpoint
 from .config import LEARNING as _LEARNING
 from .servo import ServoPolicy
 
 __all__ = ["PolicyLoadError", "zip_weights", "SHIPPED_BY_LEARNING", "SHIPPED_NAMES", "shipped_by_learning",
            "SHIPPED_AGENT", "SHIPPED_AGENTS", "SHIPPED_CLONE_WAYPOINT", "SHIPPED_RL_WAYPOINT", "SHIPPED_RL_WAYPOINT_BASE",
            "SHIPPED_RL_WAYPOINT_DOOR", "SHIPPED_PAPER_WAYPOINT", "SHIPPED_PUSH_WAYPOINT", "shipped_agent", "ModelMeta", "TrainedPolicy",
-           "load_policy", "meta_path", "read_meta", "model_meta", "resolve_model_path", "network_model_path",
+           "load_policy", "meta_path", "read_meta", "model_meta", "resolve_model_path", "network_model_path", "model_record",
            "observation_kwargs", "named_policies", "POLICY_NAMES"]
 
 _SHIPPED = Path(__file__).resolve().parent / "shipped"
@@ -416,6 +416,24 @@ def resolve_model_path(spec: str | Path | None, env: Any = None) -> Path:
     if not path.is_file():
         raise PolicyLoadError(f"policy: no such model file: {spec}")
     return path
+
+
+def model_record(spec: str | Path | None, env: Any = None) -> dict[str, Any] | None:
+    """What ``spec`` resolves to, for a results record: None for a named policy (:func:`named_policies`),
+    else ``{"path", "sha256", "learning"}`` of the model file (a zip or a push model's JSON; ``learning`` as
+    its meta or file records it, None when it records none). :class:`PolicyLoadError` when there is no such
+    model; the file's contents are checked by :func:`load_policy`, not here."""
+    if _named(spec, env) is not None:
+        return None
+    path = _push_model_path(spec, env)
+    if path is not None:
+        from .pushes import PUSH_LEARNING
+
+        learning = PUSH_LEARNING  # the one a push model's file may record (load_push_model checks it)
+    else:
+        path = resolve_model_path(spec, env)
+        learning = model_meta(path).learning
+    return {"path": str(path), "sha256": file_sha256(path), "learning": learning}
 
 
 def network_model_path(spec: str | Path | None, env: Any = None) -> Path:

@@ -265,6 +265,19 @@ def test_each_env_has_its_shipped_agent_and_named_policies():
     assert RandomPolicy(space, seed=3).predict(np.zeros((5, 24)))[0].shape == (5, 2)
 
 
+def test_a_model_record_names_the_file_a_spec_resolved_to():
+    from at_suite.agents.checkpoints import file_sha256
+    from at_suite.agents.policies import SHIPPED_AGENTS, SHIPPED_PUSH_WAYPOINT, model_record
+
+    assert model_record("servo", "WaypointReach") is None and model_record("scripted", "Push") is None
+    assert model_record("agent", "BallValve") == model_record(None) == {
+        "path": str(SHIPPED_PUSH_WAYPOINT), "sha256": file_sha256(SHIPPED_PUSH_WAYPOINT), "learning": "rl-push"}
+    assert model_record("clone")["learning"] == "clone" and model_record("rl")["learning"] == "rl"
+    assert model_record("agent", "Push")["path"] == str(SHIPPED_AGENTS["Push"])
+    with pytest.raises(PolicyLoadError, match="no such model file"):
+        model_record("no/such/model.zip")
+
+
 def test_a_push_model_records_and_gets_its_action_form(tmp_path):
     from at_suite.agents.policies import observation_kwargs
 

@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+from at_suite.agents.checkpoints import file_sha256
 from at_suite.agents.policies import (SHIPPED_AGENT, SHIPPED_CLONE_WAYPOINT, SHIPPED_PUSH_WAYPOINT, TrainedPolicy,
                                       load_policy, meta_path, observation_kwargs, read_meta)
 from at_suite.agents.pushes import PushRecoveryPolicy
@@ -55,6 +56,9 @@ def run_json(argv: list[str], out, policy: str = "agent") -> dict:
     assert main([*argv, "--json", str(out), "--quiet"]) == 0
     data = json.loads(out.read_text())
     assert RUN_KEYS <= set(data) and data["policy"] == policy
+    shipped = {"agent": SHIPPED_AGENT, "clone": SHIPPED_CLONE_WAYPOINT}[policy]  # the file it resolved to
+    assert data["model"] == {"path": str(shipped), "sha256": file_sha256(shipped),
+                             "learning": {"agent": "rl-push", "clone": "clone"}[policy]}
     assert all(EPISODE_KEYS <= set(ep) and isinstance(ep["success"], bool) for ep in data["per_episode"])
     return data
 
