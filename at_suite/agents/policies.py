@@ -40,10 +40,11 @@ from .config import LEARNING as _LEARNING
 from .servo import ServoPolicy
 
 __all__ = ["PolicyLoadError", "zip_weights", "SHIPPED_BY_LEARNING", "SHIPPED_NAMES", "shipped_by_learning",
-           "SHIPPED_AGENT", "SHIPPED_AGENTS", "SHIPPED_CLONE_WAYPOINT", "SHIPPED_RL_WAYPOINT", "SHIPPED_RL_WAYPOINT_BASE",
-           "SHIPPED_RL_WAYPOINT_DOOR", "SHIPPED_PAPER_WAYPOINT", "SHIPPED_PUSH_WAYPOINT", "shipped_agent", "ModelMeta", "TrainedPolicy",
-           "load_policy", "meta_path", "read_meta", "model_meta", "resolve_model_path", "network_model_path", "model_record",
-           "observation_kwargs", "named_policies", "POLICY_NAMES"]
+           "SHIPPED_AGENT", "SHIPPED_AGENTS", "SHIPPED_CLONE_WAYPOINT", "SHIPPED_RL_WAYPOINT",
+           "SHIPPED_RL_WAYPOINT_BASE", "SHIPPED_RL_WAYPOINT_DOOR", "SHIPPED_PAPER_WAYPOINT", "SHIPPED_PUSH_WAYPOINT",
+           "shipped_agent", "ModelMeta", "TrainedPolicy", "load_policy", "meta_path", "read_meta", "model_meta",
+           "resolve_model_path", "network_model_path", "model_record", "observation_kwargs", "named_policies",
+           "POLICY_NAMES"]
 
 _SHIPPED = Path(__file__).resolve().parent / "shipped"
 
@@ -385,8 +386,8 @@ def resolve_model_path(spec: str | Path | None, env: Any = None) -> Path:
     A run directory gives its ``best_model.zip``, else ``final_model.zip``, else its latest
     ``checkpoints/step_<N>.zip``; a file gives itself; ``"agent"``/``None`` the shipped agent of ``env``
     (:func:`shipped_agent`); ``"rl"``, ``"rl-paper"``, ``"rl-from-demos"``, ``"rl-push"`` (a push model's
-    JSON), ``"clone"`` the shipped model of
-    ``env`` that learned so (:func:`shipped_by_learning`; a file or directory of that name wins). Raises :class:`PolicyLoadError` when there is no such model.
+    JSON), ``"clone"`` the shipped model of ``env`` that learned so (:func:`shipped_by_learning`; a file or
+    directory of that name wins). Raises :class:`PolicyLoadError` when there is no such model.
     """
     if isinstance(spec, str) and spec in POLICY_NAMES:
         raise PolicyLoadError(f"policy: '{spec}' is a named policy (see named_policies), not a model file")

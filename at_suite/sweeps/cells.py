@@ -114,10 +114,12 @@ def _worker_env(cell: EvalCell, imports: Sequence[str]):
 
 def run_chunk(cell: EvalCell, chunk: SeedRange, imports: Sequence[str] = (), threads: int = 1) -> dict[str, Any]:
     """Episodes ``chunk`` of ``cell`` (in this process): ``{"status": "ok", "result": EvaluationResult,
-    "wall_time": s}``, or ``{"status": "failed", "error": ...}`` for an :class:`ATSuiteError`."""
+    "model": its record (:func:`~at_suite.agents.policies.model_record`), "wall_time": s}``, or
+    ``{"status": "failed", "error": ...}`` for an :class:`ATSuiteError`."""
     import sys
 
     from ..agents.evaluation import evaluate
+    from ..agents.policies import model_record
 
     started = time.perf_counter()
     try:
@@ -126,9 +128,10 @@ def run_chunk(cell: EvalCell, chunk: SeedRange, imports: Sequence[str] = (), thr
             sys.modules["torch"].set_num_threads(max(1, threads))
         result = evaluate(env, policy_for, episodes=chunk.episodes, seed=chunk.start, policy_name=name,
                           progress=False)
+        model = model_record(cell.policy, cell.env)  # the file this worker ran, as at-suite evaluate records it
     except ATSuiteError as e:  # the same on every try: not retried
         return {"status": STATUS_FAILED, "error": f"{type(e).__name__}: {e}"}
-    return {"status": STATUS_OK, "result": result, "wall_time": time.perf_counter() - started}
+    return {"status": STATUS_OK, "result": result, "model": model, "wall_time": time.perf_counter() - started}
 
 
 # ------------------------------------------------------------------------------------------ driver side
@@ -165,7 +168,8 @@ def _merge(cell: EvalCell, parts: list[dict[str, Any]]) -> dict[str, Any]:
     episodes = [e for r in results for e in r.episodes]
     merged = dataclasses.replace(results[0], episodes=episodes, workers=len(results))
     record = merged.to_dict()
-    return {**record, WORKERS_KEY: len(results), EVAL_WALL_TIME_KEY: sum(p["wall_time"] for p in parts)}
+    return {"model": parts[0]["model"], **record, WORKERS_KEY: len(results),
+            EVAL_WALL_TIME_KEY: sum(p["wall_time"] for p in parts)}
 
 
 def _write(out: Path, outcome: CellOutcome, tasks: int) -> None:

@@ -19,7 +19,7 @@ evaluate:
   chunk: 2
   max_retries: 0
   cells:
-    - {env: WaypointReach, horizon: 20, policy: [servo, missing_model.zip]}
+    - {env: WaypointReach, horizon: 20, policy: [servo, missing_model.zip, agent]}
 """
 
 
@@ -52,6 +52,18 @@ def test_a_cell_equals_at_suite_evaluate_on_its_seeds(sweep, tmp_path):
     ignore = {"wall_time", "eval_wall_time", "workers", "per_episode"}
     assert {k: v for k, v in cell["record"].items() if k not in ignore} == \
         {k: v for k, v in expected.items() if k not in ignore}
+
+
+def test_a_model_cell_records_the_file_it_ran(sweep, tmp_path):
+    from at_suite.agents.policies import SHIPPED_AGENT
+
+    spec, out, rc = sweep
+    cell = json.loads((out / "sweep.json").read_text())["cells"][2]
+    single = tmp_path / "evaluate.json"
+    assert main(["evaluate", "--env", "WaypointReach", "--horizon", "20", "--model", "agent", "--seed", "3",
+                 "--episodes", "1", "--workers", "1", "--quiet", "--json", str(single)]) == 0
+    assert cell["status"] == "ok" and cell["record"]["model"] == json.loads(single.read_text())["model"]
+    assert cell["record"]["model"]["path"] == str(SHIPPED_AGENT) and cell["record"]["model"]["learning"] == "rl-push"
 
 
 def test_a_cell_whose_policy_fails_is_reported_with_its_error(sweep):
