@@ -105,20 +105,6 @@ def _at_limit(joint_pos: np.ndarray, lower: np.ndarray, upper: np.ndarray, margi
     return np.any(np.minimum(q - lower, upper - q) < margin, axis=-1)
 
 
-def stall_step(joint_pos: np.ndarray, lower: Sequence[float], upper: Sequence[float], margin: float,
-               steps: int) -> int | None:
-    """The first index ``t`` of a joint trajectory ``joint_pos`` (T, n) at which some joint has been
-    within ``margin`` of ``lower``/``upper`` at ``t`` and at the ``steps - 1`` indices before it
-    (None: never). Pure; :class:`StallDetector` gives the same answer online."""
-    at = _at_limit(np.atleast_2d(joint_pos), np.asarray(lower, float), np.asarray(upper, float), margin)
-    run = 0
-    for t, a in enumerate(at):
-        run = run + 1 if a else 0
-        if run >= steps:
-            return t
-    return None
-
-
 @dataclass(frozen=True)
 class StallTest:
     """The stall test of one arm: its joint limits (rad) and :func:`stall_step`'s ``margin`` and ``steps``.
@@ -161,8 +147,8 @@ class StallTest:
 
 
 class StallDetector:
-    """:func:`stall_step` online: :meth:`update` with each observation's joint positions; it returns
-    True from the stall on (it latches until :meth:`reset`)."""
+    """The stall test, online: :meth:`update` with each observation's joint positions; it returns True
+    from the stall on (it latches until :meth:`reset`). :func:`stall_step` runs it over a trajectory."""
 
     def __init__(self, test: StallTest) -> None:
         self.test = test
@@ -179,6 +165,18 @@ class StallDetector:
             self._run = self._run + 1 if at else 0
             self.fired = self._run >= self.test.steps
         return self.fired
+
+
+def stall_step(joint_pos: np.ndarray, lower: Sequence[float], upper: Sequence[float], margin: float,
+               steps: int) -> int | None:
+    """The first index ``t`` of a joint trajectory ``joint_pos`` (T, n) at which some joint has been
+    within ``margin`` of ``lower``/``upper`` at ``t`` and at the ``steps - 1`` indices before it
+    (None: never): :class:`StallDetector` run over the trajectory. Pure."""
+    detector = StallDetector(StallTest(tuple(lower), tuple(upper), margin, steps))
+    for t, q in enumerate(np.atleast_2d(joint_pos)):
+        if detector.update(q):
+            return t
+    return None
 
 
 def _joint_slice(observation_spec) -> slice:

@@ -43,13 +43,15 @@ def test_both_limits_count_and_the_margin_decides():
 
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.booleans(), min_size=1, max_size=40), st.integers(1, 6))
-def test_the_online_detector_fires_where_the_trajectory_test_says_and_latches(flags, steps):
+def test_the_online_detector_fires_at_the_end_of_the_first_run_at_a_limit_and_latches(flags, steps):
     test = StallTest(LOWER, UPPER, 0.01, steps)
     detector = StallDetector(test)
     q = _trajectory(flags)
     fired = [detector.update(row) for row in q]
-    expected = stall_step(q, LOWER, UPPER, 0.01, steps)
+    # the first t whose last `steps` flags are all at the limit
+    expected = next((t for t in range(steps - 1, len(flags)) if all(flags[t + 1 - steps:t + 1])), None)
     assert fired == [expected is not None and t >= expected for t in range(len(flags))]
+    assert stall_step(q, LOWER, UPPER, 0.01, steps) == expected
     detector.reset()
     assert not detector.fired
 
