@@ -64,7 +64,9 @@ class EvaluationInterrupted(KeyboardInterrupt):
 
 class Policy(Protocol):
     """Anything with stable-baselines3's ``predict``. A policy that keeps state within an episode may
-    also define ``start_episode()``: :func:`run_episode` calls it after each reset."""
+    also define ``start_episode()``: :func:`run_episode` calls it after each reset; and
+    ``episode_record()``, a JSON-ready dict of what it did in the episode (for
+    :attr:`EpisodeResult.policy_record`)."""
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
@@ -79,6 +81,8 @@ class EpisodeResult:
     (truncated), not necessarily the sequence's final waypoint. ``waypoint_labels`` are the episode's
     waypoints' labels (``"#i"`` for an unlabelled one); ``reached_at`` the step at which each was reached.
     ``task_metrics``: the env's ``episode_metrics`` of its steps (written only when there are some).
+    ``policy_record``: the policy's ``episode_record()`` (e.g. the pushes of ``rl-push``; written only when
+    it has one and it is not empty).
     """
 
     seed: int
@@ -96,12 +100,14 @@ class EpisodeResult:
     # "return" is a keyword: stored as episode_return, written as "return"
     episode_return: float = 0.0
     task_metrics: dict[str, float] = field(default_factory=dict)
+    policy_record: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["return"] = d.pop("episode_return")
-        if not d["task_metrics"]:
-            del d["task_metrics"]
+        for optional in ("task_metrics", "policy_record"):
+            if not d[optional]:
+                del d[optional]
         return d
 
 
@@ -257,6 +263,7 @@ def _run_steps(env, inner, policy, seed, obs, deterministic, on_frame, frame_eve
         waypoint_labels=list(inner.waypoint_labels()),
         task_state={k: float(v) for k, v in inner.task_state().items()},
         task_metrics=dict(getattr(inner, "episode_metrics", _no_metrics)(infos)),
+        policy_record=dict(getattr(policy, "episode_record", dict)()),
     )
 
 

@@ -433,8 +433,16 @@ class PushRecoveryPolicy:
         self._left = 0
         self._tried: set[int] = set()
         self._progress_at_try: float | None = None
+        self._step = 0
         self.chosen: list[int] = []
         """The arms chosen this episode, in order (-1: the servo was stuck with every arm tried)."""
+        self.chosen_at: list[int] = []
+        """The step (0-based, the observations seen this episode before it) of each of :attr:`chosen`."""
+
+    def episode_record(self) -> dict[str, Any]:
+        """What it did this episode, for the evaluation's per-episode record: ``pushes``, one
+        ``{"step", "arm"}`` per time it was stuck (arm 0: no push; -1: every arm tried), or {} if never."""
+        return {"pushes": [{"step": t, "arm": k} for t, k in zip(self.chosen_at, self.chosen)]} if self.chosen else {}
 
     def choose(self, observation: np.ndarray) -> int:
         """The untried arm of highest value at ``observation`` (-1 when every arm was tried)."""
@@ -456,9 +464,11 @@ class PushRecoveryPolicy:
             self._tried.clear()
             self._progress_at_try = None
         action = _servo_action(self._servo, observation)
+        step, self._step = self._step, self._step + 1
         if self._left == 0 and self._trigger.update(observation):
             k = self.choose(observation)
             self.chosen.append(k)
+            self.chosen_at.append(step)
             if k >= 0:
                 self._tried.add(k)
                 self._progress_at_try = progress

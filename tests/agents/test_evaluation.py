@@ -242,6 +242,31 @@ def test_a_task_without_the_hook_records_no_metrics():
     assert interrupted.metric_summary() == {}, "no episodes: no summary (the env's function is not asked)"
 
 
+class _Recording(_Still):
+    """A policy that says what it did each episode (as rl-push records its pushes)."""
+
+    def start_episode(self):
+        self.calls = 0
+
+    def predict(self, obs, deterministic=True):
+        self.calls += 1
+        return 0.0, None
+
+    def episode_record(self):
+        return {"calls": self.calls} if self.calls > 1 else {}
+
+
+def test_a_policy_s_episode_record_is_written_per_episode_when_it_has_one():
+    d = evaluate(_FakeEnv(), _Recording(), episodes=2, seed=0, policy_name="p", progress=False).to_dict()
+    assert [e["policy_record"] for e in d["per_episode"]] == [{"calls": 2}] * 2  # fresh each episode
+    quiet = _Recording()
+    quiet.episode_record = dict  # nothing to say: no key written
+    d = evaluate(_FakeEnv(), quiet, episodes=1, seed=0, policy_name="p", progress=False).to_dict()
+    assert "policy_record" not in d["per_episode"][0]
+    d = evaluate(_FakeEnv(), _Still(), episodes=1, seed=0, policy_name="p", progress=False).to_dict()
+    assert "policy_record" not in d["per_episode"][0]  # a policy without the hook
+
+
 def test_core_mixin_defaults_have_no_metrics():
     from at_suite.envs.core import CoreMixin
 

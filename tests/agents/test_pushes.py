@@ -176,6 +176,12 @@ def test_the_policy_is_the_servo_until_stuck_then_pushes_for_hold_steps(spec):
     more = [policy.predict(limit)[0] for _ in range(12)]
     assert policy.chosen == [2, 0, 1, -1]
     assert np.array_equal(more[-1], base)
+    # each stuck step: the stall (2 steps) and patience (1) after the hold (3) of the last choice
+    assert policy.chosen_at == [2, 7, 12, 17]
+    assert policy.episode_record() == {"pushes": [{"step": 2, "arm": 2}, {"step": 7, "arm": 0},
+                                                  {"step": 12, "arm": 1}, {"step": 17, "arm": -1}]}
+    policy.start_episode()
+    assert policy.episode_record() == {} and policy.chosen_at == []
 
 
 def test_reaching_the_waypoint_makes_every_arm_untried_again(spec):

@@ -56,6 +56,9 @@ def run_json(argv: list[str], out, policy: str = "agent") -> dict:
     assert main([*argv, "--json", str(out), "--quiet"]) == 0
     data = json.loads(out.read_text())
     assert RUN_KEYS <= set(data) and data["policy"] == policy
+    if policy == "servo":  # a named policy: no model file
+        assert data["model"] is None
+        return data
     shipped = {"agent": SHIPPED_AGENT, "clone": SHIPPED_CLONE_WAYPOINT}[policy]  # the file it resolved to
     assert data["model"] == {"path": str(shipped), "sha256": file_sha256(shipped),
                              "learning": {"agent": "rl-push", "clone": "clone"}[policy]}
@@ -96,3 +99,16 @@ def test_run_horizon_sets_the_episode_length(tmp_path):
     data = run_json(["run", "ball_valve", "--action", "push_turn", "--episodes", "2", "--seed", "0", "--horizon", "20"],
                     tmp_path / "r.json")
     assert data["episodes"] == 2 and [ep["steps"] for ep in data["per_episode"]] == [20, 20]
+
+
+def test_the_agent_records_the_push_that_solves_a_servo_failure(tmp_path, capsys):
+    # WaypointReach seed 1072: a servo failure of the held-out set 1000-1099 that rl-push solves (docs/results.md)
+    servo = run_json(["evaluate", "--model", "servo", "--env", "WaypointReach", "--episodes", "1", "--seed", "1072"],
+                     tmp_path / "s.json", policy="servo")
+    assert not servo["per_episode"][0]["success"] and "policy_record" not in servo["per_episode"][0]
+    assert main(["evaluate", "--model", "agent", "--env", "WaypointReach", "--episodes", "1", "--seed", "1072",
+                 "--workers", "1", "--json", str(tmp_path / "a.json")]) == 0
+    episode = json.loads((tmp_path / "a.json").read_text())["per_episode"][0]
+    pushes = episode["policy_record"]["pushes"]
+    assert episode["success"] and pushes and pushes[0]["arm"] > 0, episode  # a push, not the servo's own phase
+    assert f"stuck at step {pushes[0]['step']} (push {pushes[0]['arm']})" in capsys.readouterr().out
