@@ -3,8 +3,9 @@
 Trains ``configs/paper_reward_study.yaml`` once per variant in ``VARIANTS`` (the reward and the
 tolerances that count as success; budget from the config, or ``--steps``), each evaluated on the same
 held-out seeds at the end; writes ``benchmarks/results/paper_reward_study.md`` (success rate, median
-final position / orientation error, return) and ``benchmarks/results/paper_reward_study.png``
-(evaluation success rate and training return vs steps, one line per seed). Run directories go to
+final position / orientation error, return), ``benchmarks/results/paper_reward_study.png``
+(evaluation success rate and training return vs steps, one line per seed) and
+``benchmarks/results/paper_reward_study.json`` (the table's rows and the figure's data, :func:`curves`). Run directories go to
 ``runs/paper_reward_study/<variant>`` (``<variant>_seed<S>`` for seeds other than the config's); a
 variant whose run directory already finished is read back, not trained again, so an interrupted study
 goes on where it stopped (an unfinished run resumes from its newest checkpoint). With several seeds the table gives each variant's mean and spread over them.
@@ -128,30 +129,45 @@ def _reward_str(reward: dict) -> str:
     return " + ".join(parts)
 
 
-def _plot(runs: list[tuple[str, Path]], path: Path) -> None:
+def curves(runs: list[tuple[str, Path]]) -> dict[str, dict[str, Any]]:
+    """The figure's data per run label: its periodic evaluations' success (``evaluations``: step and
+    success rate) and its training episodes' returns (``monitor``: steps and returns, in step order)."""
+    from at_suite.agents.plotting import load_evaluations, load_monitor
+
+    out = {}
+    for label, run_dir in runs:
+        steps, returns, _ = load_monitor(run_dir)
+        out[label] = {"evaluations": [{"step": e["step"], "success_rate": e["success_rate"]}
+                                      for e in load_evaluations(run_dir)],
+                      "monitor": {"steps": [int(x) for x in steps], "returns": [float(x) for x in returns]}}
+    return out
+
+
+def plot(data: dict[str, dict[str, Any]], path: Path) -> None:
+    """``paper_reward_study.png`` from :func:`curves`' data (as ``paper_reward_study.json`` stores it)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from at_suite.agents.plotting import load_evaluations, load_monitor, smooth
+    from at_suite.agents.plotting import smooth
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
     # one colour per variant, one line style per seed; the legend names each variant once
-    variants = list(dict.fromkeys(name.split("_seed")[0] for name, _ in runs))
+    variants = list(dict.fromkeys(name.split("_seed")[0] for name in data))
     styles, seen = ("-", "--", ":", "-."), {}
-    for name, run_dir in runs:
+    for name, run in data.items():
         variant = name.split("_seed")[0]
         color = f"C{variants.index(variant) % 10}"
         style = styles[seen.get(variant, 0) % len(styles)]
         label = variant if variant not in seen else None
         seen[variant] = seen.get(variant, 0) + 1
-        evals = load_evaluations(run_dir)
+        evals = run["evaluations"]
         if evals:
             a1.plot([e["step"] for e in evals], [e["success_rate"] for e in evals], marker="o", linestyle=style,
                     color=color, label=label)
-        steps, returns, _ = load_monitor(run_dir)
-        if len(steps):
+        steps, returns = run["monitor"]["steps"], run["monitor"]["returns"]
+        if steps:
             a2.plot(steps, smooth(returns, max(1, len(returns) // 20)), linestyle=style, color=color, label=label)
     a1.set(xlabel="training steps", ylabel="success rate (held-out seeds)", ylim=(-0.05, 1.05))
     a2.set(xlabel="training steps", ylabel="training episode return (smoothed, own reward)")
@@ -177,6 +193,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from at_suite.agents.config import EvalConfig
+    from at_suite.outputs import write_json_atomic
 
     rows, runs = [], []
     for name in args.variants:
@@ -207,9 +224,12 @@ def main() -> None:
     results.mkdir(parents=True, exist_ok=True)
     md = results / "paper_reward_study.md"
     md.write_text(_table(rows, f"{rows[0]['steps']} steps each" if rows else ""))
+    data = curves(runs)
+    record = results / "paper_reward_study.json"
+    write_json_atomic(record, {"rows": rows, "curves": data})
     png = results / "paper_reward_study.png"
-    _plot(runs, png)
-    print(f"wrote {md}\nwrote {png}")
+    plot(data, png)
+    print(f"wrote {md}\nwrote {record}\nwrote {png}")
 
 
 if __name__ == "__main__":
