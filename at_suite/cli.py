@@ -513,8 +513,10 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
             progress = (format_metrics(m, formats) if m else
                         f"{ep.waypoints_reached}/{ep.n_waypoints} waypoints, {ep.steps} steps")
             pushes = ep.policy_record.get("pushes")
-            if pushes:  # rl-push: where the servo was stuck, and the push it added (arm 0: none)
-                progress += ", stuck at step " + ", ".join(f"{p['step']} (push {p['arm']})" for p in pushes)
+            if pushes:  # rl-push: where the servo was stuck, and the push it added there
+                said = {0: "no push", -1: "every push tried"}
+                progress += ", stuck at step " + ", ".join(
+                    f"{p['step']} ({said.get(p['arm'], 'push ' + str(p['arm']))})" for p in pushes)
             tqdm.write(f"episode {i + 1}/{args.episodes} (seed {ep.seed}): {status}, return {ep.episode_return:.1f}, "
                        f"{progress}")
             for k, step in enumerate(ep.reached_at):

@@ -1,6 +1,6 @@
-# The recipe of the shipped waypoint agent (at_suite/agents/shipped/, whose config.json is this file
-# parsed): 120k steps on WaypointReach with the scripted servo acting for every step and the actor
-# learning by cloning it.
+# The recipe of the shipped waypoint clone (`clone`; at_suite/agents/shipped/waypoint_clone/, whose
+# config.json is this file parsed): 120k steps on WaypointReach with the scripted servo acting for every
+# step and the actor learning by cloning it.
 #   at-suite train --config configs/waypoint_agent.yaml --out runs/waypoint_agent
 env: WaypointReach
 env_kwargs:

@@ -441,12 +441,12 @@ def network_model_path(spec: str | Path | None, env: Any = None) -> Path:
     """:func:`resolve_model_path` for a use that needs a network's weights (warm starts, interpolation):
     :class:`PolicyLoadError` when ``spec`` names a push model, which holds the servo and a push value, no
     actor to load."""
-    path = resolve_model_path(spec, env)
-    if path.suffix == ".json":
-        named = f"{spec!r} is {path}, " if isinstance(spec, str) and spec in SHIPPED_NAMES + ("agent",) else ""
-        raise PolicyLoadError(f"policy: {named}a push model (the servo and a learned push, at_suite.agents.pushes) "
-                              f"with no network weights to load; name a model zip, a run directory or 'clone'/'rl'")
-    return path
+    push = _push_model_path(spec, env)  # a push model's file, its run directory or a shipped name of one
+    if push is not None:
+        raise PolicyLoadError(f"policy: {str(spec)!r} is {push}, a push model (the servo and a learned push, "
+                              f"at_suite.agents.pushes) with no network weights to load; name a model zip, a "
+                              f"run directory of at-suite train or 'clone'/'rl'")
+    return resolve_model_path(spec, env)
 
 
 def observation_kwargs(spec: str | Path | None, env: str | None = None) -> dict[str, Any]:

@@ -31,7 +31,7 @@ from . import require_ray
 from .spec import EvalCell, EvalSweep, SeedRange
 
 __all__ = ["CELLS_DIR", "CellOutcome", "SweepRun", "cell_path", "read_cell", "run_cells", "run_chunk",
-           "ray_init"]
+           "ray_init", "model_mismatch"]
 
 CELLS_DIR = "cells"
 """The folder of the per-cell records inside a sweep's output directory."""
@@ -160,6 +160,17 @@ def _error_text(e: BaseException) -> str:
     return f"{type(e).__name__}: {text[-1] if text else ''}".strip()
 
 
+def model_mismatch(parts: list[dict[str, Any]]) -> str | None:
+    """The error of a cell whose finished chunks ran different model files (workers on machines with
+    different copies): one cell must be one model. None when they agree."""
+    digests = list(dict.fromkeys((p["model"] or {}).get("sha256") for p in parts))
+    if len(digests) < 2:
+        return None
+    paths = list(dict.fromkeys((p["model"] or {}).get("path") for p in parts))
+    return (f"its chunks ran {len(digests)} different model files (sha256 "
+            f"{', '.join(str(d)[:12] for d in digests)}; {', '.join(map(str, paths))}); give every worker the same model")
+
+
 def _merge(cell: EvalCell, parts: list[dict[str, Any]]) -> dict[str, Any]:
     """The cell's record from its chunks' results (in seed order)."""
     from ..agents.evaluation import EVAL_WALL_TIME_KEY, WORKERS_KEY
@@ -244,7 +255,8 @@ def run_cells(sweep: EvalSweep, out: str | Path, *, address: str | None = None, 
                     if any(p is None for p in parts[i]):
                         continue
                     failed = [p for p in parts[i] if p["status"] != STATUS_OK]
-                    outcome = (CellOutcome(todo[i], STATUS_FAILED, error=failed[0]["error"]) if failed else
+                    error = failed[0]["error"] if failed else model_mismatch(parts[i])
+                    outcome = (CellOutcome(todo[i], STATUS_FAILED, error=error) if error else
                                CellOutcome(todo[i], STATUS_OK, record=_merge(todo[i], parts[i])))
                     _write(out, outcome, len(parts[i]))
                     parts[i] = []  # the results are in the record now

@@ -33,23 +33,25 @@ def _setting(cell: dict) -> str:
 def cell_grid(cells: list[dict]) -> tuple[list[str], list[str], dict[tuple[int, int], dict]]:
     """``(groups, policies, cells by (group, policy) index)``: the cells grouped by everything but their
     policy (a group is one task at one setting), each in order of first appearance. A group is labelled
-    by its task, and by its setting too where two groups share a task."""
+    by its task, and by its setting too where two groups share a task; a policy by its spec, a model
+    path by its file name unless two paths share one."""
     keys: list[str] = []
-    policies: list[str] = []
+    specs: list[str] = []
     grid: dict[tuple[int, int], dict] = {}
     first: dict[str, dict] = {}
     for c in cells:
         cell = c["cell"]
         key = json.dumps({k: v for k, v in cell.items() if k != "policy"}, sort_keys=True)
-        policy = Path(cell["policy"]).name
         if key not in keys:
             keys.append(key)
             first[key] = cell
-        if policy not in policies:
-            policies.append(policy)
-        grid[keys.index(key), policies.index(policy)] = c
+        if cell["policy"] not in specs:
+            specs.append(cell["policy"])
+        grid[keys.index(key), specs.index(cell["policy"])] = c
     tasks = [_task(first[k]) for k in keys]
     groups = [t if tasks.count(t) == 1 else f"{t}\n{_setting(first[k])}" for t, k in zip(tasks, keys)]
+    names = [Path(p).name for p in specs]  # a model path by its file name, unless two share it
+    policies = [n if names.count(n) == 1 else p for n, p in zip(names, specs)]
     return groups, policies, grid
 
 

@@ -254,6 +254,17 @@ def test_a_folder_named_agent_does_not_shadow_the_shipped_agent(tmp_path, spec, 
     assert isinstance(load_policy("./agent", spec)[0], PushRecoveryPolicy)  # the folder, named as a path
 
 
+def test_a_push_model_is_refused_where_a_network_is_needed_naming_its_file(tmp_path, spec):
+    from at_suite.agents.policies import network_model_path
+
+    save_push_model(tmp_path / "push_model.json",
+                    fit_push_value(_outcomes(size=spec.size), *LIMITS, hidden=8, members=1, epochs=5),
+                    PushConfig(directions=2), {})
+    for given in (tmp_path, str(tmp_path), tmp_path / "push_model.json", "rl-push", "agent"):
+        with pytest.raises(PolicyLoadError, match=r"push_model\.json, a push model .* no network weights"):
+            network_model_path(given, "WaypointReach")
+
+
 def test_the_shipped_push_model_loads_by_its_name_on_the_waypoint_envs_only(spec):
     policy, name = load_policy("rl-push", spec, env="WaypointReach")
     assert isinstance(policy, PushRecoveryPolicy) and name == "rl-push" and policy.config == PushConfig()

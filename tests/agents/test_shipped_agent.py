@@ -87,10 +87,11 @@ def test_shipped_clone_completes_each_template_action(template, action, tmp_path
     assert_completed(data, episodes=1)
 
 
-def test_shipped_agent_completes_waypoint_reach(tmp_path):
-    # seeds 110-112 of the template seeds 100-119 (it fails 101 and 103 there: 90%, docs/results.md)
-    data = run_json(["evaluate", "--model", "agent", "--env", "WaypointReach", "--episodes", "3", "--seed", "110"],
-                    tmp_path / "r.json")
+@pytest.mark.parametrize("policy", ["agent", "clone"])
+def test_shipped_models_complete_waypoint_reach(policy, tmp_path):
+    # seeds 110-112 of the template seeds 100-119, where both succeed (docs/results.md)
+    data = run_json(["evaluate", "--model", policy, "--env", "WaypointReach", "--episodes", "3", "--seed", "110"],
+                    tmp_path / "r.json", policy=policy)
     assert data["env"] == "WaypointReach"
     assert_completed(data, episodes=3)
 

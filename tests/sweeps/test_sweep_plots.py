@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from at_suite.sweeps.cells import model_mismatch
 from at_suite.sweeps.plots import cell_grid, plot_sweep
 
 
@@ -39,3 +40,18 @@ def test_a_sweep_with_a_failed_cell_is_drawn(tmp_path):
     (tmp_path / "sweep.json").write_text(json.dumps(doc))
     (path,) = plot_sweep(tmp_path)
     assert path == tmp_path / "plots" / "cells.png" and path.stat().st_size > 0
+
+
+def test_two_models_of_one_file_name_keep_their_own_slots():
+    cells = [_cell("runs/a/best_model.zip"), _cell("runs/b/best_model.zip"), _cell("runs/c/final.zip")]
+    groups, policies, grid = cell_grid(cells)
+    assert policies == ["runs/a/best_model.zip", "runs/b/best_model.zip", "final.zip"]
+    assert [grid[0, j] for j in range(3)] == cells
+
+
+def test_a_cell_whose_chunks_ran_different_model_files_is_named():
+    record = {"path": "/a/m.zip", "sha256": "1" * 64, "learning": "rl"}
+    assert model_mismatch([{"model": record}, {"model": dict(record)}]) is None
+    assert model_mismatch([{"model": None}, {"model": None}]) is None  # a named policy
+    error = model_mismatch([{"model": record}, {"model": {**record, "path": "/b/m.zip", "sha256": "2" * 64}}])
+    assert error.startswith("its chunks ran 2 different model files (sha256 111111111111, 222222222222; /a/m.zip, /b/m.zip)")
