@@ -171,7 +171,8 @@ def stall_step(joint_pos: np.ndarray, lower: Sequence[float], upper: Sequence[fl
                steps: int) -> int | None:
     """The first index ``t`` of a joint trajectory ``joint_pos`` (T, n) at which some joint has been
     within ``margin`` of ``lower``/``upper`` at ``t`` and at the ``steps - 1`` indices before it
-    (None: never): :class:`StallDetector` run over the trajectory. Pure."""
+    (None: never): :class:`StallDetector` run over the trajectory. Pure; :class:`StallTest` checks the
+    arguments (:class:`~at_suite.errors.ConfigError` naming the field)."""
     detector = StallDetector(StallTest(tuple(lower), tuple(upper), margin, steps))
     for t, q in enumerate(np.atleast_2d(joint_pos)):
         if detector.update(q):
