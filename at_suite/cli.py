@@ -416,7 +416,8 @@ def _register_run(sub) -> None:
     p.add_argument("template", metavar="TEMPLATE", type=non_empty_path, help="template .json file or builtin name")
     p.add_argument("--action", help="action name (default: the template's first action)")
     p.add_argument("--policy", default="agent", type=non_empty_path,
-                   help="'agent' (the env's best measured shipped model, default; the waypoint envs': 'rl-push'), a named policy of the template's env ('servo', "
+                   help="'agent' (the env's best measured shipped model, default; the waypoint envs': 'rl-push'), "
+                        "a named policy of the template's env ('servo', "
                         "the scripted baseline, for the waypoint envs; 'scripted' or 'random' for Push, seeded per "
                         "episode with its seed), a shipped model by how it learned ('rl', 'rl-paper', 'rl-push', "
                         "'clone') or a model path (weights and JSON only are read from it, nothing is unpickled)")
@@ -430,9 +431,9 @@ def _register_evaluate(sub) -> None:
                                    "errors, waypoints reached, steps, wall time; for Push: pushes to success, "
                                    "invalid-action rate, final distance, control steps per push).")
     p.add_argument("--model", required=True, type=non_empty_path,
-                   help="model .zip (or a run directory, or a push model's JSON), 'agent' (the env's best measured shipped "
-                        "model), a shipped model by how "
-                        "it learned ('rl', 'rl-paper', 'rl-push', 'clone'), or a named policy of the env: 'servo' for the "
+                   help="model .zip (or a run directory, or a push model's JSON), 'agent' (the env's best "
+                        "measured shipped model), a shipped model by how it learned ('rl', 'rl-paper', 'rl-push', "
+                        "'clone'), or a named policy of the env: 'servo' for the "
                         "waypoint envs, 'scripted' or 'random' (seeded per episode with its seed) for Push "
                         "(weights and JSON only "
                         "are read from a model, nothing is unpickled)")
@@ -471,6 +472,7 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
                                             format_metrics)
     from at_suite.agents.parallel import EvaluationSpec, default_workers
     from at_suite.agents.policies import model_record
+    from at_suite.agents.pushes import describe_pushes
     from at_suite.envs import EnvConfigError
     from at_suite.outputs import check_writable, write_json_atomic
 
@@ -512,11 +514,8 @@ def _execute(env_name: str, template, action: str | None, policy_spec: str, args
             m = ep.task_metrics
             progress = (format_metrics(m, formats) if m else
                         f"{ep.waypoints_reached}/{ep.n_waypoints} waypoints, {ep.steps} steps")
-            pushes = ep.policy_record.get("pushes")
-            if pushes:  # rl-push: where the servo was stuck, and the push it added there
-                said = {0: "no push", -1: "every push tried"}
-                progress += ", stuck at step " + ", ".join(
-                    f"{p['step']} ({said.get(p['arm'], 'push ' + str(p['arm']))})" for p in pushes)
+            if ep.policy_record.get("pushes"):  # rl-push: where the servo was stuck, and the push it added
+                progress += ", " + describe_pushes(ep.policy_record["pushes"])
             tqdm.write(f"episode {i + 1}/{args.episodes} (seed {ep.seed}): {status}, return {ep.episode_return:.1f}, "
                        f"{progress}")
             for k, step in enumerate(ep.reached_at):

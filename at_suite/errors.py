@@ -15,7 +15,7 @@ class ConfigError(ATSuiteError, ValueError):
     @property
     def field(self) -> str:
         """The name the message starts with (the whole message when it has no ``name:``)."""
-        return str(self).split(":", 1)[0]
+        return str(self).partition(":")[0]
 
     @property
     def detail(self) -> str:

@@ -5,8 +5,8 @@ tolerances that count as success; budget from the config, or ``--steps``), each 
 held-out seeds at the end; writes ``benchmarks/results/paper_reward_study.md`` (success rate, median
 final position / orientation error, return), ``benchmarks/results/paper_reward_study.png``
 (evaluation success rate and training return vs steps, one line per seed) and
-``benchmarks/results/paper_reward_study.json`` (the table's rows and the figure's data, :func:`curves`). Run directories go to
-``runs/paper_reward_study/<variant>`` (``<variant>_seed<S>`` for seeds other than the config's); a
+``benchmarks/results/paper_reward_study.json`` (the table's rows and the figure's data, :func:`curves`).
+Run directories go to ``runs/paper_reward_study/<variant>`` (``<variant>_seed<S>`` for seeds other than the config's); a
 variant whose run directory already finished is read back, not trained again, so an interrupted study
 goes on where it stopped (an unfinished run resumes from its newest checkpoint). With several seeds the table gives each variant's mean and spread over them.
 

@@ -42,7 +42,7 @@ from .residual import RESIDUAL_DIMS, residual_action
 
 __all__ = ["PushConfig", "PushOutcomes", "PushValue", "PushRecoveryPolicy", "StuckTrigger", "PushModelError",
            "push_directions", "push_features", "collect_push_outcomes", "fit_push_value", "save_push_model",
-           "load_push_model", "PUSH_MODEL_KIND", "PUSH_LEARNING"]
+           "load_push_model", "describe_pushes", "PUSH_MODEL_KIND", "PUSH_LEARNING"]
 
 PUSH_MODEL_KIND = "push-recovery"
 """``kind`` of a push model file."""
@@ -434,15 +434,18 @@ class PushRecoveryPolicy:
         self._tried: set[int] = set()
         self._progress_at_try: float | None = None
         self._step = 0
-        self.chosen: list[int] = []
+        self._stuck: list[tuple[int, int]] = []  # (step, arm) each time it was stuck this episode
+
+    @property
+    def chosen(self) -> list[int]:
         """The arms chosen this episode, in order (-1: the servo was stuck with every arm tried)."""
-        self.chosen_at: list[int] = []
-        """The step (0-based, the observations seen this episode before it) of each of :attr:`chosen`."""
+        return [arm for _, arm in self._stuck]
 
     def episode_record(self) -> dict[str, Any]:
         """What it did this episode, for the evaluation's per-episode record: ``pushes``, one
-        ``{"step", "arm"}`` per time it was stuck (arm 0: no push; -1: every arm tried), or {} if never."""
-        return {"pushes": [{"step": t, "arm": k} for t, k in zip(self.chosen_at, self.chosen)]} if self.chosen else {}
+        ``{"step", "arm"}`` per time it was stuck (``step``: 0-based, the observations seen before it;
+        arm 0: no push; -1: every arm tried), or {} if never (:func:`describe_pushes` words it)."""
+        return {"pushes": [{"step": t, "arm": k} for t, k in self._stuck]} if self._stuck else {}
 
     def choose(self, observation: np.ndarray) -> int:
         """The untried arm of highest value at ``observation`` (-1 when every arm was tried)."""
@@ -467,8 +470,7 @@ class PushRecoveryPolicy:
         step, self._step = self._step, self._step + 1
         if self._left == 0 and self._trigger.update(observation):
             k = self.choose(observation)
-            self.chosen.append(k)
-            self.chosen_at.append(step)
+            self._stuck.append((step, k))
             if k >= 0:
                 self._tried.add(k)
                 self._progress_at_try = progress
@@ -479,6 +481,12 @@ class PushRecoveryPolicy:
             if self._push.any():
                 action = residual_action(action, self._push, self.config.scale).astype(np.float32)
         return action, state
+
+
+def describe_pushes(pushes: list[dict[str, int]]) -> str:
+    """:meth:`PushRecoveryPolicy.episode_record`'s ``pushes`` in words: ``stuck at step 112 (push 3)``."""
+    said = {0: "no push", -1: "every push tried"}
+    return "stuck at step " + ", ".join(f"{p['step']} ({said.get(p['arm'], 'push ' + str(p['arm']))})" for p in pushes)
 
 
 def save_push_model(path: str | Path, value: PushValue, config: PushConfig, record: Mapping[str, Any]) -> None:

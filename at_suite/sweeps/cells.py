@@ -81,7 +81,8 @@ def _task_key(cell: EvalCell, imports: Sequence[str]) -> str:
 
 
 def _worker_env(cell: EvalCell, imports: Sequence[str]):
-    """``(env, policy_for, policy_name)`` of ``cell``, built once per worker process and task."""
+    """``(env, policy_for, policy_name, model)`` of ``cell``, built once per worker process and task
+    (``model``: the loaded file's :func:`~at_suite.agents.policies.model_record`)."""
     key = _task_key(cell, imports)
     if _worker_cache.get("key") == key:
         return _worker_cache["value"]
@@ -90,6 +91,7 @@ def _worker_env(cell: EvalCell, imports: Sequence[str]):
     if old is not None:
         old[0].close()
     from ..agents.parallel import EvaluationSpec
+    from ..agents.policies import model_record
 
     if imports:
         from ..cli import _import_user_code
@@ -105,11 +107,12 @@ def _worker_env(cell: EvalCell, imports: Sequence[str]):
     env = spec.make_env()
     try:
         policy_for, name = spec.episode_policies(env, seed=cell.seeds.start)
+        model = model_record(cell.policy, cell.env)  # the file this worker loaded, as at-suite evaluate records it
     except BaseException:
         env.close()
         raise
-    _worker_cache.update(key=key, value=(env, policy_for, name))
-    return env, policy_for, name
+    _worker_cache.update(key=key, value=(env, policy_for, name, model))
+    return env, policy_for, name, model
 
 
 def run_chunk(cell: EvalCell, chunk: SeedRange, imports: Sequence[str] = (), threads: int = 1) -> dict[str, Any]:
@@ -119,16 +122,14 @@ def run_chunk(cell: EvalCell, chunk: SeedRange, imports: Sequence[str] = (), thr
     import sys
 
     from ..agents.evaluation import evaluate
-    from ..agents.policies import model_record
 
     started = time.perf_counter()
     try:
-        env, policy_for, name = _worker_env(cell, imports)
+        env, policy_for, name, model = _worker_env(cell, imports)
         if "torch" in sys.modules:  # the task's CPUs, not every core of the machine
             sys.modules["torch"].set_num_threads(max(1, threads))
         result = evaluate(env, policy_for, episodes=chunk.episodes, seed=chunk.start, policy_name=name,
                           progress=False)
-        model = model_record(cell.policy, cell.env)  # the file this worker ran, as at-suite evaluate records it
     except ATSuiteError as e:  # the same on every try: not retried
         return {"status": STATUS_FAILED, "error": f"{type(e).__name__}: {e}"}
     return {"status": STATUS_OK, "result": result, "model": model, "wall_time": time.perf_counter() - started}
@@ -168,7 +169,8 @@ def model_mismatch(parts: list[dict[str, Any]]) -> str | None:
         return None
     paths = list(dict.fromkeys((p["model"] or {}).get("path") for p in parts))
     return (f"its chunks ran {len(digests)} different model files (sha256 "
-            f"{', '.join(str(d)[:12] for d in digests)}; {', '.join(map(str, paths))}); give every worker the same model")
+            f"{', '.join(str(d)[:12] for d in digests)}; {', '.join(map(str, paths))}); "
+            f"give every worker the same model")
 
 
 def _merge(cell: EvalCell, parts: list[dict[str, Any]]) -> dict[str, Any]:

@@ -9,8 +9,8 @@ import pytest
 
 from at_suite.agents.policies import PolicyLoadError, load_policy, observation_kwargs
 from at_suite.agents.pushes import (PushConfig, PushModelError, PushOutcomes, PushRecoveryPolicy, PushValue,
-                                    StuckTrigger, fit_push_value, load_push_model, push_directions, push_features,
-                                    save_push_model)
+                                    StuckTrigger, describe_pushes, fit_push_value, load_push_model, push_directions,
+                                    push_features, save_push_model)
 from at_suite.agents.recovery import StallTest
 from at_suite.agents.residual import residual_action
 from at_suite.agents.servo import ServoPolicy
@@ -177,11 +177,13 @@ def test_the_policy_is_the_servo_until_stuck_then_pushes_for_hold_steps(spec):
     assert policy.chosen == [2, 0, 1, -1]
     assert np.array_equal(more[-1], base)
     # each stuck step: the stall (2 steps) and patience (1) after the hold (3) of the last choice
-    assert policy.chosen_at == [2, 7, 12, 17]
-    assert policy.episode_record() == {"pushes": [{"step": 2, "arm": 2}, {"step": 7, "arm": 0},
-                                                  {"step": 12, "arm": 1}, {"step": 17, "arm": -1}]}
+    record = policy.episode_record()
+    assert record == {"pushes": [{"step": 2, "arm": 2}, {"step": 7, "arm": 0},
+                                 {"step": 12, "arm": 1}, {"step": 17, "arm": -1}]}
+    assert describe_pushes(record["pushes"]) == \
+        "stuck at step 2 (push 2), 7 (no push), 12 (push 1), 17 (every push tried)"
     policy.start_episode()
-    assert policy.episode_record() == {} and policy.chosen_at == []
+    assert policy.episode_record() == {} and policy.chosen == []
 
 
 def test_reaching_the_waypoint_makes_every_arm_untried_again(spec):
